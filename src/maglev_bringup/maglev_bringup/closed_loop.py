@@ -1,0 +1,64 @@
+"""The scenario's closed loop in one Python process, without ROS.
+
+The same model objects as the nodes, built by the same factories from the same
+parameter values, stepped in the graph's data-flow order.  It is the floor
+that the graph's speed is compared with, and the reference that a graph run
+must match sample for sample (messages carry float64, so nothing is rounded
+on the way).
+"""
+
+from maglev_common.timebase import sample_stamp_ns, split_ns, stamp_seconds
+from maglev_controllers.config import build_allocation, build_rlq
+from maglev_plant.config import build_plant
+from maglev_sensors.config import build_accelerometers, build_gap_sensors, build_measurement
+
+from .record import RunRecord
+
+
+class ClosedLoop:
+    """Every stage of a :class:`~maglev_bringup.scenario.GraphPlan`, as plain objects."""
+
+    def __init__(self, plan):
+        self.plan = plan
+        self.plant = build_plant(plan.node('plant_node').parameters)
+        self.gap_sensors = build_gap_sensors(plan.node('gap_sensor_node').parameters)
+        self.accelerometers = build_accelerometers(plan.node('accelerometer_node').parameters)
+        measurement = plan.node('measurement_node').parameters
+        self.measurement = build_measurement(measurement)
+        self.dofs = list(measurement['dof_names'])
+        self.gap_names = list(measurement['gap_channel_ids'])
+        self.controllers = [build_rlq(plan.node(f'{dof}_rlq').parameters) for dof in self.dofs]
+        self.allocation = build_allocation(plan.node('allocation_node').parameters)
+
+    def run(self, record=None, progress=None):
+        """Run to the plan's duration; returns the filled :class:`RunRecord`."""
+        record = record or RunRecord(self.dofs, self.gap_names)
+        rate = self.plan.control_rate_hz
+        last = round(self.plan.duration_s * rate)
+        for k in range(last + 1):
+            t = stamp_seconds(*split_ns(sample_stamp_ns(k, rate)))
+            truth = self.plant.sample(k)
+            state = self.measurement.update(t, self.gap_sensors.measure(truth.sensor_gaps),
+                                            self.accelerometers.measure(truth.sensor_accelerations))
+            efforts, references = [], []
+            for (controller, _, schedule), position, rate_k in zip(
+                    self.controllers, state.dof_position, state.dof_velocity):
+                reference = schedule.value_at(t)
+                efforts.append(controller.update(reference - position, rate_k))
+                references.append(reference)
+            volts = self.allocation.volts(efforts, state.gap_position)
+            for column, value in (('time', t), ('true_position', truth.position),
+                                  ('true_velocity', truth.velocity), ('true_sensor_gaps', truth.sensor_gaps),
+                                  ('magnet_gaps', truth.magnet_gaps), ('at_stop', truth.at_stop),
+                                  ('measured_position', state.dof_position),
+                                  ('measured_velocity', state.dof_velocity),
+                                  ('measured_gaps', state.gap_position), ('reference', references),
+                                  ('effort', efforts), ('coil_volts', volts)):
+                record.add(k, column, value)
+            if k < last:
+                self.plant.advance(volts)
+                if not self.plant.body.is_finite():
+                    break
+            if progress is not None:
+                progress(k, last)
+        return record

@@ -1,0 +1,140 @@
+"""Run metrics with the seed's definitions (seed 001 sec. 5.8 and 6.2).
+
+* Reference step: python-control's :func:`control.step_info` on the response
+  normalised to the step, with the seed's definitions: rise time 0-100 %
+  (``RiseTimeLimits=(0, 1)``), settling time to a 2 % band of the step,
+  overshoot in percent of the step.
+* Disturbance: ``d_e``, the peak deviation from the reference after the
+  disturbance, and its settling time, the last time the deviation leaves a
+  band of 2 % of that peak.
+* RMS deviation (Table 6.1, eq. 6.1): ``sqrt(mean((x(k) - X0)^2))`` over
+  ``points`` samples taken every ``period_s`` from the perturbation on (the
+  seed logged 500 points every 41 control samples, 8.2 ms), with ``X0`` the
+  nominal value (the reference).
+* ``stable``: see :func:`stability`.
+
+Signals: heave, roll, pitch, torsion and gap_1..gap_4 as measured (the
+measurement node's output: what the controllers hold and what the seed
+logged for Table 6.1; with ideal sensors it equals the truth, as in the
+seed's sec. 5.8 simulations).  The true final values are reported beside.
+"""
+
+import control
+import numpy as np
+
+#: Final-window tolerances of :func:`stability`.
+FINAL_WINDOW_S = 0.5
+HEAVE_TOLERANCE_M = 0.2e-3
+ANGLE_TOLERANCE_RAD = 2.0e-3
+GAP_RANGE_M = (2.1e-3, 8.5e-3)   # Annex B calibration range of the gap sensors
+
+
+def step_metrics(time, signal, start_s, until_s, initial, final):
+    """Seed-definition step metrics of ``signal`` for a step ``initial -> final`` at ``start_s``."""
+    window = (time >= start_s - 1e-12) & (time <= until_s + 1e-12)
+    t = time[window] - start_s
+    normalised = (signal[window] - initial) / (final - initial)
+    info = control.step_info(normalised, t, final_output=1.0, SettlingTimeThreshold=0.02,
+                             RiseTimeLimits=(0.0, 1.0))
+    return {'rise_time_s': info['RiseTime'], 'settling_time_s': info['SettlingTime'],
+            'overshoot_pct': info['Overshoot']}
+
+
+def disturbance_metrics(time, signal, reference, start_s):
+    """Peak deviation from ``reference`` after ``start_s`` and its 2 %-of-peak settling time."""
+    after = time >= start_s - 1e-12
+    t = time[after] - start_s
+    deviation = signal[after] - reference[after]
+    peak = float(np.max(np.abs(deviation)))
+    if peak == 0.0:
+        return {'peak_deviation': 0.0, 'settling_time_s': 0.0}
+    outside = np.nonzero(np.abs(deviation) > 0.02 * peak)[0]
+    settling = float(t[outside[-1] + 1]) if outside.size and outside[-1] + 1 < t.size else float('nan')
+    return {'peak_deviation': peak, 'settling_time_s': settling if outside.size else 0.0}
+
+
+def rms_deviation(time, signal, nominal, start_s, period_s=8.2e-3, points=500):
+    """Table 6.1 RMS: ``points`` samples every ``period_s`` from ``start_s`` on.
+
+    Returns ``(rms, points_used)``; fewer points are used if the run ends first.
+    """
+    wanted = start_s + period_s * np.arange(points)
+    wanted = wanted[wanted <= time[-1] + 1e-12]
+    index = np.clip(np.searchsorted(time, wanted - 1e-12), 0, time.size - 1)
+    deviation = signal[index] - nominal[index]
+    return float(np.sqrt(np.mean(deviation ** 2))), int(index.size)
+
+
+def stability(arrays, dof_names, duration_s, completed):
+    """``(stable, reason)`` of a run.
+
+    A run is stable when it completed, every value is finite, and over the
+    final ``FINAL_WINDOW_S``: no magnet is at a stop, every true gap is inside
+    the gap sensors' calibrated range (2.1-8.5 mm), and every measured DOF is
+    within tolerance of its reference (heave 0.2 mm, angles 2 mrad).
+    """
+    if not completed:
+        return False, 'run did not complete'
+    time = arrays['time']
+    if time.size == 0:
+        return False, 'no samples'
+    for key in ('true_position', 'measured_position', 'coil_volts'):
+        if not np.all(np.isfinite(arrays[key])):
+            return False, f'{key} is not finite'
+    final = time >= time[-1] - FINAL_WINDOW_S
+    if np.any(arrays['at_stop'][final]):
+        return False, 'a magnet is at a mechanical stop in the final window'
+    gaps = arrays['magnet_gaps'][final]
+    if np.any(gaps < GAP_RANGE_M[0]) or np.any(gaps > GAP_RANGE_M[1]):
+        return False, 'a gap is outside the sensor range in the final window'
+    errors = np.abs(arrays['measured_position'][final] - arrays['reference'][final])
+    for j, name in enumerate(dof_names):
+        tolerance = HEAVE_TOLERANCE_M if name == 'heave' else ANGLE_TOLERANCE_RAD
+        if np.max(errors[:, j]) > tolerance:
+            return False, f'{name} error {np.max(errors[:, j]):.3g} exceeds {tolerance:g} in the final window'
+    return True, 'settled: no stop contact, gaps in range, errors within tolerance'
+
+
+def _signals(arrays, dof_names, gap_names):
+    """name -> (measured signal, nominal, true signal)."""
+    signals = {}
+    for j, name in enumerate(dof_names):
+        signals[name] = (arrays['measured_position'][:, j], arrays['reference'][:, j],
+                         arrays['true_position'][:, j])
+    heave = dof_names.index('heave')
+    for i, name in enumerate(gap_names):
+        signals[name] = (arrays['measured_gaps'][:, i], arrays['reference'][:, heave],
+                         arrays['true_sensor_gaps'][:, i])
+    return signals
+
+
+def compute_metrics(arrays, plan, completed=True):
+    """metrics.json content (without run-time figures) from recorded arrays."""
+    dof_names = list(plan.references)
+    gap_names = ['gap_1', 'gap_2', 'gap_3', 'gap_4']
+    stable, reason = stability(arrays, dof_names, plan.duration_s, completed)
+    time = arrays['time']
+    out = {'stable': stable, 'stability': reason, 'samples': int(time.size), 'signals': {}}
+    if time.size < 2:
+        return out
+    spec = plan.metrics
+    for name, (signal, nominal, true) in _signals(arrays, dof_names, gap_names).items():
+        entry = {'final': float(signal[-1]), 'final_true': float(true[-1])}
+        step = spec.get('reference_step')
+        if step and step['signal'] == name:
+            before = time < step['time_s']
+            initial = float(nominal[before][-1]) if np.any(before) else float(nominal[0])
+            final = float(nominal[np.searchsorted(time, step['time_s'])])
+            entry['reference_step'] = step_metrics(time, signal, step['time_s'],
+                                                   step.get('until_s', plan.duration_s), initial, final)
+        disturbance = spec.get('disturbance')
+        if disturbance and disturbance['signal'] == name:
+            entry['disturbance'] = disturbance_metrics(time, signal, nominal, disturbance['time_s'])
+        rms = spec.get('rms')
+        if rms:
+            value, used = rms_deviation(time, signal, nominal, rms['time_s'], rms.get('period_s', 8.2e-3),
+                                        rms.get('points', 500))
+            entry['rms_deviation'] = value
+            entry['rms_points'] = used
+        out['signals'][name] = entry
+    return out

@@ -1,0 +1,229 @@
+"""Scenario files: load, validate, and compile into one parameter set per node.
+
+A scenario names a rig (``config/rigs/<rig>.yaml``: plant and sensor values)
+and a controller set (``config/controllers/<name>.yaml``), and adds the run:
+duration, control rate, sensor mode, initial state, reference steps,
+disturbances and the metrics to compute.  :func:`compile_scenario` turns it
+into a :class:`GraphPlan`: the nodes of the graph in data-flow order, each with
+its complete, validated parameter values.  Every value is checked before
+anything starts, and errors name the field (``disturbances.added_mass[0].time_s``).
+"""
+
+import os
+from dataclasses import dataclass, field
+
+import yaml
+
+from maglev_common.parameters import resolve
+from maglev_common.validation import (ConfigError, choice, finite, in_range, known_keys, non_negative,
+                                      positive)
+from maglev_controllers.config import ALLOCATION_PARAMETERS, RLQ_PARAMETERS
+from maglev_plant.config import PLANT_PARAMETERS
+from maglev_sensors.config import (ACCELEROMETER_PARAMETERS, GAP_SENSOR_PARAMETERS,
+                                   MEASUREMENT_PARAMETERS)
+
+SCENARIO_KEYS = ('name', 'description', 'rig', 'controllers', 'duration_s', 'control_rate_hz',
+                 'sensors', 'noise_seed', 'initial', 'references', 'disturbances', 'metrics',
+                 'timeouts')
+RIG_SECTIONS = ('name', 'description', 'plant', 'gap_sensors', 'accelerometers', 'measurement')
+DOFS = ('heave', 'roll', 'pitch', 'torsion')
+GAPS = ('gap_1', 'gap_2', 'gap_3', 'gap_4')
+
+
+@dataclass
+class NodeLaunch:
+    """One node of the graph: where its executable is and its parameter values."""
+
+    name: str
+    package: str
+    executable: str
+    stage: str
+    parameters: dict
+
+
+@dataclass
+class GraphPlan:
+    """A compiled scenario: nodes in data-flow order plus what to measure."""
+
+    scenario: str
+    rig: str
+    controller: str
+    duration_s: float
+    control_rate_hz: float
+    nodes: list
+    metrics: dict = field(default_factory=dict)
+    references: dict = field(default_factory=dict)
+
+    def node(self, name):
+        """The :class:`NodeLaunch` called ``name``."""
+        return next(n for n in self.nodes if n.name == name)
+
+
+def config_dir():
+    """The repository's ``config/`` (or the installed share/maglev_bringup/config)."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    for candidate in (os.environ.get('MAGLEV_CONFIG_DIR'),
+                      os.path.join(here, '..', '..', '..', 'config'),
+                      os.path.join(here, '..', '..', '..', '..', 'share', 'maglev_bringup', 'config')):
+        if candidate and os.path.isdir(os.path.join(candidate, 'rigs')):
+            return os.path.abspath(candidate)
+    raise ConfigError('config', 'cannot find the config/ directory; set MAGLEV_CONFIG_DIR')
+
+
+def load_yaml(path, field_name):
+    """Parse a YAML mapping, with errors that name the file."""
+    try:
+        with open(path, encoding='utf-8') as stream:
+            data = yaml.safe_load(stream)
+    except OSError as error:
+        raise ConfigError(field_name, f'cannot read {path}: {error.strerror}') from None
+    except yaml.YAMLError as error:
+        raise ConfigError(field_name, f'{path} is not valid YAML: {error}') from None
+    if not isinstance(data, dict):
+        raise ConfigError(field_name, f'{path} must contain a mapping')
+    return data
+
+
+def _named_config(kind, name):
+    if not isinstance(name, str) or not name or '/' in name:
+        raise ConfigError(kind, f'{name!r} must be the name of a file in config/{kind}/')
+    return load_yaml(os.path.join(config_dir(), kind, f'{name}.yaml'), kind)
+
+
+def _steps(field_name, entries, value_key):
+    """``(times, values)`` from a list of ``{time_s, <value_key>}`` steps."""
+    if not isinstance(entries, list):
+        raise ConfigError(field_name, 'must be a list of {time_s, %s} steps' % value_key)
+    times, values = [], []
+    for i, entry in enumerate(entries):
+        where = f'{field_name}[{i}]'
+        known_keys(where, entry, ('time_s', value_key))
+        for key in ('time_s', value_key):
+            if key not in entry:
+                raise ConfigError(f'{where}.{key}', 'is required')
+        t = non_negative(f'{where}.time_s', entry['time_s'], 's')
+        if times and t <= times[-1]:
+            raise ConfigError(f'{where}.time_s', 'steps must be in strictly increasing time order')
+        times.append(t)
+        values.append(finite(f'{where}.{value_key}', entry[value_key]))
+    return times, values
+
+
+def compile_scenario(path):
+    """Load ``path`` and return its :class:`GraphPlan` (raises :class:`ConfigError`)."""
+    spec = load_yaml(path, 'scenario')
+    known_keys('', spec, SCENARIO_KEYS)
+    for key in ('rig', 'controllers', 'duration_s'):
+        if key not in spec:
+            raise ConfigError(key, 'is required')
+    rig = _named_config('rigs', spec['rig'])
+    known_keys('rig', rig, RIG_SECTIONS)
+    ctrl = _named_config('controllers', spec['controllers'])
+    known_keys('controllers', ctrl, ('name', 'description', 'dofs', 'controllers', 'allocation'))
+
+    duration = positive('duration_s', spec['duration_s'], 's')
+    rate = in_range('control_rate_hz', spec.get('control_rate_hz', 1000.0), 1.0, 1e5, unit='Hz')
+    sensors = choice('sensors', spec.get('sensors', 'modelled'), ('ideal', 'modelled'))
+    seed = spec.get('noise_seed', 1)
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2 ** 31:
+        raise ConfigError('noise_seed', f'{seed!r} must be an integer in [0, 2^31)')
+    ideal = sensors == 'ideal'
+    timeouts = known_keys('timeouts', spec.get('timeouts', {}), ('startup_s', 'command_s'))
+
+    dofs = list(ctrl.get('dofs', DOFS))
+    if dofs != list(DOFS):
+        raise ConfigError('controllers.dofs', f'only the non-rigid set {list(DOFS)} is supported so far')
+    initial = known_keys('initial', spec.get('initial', {}), DOFS)
+    position = [finite(f'initial.{d}', initial.get(d, 7.5e-3 if d == 'heave' else 0.0)) for d in DOFS]
+    references = known_keys('references', spec.get('references', {}), DOFS)
+    disturbances = known_keys('disturbances', spec.get('disturbances', {}),
+                              ('added_mass', 'torque', 'gap_offset'))
+
+    plant = dict(rig.get('plant', {}))
+    plant.update(control_rate_hz=rate, duration_s=duration, initial_position=position,
+                 dof_names=list(DOFS))
+    if 'startup_s' in timeouts:
+        plant['startup_timeout_s'] = timeouts['startup_s']
+    if 'command_s' in timeouts:
+        plant['command_timeout_s'] = timeouts['command_s']
+    if 'added_mass' in disturbances:
+        times, values = _steps('disturbances.added_mass', disturbances['added_mass'], 'value_kg')
+        plant.update({'added_mass.times_s': times, 'added_mass.values_kg': values})
+    torques = known_keys('disturbances.torque', disturbances.get('torque', {}), DOFS)
+    for dof, steps in torques.items():
+        times, values = _steps(f'disturbances.torque.{dof}', steps, 'value')
+        plant.update({f'torque.{dof}.times_s': times, f'torque.{dof}.values': values})
+
+    gap_sensors = dict(rig.get('gap_sensors', {}), ideal=ideal, noise_seed=seed)
+    accelerometers = dict(rig.get('accelerometers', {}), ideal=ideal, noise_seed=seed + 1)
+    measurement = dict(rig.get('measurement', {}), control_rate_hz=rate, dof_names=list(DOFS))
+    if ideal:
+        # The seed's sec. 5.8 simulations feed back exact velocities: integrate the
+        # ideal accelerometers without the high-pass.
+        measurement['cutoff_rad_s'] = 0.0
+    offsets = known_keys('disturbances.gap_offset', disturbances.get('gap_offset', {}), GAPS)
+    for gap, steps in offsets.items():
+        times, values = _steps(f'disturbances.gap_offset.{gap}', steps, 'value_m')
+        measurement.update({f'gap_offset.{gap}.times_s': times, f'gap_offset.{gap}.values_m': values})
+
+    controllers = known_keys('controllers.controllers', ctrl.get('controllers', {}), DOFS)
+    plant_values = resolve(PLANT_PARAMETERS, plant, 'plant_node')
+    nodes = [
+        NodeLaunch('plant_node', 'maglev_plant', 'plant_node', 'plant', plant_values),
+        NodeLaunch('gap_sensor_node', 'maglev_sensors', 'gap_sensor_node', 'gap sensors',
+                   resolve(GAP_SENSOR_PARAMETERS, gap_sensors, 'gap_sensor_node')),
+        NodeLaunch('accelerometer_node', 'maglev_sensors', 'accelerometer_node', 'accelerometers',
+                   resolve(ACCELEROMETER_PARAMETERS, accelerometers, 'accelerometer_node')),
+        NodeLaunch('measurement_node', 'maglev_sensors', 'measurement_node', 'measurement',
+                   resolve(MEASUREMENT_PARAMETERS, measurement, 'measurement_node')),
+    ]
+    reference_plan = {}
+    for i, dof in enumerate(DOFS):
+        if dof not in controllers:
+            raise ConfigError(f'controllers.controllers.{dof}', 'is required for the non-rigid set')
+        values = dict(controllers[dof])
+        kind = values.pop('type', 'rlq')
+        choice(f'controllers.controllers.{dof}.type', kind, ('rlq',))
+        times, steps = _steps(f'references.{dof}', references.get(dof, []), 'value')
+        # Start in equilibrium: reference at the initial position, integrator holding the weight.
+        weight = plant_values['mass'] * plant_values['gravity'] if dof == 'heave' else 0.0
+        values.update({'dof': dof, 'control_rate_hz': rate, 'reference': position[i],
+                       'initial_effort': weight, 'reference_steps.times_s': times,
+                       'reference_steps.values': steps})
+        if dof == 'heave':
+            for j, value in enumerate(steps):
+                in_range(f'references.heave[{j}].value', value, plant_values['min_gap'],
+                         plant_values['rest_gap'], unit='m (between the mechanical stops)')
+        reference_plan[dof] = (position[i], times, steps)
+        nodes.append(NodeLaunch(f'{dof}_rlq', 'maglev_controllers', 'rlq_node', f'{dof} controller',
+                                resolve(RLQ_PARAMETERS, values, f'{dof}_rlq')))
+    allocation = dict(ctrl.get('allocation', {}))
+    choice('controllers.allocation.type', allocation.pop('type', 'exact_inverse'), ('exact_inverse',))
+    allocation['dofs'] = list(DOFS)
+    nodes.append(NodeLaunch('allocation_node', 'maglev_controllers', 'allocation_node', 'allocation',
+                            resolve(ALLOCATION_PARAMETERS, allocation, 'allocation_node')))
+
+    metrics = known_keys('metrics', spec.get('metrics', {}), ('reference_step', 'disturbance', 'rms'))
+    _check_metrics(metrics, duration)
+    return GraphPlan(scenario=spec.get('name', os.path.splitext(os.path.basename(path))[0]),
+                     rig=rig.get('name', spec['rig']), controller=ctrl.get('name', spec['controllers']),
+                     duration_s=duration, control_rate_hz=rate, nodes=nodes, metrics=metrics,
+                     references=reference_plan)
+
+
+def _check_metrics(metrics, duration):
+    signals = DOFS + GAPS
+    for key in ('reference_step', 'disturbance'):
+        if key in metrics:
+            entry = known_keys(f'metrics.{key}', metrics[key], ('signal', 'time_s', 'until_s'))
+            choice(f'metrics.{key}.signal', entry.get('signal'), signals)
+            start = in_range(f'metrics.{key}.time_s', entry.get('time_s'), 0.0, duration, unit='s')
+            if 'until_s' in entry:
+                in_range(f'metrics.{key}.until_s', entry['until_s'], start, duration, low_open=True, unit='s')
+    if 'rms' in metrics:
+        entry = known_keys('metrics.rms', metrics['rms'], ('time_s', 'period_s', 'points'))
+        in_range('metrics.rms.time_s', entry.get('time_s'), 0.0, duration, unit='s')
+        positive('metrics.rms.period_s', entry.get('period_s', 8.2e-3), 's')
+        points = entry.get('points', 500)
+        if isinstance(points, bool) or not isinstance(points, int) or points < 1:
+            raise ConfigError('metrics.rms.points', f'{points!r} must be a positive integer')

@@ -1,0 +1,263 @@
+"""Shared plumbing of the maglev nodes: parameters, QoS, diagnostics, lockstep, main.
+
+Nodes stay thin: they declare their :class:`~maglev_common.parameters.ParameterSpec`
+list, build the pure model objects from the validated values, and move
+messages.  What every node does the same way lives here.
+
+Lockstep protocol
+-----------------
+Every message carries the control sample index ``sample``.  The plant publishes
+sample ``k`` and waits for the coil command of sample ``k``; while it waits it
+re-sends sample ``k`` now and then (start-up, or a message lost by a node that
+was not yet matched).  Each stage therefore computes a sample exactly once and,
+when it sees a sample again, re-publishes its cached output instead of
+stepping its filters twice (:class:`SampleCache`).  Results depend only on the
+noise seeds, never on timing.
+"""
+
+import sys
+import time
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.exceptions import ParameterUninitializedException
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from .parameters import resolve
+from .validation import ConfigError
+
+#: Sample data between stages.  Reliable: in lockstep a lost sample would stall
+#: the loop until the plant re-sends it.  Volatile: a late joiner has no use for
+#: old samples.  Depth 10 covers the samples in flight in real-time mode.
+SAMPLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE)
+
+#: Analysis topics (plant truth): reliable with a deep queue so that a recorder
+#: that falls behind for a moment loses nothing.
+RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE)
+
+#: /clock from the plant.  Reliable publishers also match the best-effort
+#: subscription that rclpy's time source makes.
+CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                       reliability=ReliabilityPolicy.RELIABLE)
+
+DIAGNOSTICS_PERIOD_S = 1.0
+
+_TYPES = {
+    'bool': Parameter.Type.BOOL,
+    'int': Parameter.Type.INTEGER,
+    'float': Parameter.Type.DOUBLE,
+    'str': Parameter.Type.STRING,
+    'floats': Parameter.Type.DOUBLE_ARRAY,
+    'strs': Parameter.Type.STRING_ARRAY,
+}
+
+
+def declare_parameters(node, specs, on_change=None):
+    """Declare ``specs`` on ``node`` with descriptors and return the validated values.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+    specs : sequence of ParameterSpec
+    on_change : callable, optional
+        Called as ``on_change(name, value)`` after a validated run-time change
+        of a parameter that is not read-only.
+
+    Raises
+    ------
+    ConfigError
+        A value from the command line or a params file is invalid.
+    """
+    by_name = {s.name: s for s in specs}
+    for spec in specs:
+        descriptor = ParameterDescriptor(
+            name=spec.name, type=_TYPES[spec.kind].value, read_only=spec.read_only,
+            description=f'{spec.description} ({spec.unit})' if spec.unit else spec.description,
+            additional_constraints=spec.range_text())
+        if spec.kind == 'float' and all(map(lambda x: abs(x) < float('inf'), (spec.low, spec.high))):
+            descriptor.floating_point_range = [FloatingPointRange(
+                from_value=spec.low, to_value=spec.high, step=0.0)]
+        if spec.kind in ('floats', 'strs') and not spec.default:
+            # An empty list has no type in rclpy: declare the type, default to [].
+            node.declare_parameter(spec.name, _TYPES[spec.kind], descriptor)
+        else:
+            default = list(spec.default) if isinstance(spec.default, tuple) else spec.default
+            node.declare_parameter(spec.name, default, descriptor)
+    values = {}
+    for spec in specs:
+        try:
+            value = node.get_parameter(spec.name).value
+        except ParameterUninitializedException:
+            value = None
+        values[spec.name] = spec.default if value is None else (
+            list(value) if spec.kind in ('floats', 'strs') else value)
+    values = resolve(specs, values, node.get_name())
+
+    def validate(parameters):
+        for parameter in parameters:
+            spec = by_name.get(parameter.name)
+            if spec is None:
+                continue
+            try:
+                spec.check(parameter.value, f'{node.get_name()}.{parameter.name}')
+            except ConfigError as error:
+                return SetParametersResult(successful=False, reason=str(error))
+        return SetParametersResult(successful=True)
+
+    def apply(parameters):
+        for parameter in parameters:
+            spec = by_name.get(parameter.name)
+            if spec is not None and on_change is not None:
+                on_change(parameter.name, spec.check(parameter.value))
+
+    node.add_on_set_parameters_callback(validate)
+    node.add_post_set_parameters_callback(apply)
+    return values
+
+
+class StageDiagnostics:
+    """Publishes one DiagnosticStatus for the node on /diagnostics, once per second.
+
+    The timer runs on the steady (wall) clock, so a stalled simulation clock
+    still produces diagnostics that say which stage stopped.
+    """
+
+    def __init__(self, node, hardware_id='simulation'):
+        self._node = node
+        self._publisher = node.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self._name = node.get_fully_qualified_name()
+        self._hardware_id = hardware_id
+        self.level = DiagnosticStatus.OK
+        self.message = 'waiting for the first sample'
+        self.values = {'last_sample': '-1'}
+        self._timer = node.create_timer(DIAGNOSTICS_PERIOD_S, self.publish,
+                                        clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def set(self, level, message, **values):
+        """Update the status; ``values`` are added to the key/value list."""
+        self.level, self.message = level, message
+        self.values.update({k: str(v) for k, v in values.items()})
+
+    def publish(self):
+        """Publish the current status now."""
+        status = DiagnosticStatus(level=self.level, name=self._name, message=self.message,
+                                  hardware_id=self._hardware_id,
+                                  values=[KeyValue(key=k, value=v) for k, v in self.values.items()])
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self._node.get_clock().now().to_msg()
+        self._publisher.publish(array)
+
+
+class SampleCache:
+    """Remembers the last sample a stage published, to answer repeats (see module docstring)."""
+
+    def __init__(self):
+        self.sample = -1
+        self.messages = ()
+
+    def repeat(self, sample):
+        """True if ``sample`` was already computed (an old or repeated sample)."""
+        return sample <= self.sample
+
+    def store(self, sample, *messages):
+        """Record the outputs of ``sample`` (publisher, message) pairs."""
+        self.sample = sample
+        self.messages = messages
+
+    def republish(self, sample):
+        """Send the cached outputs again if they are for ``sample``."""
+        if sample == self.sample:
+            for publisher, message in self.messages:
+                publisher.publish(message)
+
+
+def run_node(node_factory, args=None):
+    """Entry point of a node executable: init, build, spin until shutdown, exit code.
+
+    A :class:`ConfigError` while building the node is reported on stderr as
+    ``<field>: <message>`` and exits with status 2, before any topic is used.
+    """
+    rclpy.init(args=args)
+    node = None
+    status = 0
+    try:
+        node = node_factory()
+        rclpy.spin(node)
+    except ConfigError as error:
+        print(f'[{node_factory.__name__}] invalid parameter {error}', file=sys.stderr)
+        status = 2
+    except StopNode:
+        pass
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            status = getattr(node, 'exit_status', status)
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return status
+
+
+def wall_time():
+    """Monotonic wall time, s (for timeouts; never for model time)."""
+    return time.monotonic()
+
+
+class StopNode(Exception):
+    """Raised from a callback to end :func:`run_node`'s spin with ``node.exit_status``."""
+
+
+class SampleAssembler:
+    """Collects the inputs of one sample from several topics (fan-in).
+
+    ``add(sample, key, value)`` returns the complete ``{key: value}`` dict once
+    every required key has arrived for that sample, else ``None``.  Older
+    incomplete samples are dropped when a newer one completes, so nothing
+    accumulates; :meth:`pending` tells what is still missing and since when.
+    """
+
+    def __init__(self, keys):
+        self.keys = tuple(keys)
+        self._partial = {}
+        self._first_seen = {}
+        self.completed = -1
+
+    def add(self, sample, key, value):
+        if sample <= self.completed:
+            return None
+        inputs = self._partial.setdefault(sample, {})
+        self._first_seen.setdefault(sample, wall_time())
+        inputs[key] = value
+        if len(inputs) < len(self.keys):
+            return None
+        self._drop_through(sample)
+        return inputs
+
+    def abandon(self, sample):
+        """Give up on ``sample``: return what arrived of it; it will never complete."""
+        inputs = self._partial.get(sample, {})
+        self._drop_through(sample)
+        return inputs
+
+    def _drop_through(self, sample):
+        self.completed = max(self.completed, sample)
+        for old in [s for s in self._partial if s <= sample]:
+            del self._partial[old]
+            del self._first_seen[old]
+
+    def pending(self):
+        """``(sample, missing keys, seconds waiting)`` of the oldest incomplete sample, or None."""
+        if not self._partial:
+            return None
+        sample = min(self._partial)
+        missing = [k for k in self.keys if k not in self._partial[sample]]
+        return sample, missing, wall_time() - self._first_seen[sample]

@@ -1,0 +1,88 @@
+"""Actuator command allocation of seed 001 ("Comando de Atuadores", sec. 3.3, Annex D).
+
+From per-DOF efforts to one voltage per coil:
+
+1. efforts to corner forces.  Non-rigid, 4 DOF (eq. 3.41, the exact inverse
+   of eqs. 3.35-3.38)::
+
+       F1 = (Fz + Mx/B - My/L + Mt/B) / 4
+       F2 = (Fz + Mx/B + My/L - Mt/B) / 4
+       F3 = (Fz - Mx/B + My/L + Mt/B) / 4
+       F4 = (Fz - Mx/B - My/L - Mt/B) / 4
+
+   (the printed right-hand vector of 3.41 is misprinted, erratum 7; the
+   expansion and the Pascal code are the above).  Computed here as
+   ``F = W^-1 [Fz, Mx, My, Mt]`` with ``W = diag(1, -1, -1, -1) G^T`` (the
+   efforts are the resultants of the upward corner forces), which is that
+   matrix for the vehicle's magnet geometry ``G``.
+2. the inverse force law (eq. 3.10) with the *measured* gaps,
+   ``v_i = z_i sqrt(F_i / k_v,i)``, limited to ``0..v_max`` (5 V).
+
+A negative requested force cannot be produced by an attraction magnet.  The
+seed's code takes ``abs(F_i)`` (it then pulls when asked to push); this
+module clamps it to 0 by default, which is the physically safe choice, and
+offers the code's behaviour as ``negative_force='abs'``.
+"""
+
+import math
+
+import numpy as np
+
+from maglev_common.validation import ConfigError, choice, positive, vector
+
+
+def effort_to_force_matrix(magnet_geometry):
+    """Matrix ``W^-1`` mapping efforts to upward corner forces (eq. 3.41).
+
+    The efforts are ``e = W F`` with ``W = diag(1, -1, ..., -1) G^T``: the heave
+    effort is the total lift ``sum F`` and the moments are the generalised
+    forces ``-G[:, j]^T F`` of eqs. 3.36-3.38.
+    """
+    g = np.array(magnet_geometry, dtype=float)
+    signs = np.array([1.0] + [-1.0] * (g.shape[1] - 1))
+    w = signs[:, None] * g.T
+    if g.shape[0] != g.shape[1]:
+        raise ConfigError('allocation.magnet_geometry',
+                          f'exact inverse needs as many magnets as DOFs, got {g.shape[0]} and {g.shape[1]}')
+    return tuple(tuple(float(x) for x in row) for row in np.linalg.inv(w))
+
+
+class ExactInverseAllocation:
+    """Efforts to coil voltages through the exact inverse and the inverse force law.
+
+    Parameters
+    ----------
+    magnet_geometry : sequence of sequence of float
+        ``G`` of the magnets for the controlled coordinates.
+    magnet_kv : sequence of float
+        ``k_v`` the controller assumes for each magnet, N m^2/V^2 (Table C.4).
+    max_volts : float
+        Command limit, V (seed: 5 V).
+    negative_force : {'clamp', 'abs'}
+        What to do with a negative force request (see module docstring).
+    """
+
+    def __init__(self, magnet_geometry, magnet_kv, max_volts=5.0, negative_force='clamp'):
+        self.matrix = effort_to_force_matrix(magnet_geometry)
+        self.magnet_kv = vector('allocation.magnet_kv', magnet_kv, len(self.matrix),
+                                positive, unit='N m^2/V^2')
+        self.max_volts = positive('allocation.max_volts', max_volts, 'V')
+        self.negative_force = choice('allocation.negative_force', negative_force, ('clamp', 'abs'))
+
+    def forces(self, efforts):
+        """Corner forces (N) for the efforts ``[Fz (N), Mx, My, Mt (N m)]``."""
+        return [sum(m * e for m, e in zip(row, efforts)) for row in self.matrix]
+
+    def volts(self, efforts, gaps):
+        """Coil voltages (V) for the efforts and the measured gaps (m)."""
+        if len(efforts) != len(self.matrix) or len(gaps) != len(self.matrix):
+            raise ConfigError('allocation.inputs', f'expected {len(self.matrix)} efforts and gaps, '
+                                                   f'got {len(efforts)} and {len(gaps)}')
+        commands = []
+        clamp = self.negative_force == 'clamp'
+        for force, gap, kv in zip(self.forces(efforts), gaps, self.magnet_kv):
+            if force < 0.0:
+                force = 0.0 if clamp else -force
+            v = abs(gap) * math.sqrt(force / kv)
+            commands.append(v if v < self.max_volts else self.max_volts)
+        return commands

@@ -1,0 +1,103 @@
+"""allocation_node: per-DOF efforts to coil voltages (seed 001 sec. 3.3, Annex D).
+
+Subscribes ``<dof>/effort`` for every DOF in ``dofs`` (maglev_msgs/DofEffort)
+and ``gap_state`` (maglev_msgs/DofState, measured gaps), waits until all of
+sample ``k`` are in, and publishes ``coil_command`` (maglev_msgs/CoilCommand):
+the exact inverse (3.41) then ``v_i = z_i sqrt(F_i / k_v,i)`` limited to
+``0..max_volts``.
+
+If a sample stays incomplete for ``input_timeout_s`` (wall time), the node
+reports the missing inputs on /diagnostics and commands ``safe_volts`` for
+that sample instead of leaving the coils on the last command.
+"""
+
+import math
+
+from diagnostic_msgs.msg import DiagnosticStatus
+from maglev_msgs.msg import CoilCommand, DofEffort, DofState
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+
+from maglev_common.node import (SAMPLE_QOS, SampleAssembler, SampleCache, StageDiagnostics,
+                                declare_parameters, run_node)
+from maglev_common.validation import ConfigError
+
+from .config import ALLOCATION_PARAMETERS, build_allocation
+
+_GAPS = 'gap_state'
+
+
+class AllocationNode(Node):
+    """Thin ROS wrapper of :class:`maglev_controllers.allocation.ExactInverseAllocation`."""
+
+    def __init__(self):
+        super().__init__('allocation_node')
+        self.values = declare_parameters(self, ALLOCATION_PARAMETERS)
+        self.allocation = build_allocation(self.values)
+        self._dofs = list(self.values['dofs'])
+        self._gap_names = list(self.values['gap_names'])
+        self._inputs = SampleAssembler(self._dofs + [_GAPS])
+        self._cache = SampleCache()
+        self._publisher = self.create_publisher(CoilCommand, 'coil_command', SAMPLE_QOS)
+        for dof in self._dofs:
+            self.create_subscription(DofEffort, f'{dof}/effort',
+                                     lambda msg, dof=dof: self._on_input(dof, msg, msg.effort), SAMPLE_QOS)
+        self.create_subscription(DofState, _GAPS, self._on_gaps, SAMPLE_QOS)
+        self.diagnostics = StageDiagnostics(self)
+        self.create_timer(0.05, self._check_inputs, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _on_gaps(self, msg):
+        if list(msg.names) != self._gap_names or len(msg.position) != len(self._gap_names):
+            self._reject(msg.sample, f'gap_state must carry {self._gap_names}, got {list(msg.names)} '
+                                     f'with {len(msg.position)} positions')
+            return
+        self._on_input(_GAPS, msg, list(msg.position))
+
+    def _on_input(self, key, msg, value):
+        if self._cache.repeat(msg.sample):
+            self._cache.republish(msg.sample)
+            return
+        values = value if isinstance(value, list) else [value]
+        if not all(map(math.isfinite, values)):
+            self._reject(msg.sample, f'{key} is not finite: {values}')
+            return
+        inputs = self._inputs.add(msg.sample, key, (msg.header, value))
+        if inputs is None:
+            return
+        header, gaps = inputs[_GAPS]
+        try:
+            volts = self.allocation.volts([inputs[d][1] for d in self._dofs], gaps)
+        except ConfigError as error:
+            self._reject(msg.sample, str(error))
+            return
+        self._command(header, msg.sample, volts)
+        self.diagnostics.set(DiagnosticStatus.OK, 'running', last_sample=msg.sample)
+
+    def _command(self, header, sample, volts):
+        out = CoilCommand(header=header, sample=sample, volts=volts)
+        self._publisher.publish(out)
+        self._cache.store(sample, (self._publisher, out))
+
+    def _reject(self, sample, reason):
+        self.get_logger().error(f'sample {sample} rejected: {reason}')
+        self.diagnostics.set(DiagnosticStatus.ERROR, reason, last_sample=self._cache.sample)
+
+    def _check_inputs(self):
+        pending = self._inputs.pending()
+        if not pending or pending[2] <= self.values['input_timeout_s']:
+            return
+        sample, missing, age = pending
+        message = f'lost input {", ".join(missing)}: sample {sample} incomplete for {age:.2f} s, safe command sent'
+        self.get_logger().error(message)
+        self.diagnostics.set(DiagnosticStatus.ERROR, message, last_sample=self._cache.sample)
+        header = next(iter(self._inputs.abandon(sample).values()))[0]
+        self._command(header, sample, list(self.values['safe_volts']))
+
+
+def main(args=None):
+    """Console script ``allocation_node``."""
+    return run_node(AllocationNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,4 @@
+# Voltage command per coil at the power-stage input. This topic is the hardware boundary.
+std_msgs/Header header
+uint64 sample            # the sample these commands answer
+float64[] volts          # V, magnitude 0..v_max per coil (seed 001's D/A writes 0..-5 V into an inverting stage)

@@ -1,0 +1,287 @@
+"""Nonlinear model of a body held from below a rail by attraction electromagnets.
+
+Coordinates and signs (seed 001, da Costa 2004, sec. 3.1 and fig. 3.3):
+
+* Generalised coordinates ``q``: heave ``z`` (m) first, then angles (rad),
+  e.g. roll ``phi``, pitch ``theta`` and torsion ``xi`` for the EMS vehicle.
+* ``z`` is an air gap and is positive **downward**: gravity opens it, magnet
+  force closes it, ``M z'' = M g - F_z``.
+* Small angles: the gap at magnet ``i`` is ``g_i = sum_j G[i][j] q_j`` and the
+  gap at sensor ``i`` is ``s_i = sum_j S[i][j] q_j``.  The generalised forces
+  follow by virtual work, ``Q = -G^T F`` for upward corner forces ``F``, which
+  reproduces the seed's moment equations (3.35)-(3.38).
+
+Forces on the body:
+
+* magnet ``i``: ``F_i = k_v,i (v_i / g_i)^2`` (eq. 3.9) with ``v_i`` the
+  power-stage input voltage magnitude; only attractive (``v_i < 0`` gives 0);
+* gravity on the body and on any added mass (which also adds inertia);
+* optional linear stiffness and damping per coordinate (torsional elasticity);
+* disturbance torques per coordinate;
+* mechanical stops at every magnet: the rest gap (the body sits on its pads on
+  the track, gap cannot open past it) and a minimum gap (pole faces on the
+  rail), as stiff penalty springs with damping.
+
+The model is integrated with fixed-step classical Runge-Kutta (RK4) under a
+zero-order hold on the coil voltages.
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from maglev_common.validation import ConfigError, non_negative, positive, vector
+
+
+@dataclass
+class BodyParameters:
+    """Physical parameters of :class:`MagnetSuspendedBody` (SI units).
+
+    Attributes
+    ----------
+    dof_names : tuple of str
+        Names of the generalised coordinates; the first must be the heave.
+    mass : float
+        Body mass, kg.
+    inertias : tuple of float
+        Inertia of each angular coordinate (all but heave), kg m^2.
+    magnet_geometry : tuple of tuple of float
+        ``G``, one row per magnet: ``g_i = G[i] . q``.
+    sensor_geometry : tuple of tuple of float
+        ``S``, one row per gap sensor / accelerometer corner.
+    magnet_kv : tuple of float
+        ``k_v`` of each magnet, N m^2 / V^2.
+    stiffness, damping : tuple of float
+        Linear restoring stiffness (N/m or N m/rad) and damping per
+        coordinate; zero for heave.
+    rest_gap : float
+        Gap at which the body rests on its pads (upper mechanical stop), m.
+    min_gap : float
+        Gap at which a magnet touches the rail (lower mechanical stop), m.
+    contact_stiffness, contact_damping : float
+        Penalty contact at a stop, per magnet, N/m and N s/m.
+    gravity : float
+        m/s^2 (the seed uses 9.807).
+    """
+
+    dof_names: tuple
+    mass: float
+    inertias: tuple
+    magnet_geometry: tuple
+    sensor_geometry: tuple
+    magnet_kv: tuple
+    stiffness: tuple = None
+    damping: tuple = None
+    rest_gap: float = 7.5e-3
+    min_gap: float = 0.5e-3
+    contact_stiffness: float = 2.5e7
+    contact_damping: float = 5.0e4
+    gravity: float = 9.807
+    substeps: int = field(default=4)
+
+    def __post_init__(self):
+        n = len(self.dof_names)
+        if n < 1 or self.dof_names[0] != 'heave':
+            raise ConfigError('plant.dof_names', 'must start with "heave"')
+        self.mass = positive('plant.mass', self.mass, 'kg')
+        self.inertias = vector('plant.inertias', self.inertias, n - 1, positive, unit='kg m^2')
+        self.magnet_geometry = _matrix('plant.magnet_geometry', self.magnet_geometry, n)
+        self.sensor_geometry = _matrix('plant.sensor_geometry', self.sensor_geometry, n)
+        self.magnet_kv = vector('plant.magnet_kv', self.magnet_kv, len(self.magnet_geometry),
+                                positive, unit='N m^2/V^2')
+        zeros = (0.0,) * n
+        self.stiffness = vector('plant.stiffness', self.stiffness or zeros, n, non_negative)
+        self.damping = vector('plant.damping', self.damping or zeros, n, non_negative)
+        if self.stiffness[0] or self.damping[0]:
+            raise ConfigError('plant.stiffness[0]', 'heave has no restoring stiffness or damping')
+        self.rest_gap = positive('plant.rest_gap', self.rest_gap, 'm')
+        self.min_gap = positive('plant.min_gap', self.min_gap, 'm')
+        if self.min_gap >= self.rest_gap:
+            raise ConfigError('plant.min_gap', f'must be below plant.rest_gap ({self.rest_gap:g} m)')
+        self.contact_stiffness = positive('plant.contact_stiffness', self.contact_stiffness, 'N/m')
+        self.contact_damping = non_negative('plant.contact_damping', self.contact_damping, 'N s/m')
+        self.gravity = positive('plant.gravity', self.gravity, 'm/s^2')
+        if isinstance(self.substeps, bool) or not isinstance(self.substeps, int) or self.substeps < 1:
+            raise ConfigError('plant.substeps', f'{self.substeps!r} must be an integer >= 1')
+
+
+def _matrix(field_name, rows, columns):
+    if not rows:
+        raise ConfigError(field_name, 'needs at least one row')
+    return tuple(vector(f'{field_name}[{i}]', row, columns) for i, row in enumerate(rows))
+
+
+def four_corner_geometry(lateral, longitudinal, dofs=('heave', 'roll', 'pitch', 'torsion')):
+    """Corner rows of ``G`` (or ``S``) for the four-corner EMS vehicle of seed 001.
+
+    Corner sign table (notes sec. 1.2, from eqs. 3.13/3.14/3.38 and 3.45/3.48/3.52)::
+
+        corner  roll  pitch  torsion
+          1      -1    +1     -1
+          2      -1    -1     +1
+          3      +1    -1     -1
+          4      +1    +1     +1
+
+    Parameters
+    ----------
+    lateral : float
+        Half-spacing across the vehicle, m (magnets: B = 0.1575; sensors: b/2).
+    longitudinal : float
+        Half-spacing along the vehicle, m (magnets: L = 0.2565; sensors: l/2).
+    dofs : sequence of str
+        Which coordinates the body has (``torsion`` may be omitted).
+    """
+    signs = {'roll': (-1, -1, 1, 1), 'pitch': (1, -1, -1, 1), 'torsion': (-1, 1, -1, 1)}
+    arm = {'roll': lateral, 'pitch': longitudinal, 'torsion': lateral}
+    rows = []
+    for corner in range(4):
+        row = [1.0]
+        for dof in dofs[1:]:
+            if dof not in signs:
+                raise ConfigError('plant.dof_names', f'{dof!r} is not one of roll, pitch, torsion')
+            row.append(signs[dof][corner] * arm[dof])
+        rows.append(tuple(row))
+    return tuple(rows)
+
+
+@dataclass
+class BodySample:
+    """Everything measurable about the body at one instant (SI units)."""
+
+    position: tuple
+    velocity: tuple
+    magnet_gaps: tuple
+    sensor_gaps: tuple
+    sensor_accelerations: tuple
+    magnet_forces: tuple
+    at_stop: tuple
+
+
+class MagnetSuspendedBody:
+    """State and integration of the body; see the module docstring for the equations.
+
+    Parameters
+    ----------
+    params : BodyParameters
+    position : sequence of float, optional
+        Initial generalised coordinates (default: resting, all gaps at the rest gap).
+    coil_volts : sequence of float, optional
+        Coil voltages held before the first command, V (default: the voltages
+        that balance gravity at ``position``).
+    """
+
+    def __init__(self, params, position=None, coil_volts=None):
+        self.p = params
+        n = len(params.dof_names)
+        self._n = n
+        self._m = len(params.magnet_geometry)
+        if position is None:
+            position = (params.rest_gap,) + (0.0,) * (n - 1)
+        self.position = list(vector('plant.initial_position', position, n))
+        self.velocity = [0.0] * n
+        self.added_mass = 0.0
+        self.torques = [0.0] * n
+        if coil_volts is None:
+            coil_volts = self.equilibrium_volts()
+        self.coil_volts = list(vector('plant.initial_coil_volts', coil_volts, self._m))
+
+    # -- kinematics -------------------------------------------------------------
+    @staticmethod
+    def _rows_dot(rows, q):
+        return [sum(r * x for r, x in zip(row, q)) for row in rows]
+
+    def equilibrium_volts(self):
+        """Coil voltages whose forces balance gravity at the current position, V.
+
+        The corner forces are the minimum-norm solution of ``G^T F = [M g, 0, ...]``.
+        """
+        p = self.p
+        weight = (p.mass + self.added_mass) * p.gravity
+        rhs = np.zeros(self._n)
+        rhs[0] = weight
+        forces = np.linalg.lstsq(np.array(p.magnet_geometry).T, rhs, rcond=None)[0]
+        gaps = self._rows_dot(p.magnet_geometry, self.position)
+        return [g * (max(f, 0.0) / kv) ** 0.5 for g, f, kv in zip(gaps, forces, p.magnet_kv)]
+
+    # -- dynamics ---------------------------------------------------------------
+    def _corner_forces(self, q, qd, volts):
+        """Magnet forces and total upward corner forces (magnet + stop contact), N."""
+        p = self.p
+        magnet, total = [], []
+        for row, kv, v in zip(p.magnet_geometry, p.magnet_kv, volts):
+            gap = sum(r * x for r, x in zip(row, q))
+            gap_rate = sum(r * x for r, x in zip(row, qd))
+            v = v if v > 0.0 else 0.0
+            f = kv * (v / max(gap, 0.1 * p.min_gap)) ** 2
+            contact = 0.0
+            if gap > p.rest_gap:
+                contact = p.contact_stiffness * (gap - p.rest_gap) + p.contact_damping * gap_rate
+                contact = contact if contact > 0.0 else 0.0
+            elif gap < p.min_gap:
+                contact = p.contact_stiffness * (gap - p.min_gap) + p.contact_damping * gap_rate
+                contact = contact if contact < 0.0 else 0.0
+            magnet.append(f)
+            total.append(f + contact)
+        return magnet, total
+
+    def _accelerations(self, q, qd, volts):
+        p = self.p
+        _, upward = self._corner_forces(q, qd, volts)
+        mass = p.mass + self.added_mass
+        qdd = []
+        for j in range(self._n):
+            generalised = -sum(p.magnet_geometry[i][j] * upward[i] for i in range(self._m))
+            generalised += self.torques[j] - p.stiffness[j] * q[j] - p.damping[j] * qd[j]
+            if j == 0:
+                qdd.append((generalised + mass * p.gravity) / mass)
+            else:
+                qdd.append(generalised / p.inertias[j - 1])
+        return qdd
+
+    def advance(self, coil_volts, duration):
+        """Hold ``coil_volts`` (V) for ``duration`` seconds and integrate (RK4)."""
+        self.coil_volts = list(coil_volts)
+        h = duration / self.p.substeps
+        q, qd, v = self.position, self.velocity, self.coil_volts
+        for _ in range(self.p.substeps):
+            a1 = self._accelerations(q, qd, v)
+            q2 = [x + 0.5 * h * dx for x, dx in zip(q, qd)]
+            qd2 = [x + 0.5 * h * dx for x, dx in zip(qd, a1)]
+            a2 = self._accelerations(q2, qd2, v)
+            q3 = [x + 0.5 * h * dx for x, dx in zip(q, qd2)]
+            qd3 = [x + 0.5 * h * dx for x, dx in zip(qd, a2)]
+            a3 = self._accelerations(q3, qd3, v)
+            q4 = [x + h * dx for x, dx in zip(q, qd3)]
+            qd4 = [x + h * dx for x, dx in zip(qd, a3)]
+            a4 = self._accelerations(q4, qd4, v)
+            q = [x + h / 6.0 * (d1 + 2 * d2 + 2 * d3 + d4)
+                 for x, d1, d2, d3, d4 in zip(q, qd, qd2, qd3, qd4)]
+            qd = [x + h / 6.0 * (d1 + 2 * d2 + 2 * d3 + d4)
+                  for x, d1, d2, d3, d4 in zip(qd, a1, a2, a3, a4)]
+        self.position, self.velocity = q, qd
+
+    def is_finite(self):
+        """False once the state has overflowed (a diverged simulation)."""
+        return all(np.isfinite(self.position)) and all(np.isfinite(self.velocity))
+
+    def sample(self):
+        """Measure the body now, with the coil voltages currently held.
+
+        Accelerations are the left limit at this instant: the body is still
+        under the previous command, which is what an A/D converter sampling at
+        this instant sees.
+        """
+        p = self.p
+        q, qd = self.position, self.velocity
+        magnet, _ = self._corner_forces(q, qd, self.coil_volts)
+        qdd = self._accelerations(q, qd, self.coil_volts)
+        gaps = self._rows_dot(p.magnet_geometry, q)
+        return BodySample(
+            position=tuple(q),
+            velocity=tuple(qd),
+            magnet_gaps=tuple(gaps),
+            sensor_gaps=tuple(self._rows_dot(p.sensor_geometry, q)),
+            sensor_accelerations=tuple(self._rows_dot(p.sensor_geometry, qdd)),
+            magnet_forces=tuple(magnet),
+            at_stop=tuple(g >= p.rest_gap or g <= p.min_gap for g in gaps),
+        )

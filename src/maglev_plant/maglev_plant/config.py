@@ -1,0 +1,85 @@
+"""Parameters of plant_node and how they build a :class:`~maglev_plant.plant.Plant`.
+
+Defaults are the seed-001 vehicle (da Costa 2004): see
+``../shared/reference/001_notes.md`` sec. 1.2 and 5 for the sources.
+"""
+
+from maglev_common.parameters import ParameterSpec as P
+from maglev_common.schedule import StepSchedule
+from maglev_common.validation import ConfigError
+
+from .body import BodyParameters, MagnetSuspendedBody, four_corner_geometry
+from .plant import Plant
+
+DOFS = ('heave', 'roll', 'pitch', 'torsion')
+
+PLANT_PARAMETERS = [
+    P('control_rate_hz', 1000.0, 'rate of the coil commands and of the published samples', 'Hz', 1.0, 1e5),
+    P('duration_s', 0.0, 'simulated time after which the plant stops (0: run until shut down)', 's', 0.0, 1e6),
+    P('startup_timeout_s', 60.0, 'wall time allowed for the coil command of sample 0', 's', 0.1, 3600.0),
+    P('command_timeout_s', 5.0, 'wall time allowed for each later coil command before the run fails',
+      's', 0.01, 3600.0),
+    P('resend_period_s', 0.25, 'wall time after which an unanswered sample is sent again', 's', 0.001, 60.0),
+    P('dof_names', list(DOFS), 'generalised coordinates of the body, heave first'),
+    P('mass', 97.6, 'body mass; 88.3 kg vehicle + 9.3 kg load (the text says 97 kg, erratum 1)', 'kg',
+      0.0, 1e5),
+    P('inertias', [5.9156, 7.9287, 5.9156], 'I_xx (roll), I_yy (pitch), I_t (torsion, = I_xx)', 'kg m^2',
+      0.0, 1e5),
+    P('stiffness', [0.0, 0.0, 0.0, 0.0], 'restoring stiffness per coordinate (torsional elasticity)',
+      'N/m or N m/rad', 0.0, 1e9),
+    P('damping', [0.0, 0.0, 0.0, 0.0], 'damping per coordinate', 'N s/m or N m s/rad', 0.0, 1e9),
+    P('magnet_lateral', 0.1575, 'B: magnet centres to the x axis', 'm', 0.0, 10.0),
+    P('magnet_longitudinal', 0.2565, 'L: magnet centres to the y axis', 'm', 0.0, 10.0),
+    P('sensor_lateral', 0.2485, 'b/2: gap sensors to the x axis (b = 0.497 m)', 'm', 0.0, 10.0),
+    P('sensor_longitudinal', 0.2565, 'l/2: gap sensors to the y axis (l = 0.513 m)', 'm', 0.0, 10.0),
+    P('magnet_kv', [6.0e-4, 7.2e-4, 6.1e-4, 7.8e-4],
+      'k_v of the plant magnets, F = k_v (v/z)^2 (Table C.4 adjusted; theoretical 7.22e-4)',
+      'N m^2/V^2', 0.0, 1.0, length=4),
+    P('rest_gap', 7.5e-3, 'gap with the vehicle on its pads: upper mechanical stop', 'm', 0.0, 0.1),
+    P('min_gap', 0.5e-3, 'gap with a magnet on the rail: lower mechanical stop (not in the seed)', 'm',
+      0.0, 0.1),
+    P('contact_stiffness', 2.5e7, 'penalty stiffness of a stop, per magnet', 'N/m', 0.0, 1e12),
+    P('contact_damping', 5.0e4, 'penalty damping of a stop, per magnet', 'N s/m', 0.0, 1e9),
+    P('gravity', 9.807, 'gravitational acceleration (seed value)', 'm/s^2', 0.0, 100.0),
+    P('substeps', 4, 'RK4 steps per control period', '', 1, 1000),
+    P('initial_position', [7.5e-3, 0.0, 0.0, 0.0], 'initial [z, phi, theta, xi]; z is the gap, down +',
+      'm, rad', -1.0, 1.0),
+    P('added_mass.times_s', [], 'instants of the added-mass steps', 's', 0.0, 1e6),
+    P('added_mass.values_kg', [], 'added mass from each instant on', 'kg', -1e5, 1e5),
+] + [p for dof in DOFS for p in (
+    P(f'torque.{dof}.times_s', [], f'instants of the {dof} disturbance steps', 's', 0.0, 1e6),
+    P(f'torque.{dof}.values', [], f'{dof} disturbance from each instant on (heave: N down +)',
+      'N or N m', -1e6, 1e6))]
+
+
+def build_plant(values):
+    """A :class:`Plant` from validated plant_node parameter values."""
+    dofs = tuple(values['dof_names'])
+    if dofs != DOFS[:len(dofs)] or len(dofs) < 3:
+        raise ConfigError('plant_node.dof_names', f'must be {list(DOFS[:3])} or {list(DOFS)}')
+    n = len(dofs)
+    for name in ('inertias', 'stiffness', 'damping', 'initial_position'):
+        expected = n - 1 if name == 'inertias' else n
+        if len(values[name]) != expected:
+            raise ConfigError(f'plant_node.{name}', f'has {len(values[name])} elements, {expected} '
+                                                    f'are required for dof_names {list(dofs)}')
+    params = BodyParameters(
+        dof_names=dofs, mass=values['mass'], inertias=tuple(values['inertias']),
+        magnet_geometry=four_corner_geometry(values['magnet_lateral'], values['magnet_longitudinal'], dofs),
+        sensor_geometry=four_corner_geometry(values['sensor_lateral'], values['sensor_longitudinal'], dofs),
+        magnet_kv=tuple(values['magnet_kv']), stiffness=tuple(values['stiffness']),
+        damping=tuple(values['damping']), rest_gap=values['rest_gap'], min_gap=values['min_gap'],
+        contact_stiffness=values['contact_stiffness'], contact_damping=values['contact_damping'],
+        gravity=values['gravity'], substeps=values['substeps'])
+    body = MagnetSuspendedBody(params, position=values['initial_position'])
+    for i, gap in enumerate(body.sample().magnet_gaps):
+        if not params.min_gap <= gap <= params.rest_gap + 1e-9:
+            raise ConfigError('plant_node.initial_position',
+                              f'puts magnet {i + 1} at a gap of {gap * 1e3:.3f} mm, outside the stops '
+                              f'[{params.min_gap * 1e3:g}, {params.rest_gap * 1e3:g}] mm')
+    added_mass = StepSchedule('plant_node.added_mass', 0.0, values['added_mass.times_s'],
+                              values['added_mass.values_kg'])
+    torques = {dof: StepSchedule(f'plant_node.torque.{dof}', 0.0, values[f'torque.{dof}.times_s'],
+                                 values[f'torque.{dof}.values'])
+               for dof in dofs if values[f'torque.{dof}.times_s']}
+    return Plant(body, values['control_rate_hz'], added_mass, torques)

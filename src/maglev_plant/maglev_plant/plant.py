@@ -1,0 +1,57 @@
+"""The simulated plant as one sampled-data stage: body + scheduled disturbances.
+
+Sample ``k`` is the instant ``t_k = k / control_rate_hz``.  :meth:`Plant.sample`
+applies the disturbances in effect at ``t_k`` and measures the body;
+:meth:`Plant.advance` holds the coil command for one control period.
+"""
+
+from maglev_common.schedule import StepSchedule
+from maglev_common.validation import ConfigError, positive
+
+
+class Plant:
+    """Sampled plant: a :class:`~maglev_plant.body.MagnetSuspendedBody` and its disturbances.
+
+    Parameters
+    ----------
+    body : MagnetSuspendedBody
+    control_rate_hz : float
+        Rate of the coil commands, Hz; the body is integrated with
+        ``body.p.substeps`` RK4 steps per control period.
+    added_mass : StepSchedule, optional
+        Mass added to the body over time, kg (weight and inertia).
+    torques : dict of str to StepSchedule, optional
+        Disturbance torque (N m) or force (N, heave: positive downward) per
+        coordinate name.
+    """
+
+    def __init__(self, body, control_rate_hz, added_mass=None, torques=None):
+        self.body = body
+        self.rate = positive('plant.control_rate_hz', control_rate_hz, 'Hz')
+        self.period = 1.0 / self.rate
+        self.added_mass = added_mass or StepSchedule('plant.added_mass')
+        names = body.p.dof_names
+        self._torques = []
+        for name, schedule in (torques or {}).items():
+            if name not in names:
+                raise ConfigError(f'plant.torques.{name}', f'unknown coordinate; the body has {", ".join(names)}')
+            self._torques.append((names.index(name), schedule))
+
+    def time(self, k):
+        """Time of sample ``k``, s."""
+        return k / self.rate
+
+    def sample(self, k):
+        """Apply the disturbances in effect at sample ``k`` and measure the body."""
+        t = self.time(k)
+        mass = self.added_mass.value_at(t)
+        if mass < -self.body.p.mass:
+            raise ConfigError('disturbances.added_mass', f'{mass:g} kg would make the body mass negative')
+        self.body.added_mass = mass
+        for index, schedule in self._torques:
+            self.body.torques[index] = schedule.value_at(t)
+        return self.body.sample()
+
+    def advance(self, coil_volts):
+        """Hold ``coil_volts`` (V) from the current sample to the next."""
+        self.body.advance(coil_volts, self.period)

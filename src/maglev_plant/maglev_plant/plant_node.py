@@ -1,0 +1,131 @@
+"""plant_node: the simulated EMS body, owner of /clock in lockstep.
+
+Topics (relative names; ``maglev run`` starts every node in namespace ``/maglev``):
+
+* publishes ``/clock`` (rosgraph_msgs/Clock) and ``truth`` (maglev_msgs/PlantTruth)
+  for sample ``k`` at ``t_k = k / control_rate_hz``;
+* subscribes ``coil_command`` (maglev_msgs/CoilCommand); the command of
+  sample ``k`` is held over ``[t_k, t_k+1)``, then sample ``k + 1`` is published.
+
+If the command of a sample does not come within ``command_timeout_s`` (wall
+time; ``startup_timeout_s`` for sample 0) the node reports it on /diagnostics
+and exits with status 3; ``maglev run`` then names the stage that went silent.
+"""
+
+import math
+
+from diagnostic_msgs.msg import DiagnosticStatus
+from maglev_msgs.msg import CoilCommand, PlantTruth
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.time import Time
+from rosgraph_msgs.msg import Clock as ClockMsg
+
+from maglev_common.node import (CLOCK_QOS, RECORD_QOS, SAMPLE_QOS, StageDiagnostics, StopNode,
+                                declare_parameters, run_node, wall_time)
+from maglev_common.timebase import sample_stamp_ns
+
+from .config import PLANT_PARAMETERS, build_plant
+
+EXIT_COMMAND_TIMEOUT = 3
+EXIT_DIVERGED = 4
+FRAME_ID = 'base_link_frd'  # body frame, x forward, y right, z down (seed 001's gap convention)
+LINGER_S = 0.5
+
+
+class PlantNode(Node):
+    """Thin ROS wrapper of :class:`maglev_plant.plant.Plant` (lockstep)."""
+
+    def __init__(self):
+        super().__init__('plant_node')
+        self.values = declare_parameters(self, PLANT_PARAMETERS)
+        self.plant = build_plant(self.values)
+        self.exit_status = 0
+        self.k = 0
+        self._finish_at = None
+        self._dof_names = list(self.values['dof_names'])
+        self._clock_pub = self.create_publisher(ClockMsg, '/clock', CLOCK_QOS)
+        self._truth_pub = self.create_publisher(PlantTruth, 'truth', RECORD_QOS)
+        self.create_subscription(CoilCommand, 'coil_command', self._on_command, SAMPLE_QOS)
+        self.diagnostics = StageDiagnostics(self)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(min(0.05, self.values['resend_period_s']), self._on_watchdog, clock=steady)
+        self._publish_sample()
+
+    def _publish_sample(self):
+        sample = self.plant.sample(self.k)
+        stamp = Time(nanoseconds=sample_stamp_ns(self.k, self.plant.rate)).to_msg()
+        truth = PlantTruth()
+        truth.header.stamp = stamp
+        truth.header.frame_id = FRAME_ID
+        truth.sample = self.k
+        truth.dof_names = self._dof_names
+        truth.dof_position = sample.position
+        truth.dof_velocity = sample.velocity
+        truth.magnet_gaps = sample.magnet_gaps
+        truth.sensor_gaps = sample.sensor_gaps
+        truth.sensor_accelerations = sample.sensor_accelerations
+        truth.coil_volts = self.plant.body.coil_volts
+        truth.magnet_forces = sample.magnet_forces
+        truth.at_stop = list(sample.at_stop)
+        truth.added_mass = self.plant.body.added_mass
+        self._clock_msg = ClockMsg(clock=stamp)
+        self._truth_msg = truth
+        self._resend()
+        self._waiting_since = wall_time()
+
+    def _resend(self):
+        self._clock_pub.publish(self._clock_msg)
+        self._truth_pub.publish(self._truth_msg)
+        self._sent_at = wall_time()
+
+    def _on_command(self, msg):
+        if self._finish_at is not None or msg.sample != self.k:
+            return  # a repeat of an answered sample
+        volts = list(msg.volts)
+        if len(volts) != len(self.plant.body.coil_volts) or not all(map(math.isfinite, volts)):
+            self.get_logger().error(
+                f'coil_command.volts for sample {msg.sample} must be {len(self.plant.body.coil_volts)} '
+                f'finite values, got {volts}; waiting for a valid command')
+            self.diagnostics.set(DiagnosticStatus.ERROR, 'invalid coil command', last_sample=self.k)
+            return
+        self.plant.advance(volts)
+        self.k += 1
+        self.diagnostics.set(DiagnosticStatus.OK, 'running', last_sample=self.k)
+        if not self.plant.body.is_finite():
+            self._finish(EXIT_DIVERGED, f'state is no longer finite at sample {self.k}')
+            return
+        self._publish_sample()
+        duration = self.values['duration_s']
+        if duration and self.plant.time(self.k) >= duration - 0.5 / self.plant.rate:
+            self._finish(0, f'finished at t = {self.plant.time(self.k):.6g} s, {self.k} samples')
+
+    def _finish(self, status, message):
+        self.exit_status = status
+        level = DiagnosticStatus.OK if status == 0 else DiagnosticStatus.ERROR
+        self.diagnostics.set(level, message, last_sample=self.k)
+        self.diagnostics.publish()
+        (self.get_logger().info if status == 0 else self.get_logger().error)(message)
+        self._finish_at = wall_time() + LINGER_S
+
+    def _on_watchdog(self):
+        now = wall_time()
+        if self._finish_at is not None:
+            if now >= self._finish_at:
+                raise StopNode()
+            return
+        limit = self.values['startup_timeout_s' if self.k == 0 else 'command_timeout_s']
+        if now - self._waiting_since > limit:
+            self._finish(EXIT_COMMAND_TIMEOUT,
+                         f'no coil command for sample {self.k} within {limit:g} s (lockstep stalled)')
+        elif now - self._sent_at > self.values['resend_period_s']:
+            self._resend()
+
+
+def main(args=None):
+    """Console script ``plant_node``."""
+    return run_node(PlantNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

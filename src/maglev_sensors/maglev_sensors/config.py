@@ -1,0 +1,130 @@
+"""Parameters of the sensor and measurement nodes, and the objects they build.
+
+Defaults are the seed-001 vehicle: gap sensors of Annex B (eqs. B.3-B.6),
+ADXL105 accelerometers of Table 2.1/2.2, the CAD 12/36 A/D ranges, and the
+measurement processing of sec. 2.3-2.5 and 3.4.
+"""
+
+from maglev_common.parameters import ParameterSpec as P
+from maglev_common.schedule import StepSchedule
+from maglev_common.validation import ConfigError
+from maglev_plant.body import four_corner_geometry
+
+from .accelerometer import AccelerometerArray
+from .adc import AdcChannel
+from .gap_sensor import GapSensorArray
+from .measurement import MeasurementProcessor
+
+GAP_CHANNELS = ['gap_1', 'gap_2', 'gap_3', 'gap_4']
+ACCEL_CHANNELS = ['accel_1', 'accel_2', 'accel_3', 'accel_4']
+#: Annex B calibration lines, gap = slope * volts + offset (B.3-B.6 in SI units).
+GAP_SLOPES = [0.83e-3, 0.79e-3, 0.83e-3, 0.83e-3]
+GAP_OFFSETS = [-0.2e-3, -1.3e-3, 0.0, 0.1e-3]
+#: Table 2.2 sensitivities (the Pascal code has 0.90 for sensor 4: erratum 5).
+ACCEL_SENSITIVITIES = [0.88, 0.90, 0.88, 0.89]
+
+_SEED = P('noise_seed', 1, 'seed of the noise generator (reproducible runs)', '', 0, 2 ** 31 - 1)
+_IDEAL = P('ideal', False, 'true: no noise, no clipping, no quantisation')
+
+GAP_SENSOR_PARAMETERS = [
+    P('channel_ids', GAP_CHANNELS, 'channel id of each gap sensor'),
+    P('slopes', GAP_SLOPES, 'calibration slope of each sensor (Annex B)', 'm/V', 1e-6, 1.0),
+    P('offsets', GAP_OFFSETS, 'calibration offset of each sensor (Annex B)', 'm', -0.1, 0.1),
+    P('noise_volts', 0.0, 'white output noise, standard deviation (the seed used no filter)', 'V',
+      0.0, 10.0),
+    P('adc_low', 0.0, 'A/D input range, low end (CAD 12/36 channels 0-3)', 'V', -100.0, 100.0),
+    P('adc_high', 10.0, 'A/D input range, high end', 'V', -100.0, 100.0),
+    P('adc_bits', 12, 'A/D resolution', 'bit', 0, 24),
+    _IDEAL, _SEED,
+]
+
+ACCELEROMETER_PARAMETERS = [
+    P('channel_ids', ACCEL_CHANNELS, 'channel id of each accelerometer'),
+    P('sensitivities', ACCEL_SENSITIVITIES, 'true sensitivity of each sensor (Table 2.2)', 'V/g',
+      0.01, 100.0),
+    P('rest_volts', [2.5, 2.5, 2.5, 2.5], 'output at rest under 1 g (trimmed to 2.5 V)', 'V', 0.0, 10.0),
+    P('noise_density', 225e-6, 'input-referred noise density (Table 2.1)', 'g/sqrt(Hz)', 0.0, 1.0),
+    P('bandwidth_hz', 1.0e4, 'noise bandwidth (Table 2.1)', 'Hz', 1.0, 1e6),
+    P('gravity', 9.807, 'gravitational acceleration', 'm/s^2', 0.0, 100.0),
+    P('adc_low', 0.0, 'A/D input range, low end (CAD 12/36 channels 12-15)', 'V', -100.0, 100.0),
+    P('adc_high', 5.0, 'A/D input range, high end', 'V', -100.0, 100.0),
+    P('adc_bits', 12, 'A/D resolution', 'bit', 0, 24),
+    _IDEAL, _SEED,
+]
+
+MEASUREMENT_PARAMETERS = [
+    P('control_rate_hz', 1000.0, 'rate of the samples; the velocity filter is discretised for it',
+      'Hz', 1.0, 1e5),
+    P('dof_names', ['heave', 'roll', 'pitch', 'torsion'], 'coordinates published on dof_state'),
+    P('gap_channel_ids', GAP_CHANNELS, 'expected channel ids on gap_sensors/volts'),
+    P('accel_channel_ids', ACCEL_CHANNELS, 'expected channel ids on accelerometers/volts'),
+    P('gap_slopes', GAP_SLOPES, 'calibration slope used to convert volts to metres', 'm/V', 1e-6, 1.0),
+    P('gap_offsets', GAP_OFFSETS, 'calibration offset used to convert volts to metres', 'm', -0.1, 0.1),
+    P('accel_sensitivities', ACCEL_SENSITIVITIES, 'sensitivity assumed for each accelerometer', 'V/g',
+      0.01, 100.0),
+    P('sensor_lateral', 0.2485, 'b/2, gap sensors to the x axis', 'm', 0.0, 10.0),
+    P('sensor_longitudinal', 0.2565, 'l/2, gap sensors to the y axis', 'm', 0.0, 10.0),
+    P('cutoff_rad_s', 8.0, 'w_c of the high-pass + integrator velocity estimate (0: integrator)',
+      'rad/s', 0.0, 1e4),
+    P('reference_time_s', 0.2, 'start-up window averaging the accelerometers at rest (eq. 2.4)', 's',
+      0.0, 60.0),
+    P('gravity', 9.807, 'gravitational acceleration', 'm/s^2', 0.0, 100.0),
+    P('input_timeout_s', 0.5, 'wall time an input may lag the other before it is reported lost', 's',
+      0.001, 60.0),
+] + [p for ch in GAP_CHANNELS for p in (
+    P(f'gap_offset.{ch}.times_s', [], f'instants of the {ch} measurement offset steps', 's', 0.0, 1e6),
+    P(f'gap_offset.{ch}.values_m', [], f'offset added to the measured {ch} from each instant on', 'm',
+      -0.1, 0.1))]
+
+
+def _adc(values, name):
+    if values['ideal']:
+        return None
+    if values['adc_high'] <= values['adc_low']:
+        raise ConfigError(f'{name}.adc_high', f'must be above adc_low ({values["adc_low"]:g} V)')
+    return AdcChannel(values['adc_low'], values['adc_high'], values['adc_bits'], field=name)
+
+
+def _same_length(name, values, keys):
+    n = len(values[keys[0]])
+    for key in keys[1:]:
+        if len(values[key]) != n:
+            raise ConfigError(f'{name}.{key}', f'has {len(values[key])} elements, {keys[0]} has {n}')
+
+
+def build_gap_sensors(values):
+    """A :class:`GapSensorArray` from validated gap_sensor_node parameters."""
+    _same_length('gap_sensor_node', values, ('channel_ids', 'slopes', 'offsets'))
+    return GapSensorArray(values['slopes'], values['offsets'],
+                          0.0 if values['ideal'] else values['noise_volts'],
+                          _adc(values, 'gap_sensor_node'), values['noise_seed'])
+
+
+def build_accelerometers(values):
+    """An :class:`AccelerometerArray` from validated accelerometer_node parameters."""
+    _same_length('accelerometer_node', values, ('channel_ids', 'sensitivities', 'rest_volts'))
+    return AccelerometerArray(values['sensitivities'], values['rest_volts'],
+                              0.0 if values['ideal'] else values['noise_density'],
+                              values['bandwidth_hz'], values['gravity'],
+                              _adc(values, 'accelerometer_node'), values['noise_seed'])
+
+
+def build_measurement(values):
+    """A :class:`MeasurementProcessor` from validated measurement_node parameters."""
+    _same_length('measurement_node', values,
+                 ('gap_channel_ids', 'accel_channel_ids', 'gap_slopes', 'gap_offsets', 'accel_sensitivities'))
+    dofs = tuple(values['dof_names'])
+    allowed = ('heave', 'roll', 'pitch', 'torsion')
+    if dofs not in (allowed, allowed[:3]):
+        raise ConfigError('measurement_node.dof_names', f'must be {list(allowed[:3])} or {list(allowed)}')
+    geometry = four_corner_geometry(values['sensor_lateral'], values['sensor_longitudinal'], dofs)
+    schedules = {}
+    for i, ch in enumerate(values['gap_channel_ids']):
+        key = f'gap_offset.{ch}.times_s'
+        if values.get(key):
+            schedules[i] = StepSchedule(f'measurement_node.gap_offset.{ch}', 0.0, values[key],
+                                        values[f'gap_offset.{ch}.values_m'])
+    return MeasurementProcessor(
+        values['gap_slopes'], values['gap_offsets'], values['accel_sensitivities'], geometry,
+        values['control_rate_hz'], values['cutoff_rad_s'], max(values['reference_time_s'], 1e-9),
+        values['gravity'], schedules)

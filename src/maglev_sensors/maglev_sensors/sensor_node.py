@@ -1,0 +1,58 @@
+"""Shared body of the sensor-model nodes: plant truth in, one SensorSample out.
+
+A sensor-model node subscribes ``truth`` (maglev_msgs/PlantTruth), applies its
+model to one field of it and publishes the raw volts on ``<topic>``
+(maglev_msgs/SensorSample), the hardware boundary: a real DAQ driver publishes
+the same topic.
+"""
+
+from diagnostic_msgs.msg import DiagnosticStatus
+from maglev_msgs.msg import PlantTruth, SensorSample
+from rclpy.node import Node
+
+from maglev_common.node import SAMPLE_QOS, SampleCache, StageDiagnostics, declare_parameters
+from maglev_common.validation import ConfigError
+
+
+class SensorModelNode(Node):
+    """Publishes ``model.measure(getattr(truth, truth_field))`` for every truth sample.
+
+    Parameters
+    ----------
+    name : str
+        Default node name.
+    specs : list of ParameterSpec
+    build : callable
+        Builds the sensor model from the validated parameter values.
+    truth_field : str
+        PlantTruth field the sensors see (e.g. ``sensor_gaps``).
+    topic : str
+        Output topic (relative).
+    """
+
+    def __init__(self, name, specs, build, truth_field, topic):
+        super().__init__(name)
+        values = declare_parameters(self, specs)
+        self.model = build(values)
+        self._channel_ids = list(values['channel_ids'])
+        self._field = truth_field
+        self._cache = SampleCache()
+        self._publisher = self.create_publisher(SensorSample, topic, SAMPLE_QOS)
+        self.create_subscription(PlantTruth, 'truth', self._on_truth, SAMPLE_QOS)
+        self.diagnostics = StageDiagnostics(self)
+
+    def _on_truth(self, truth):
+        if self._cache.repeat(truth.sample):
+            self._cache.republish(truth.sample)
+            return
+        try:
+            volts = self.model.measure(getattr(truth, self._field))
+        except ConfigError as error:
+            self.get_logger().error(f'truth sample {truth.sample} rejected: {error}')
+            self.diagnostics.set(DiagnosticStatus.ERROR, str(error), last_sample=truth.sample)
+            return
+        out = SensorSample(header=truth.header, sample=truth.sample,
+                           channel_ids=self._channel_ids, volts=volts)
+        self._publisher.publish(out)
+        self._cache.store(truth.sample, (self._publisher, out))
+        self.diagnostics.set(DiagnosticStatus.OK, 'running', last_sample=truth.sample)
