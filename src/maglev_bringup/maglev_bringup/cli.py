@@ -1,0 +1,124 @@
+"""``maglev``: the command-line entry point.
+
+``maglev run <scenario.yaml> --out <dir>``
+    Start the node graph (one process per node), run the scenario in lockstep,
+    stop everything, print a results table and write ``<dir>/metrics.json``.
+``maglev run ... --no-ros``
+    The same closed loop in one Python process without ROS (same models).
+
+Exit status: 0 when the run completed (stable or not: a diverging run is a
+result), 1 when it failed (a stage went silent or crashed), 2 for bad input.
+"""
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+
+from maglev_common.validation import ConfigError
+
+from .metrics import compute_metrics
+from .scenario import compile_scenario
+
+SEED_HEAVE = {'rise_time_s': 0.092, 'settling_time_s': 0.48, 'overshoot_pct': 39.6, 'peak_deviation': 1.4e-3}
+
+
+def _progress_printer(stream):
+    state = {'next': 0.0, 'done': False}
+
+    def progress(k, last):
+        now = time.monotonic()
+        if state['done']:
+            return
+        if now >= state['next'] or k >= last:
+            state['next'] = now + 1.0
+            state['done'] = k >= last
+            stream.write(f'\r  sample {max(k, 0):>7d} / {last} ({100.0 * max(k, 0) / max(last, 1):5.1f} %)')
+            stream.flush()
+            if k >= last:
+                stream.write('\n')
+    return progress
+
+
+def _table(metrics):
+    lines = [f"{'signal':<9} {'final':>11} {'t_r [s]':>8} {'t_s [s]':>8} {'M_p [%]':>8} "
+             f"{'d_e':>11} {'t_p [s]':>8} {'RMS':>11}"]
+    for name, entry in metrics['signals'].items():
+        step = entry.get('reference_step', {})
+        dist = entry.get('disturbance', {})
+
+        def num(d, key, fmt):
+            value = d.get(key)
+            return format(value, fmt) if value is not None else '-'
+        lines.append(f"{name:<9} {entry['final']:>11.4e} {num(step, 'rise_time_s', '8.3f'):>8} "
+                     f"{num(step, 'settling_time_s', '8.3f'):>8} {num(step, 'overshoot_pct', '8.1f'):>8} "
+                     f"{num(dist, 'peak_deviation', '11.4e'):>11} {num(dist, 'settling_time_s', '8.3f'):>8} "
+                     f"{num(entry, 'rms_deviation', '11.4e'):>11}")
+    return '\n'.join(lines)
+
+
+def command_run(args):
+    """``maglev run``."""
+    try:
+        plan = compile_scenario(args.scenario)
+    except ConfigError as error:
+        print(f'maglev run: invalid scenario {args.scenario}: {error}', file=sys.stderr)
+        return 2
+    os.makedirs(args.out, exist_ok=True)
+    mode = 'no-ros' if args.no_ros else 'graph'
+    print(f'maglev run: {plan.scenario} ({plan.rig}, {plan.controller}), {plan.duration_s:g} s at '
+          f'{plan.control_rate_hz:g} Hz, {mode}')
+    progress = _progress_printer(sys.stderr)
+    start = time.monotonic()
+    if args.no_ros:
+        from .closed_loop import ClosedLoop
+        record = ClosedLoop(plan).run(progress=progress)
+        completed, failure, exit_codes = True, '', {}
+        wall = time.monotonic() - start
+    else:
+        from .graph import run_graph
+        result = run_graph(plan, args.out, progress=progress)
+        record, completed, failure = result.record, result.completed, result.failure
+        wall, exit_codes = result.wall_time_s, result.node_exit_codes
+    arrays = record.arrays()
+    metrics = compute_metrics(arrays, plan, completed)
+    sim_time = float(arrays['time'][-1]) if arrays['time'].size else 0.0
+    metrics = {'rig': plan.rig, 'controller': plan.controller, 'scenario': plan.scenario,
+               'mode': mode, 'control_rate_hz': plan.control_rate_hz, 'sim_time_s': sim_time,
+               'wall_time_s': wall, 'real_time_factor': sim_time / wall if wall > 0 else 0.0,
+               'completed': completed, 'failure': failure, 'node_exit_codes': exit_codes,
+               'machine': f'{platform.node()} {platform.machine()} {os.cpu_count()} cores', **metrics}
+    with open(os.path.join(args.out, 'metrics.json'), 'w', encoding='utf-8') as stream:
+        json.dump(metrics, stream, indent=2, allow_nan=True)
+    print(_table(metrics))
+    print(f"stable: {metrics['stable']} ({metrics['stability']}); {metrics['samples']} samples, "
+          f"sim {sim_time:.3f} s in {wall:.1f} s wall (real-time factor {metrics['real_time_factor']:.2f})")
+    if failure:
+        print(f'maglev run: FAILED: {failure} (node logs in {os.path.join(args.out, "logs")})',
+              file=sys.stderr)
+        return 1
+    print(f"wrote {os.path.join(args.out, 'metrics.json')}")
+    return 0
+
+
+def build_parser():
+    parser = argparse.ArgumentParser(prog='maglev', description=__doc__.split('\n\n')[0])
+    sub = parser.add_subparsers(dest='command', required=True)
+    run = sub.add_parser('run', help='run a scenario and write metrics.json')
+    run.add_argument('scenario', help='scenario YAML, e.g. config/scenarios/costa_heave_step.yaml')
+    run.add_argument('--out', required=True, help='output directory')
+    run.add_argument('--no-ros', action='store_true', help='run the closed loop in one process, no ROS')
+    run.set_defaults(func=command_run)
+    return parser
+
+
+def main(argv=None):
+    """Console script ``maglev``."""
+    args = build_parser().parse_args(argv)
+    return args.func(args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

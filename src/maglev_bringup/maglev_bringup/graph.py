@@ -1,0 +1,229 @@
+"""Run a compiled scenario as a ROS 2 node graph, one process per node.
+
+:func:`run_graph` writes one ROS params file per node, starts every node
+executable with ``--ros-args --params-file`` in namespace ``/maglev`` with
+``use_sim_time``, records the graph's topics in a monitor node of its own,
+waits for the plant to finish, and stops everything with SIGINT (then
+SIGTERM, then SIGKILL).  If the lockstep stalls, the stage that went silent is
+named from the nodes' /diagnostics heartbeats and from which processes died.
+"""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+
+import rclpy
+import yaml
+from ament_index_python.packages import PackageNotFoundError, get_package_prefix
+from diagnostic_msgs.msg import DiagnosticArray
+from maglev_msgs.msg import CoilCommand, DofEffort, DofState, PlantTruth
+from rclpy.executors import SingleThreadedExecutor
+
+from maglev_common.node import RECORD_QOS
+from maglev_common.timebase import stamp_seconds
+
+from .record import RunRecord
+
+NAMESPACE = '/maglev'
+STOP_GRACE_S = 5.0
+EXIT_COMMAND_TIMEOUT = 3
+EXIT_DIVERGED = 4
+
+
+@dataclass
+class GraphResult:
+    """Outcome of :func:`run_graph`."""
+
+    record: RunRecord
+    completed: bool
+    failure: str
+    wall_time_s: float
+    node_exit_codes: dict
+
+
+def executable_path(package, executable):
+    """Installed console script ``<prefix>/lib/<package>/<executable>`` (where ros2 run looks)."""
+    try:
+        prefix = get_package_prefix(package)
+    except PackageNotFoundError:
+        raise RuntimeError(f'package {package!r} is not built or not sourced: run ./setup.sh and '
+                           f'source ./env.sh') from None
+    return os.path.join(prefix, 'lib', package, executable)
+
+
+def write_params_file(path, node_name, parameters):
+    """Write a standard ROS 2 params file for ``/maglev/<node_name>``.
+
+    Empty lists are left out: ROS params files cannot carry an empty sequence,
+    and the nodes default those parameters to empty.
+    """
+    values = {k: v for k, v in parameters.items() if not (isinstance(v, list) and not v)}
+    with open(path, 'w', encoding='utf-8') as stream:
+        yaml.safe_dump({f'{NAMESPACE}/{node_name}': {'ros__parameters': values}}, stream,
+                       sort_keys=True)
+
+
+class GraphMonitor:
+    """Subscribes to the graph's topics and fills a :class:`RunRecord` by sample."""
+
+    def __init__(self, node, dof_names, gap_names):
+        self.record = RunRecord(dof_names, gap_names)
+        self.heartbeats = {}
+        self.last_truth = -1
+        self.first_truth_wall = None
+        self._dofs = dof_names
+        self._efforts = {}
+        node.create_subscription(PlantTruth, f'{NAMESPACE}/truth', self._on_truth, RECORD_QOS)
+        node.create_subscription(DofState, f'{NAMESPACE}/dof_state', self._on_dof_state, RECORD_QOS)
+        node.create_subscription(DofState, f'{NAMESPACE}/gap_state', self._on_gap_state, RECORD_QOS)
+        node.create_subscription(CoilCommand, f'{NAMESPACE}/coil_command', self._on_command, RECORD_QOS)
+        for dof in dof_names:
+            node.create_subscription(DofEffort, f'{NAMESPACE}/{dof}/effort', self._on_effort, RECORD_QOS)
+        node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 100)
+
+    def _on_truth(self, msg):
+        add = self.record.add
+        k = msg.sample
+        add(k, 'time', stamp_seconds(msg.header.stamp.sec, msg.header.stamp.nanosec))
+        add(k, 'true_position', list(msg.dof_position))
+        add(k, 'true_velocity', list(msg.dof_velocity))
+        add(k, 'true_sensor_gaps', list(msg.sensor_gaps))
+        add(k, 'magnet_gaps', list(msg.magnet_gaps))
+        add(k, 'at_stop', list(msg.at_stop))
+        self.last_truth = max(self.last_truth, k)
+        if k == 0:
+            self.first_truth_wall = time.monotonic()
+
+    def _on_dof_state(self, msg):
+        self.record.add(msg.sample, 'measured_position', list(msg.position))
+        self.record.add(msg.sample, 'measured_velocity', list(msg.velocity))
+
+    def _on_gap_state(self, msg):
+        self.record.add(msg.sample, 'measured_gaps', list(msg.position))
+
+    def _on_effort(self, msg):
+        efforts = self._efforts.setdefault(msg.sample, {})
+        efforts[msg.dof] = (msg.effort, msg.reference)
+        if len(efforts) == len(self._dofs):
+            del self._efforts[msg.sample]
+            self.record.add(msg.sample, 'effort', [efforts[d][0] for d in self._dofs])
+            self.record.add(msg.sample, 'reference', [efforts[d][1] for d in self._dofs])
+
+    def _on_command(self, msg):
+        self.record.add(msg.sample, 'coil_volts', list(msg.volts))
+
+    def _on_diagnostics(self, msg):
+        for status in msg.status:
+            values = {kv.key: kv.value for kv in status.values}
+            self.heartbeats[status.name.rsplit('/', 1)[-1]] = (status.level, status.message,
+                                                               int(values.get('last_sample', -1)))
+
+
+def _silent_stage(plan, monitor, exit_codes, stalled_sample):
+    """Name the first stage in data-flow order that did not deliver ``stalled_sample``."""
+    for launch in plan.nodes[1:]:
+        code = exit_codes.get(launch.name)
+        if code is not None:
+            return f'{launch.stage} ({launch.name}) exited with status {code}'
+        beat = monitor.heartbeats.get(launch.name)
+        if beat is None:
+            return f'{launch.stage} ({launch.name}) never reported on /diagnostics'
+        level, message, last = beat
+        if last < stalled_sample:
+            return f'{launch.stage} ({launch.name}) went silent after sample {last}: {message}'
+    return 'every stage reported the sample; the coil command did not reach the plant'
+
+
+def run_graph(plan, out_dir, progress=None):
+    """Run ``plan`` as separate node processes; returns a :class:`GraphResult`."""
+    params_dir = os.path.join(out_dir, 'params')
+    logs_dir = os.path.join(out_dir, 'logs')
+    os.makedirs(params_dir, exist_ok=True)
+    os.makedirs(logs_dir, exist_ok=True)
+    commands = {}
+    for launch in plan.nodes:
+        params_file = os.path.join(params_dir, f'{launch.name}.yaml')
+        write_params_file(params_file, launch.name, launch.parameters)
+        commands[launch.name] = [executable_path(launch.package, launch.executable), '--ros-args',
+                                 '-r', f'__node:={launch.name}', '-r', f'__ns:={NAMESPACE}',
+                                 '--params-file', params_file, '-p', 'use_sim_time:=true']
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node('maglev_run', namespace=NAMESPACE, context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    dofs = list(plan.references)
+    monitor = GraphMonitor(node, dofs, ['gap_1', 'gap_2', 'gap_3', 'gap_4'])
+    processes, logs = {}, []
+    exit_codes = {}
+    failure = ''
+    start = time.monotonic()
+    try:
+        # Stages first, the plant last: it starts the clock and the lockstep.
+        for launch in plan.nodes[1:] + plan.nodes[:1]:
+            log = open(os.path.join(logs_dir, f'{launch.name}.log'), 'w', encoding='utf-8')
+            logs.append(log)
+            processes[launch.name] = subprocess.Popen(commands[launch.name], stdout=log,
+                                                      stderr=subprocess.STDOUT, start_new_session=True)
+        plant = processes['plant_node']
+        last = round(plan.duration_s * plan.control_rate_hz)
+        while plant.poll() is None:
+            executor.spin_once(timeout_sec=0.05)
+            for name, process in processes.items():
+                if name != 'plant_node' and name not in exit_codes and process.poll() is not None:
+                    exit_codes[name] = process.returncode
+            if exit_codes and not failure:
+                name, code = next(iter(exit_codes.items()))
+                failure = f'{plan.node(name).stage} ({name}) exited with status {code}'
+                break
+            if progress is not None:
+                progress(monitor.last_truth, last)
+        plant_code = plant.wait() if not failure else None
+        # Collect what is still in flight and the last heartbeats.
+        settle_until = time.monotonic() + (1.5 if plant_code else 0.5)
+        while time.monotonic() < settle_until:
+            executor.spin_once(timeout_sec=0.05)
+        if plant_code == EXIT_COMMAND_TIMEOUT:
+            failure = 'lockstep stalled at sample %d: %s' % (
+                monitor.last_truth, _silent_stage(plan, monitor, exit_codes, monitor.last_truth))
+        elif plant_code == EXIT_DIVERGED:
+            failure = 'the plant state diverged (non-finite)'
+        elif plant_code not in (0, None):
+            failure = f'plant (plant_node) exited with status {plant_code}'
+    finally:
+        wall = time.monotonic() - start
+        _stop(processes)
+        for name, process in processes.items():
+            exit_codes.setdefault(name, process.returncode)
+        for log in logs:
+            log.close()
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+    return GraphResult(record=monitor.record, completed=not failure, failure=failure,
+                       wall_time_s=wall, node_exit_codes=exit_codes)
+
+
+def _stop(processes):
+    """SIGINT every running node, then SIGTERM, then SIGKILL after the grace time."""
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+        running = [p for p in processes.values() if p.poll() is None]
+        if not running:
+            return
+        for process in running:
+            try:
+                os.killpg(process.pid, sig)
+            except ProcessLookupError:
+                pass
+        deadline = time.monotonic() + STOP_GRACE_S
+        for process in running:
+            try:
+                process.wait(timeout=max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                pass
+    if any(p.poll() is None for p in processes.values()):
+        print('warning: some node processes did not stop', file=sys.stderr)

@@ -1,0 +1,26 @@
+"""Shared fixtures: repository paths and scenario helpers."""
+
+import os
+
+import pytest
+import yaml
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+SCENARIOS = os.path.join(REPO, 'config', 'scenarios')
+
+
+@pytest.fixture
+def scenario_file(tmp_path):
+    """Write a variant of a shipped scenario; returns its path."""
+    def make(base, **changes):
+        with open(os.path.join(SCENARIOS, f'{base}.yaml'), encoding='utf-8') as stream:
+            data = yaml.safe_load(stream)
+        for key, value in changes.items():
+            if value is None:
+                data.pop(key, None)
+            else:
+                data[key] = value
+        path = tmp_path / f'{base}_variant.yaml'
+        path.write_text(yaml.safe_dump(data))
+        return str(path)
+    return make

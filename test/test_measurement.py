@@ -1,0 +1,79 @@
+"""Measurement processing against the seed's printed matrices and coefficients."""
+
+import control
+import numpy as np
+import pytest
+
+from maglev_common.discrete import DiscreteFilter
+from maglev_plant.body import four_corner_geometry
+from maglev_sensors.config import GAP_OFFSETS, GAP_SLOPES
+from maglev_sensors.measurement import MeasurementProcessor, gap_to_dof_matrix
+
+SENSORS = four_corner_geometry(0.497 / 2, 0.513 / 2)
+
+
+def test_gap_to_dof_matrix_is_the_seeds():
+    printed = [[0.25, 0.25, 0.25, 0.25],
+               [-1.00604, -1.00604, 1.00604, 1.00604],
+               [0.97466, -0.97466, -0.97466, 0.97466],
+               [-1.00604, 1.00604, -1.00604, 1.00604]]
+    np.testing.assert_allclose(gap_to_dof_matrix(SENSORS), printed, atol=1e-5)
+
+
+def test_rigid_transform_is_the_first_three_rows():
+    rigid = gap_to_dof_matrix(four_corner_geometry(0.497 / 2, 0.513 / 2, ('heave', 'roll', 'pitch')))
+    np.testing.assert_allclose(rigid, np.array(gap_to_dof_matrix(SENSORS))[:3], atol=1e-12)
+
+
+def test_velocity_filter_has_the_coefficients_of_eq_2_6_at_5_khz():
+    f = DiscreteFilter.from_continuous(control.tf([1.0], [1.0, 8.0]), 5000.0)
+    assert -f.a[1] == pytest.approx(0.998401279, abs=1e-9)
+    assert f.b[0] == pytest.approx(9.992006e-5, rel=1e-6)
+    assert f.b[1] == pytest.approx(9.992006e-5, rel=1e-6)
+
+
+def test_plain_integrator_recovers_velocity_of_a_constant_acceleration():
+    f = DiscreteFilter.from_continuous(control.tf([1.0], [1.0, 0.0]), 1000.0)
+    v = [f.step(2.0) for _ in range(1000)]
+    assert v[-1] == pytest.approx(2.0 * 0.9995, rel=1e-9)   # trapezoid from a zero previous sample
+
+
+def test_high_pass_integrator_does_not_drift_on_a_dc_error():
+    """Fig. 2.8: a DC acceleration error integrates to a ramp, the 1/(s+w_c) estimate stays bounded."""
+    f = DiscreteFilter.from_continuous(control.tf([1.0], [1.0, 8.0]), 1000.0)
+    v = [f.step(0.004) for _ in range(20000)]
+    assert v[-1] == pytest.approx(0.004 / 8.0, rel=1e-3)
+
+
+def _processor(rate=1000.0, **kwargs):
+    return MeasurementProcessor(GAP_SLOPES, GAP_OFFSETS, [0.88, 0.90, 0.88, 0.89], SENSORS, rate, **kwargs)
+
+
+def test_reference_is_the_start_up_mean_and_velocity_follows_acceleration():
+    m = _processor(cutoff_rad_s=0.0, reference_time_s=0.1)
+    gap_volts = [(5e-3 - c) / k for k, c in zip(GAP_SLOPES, GAP_OFFSETS)]
+    rest = [2.5, 2.51, 2.49, 2.5]
+    for i in range(100):
+        wobble = 0.01 * (-1) ** i
+        state = m.update(i * 1e-3, gap_volts, [r + wobble for r in rest])
+        assert state.calibrating and state.dof_velocity == [0.0] * 4
+    np.testing.assert_allclose(m.reference_volts, rest, atol=1e-12)
+    np.testing.assert_allclose(state.dof_position, [5e-3, 0, 0, 0], atol=1e-12)
+    # 1 m/s^2 downward on every corner for 0.1 s: heave rate ~0.1 m/s.
+    for i in range(100):
+        state = m.update(0.1 + i * 1e-3, gap_volts, [r - s / 9.807 for r, s in zip(rest, [0.88, 0.90, 0.88, 0.89])])
+    assert state.dof_velocity[0] == pytest.approx(0.0995, rel=1e-6)
+    np.testing.assert_allclose(state.dof_velocity[1:], 0.0, atol=1e-12)
+
+
+def test_scheduled_offset_is_added_to_the_measured_gap():
+    from maglev_common.schedule import StepSchedule
+    m = _processor(gap_offsets_schedule={3: StepSchedule('x', 0.0, [2.0], [-0.6e-3])})
+    volts = [(5e-3 - c) / k for k, c in zip(GAP_SLOPES, GAP_OFFSETS)]
+    assert m.gaps_from_volts(volts, 1.999)[3] == pytest.approx(5e-3)
+    assert m.gaps_from_volts(volts, 2.0)[3] == pytest.approx(4.4e-3)
+
+
+def test_wrong_channel_count_names_the_inputs():
+    with pytest.raises(ValueError, match='measurement.inputs: expected 4 gap'):
+        _processor().update(0.0, [1.0, 2.0, 3.0], [2.5] * 4)

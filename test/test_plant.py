@@ -1,0 +1,64 @@
+"""The nonlinear body: equilibrium, free fall, stops, and the seed's moment equations."""
+
+import numpy as np
+import pytest
+
+from maglev_plant.config import PLANT_PARAMETERS, build_plant
+from maglev_common.parameters import resolve
+
+
+def _plant(**values):
+    return build_plant(resolve(PLANT_PARAMETERS, values, 'plant_node'))
+
+
+def test_equilibrium_volts_hold_the_body_still():
+    plant = _plant(initial_position=[5e-3, 0.0, 0.0, 0.0])
+    volts = plant.body.equilibrium_volts()
+    # F0 = M g / 4 = 239.3 N per magnet at 5 mm: v = z sqrt(F/kv) ~ 2.87 V for kv = 7.22e-4 (notes 3.1).
+    assert volts[0] == pytest.approx(5e-3 * np.sqrt(97.6 * 9.807 / 4 / 6.0e-4))
+    for _ in range(100):
+        plant.advance(volts)
+    np.testing.assert_allclose(plant.body.position, [5e-3, 0, 0, 0], atol=1e-9)
+
+
+def test_coils_off_the_body_falls_at_g_onto_the_rest_stop():
+    plant = _plant(initial_position=[5e-3, 0.0, 0.0, 0.0])
+    assert plant.sample(0).sensor_accelerations[0] == pytest.approx(0.0, abs=1e-9)
+    plant.advance([0.0] * 4)
+    assert plant.sample(1).sensor_accelerations[0] == pytest.approx(9.807)
+    for _ in range(300):
+        plant.advance([0.0] * 4)
+    sample = plant.sample(301)
+    assert all(sample.at_stop)
+    np.testing.assert_allclose(sample.magnet_gaps, 7.5e-3, atol=2e-5)   # resting on the pads
+
+
+def test_corner_forces_give_the_moments_of_eqs_3_36_to_3_38():
+    plant = _plant(initial_position=[5e-3, 0.0, 0.0, 0.0])
+    body = plant.body
+    volts = [2.6, 2.9, 3.1, 2.7]
+    body.coil_volts = volts
+    f = body.sample().magnet_forces
+    qdd = body._accelerations(body.position, body.velocity, volts)
+    B, L = 0.1575, 0.2565
+    assert qdd[1] * 5.9156 == pytest.approx((f[0] + f[1] - f[2] - f[3]) * B)
+    assert qdd[2] * 7.9287 == pytest.approx((-f[0] + f[1] + f[2] - f[3]) * L)
+    assert qdd[3] * 5.9156 == pytest.approx((f[0] - f[1] + f[2] - f[3]) * B)
+    assert qdd[0] * 97.6 == pytest.approx(97.6 * 9.807 - sum(f))
+
+
+def test_added_mass_step_takes_effect_at_its_instant():
+    plant = _plant(**{'initial_position': [5e-3, 0.0, 0.0, 0.0], 'control_rate_hz': 1000.0,
+                      'added_mass.times_s': [0.002], 'added_mass.values_kg': [10.0]})
+    volts = plant.body.equilibrium_volts()
+    plant.sample(1)
+    assert plant.body.added_mass == 0.0
+    plant.sample(2)
+    assert plant.body.added_mass == 10.0
+    plant.body.coil_volts = volts
+    assert plant.body.sample().sensor_accelerations[0] == pytest.approx(10 * 9.807 / 107.6)
+
+
+def test_initial_gap_outside_the_stops_is_rejected():
+    with pytest.raises(ValueError, match=r'plant_node.initial_position: puts magnet 1 at a gap of 9.000 mm'):
+        _plant(initial_position=[9e-3, 0.0, 0.0, 0.0])
