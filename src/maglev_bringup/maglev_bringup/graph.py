@@ -122,6 +122,41 @@ class GraphMonitor:
                                                                int(values.get('last_sample', -1)))
 
 
+STAGE_TOPICS = {'gap_sensor_node': 'gap_sensors/volts', 'accelerometer_node': 'accelerometers/volts',
+                'measurement_node': 'gap_state', 'allocation_node': 'coil_command'}
+DISCOVERY_TIMEOUT_S = 60.0
+MATCH_SETTLE_S = 0.5
+MONITOR_SUBSCRIBERS = 3  # truth readers: gap sensors, accelerometers, this monitor
+
+
+def _stage_topic(launch):
+    if launch.name in STAGE_TOPICS:
+        return f'{NAMESPACE}/{STAGE_TOPICS[launch.name]}'
+    return f"{NAMESPACE}/{launch.parameters['dof']}/effort"
+
+
+def _wait_for_stages(plan, node, executor, processes, exit_codes):
+    """Wait until every stage publishes its output topic; '' or the reason it did not."""
+    deadline = time.monotonic() + DISCOVERY_TIMEOUT_S
+    waiting = list(plan.nodes[1:])
+    while waiting:
+        executor.spin_once(timeout_sec=0.05)
+        for launch in list(waiting):
+            code = processes[launch.name].poll()
+            if code is not None:
+                exit_codes[launch.name] = code
+                return f'{launch.stage} ({launch.name}) exited with status {code}'
+            if node.count_publishers(_stage_topic(launch)) > 0:
+                waiting.remove(launch)
+        if time.monotonic() > deadline:
+            names = ', '.join(f'{n.stage} ({n.name})' for n in waiting)
+            return f'not up after {DISCOVERY_TIMEOUT_S:g} s: {names}'
+    settle = time.monotonic() + MATCH_SETTLE_S
+    while time.monotonic() < settle:
+        executor.spin_once(timeout_sec=0.05)
+    return ''
+
+
 def _silent_stage(plan, monitor, exit_codes, stalled_sample):
     """Name the first stage in data-flow order that did not deliver ``stalled_sample``."""
     for launch in plan.nodes[1:]:
@@ -146,7 +181,10 @@ def run_graph(plan, out_dir, progress=None):
     commands = {}
     for launch in plan.nodes:
         params_file = os.path.join(params_dir, f'{launch.name}.yaml')
-        write_params_file(params_file, launch.name, launch.parameters)
+        parameters = dict(launch.parameters)
+        if launch.name == 'plant_node':
+            parameters['wait_for_subscribers'] = MONITOR_SUBSCRIBERS
+        write_params_file(params_file, launch.name, parameters)
         commands[launch.name] = [executable_path(launch.package, launch.executable), '--ros-args',
                                  '-r', f'__node:={launch.name}', '-r', f'__ns:={NAMESPACE}',
                                  '--params-file', params_file, '-p', 'use_sim_time:=true']
@@ -163,15 +201,22 @@ def run_graph(plan, out_dir, progress=None):
     failure = ''
     start = time.monotonic()
     try:
-        # Stages first, the plant last: it starts the clock and the lockstep.
-        for launch in plan.nodes[1:] + plan.nodes[:1]:
+        def launch_node(launch):
             log = open(os.path.join(logs_dir, f'{launch.name}.log'), 'w', encoding='utf-8')
             logs.append(log)
             processes[launch.name] = subprocess.Popen(commands[launch.name], stdout=log,
                                                       stderr=subprocess.STDOUT, start_new_session=True)
-        plant = processes['plant_node']
+
+        # Stages first; the plant, which starts the clock and the lockstep, once
+        # every stage's output topic is discovered, so the monitor misses nothing.
+        for launch in plan.nodes[1:]:
+            launch_node(launch)
+        failure = _wait_for_stages(plan, node, executor, processes, exit_codes)
+        if not failure:
+            launch_node(plan.nodes[0])
+        plant = processes.get('plant_node')
         last = round(plan.duration_s * plan.control_rate_hz)
-        while plant.poll() is None:
+        while plant is not None and plant.poll() is None:
             executor.spin_once(timeout_sec=0.05)
             for name, process in processes.items():
                 if name != 'plant_node' and name not in exit_codes and process.poll() is not None:
@@ -182,7 +227,7 @@ def run_graph(plan, out_dir, progress=None):
                 break
             if progress is not None:
                 progress(monitor.last_truth, last)
-        plant_code = plant.wait() if not failure else None
+        plant_code = plant.wait() if plant is not None and not failure else None
         # Collect what is still in flight and the last heartbeats.
         settle_until = time.monotonic() + (1.5 if plant_code else 0.5)
         while time.monotonic() < settle_until:

@@ -22,6 +22,8 @@ from maglev_plant.config import PLANT_PARAMETERS
 from maglev_sensors.config import (ACCELEROMETER_PARAMETERS, GAP_SENSOR_PARAMETERS,
                                    MEASUREMENT_PARAMETERS)
 
+from .closed_loop import ClosedLoop
+
 SCENARIO_KEYS = ('name', 'description', 'rig', 'controllers', 'duration_s', 'control_rate_hz',
                  'sensors', 'noise_seed', 'initial', 'references', 'disturbances', 'metrics',
                  'timeouts')
@@ -205,10 +207,14 @@ def compile_scenario(path):
 
     metrics = known_keys('metrics', spec.get('metrics', {}), ('reference_step', 'disturbance', 'rms'))
     _check_metrics(metrics, duration)
-    return GraphPlan(scenario=spec.get('name', os.path.splitext(os.path.basename(path))[0]),
+    plan = GraphPlan(scenario=spec.get('name', os.path.splitext(os.path.basename(path))[0]),
                      rig=rig.get('name', spec['rig']), controller=ctrl.get('name', spec['controllers']),
                      duration_s=duration, control_rate_hz=rate, nodes=nodes, metrics=metrics,
                      references=reference_plan)
+    # Build every stage once, as the nodes will: cross-field checks (gaps inside
+    # the stops, list lengths against the DOFs) fail here, before any process starts.
+    ClosedLoop(plan)
+    return plan
 
 
 def _check_metrics(metrics, duration):

@@ -50,7 +50,14 @@ class PlantNode(Node):
         self.diagnostics = StageDiagnostics(self)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(min(0.05, self.values['resend_period_s']), self._on_watchdog, clock=steady)
-        self._publish_sample()
+        self._started = False
+        self._waiting_since = wall_time()
+        self._start_when_ready()
+
+    def _start_when_ready(self):
+        if self._truth_pub.get_subscription_count() >= self.values['wait_for_subscribers']:
+            self._started = True
+            self._publish_sample()
 
     def _publish_sample(self):
         sample = self.plant.sample(self.k)
@@ -115,10 +122,12 @@ class PlantNode(Node):
                 raise StopNode()
             return
         limit = self.values['startup_timeout_s' if self.k == 0 else 'command_timeout_s']
+        if not self._started:
+            self._start_when_ready()
         if now - self._waiting_since > limit:
             self._finish(EXIT_COMMAND_TIMEOUT,
                          f'no coil command for sample {self.k} within {limit:g} s (lockstep stalled)')
-        elif now - self._sent_at > self.values['resend_period_s']:
+        elif self._started and now - self._sent_at > self.values['resend_period_s']:
             self._resend()
 
 

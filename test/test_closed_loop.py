@@ -1,0 +1,44 @@
+"""The seed-001 scenarios in the no-ROS closed loop (the same models the nodes run).
+
+Tolerances: the seed's sec. 5.8 figures come from linear double-integrator
+models in continuous time; here the plant is nonlinear (F = k_v (v/z)^2 with
+the measured-gap inverse law), sampled at 5 kHz with a zero-order hold, and the
+velocity is integrated from sampled accelerometers.  The re-simulation in the
+notes gives t_s 0.474 s and d_e 1.393 mm; the sampled loop settles a little
+earlier and overshoots ~1.5 points less.  So: t_r within 5 %, M_p within
+3 points, d_e within 7 %, t_s within 15 %.
+"""
+
+import pytest
+
+from maglev_bringup.closed_loop import ClosedLoop
+from maglev_bringup.metrics import compute_metrics
+from maglev_bringup.scenario import compile_scenario
+
+
+def _metrics(path):
+    plan = compile_scenario(path)
+    return compute_metrics(ClosedLoop(plan).run().arrays(), plan)
+
+
+def test_heave_step_with_ideal_sensors_lands_near_the_seed():
+    metrics = _metrics('config/scenarios/costa_heave_step.yaml')
+    heave = metrics['signals']['heave']
+    assert metrics['stable'], metrics['stability']
+    assert heave['reference_step']['rise_time_s'] == pytest.approx(0.092, rel=0.05)
+    assert heave['reference_step']['overshoot_pct'] == pytest.approx(39.6, abs=3.0)
+    assert heave['reference_step']['settling_time_s'] == pytest.approx(0.48, rel=0.15)
+    assert heave['disturbance']['peak_deviation'] == pytest.approx(1.4e-3, rel=0.07)
+    assert heave['disturbance']['settling_time_s'] < 0.7   # seed: t_p < 0.7 s
+    assert heave['final'] == pytest.approx(5.0e-3, abs=1e-6)
+
+
+def test_sensor_offset_with_sensor_models_is_rejected():
+    metrics = _metrics('config/scenarios/costa_sensor_offset.yaml')
+    assert metrics['stable'], metrics['stability']
+    signals = metrics['signals']
+    for gap in ('gap_1', 'gap_2', 'gap_3', 'gap_4'):
+        assert signals[gap]['final'] == pytest.approx(5.0e-3, abs=0.15e-3)
+    # The loop holds the *measured* gap 4 at 5 mm: the true gap ends 0.6 mm wider.
+    assert signals['gap_4']['final_true'] - signals['gap_4']['final'] == pytest.approx(0.6e-3, abs=0.15e-3)
+    assert signals['heave']['rms_points'] == 488

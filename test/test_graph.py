@@ -1,0 +1,93 @@
+"""Graph tests: real node processes over DDS (needs the built workspace: source ./env.sh)."""
+
+import os
+import subprocess
+
+import numpy as np
+import pytest
+
+from maglev_bringup.closed_loop import ClosedLoop
+from maglev_bringup.graph import executable_path, run_graph
+from maglev_bringup.scenario import compile_scenario
+
+
+def _short_offset_plan(scenario_file, rate=1000.0, duration=0.4):
+    path = scenario_file('costa_sensor_offset', duration_s=duration, control_rate_hz=rate,
+                         disturbances={'gap_offset': {'gap_4': [{'time_s': 0.25, 'value_m': -0.6e-3}]}},
+                         metrics={'rms': {'time_s': 0.25}})
+    return compile_scenario(path)
+
+
+def test_graph_equals_the_closed_loop_sample_for_sample(scenario_file, tmp_path):
+    plan = _short_offset_plan(scenario_file)
+    result = run_graph(plan, str(tmp_path))
+    assert result.completed, result.failure
+    graph = result.record.arrays()
+    reference = ClosedLoop(plan).run().arrays()
+    assert graph['sample'].size == reference['sample'].size == 401
+    for column in ('true_position', 'measured_position', 'measured_velocity', 'effort', 'coil_volts'):
+        assert np.array_equal(graph[column], reference[column]), column
+
+
+def test_main_job_at_the_seeds_5_khz(scenario_file, tmp_path):
+    path = scenario_file('costa_sensor_offset', duration_s=0.3, control_rate_hz=5000.0,
+                         disturbances={'gap_offset': {'gap_4': [{'time_s': 0.25, 'value_m': -0.6e-3}]}},
+                         metrics={'rms': {'time_s': 0.25}})
+    out = tmp_path / 'run'
+    done = subprocess.run(['maglev', 'run', path, '--out', str(out)], capture_output=True, text=True,
+                          timeout=600)
+    assert done.returncode == 0, done.stderr
+    import json
+    metrics = json.loads((out / 'metrics.json').read_text())
+    assert metrics['control_rate_hz'] == 5000.0 and metrics['samples'] == 1501
+    assert metrics['sim_time_s'] == pytest.approx(0.3)
+    for key in ('rig', 'controller', 'scenario', 'wall_time_s', 'real_time_factor', 'stable'):
+        assert key in metrics
+    assert set(metrics['signals']) == {'heave', 'roll', 'pitch', 'torsion', 'gap_1', 'gap_2', 'gap_3', 'gap_4'}
+    assert (out / 'params' / 'heave_rlq.yaml').exists()
+    assert 'stable:' in done.stdout
+
+
+def test_a_crashed_stage_is_named(scenario_file, tmp_path):
+    plan = _short_offset_plan(scenario_file)
+    plan.node('accelerometer_node').parameters['adc_bits'] = 99   # the node refuses to start
+    result = run_graph(plan, str(tmp_path))
+    assert not result.completed
+    assert result.failure == 'accelerometers (accelerometer_node) exited with status 2'
+    assert 'accelerometer_node.adc_bits: 99 is outside the allowed range [0, 24]' in \
+        (tmp_path / 'logs' / 'accelerometer_node.log').read_text()
+
+
+def test_a_silent_stage_is_named_and_the_run_does_not_hang(scenario_file, tmp_path):
+    plan = _short_offset_plan(scenario_file)
+    plan.node('plant_node').parameters['startup_timeout_s'] = 8.0
+    # The measurement node now rejects every accelerometer sample: it never publishes.
+    plan.node('measurement_node').parameters['accel_channel_ids'] = ['a', 'b', 'c', 'd']
+    result = run_graph(plan, str(tmp_path))
+    assert not result.completed
+    assert result.failure.startswith('lockstep stalled at sample 0: measurement (measurement_node) went '
+                                     'silent after sample -1')
+
+
+def test_a_node_rejects_a_bad_parameter_naming_it_and_its_range():
+    exe = executable_path('maglev_controllers', 'rlq_node')
+    done = subprocess.run([exe, '--ros-args', '-p', 'inverse_rho:=-1.0'], capture_output=True, text=True,
+                          timeout=60)
+    assert done.returncode == 2
+    assert 'rlq_node.inverse_rho: -1 is outside the allowed range [1e-12, 1e+15]' in done.stderr
+
+
+def test_rlq_node_runs_alone_and_designs_the_printed_gains(tmp_path):
+    exe = executable_path('maglev_controllers', 'rlq_node')
+    process = subprocess.Popen([exe, '--ros-args', '-r', '__ns:=/maglev', '-p', 'dof:=roll',
+                                '-p', 'inertia:=5.9156', '-p', 'inverse_rho:=700.0'],
+                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        line = ''
+        for line in process.stdout:
+            if 'designed K' in line:
+                break
+        assert 'roll: designed K = [-3555.04, 206.79, -27092.49]' in line
+    finally:
+        process.send_signal(2)
+        assert process.wait(timeout=20) == 0

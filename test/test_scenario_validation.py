@@ -1,0 +1,75 @@
+"""Bad scenario input is rejected before anything starts, naming the field."""
+
+import pytest
+
+from maglev_bringup.scenario import compile_scenario
+from maglev_common.validation import ConfigError
+
+
+def _error(path):
+    with pytest.raises(ConfigError) as info:
+        compile_scenario(path)
+    return str(info.value)
+
+
+def test_shipped_scenarios_compile():
+    for name in ('costa_heave_step', 'costa_sensor_offset'):
+        plan = compile_scenario(f'config/scenarios/{name}.yaml')
+        assert [n.name for n in plan.nodes][:4] == ['plant_node', 'gap_sensor_node', 'accelerometer_node',
+                                                   'measurement_node']
+
+
+def test_unknown_key(scenario_file):
+    assert _error(scenario_file('costa_heave_step', duraton_s=3.0)).startswith('duraton_s: unknown key')
+
+
+def test_negative_duration(scenario_file):
+    assert 'duration_s: -1 is outside the allowed range (0, inf] s' in _error(
+        scenario_file('costa_heave_step', duration_s=-1.0))
+
+
+def test_non_finite_value(scenario_file):
+    message = _error(scenario_file('costa_heave_step', disturbances={'added_mass': [{'time_s': 3.0,
+                                                                                   'value_kg': float('nan')}]}))
+    assert message.startswith('disturbances.added_mass[0].value_kg: nan is not finite')
+
+
+def test_initial_gap_outside_the_stops(scenario_file):
+    message = _error(scenario_file('costa_heave_step', initial={'heave': 12e-3}))
+    assert message.startswith('plant_node.initial_position: puts magnet 1 at a gap of 12.000 mm')
+
+
+def test_reference_outside_the_stops(scenario_file):
+    message = _error(scenario_file('costa_heave_step', references={'heave': [{'time_s': 2.0, 'value': 9e-3}]}))
+    assert message.startswith('references.heave[0].value: 0.009 is outside the allowed range')
+
+
+def test_unordered_steps(scenario_file):
+    steps = [{'time_s': 3.0, 'value_kg': 1.0}, {'time_s': 2.0, 'value_kg': 2.0}]
+    assert _error(scenario_file('costa_heave_step', disturbances={'added_mass': steps})).startswith(
+        'disturbances.added_mass[1].time_s: steps must be in strictly increasing time order')
+
+
+def test_unknown_sensor_channel(scenario_file):
+    offsets = {'gap_offset': {'gap_5': [{'time_s': 2.0, 'value_m': 1e-3}]}}
+    assert _error(scenario_file('costa_sensor_offset', disturbances=offsets)).startswith(
+        'disturbances.gap_offset.gap_5: unknown key')
+
+
+def test_negative_mass_and_wrong_lengths_in_the_rig(tmp_path, monkeypatch):
+    import shutil
+    config = tmp_path / 'config'
+    shutil.copytree('config', config)
+    monkeypatch.setenv('MAGLEV_CONFIG_DIR', str(config))
+    rig = config / 'rigs' / 'costa_vehicle.yaml'
+    text = rig.read_text()
+    rig.write_text(text.replace('mass: 97.6', 'mass: -3.0'))
+    assert 'plant_node.mass: -3 is outside the allowed range [0, 100000] kg' in _error(
+        'config/scenarios/costa_heave_step.yaml')
+    rig.write_text(text.replace('magnet_kv: [6.0e-4, 7.2e-4, 6.1e-4, 7.8e-4]', 'magnet_kv: [6.0e-4, 7.2e-4]'))
+    assert _error('config/scenarios/costa_heave_step.yaml') == \
+        'plant_node.magnet_kv: has 2 elements, 4 are required'
+
+
+def test_missing_file_is_named():
+    assert _error('config/scenarios/nope.yaml').startswith('scenario: cannot read')
