@@ -39,7 +39,8 @@ def test_main_job_at_the_seeds_5_khz(scenario_file, tmp_path):
     assert done.returncode == 0, done.stderr
     import json
     metrics = json.loads((out / 'metrics.json').read_text())
-    assert metrics['control_rate_hz'] == 5000.0 and metrics['samples'] == 1501
+    assert metrics['control_rate_hz'] == 5000.0
+    assert metrics['samples'] == 1501, 'the monitor lost samples'
     assert metrics['sim_time_s'] == pytest.approx(0.3)
     for key in ('rig', 'controller', 'scenario', 'wall_time_s', 'real_time_factor', 'stable'):
         assert key in metrics

@@ -22,7 +22,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from maglev_msgs.msg import CoilCommand, DofEffort, DofState, PlantTruth
 from rclpy.executors import SingleThreadedExecutor
 
-from maglev_common.node import RECORD_QOS
+from maglev_common.node import SAMPLE_QOS
 from maglev_common.timebase import stamp_seconds
 
 from .record import RunRecord
@@ -76,12 +76,12 @@ class GraphMonitor:
         self.first_truth_wall = None
         self._dofs = dof_names
         self._efforts = {}
-        node.create_subscription(PlantTruth, f'{NAMESPACE}/truth', self._on_truth, RECORD_QOS)
-        node.create_subscription(DofState, f'{NAMESPACE}/dof_state', self._on_dof_state, RECORD_QOS)
-        node.create_subscription(DofState, f'{NAMESPACE}/gap_state', self._on_gap_state, RECORD_QOS)
-        node.create_subscription(CoilCommand, f'{NAMESPACE}/coil_command', self._on_command, RECORD_QOS)
+        node.create_subscription(PlantTruth, f'{NAMESPACE}/truth', self._on_truth, SAMPLE_QOS)
+        node.create_subscription(DofState, f'{NAMESPACE}/dof_state', self._on_dof_state, SAMPLE_QOS)
+        node.create_subscription(DofState, f'{NAMESPACE}/gap_state', self._on_gap_state, SAMPLE_QOS)
+        node.create_subscription(CoilCommand, f'{NAMESPACE}/coil_command', self._on_command, SAMPLE_QOS)
         for dof in dof_names:
-            node.create_subscription(DofEffort, f'{NAMESPACE}/{dof}/effort', self._on_effort, RECORD_QOS)
+            node.create_subscription(DofEffort, f'{NAMESPACE}/{dof}/effort', self._on_effort, SAMPLE_QOS)
         node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 100)
 
     def _on_truth(self, msg):

@@ -20,26 +20,21 @@ import time
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
-from rclpy.exceptions import ParameterUninitializedException
+from rclpy.exceptions import InvalidParameterTypeException, ParameterUninitializedException
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from .parameters import resolve
 from .validation import ConfigError
 
-#: Sample data between stages.  Reliable: in lockstep a lost sample would stall
-#: the loop until the plant re-sends it.  Volatile: a late joiner has no use for
-#: old samples.  Depth 10 covers the samples in flight in real-time mode.
-SAMPLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
-                        reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.VOLATILE)
-
-#: Analysis topics (plant truth): reliable with a deep queue so that a recorder
-#: that falls behind for a moment loses nothing.
-RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+#: Sample data between stages and the plant truth.  Reliable: in lockstep a lost
+#: sample would stall the loop until the plant re-sends it.  Volatile: a late
+#: joiner has no use for old samples.  Depth 1000: the stages never lag in
+#: lockstep, but a recorder may fall behind for a moment and must lose nothing.
+SAMPLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
 
@@ -77,20 +72,24 @@ def declare_parameters(node, specs, on_change=None):
         A value from the command line or a params file is invalid.
     """
     by_name = {s.name: s for s in specs}
+    # Ranges go in additional_constraints, not in rcl's range fields: the checks
+    # below then report every violation the same way, naming field and range.
     for spec in specs:
         descriptor = ParameterDescriptor(
             name=spec.name, type=_TYPES[spec.kind].value, read_only=spec.read_only,
             description=f'{spec.description} ({spec.unit})' if spec.unit else spec.description,
             additional_constraints=spec.range_text())
-        if spec.kind == 'float' and all(map(lambda x: abs(x) < float('inf'), (spec.low, spec.high))):
-            descriptor.floating_point_range = [FloatingPointRange(
-                from_value=spec.low, to_value=spec.high, step=0.0)]
-        if spec.kind in ('floats', 'strs') and not spec.default:
-            # An empty list has no type in rclpy: declare the type, default to [].
-            node.declare_parameter(spec.name, _TYPES[spec.kind], descriptor)
-        else:
-            default = list(spec.default) if isinstance(spec.default, tuple) else spec.default
-            node.declare_parameter(spec.name, default, descriptor)
+        field = f'{node.get_name()}.{spec.name}'
+        try:
+            if spec.kind in ('floats', 'strs') and not spec.default:
+                # An empty list has no type in rclpy: declare the type, default to [].
+                node.declare_parameter(spec.name, _TYPES[spec.kind], descriptor)
+            else:
+                default = list(spec.default) if isinstance(spec.default, tuple) else spec.default
+                node.declare_parameter(spec.name, default, descriptor)
+        except InvalidParameterTypeException:
+            raise ConfigError(field, f'must be of type {_TYPES[spec.kind].name.lower()}'
+                                     f'{" in " + spec.range_text() if spec.range_text() else ""}') from None
     values = {}
     for spec in specs:
         try:

@@ -21,7 +21,7 @@ from rclpy.node import Node
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from maglev_common.node import (CLOCK_QOS, RECORD_QOS, SAMPLE_QOS, StageDiagnostics, StopNode,
+from maglev_common.node import (CLOCK_QOS, SAMPLE_QOS, StageDiagnostics, StopNode,
                                 declare_parameters, run_node, wall_time)
 from maglev_common.timebase import sample_stamp_ns
 
@@ -45,7 +45,7 @@ class PlantNode(Node):
         self._finish_at = None
         self._dof_names = list(self.values['dof_names'])
         self._clock_pub = self.create_publisher(ClockMsg, '/clock', CLOCK_QOS)
-        self._truth_pub = self.create_publisher(PlantTruth, 'truth', RECORD_QOS)
+        self._truth_pub = self.create_publisher(PlantTruth, 'truth', SAMPLE_QOS)
         self.create_subscription(CoilCommand, 'coil_command', self._on_command, SAMPLE_QOS)
         self.diagnostics = StageDiagnostics(self)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
