@@ -137,13 +137,29 @@ class StageDiagnostics:
         self.level = DiagnosticStatus.OK
         self.message = 'waiting for the first sample'
         self.values = {'last_sample': '-1'}
+        self.rejected = 0
         self._timer = node.create_timer(DIAGNOSTICS_PERIOD_S, self.publish,
                                         clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def set(self, level, message, **values):
-        """Update the status; ``values`` are added to the key/value list."""
+        """Update the status; ``values`` are added to the key/value list.
+
+        A change to a worse level is published at once, so that a short-lived
+        error is seen even if the stage recovers before the next heartbeat.
+        """
+        worse = level > self.level
         self.level, self.message = level, message
         self.values.update({k: str(v) for k, v in values.items()})
+        if worse:
+            self.publish()
+
+    def reject(self, logger, sample, reason, last_sample):
+        """Report an input sample that was refused (logged, counted, ERROR at once)."""
+        self.rejected += 1
+        logger.error(f'sample {sample} rejected: {reason}')
+        self.level, self.message = DiagnosticStatus.ERROR, reason
+        self.values.update(last_sample=str(last_sample), rejected_samples=str(self.rejected))
+        self.publish()
 
     def publish(self):
         """Publish the current status now."""

@@ -81,8 +81,7 @@ class MeasurementNode(Node):
         self.diagnostics.set(DiagnosticStatus.OK, message, last_sample=msg.sample)
 
     def _reject(self, sample, reason):
-        self.get_logger().error(f'sample {sample} rejected: {reason}')
-        self.diagnostics.set(DiagnosticStatus.ERROR, reason, last_sample=self._cache.sample)
+        self.diagnostics.reject(self.get_logger(), sample, reason, self._cache.sample)
 
     def _check_inputs(self):
         pending = self._inputs.pending()

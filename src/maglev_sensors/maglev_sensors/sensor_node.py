@@ -48,8 +48,7 @@ class SensorModelNode(Node):
         try:
             volts = self.model.measure(getattr(truth, self._field))
         except ConfigError as error:
-            self.get_logger().error(f'truth sample {truth.sample} rejected: {error}')
-            self.diagnostics.set(DiagnosticStatus.ERROR, str(error), last_sample=truth.sample)
+            self.diagnostics.reject(self.get_logger(), truth.sample, str(error), self._cache.sample)
             return
         out = SensorSample(header=truth.header, sample=truth.sample,
                            channel_ids=self._channel_ids, volts=volts)

@@ -1,0 +1,150 @@
+"""Single nodes driven from the test over DDS: fan-in, lost inputs, bad messages, parameters."""
+
+import math
+import subprocess
+import time
+
+import pytest
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from maglev_msgs.msg import CoilCommand, DofEffort, DofState
+from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
+
+from maglev_bringup.graph import executable_path
+from maglev_common.node import SAMPLE_QOS
+
+
+@pytest.fixture
+def ros():
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node('test_driver', namespace='/maglev', context=context)
+    executor = rclpy.executors.SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    processes = []
+
+    def start(package, executable, *ros_args):
+        process = subprocess.Popen([executable_path(package, executable), '--ros-args', '-r', '__ns:=/maglev',
+                                    *ros_args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        processes.append(process)
+        return process
+
+    def spin_until(condition, timeout=15.0):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+            if condition():
+                return True
+        return False
+
+    def publish_until(publish, condition, timeout=15.0):
+        """Publish, and re-publish every 0.25 s, until ``condition()`` (the lockstep re-send)."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            publish()
+            if spin_until(condition, timeout=0.25):
+                return True
+        return False
+
+    node.publish_until = publish_until
+    yield node, start, spin_until
+    for process in processes:
+        process.send_signal(2)
+        process.wait(timeout=20)
+    executor.shutdown()
+    node.destroy_node()
+    rclpy.shutdown(context=context)
+
+
+def _collect(node, msg_type, topic, qos=SAMPLE_QOS):
+    received = Received()
+    received.subscription = node.create_subscription(msg_type, topic, received.append, qos)
+    return received
+
+
+class Received(list):
+    """Messages of one subscription."""
+
+
+def _gap_state(sample, gaps=(5e-3, 5e-3, 5e-3, 5e-3)):
+    return DofState(sample=sample, names=['gap_1', 'gap_2', 'gap_3', 'gap_4'], position=list(gaps),
+                    velocity=[0.0] * 4)
+
+
+def _wait_matched(spin_until, publishers, collectors):
+    """Wait until the node under test is matched on every topic in both directions."""
+    assert spin_until(lambda: all(p.get_subscription_count() > 0 for p in publishers)
+                      and all(c.subscription.get_publisher_count() > 0 for c in collectors)), 'node not up'
+
+
+def test_allocation_waits_for_every_effort_then_falls_back_to_the_safe_command(ros):
+    node, start, spin_until = ros
+    start('maglev_controllers', 'allocation_node', '-p', 'input_timeout_s:=0.3')
+    commands = _collect(node, CoilCommand, 'coil_command')
+    diagnostics = _collect(node, DiagnosticArray, '/diagnostics', 10)
+    efforts = {d: node.create_publisher(DofEffort, f'{d}/effort', SAMPLE_QOS)
+               for d in ('heave', 'roll', 'pitch', 'torsion')}
+    gaps = node.create_publisher(DofState, 'gap_state', SAMPLE_QOS)
+    _wait_matched(spin_until, list(efforts.values()) + [gaps], [commands])
+    # Sample 0 complete: one command, the exact inverse of a pure heave effort.
+
+    def sample_0():
+        gaps.publish(_gap_state(0))
+        for dof, publisher in efforts.items():
+            publisher.publish(DofEffort(sample=0, dof=dof, effort=957.2 if dof == 'heave' else 0.0))
+    assert node.publish_until(sample_0, lambda: len(commands) >= 1)
+    assert {c.sample for c in commands} == {0}
+    assert commands[0].volts[0] == pytest.approx(5e-3 * math.sqrt(957.2 / 4 / 6.0e-4))
+    # Sample 1 without the torsion effort: after the timeout, the safe command and an error.
+    gaps.publish(_gap_state(1))
+    for dof in ('heave', 'roll', 'pitch'):
+        efforts[dof].publish(DofEffort(sample=1, dof=dof, effort=957.2 if dof == 'heave' else 0.0))
+    assert spin_until(lambda: commands[-1].sample == 1)
+    assert list(commands[-1].volts) == [0.0] * 4
+
+    def lost_torsion():
+        return any(s.level == DiagnosticStatus.ERROR and 'lost input torsion' in s.message
+                   for d in diagnostics for s in d.status)
+    assert spin_until(lost_torsion, timeout=5.0)
+
+
+def test_rlq_node_rejects_a_nan_state_and_names_it(ros):
+    node, start, spin_until = ros
+    start('maglev_controllers', 'rlq_node', '-p', 'dof:=roll', '-p', 'inertia:=5.9156', '-p',
+          'inverse_rho:=700.0')
+    efforts = _collect(node, DofEffort, 'roll/effort')
+    diagnostics = _collect(node, DiagnosticArray, '/diagnostics', 10)
+    states = node.create_publisher(DofState, 'dof_state', SAMPLE_QOS)
+    _wait_matched(spin_until, [states], [efforts])
+    names = ['heave', 'roll', 'pitch', 'torsion']
+
+    def samples():
+        states.publish(DofState(sample=0, names=names, position=[5e-3, float('nan'), 0, 0], velocity=[0.0] * 4))
+        states.publish(DofState(sample=1, names=names, position=[5e-3, 0.001, 0, 0], velocity=[0.0] * 4))
+    assert node.publish_until(samples, lambda: len(efforts) >= 1)
+    assert {e.sample for e in efforts} == {1}
+    # u = -(K1 e + ...), e = 0 - 0.001, K1 = -3555.04, plus the first Tustin integral step.
+    assert efforts[0].effort == pytest.approx(-(-3555.04 * -0.001) - (-27092.49 * -0.001) / 2000, rel=1e-4)
+    assert spin_until(lambda: any('position/velocity not finite' in s.message
+                                  for d in diagnostics for s in d.status), timeout=5.0)
+
+
+def _set(node, spin_until, target, name, value):
+    client = node.create_client(SetParameters, f'{target}/set_parameters')
+    assert spin_until(client.service_is_ready)
+    future = client.call_async(SetParameters.Request(parameters=[ParameterMsg(
+        name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value))]))
+    assert spin_until(future.done)
+    return future.result().results[0]
+
+
+def test_parameters_are_validated_on_change(ros):
+    node, start, spin_until = ros
+    start('maglev_controllers', 'rlq_node')
+    result = _set(node, spin_until, '/maglev/rlq_node', 'reference', 2.0)
+    assert not result.successful
+    assert result.reason == 'rlq_node.reference: 2 is outside the allowed range [-1, 1] m or rad'
+    assert _set(node, spin_until, '/maglev/rlq_node', 'reference', 4.0e-3).successful
+    read_only = _set(node, spin_until, '/maglev/rlq_node', 'inverse_rho', 1000.0)
+    assert not read_only.successful and 'read-only' in read_only.reason
