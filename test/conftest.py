@@ -5,6 +5,9 @@ import os
 import pytest
 import yaml
 
+# A DDS domain of this test session's own: graph tests never talk to another run's nodes.
+os.environ['ROS_DOMAIN_ID'] = str(1 + os.getpid() % 100)
+
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SCENARIOS = os.path.join(REPO, 'config', 'scenarios')
 

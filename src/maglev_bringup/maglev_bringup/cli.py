@@ -5,6 +5,8 @@
     stop everything, print a results table and write ``<dir>/metrics.json``.
 ``maglev run ... --no-ros``
     The same closed loop in one Python process without ROS (same models).
+``maglev bench [--duration S] [--write BENCHMARKS.md]``
+    Lockstep cost of the graph at 1 and 5 kHz against the no-ROS floor.
 
 Exit status: 0 when the run completed (stable or not: a diverging run is a
 result), 1 when it failed (a stage went silent or crashed), 2 for bad input.
@@ -111,6 +113,10 @@ def build_parser():
     run.add_argument('--out', required=True, help='output directory')
     run.add_argument('--no-ros', action='store_true', help='run the closed loop in one process, no ROS')
     run.set_defaults(func=command_run)
+    bench = sub.add_parser('bench', help='lockstep cost: graph against the no-ROS closed loop')
+    bench.add_argument('--duration', type=float, default=1.0, help='simulated seconds per run')
+    bench.add_argument('--write', metavar='FILE', help='also write the table to FILE (BENCHMARKS.md)')
+    bench.set_defaults(func=lambda args: __import__('maglev_bringup.bench', fromlist=['x']).command_bench(args))
     return parser
 
 

@@ -41,6 +41,7 @@ class GraphResult:
     completed: bool
     failure: str
     wall_time_s: float
+    loop_wall_time_s: float
     node_exit_codes: dict
 
 
@@ -199,7 +200,7 @@ def run_graph(plan, out_dir, progress=None):
     processes, logs = {}, []
     exit_codes = {}
     failure = ''
-    start = time.monotonic()
+    start = loop_end = time.monotonic()
     try:
         def launch_node(launch):
             log = open(os.path.join(logs_dir, f'{launch.name}.log'), 'w', encoding='utf-8')
@@ -228,6 +229,7 @@ def run_graph(plan, out_dir, progress=None):
             if progress is not None:
                 progress(monitor.last_truth, last)
         plant_code = plant.wait() if plant is not None and not failure else None
+        loop_end = time.monotonic()
         # Collect what is still in flight and the last heartbeats.
         settle_until = time.monotonic() + (1.5 if plant_code else 0.5)
         while time.monotonic() < settle_until:
@@ -240,8 +242,8 @@ def run_graph(plan, out_dir, progress=None):
         elif plant_code not in (0, None):
             failure = f'plant (plant_node) exited with status {plant_code}'
     finally:
-        wall = time.monotonic() - start
         _stop(processes)
+        wall = time.monotonic() - start
         for name, process in processes.items():
             exit_codes.setdefault(name, process.returncode)
         for log in logs:
@@ -249,8 +251,9 @@ def run_graph(plan, out_dir, progress=None):
         executor.shutdown()
         node.destroy_node()
         rclpy.shutdown(context=context)
+    loop_wall = (loop_end - monitor.first_truth_wall) if monitor.first_truth_wall else 0.0
     return GraphResult(record=monitor.record, completed=not failure, failure=failure,
-                       wall_time_s=wall, node_exit_codes=exit_codes)
+                       wall_time_s=wall, loop_wall_time_s=loop_wall, node_exit_codes=exit_codes)
 
 
 def _stop(processes):

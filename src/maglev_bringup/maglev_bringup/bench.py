@@ -1,0 +1,93 @@
+"""``maglev bench``: what one lockstep sample costs, graph against the no-ROS floor.
+
+Runs ``costa_sensor_offset`` at 1 kHz and 5 kHz, first as the no-ROS closed
+loop (the same Python models in one loop: the floor), then as the node graph
+(one process per node), and prints samples per second, the real-time factor
+and the ratio to the floor.  The graph figures time the lockstep loop only,
+from the first sample to the plant's exit (process start-up excluded).
+"""
+
+import datetime
+import os
+import platform
+import tempfile
+import time
+
+import yaml
+
+from .closed_loop import ClosedLoop
+from .graph import run_graph
+from .scenario import compile_scenario, config_dir
+
+BENCH_SCENARIO = 'costa_sensor_offset'
+
+
+def _plan(rate, duration):
+    with open(os.path.join(config_dir(), 'scenarios', f'{BENCH_SCENARIO}.yaml'), encoding='utf-8') as f:
+        spec = yaml.safe_load(f)
+    spec.update(control_rate_hz=float(rate), duration_s=float(duration))
+    spec['disturbances']['gap_offset']['gap_4'][0]['time_s'] = min(2.0, duration / 2)
+    spec['metrics'] = {'rms': {'time_s': min(2.0, duration / 2)}}
+    with tempfile.NamedTemporaryFile('w', suffix='.yaml', delete=False) as f:
+        yaml.safe_dump(spec, f)
+    try:
+        return compile_scenario(f.name)
+    finally:
+        os.unlink(f.name)
+
+
+def measure(rates=(1000.0, 5000.0), duration=1.0, out_dir=None):
+    """Rows of ``(mode, rate, samples, loop seconds, samples/s, real-time factor)``."""
+    rows = []
+    for rate in rates:
+        plan = _plan(rate, duration)
+        start = time.perf_counter()
+        samples = len(ClosedLoop(plan).run().complete_samples())
+        floor = time.perf_counter() - start
+        rows.append(('no-ROS closed loop', rate, samples, floor))
+        with tempfile.TemporaryDirectory(dir=out_dir) as tmp:
+            result = run_graph(plan, tmp)
+        if not result.completed:
+            raise RuntimeError(f'graph run at {rate:g} Hz failed: {result.failure}')
+        rows.append(('graph, one process per node', rate, len(result.record.complete_samples()),
+                     result.loop_wall_time_s))
+    return [(mode, rate, n, wall, n / wall, n / rate / wall) for mode, rate, n, wall in rows]
+
+
+def format_table(rows):
+    """Markdown table with the ratio of each graph row to the floor at the same rate."""
+    floor = {rate: per_s for mode, rate, _, _, per_s, _ in rows if mode.startswith('no-ROS')}
+    lines = ['| mode | rate | samples | loop wall [s] | samples/s | real-time factor | cost vs floor |',
+             '|---|---|---|---|---|---|---|']
+    for mode, rate, n, wall, per_s, rtf in rows:
+        lines.append(f'| {mode} | {rate / 1000:g} kHz | {n} | {wall:.2f} | {per_s:,.0f} | {rtf:.3f} | '
+                     f'{floor[rate] / per_s:.1f}x |')
+    return '\n'.join(lines)
+
+
+def machine():
+    """One line describing this machine."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open('/proc/cpuinfo', encoding='utf-8') as f:
+            cpu = next(line.split(':', 1)[1].strip() for line in f if line.startswith('model name'))
+    except (OSError, StopIteration):
+        pass
+    return f'{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, {platform.system()}'
+
+
+def command_bench(args):
+    """``maglev bench``."""
+    rows = measure(duration=args.duration)
+    table = format_table(rows)
+    stamp = datetime.date.today().isoformat()
+    print(f'{BENCH_SCENARIO}, {args.duration:g} s simulated per run; {stamp}; {machine()}')
+    print(table)
+    if args.write:
+        section = (f'## Lockstep cost ({stamp})\n\n`maglev bench --duration {args.duration:g}` on '
+                   f'{machine()}.\n\n{table}\n')
+        with open(args.write, 'w', encoding='utf-8') as f:
+            f.write('# Benchmarks\n\nFigures written by `maglev bench --write BENCHMARKS.md`; each run '
+                    'replaces this file.\n\n' + section)
+        print(f'wrote {args.write}')
+    return 0
