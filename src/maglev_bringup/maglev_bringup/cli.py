@@ -81,7 +81,7 @@ def command_run(args):
         wall = time.monotonic() - start
     else:
         from .graph import run_graph
-        result = run_graph(plan, args.out, progress=progress)
+        result = run_graph(plan, args.out, progress=progress, domain_id=args.domain_id)
         record, completed, failure = result.record, result.completed, result.failure
         wall, exit_codes = result.wall_time_s, result.node_exit_codes
     arrays = record.arrays()
@@ -112,6 +112,9 @@ def build_parser():
     run.add_argument('scenario', help='scenario YAML, e.g. config/scenarios/costa_heave_step.yaml')
     run.add_argument('--out', required=True, help='output directory')
     run.add_argument('--no-ros', action='store_true', help='run the closed loop in one process, no ROS')
+    run.add_argument('--domain-id', type=int, choices=range(0, 233), metavar='[0-232]',
+                     help='DDS domain of the graph (default: $ROS_DOMAIN_ID or 0); concurrent runs '
+                          'need different domains')
     run.set_defaults(func=command_run)
     bench = sub.add_parser('bench', help='lockstep cost: graph against the no-ROS closed loop')
     bench.add_argument('--duration', type=float, default=1.0, help='simulated seconds per run')

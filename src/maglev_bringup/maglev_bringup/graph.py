@@ -173,8 +173,13 @@ def _silent_stage(plan, monitor, exit_codes, stalled_sample):
     return 'every stage reported the sample; the coil command did not reach the plant'
 
 
-def run_graph(plan, out_dir, progress=None):
-    """Run ``plan`` as separate node processes; returns a :class:`GraphResult`."""
+def run_graph(plan, out_dir, progress=None, domain_id=None):
+    """Run ``plan`` as separate node processes; returns a :class:`GraphResult`.
+
+    ``domain_id`` (default: ``ROS_DOMAIN_ID`` of the environment, else 0) is the
+    DDS domain of the whole graph: two runs at once need different domains, or
+    their nodes would hear each other.
+    """
     params_dir = os.path.join(out_dir, 'params')
     logs_dir = os.path.join(out_dir, 'logs')
     os.makedirs(params_dir, exist_ok=True)
@@ -190,8 +195,11 @@ def run_graph(plan, out_dir, progress=None):
                                  '-r', f'__node:={launch.name}', '-r', f'__ns:={NAMESPACE}',
                                  '--params-file', params_file, '-p', 'use_sim_time:=true']
 
+    env = dict(os.environ)
+    if domain_id is not None:
+        env['ROS_DOMAIN_ID'] = str(domain_id)
     context = rclpy.Context()
-    rclpy.init(context=context)
+    rclpy.init(context=context, domain_id=int(env.get('ROS_DOMAIN_ID', '0') or 0))
     node = rclpy.create_node('maglev_run', namespace=NAMESPACE, context=context)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
@@ -205,7 +213,7 @@ def run_graph(plan, out_dir, progress=None):
         def launch_node(launch):
             log = open(os.path.join(logs_dir, f'{launch.name}.log'), 'w', encoding='utf-8')
             logs.append(log)
-            processes[launch.name] = subprocess.Popen(commands[launch.name], stdout=log,
+            processes[launch.name] = subprocess.Popen(commands[launch.name], stdout=log, env=env,
                                                       stderr=subprocess.STDOUT, start_new_session=True)
 
         # Stages first; the plant, which starts the clock and the lockstep, once
