@@ -18,9 +18,10 @@ def _short_offset_plan(scenario_file, rate=1000.0, duration=0.4):
     return compile_scenario(path)
 
 
-def test_graph_equals_the_closed_loop_sample_for_sample(scenario_file, tmp_path):
+@pytest.mark.parametrize('composed', [False, True], ids=['one process per node', 'composed'])
+def test_graph_equals_the_closed_loop_sample_for_sample(scenario_file, tmp_path, composed):
     plan = _short_offset_plan(scenario_file)
-    result = run_graph(plan, str(tmp_path))
+    result = run_graph(plan, str(tmp_path), composed=composed)
     assert result.completed, result.failure
     graph = result.record.arrays()
     reference = ClosedLoop(plan).run().arrays()

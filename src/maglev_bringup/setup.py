@@ -45,6 +45,7 @@ setup(
     entry_points={
         'console_scripts': [
             'maglev = maglev_bringup.cli:main',
+            'container = maglev_bringup.container:main',
         ],
     },
 )

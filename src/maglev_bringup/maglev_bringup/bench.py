@@ -2,7 +2,7 @@
 
 Runs ``costa_sensor_offset`` at 1 kHz and 5 kHz, first as the no-ROS closed
 loop (the same Python models in one loop: the floor), then as the node graph
-(one process per node), and prints samples per second, the real-time factor
+composed in one process and with one process per node, and prints samples per second, the real-time factor
 and the ratio to the floor.  The graph figures time the lockstep loop only,
 from the first sample to the plant's exit (process start-up excluded).
 """
@@ -45,12 +45,13 @@ def measure(rates=(1000.0, 5000.0), duration=1.0, out_dir=None):
         samples = len(ClosedLoop(plan).run().complete_samples())
         floor = time.perf_counter() - start
         rows.append(('no-ROS closed loop', rate, samples, floor))
-        with tempfile.TemporaryDirectory(dir=out_dir) as tmp:
-            result = run_graph(plan, tmp)
-        if not result.completed:
-            raise RuntimeError(f'graph run at {rate:g} Hz failed: {result.failure}')
-        rows.append(('graph, one process per node', rate, len(result.record.complete_samples()),
-                     result.loop_wall_time_s))
+        for mode, composed in (('graph, composed (one process)', True),
+                               ('graph, one process per node', False)):
+            with tempfile.TemporaryDirectory(dir=out_dir) as tmp:
+                result = run_graph(plan, tmp, composed=composed)
+            if not result.completed:
+                raise RuntimeError(f'{mode} at {rate:g} Hz failed: {result.failure}')
+            rows.append((mode, rate, len(result.record.complete_samples()), result.loop_wall_time_s))
     return [(mode, rate, n, wall, n / wall, n / rate / wall) for mode, rate, n, wall in rows]
 
 

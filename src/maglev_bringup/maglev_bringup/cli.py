@@ -3,6 +3,8 @@
 ``maglev run <scenario.yaml> --out <dir>``
     Start the node graph (one process per node), run the scenario in lockstep,
     stop everything, print a results table and write ``<dir>/metrics.json``.
+``maglev run ... --composed``
+    The same nodes in one container process on one lean executor.
 ``maglev run ... --no-ros``
     The same closed loop in one Python process without ROS (same models).
 ``maglev bench [--duration S] [--write BENCHMARKS.md]``
@@ -69,7 +71,7 @@ def command_run(args):
         print(f'maglev run: invalid scenario {args.scenario}: {error}', file=sys.stderr)
         return 2
     os.makedirs(args.out, exist_ok=True)
-    mode = 'no-ros' if args.no_ros else 'graph'
+    mode = 'no-ros' if args.no_ros else 'composed' if args.composed else 'graph'
     print(f'maglev run: {plan.scenario} ({plan.rig}, {plan.controller}), {plan.duration_s:g} s at '
           f'{plan.control_rate_hz:g} Hz, {mode}')
     progress = _progress_printer(sys.stderr)
@@ -81,7 +83,8 @@ def command_run(args):
         wall = time.monotonic() - start
     else:
         from .graph import run_graph
-        result = run_graph(plan, args.out, progress=progress, domain_id=args.domain_id)
+        result = run_graph(plan, args.out, progress=progress, domain_id=args.domain_id,
+                           composed=args.composed)
         record, completed, failure = result.record, result.completed, result.failure
         wall, exit_codes = result.wall_time_s, result.node_exit_codes
     arrays = record.arrays()
@@ -111,7 +114,10 @@ def build_parser():
     run = sub.add_parser('run', help='run a scenario and write metrics.json')
     run.add_argument('scenario', help='scenario YAML, e.g. config/scenarios/costa_heave_step.yaml')
     run.add_argument('--out', required=True, help='output directory')
-    run.add_argument('--no-ros', action='store_true', help='run the closed loop in one process, no ROS')
+    modes = run.add_mutually_exclusive_group()
+    modes.add_argument('--composed', action='store_true',
+                       help='every node in one container process on one lean executor')
+    modes.add_argument('--no-ros', action='store_true', help='run the closed loop in one process, no ROS')
     run.add_argument('--domain-id', type=int, choices=range(0, 233), metavar='[0-232]',
                      help='DDS domain of the graph (default: $ROS_DOMAIN_ID or 0); concurrent runs '
                           'need different domains')

@@ -26,6 +26,7 @@ from maglev_common.node import SAMPLE_QOS
 from maglev_common.timebase import stamp_seconds
 
 from .record import RunRecord
+from .scenario import NodeLaunch
 
 NAMESPACE = '/maglev'
 STOP_GRACE_S = 5.0
@@ -128,6 +129,7 @@ STAGE_TOPICS = {'gap_sensor_node': 'gap_sensors/volts', 'accelerometer_node': 'a
 DISCOVERY_TIMEOUT_S = 60.0
 MATCH_SETTLE_S = 0.5
 MONITOR_SUBSCRIBERS = 3  # truth readers: gap sensors, accelerometers, this monitor
+COMPOSED_SETTLE_S = 1.0  # composed: let the monitor match every topic before sample 0
 
 
 def _stage_topic(launch):
@@ -173,8 +175,11 @@ def _silent_stage(plan, monitor, exit_codes, stalled_sample):
     return 'every stage reported the sample; the coil command did not reach the plant'
 
 
-def run_graph(plan, out_dir, progress=None, domain_id=None):
-    """Run ``plan`` as separate node processes; returns a :class:`GraphResult`.
+def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False):
+    """Run ``plan`` as a node graph; returns a :class:`GraphResult`.
+
+    One process per node, or with ``composed`` every node in one ``container``
+    process on one lean executor (still one rclpy Node each).
 
     ``domain_id`` (default: ``ROS_DOMAIN_ID`` of the environment, else 0) is the
     DDS domain of the whole graph: two runs at once need different domains, or
@@ -185,15 +190,18 @@ def run_graph(plan, out_dir, progress=None, domain_id=None):
     os.makedirs(params_dir, exist_ok=True)
     os.makedirs(logs_dir, exist_ok=True)
     commands = {}
+    container_args = [executable_path('maglev_bringup', 'container'), '--namespace', NAMESPACE]
     for launch in plan.nodes:
         params_file = os.path.join(params_dir, f'{launch.name}.yaml')
         parameters = dict(launch.parameters)
         if launch.name == 'plant_node':
             parameters['wait_for_subscribers'] = MONITOR_SUBSCRIBERS
+            parameters['start_settle_s'] = COMPOSED_SETTLE_S if composed else 0.0
         write_params_file(params_file, launch.name, parameters)
         commands[launch.name] = [executable_path(launch.package, launch.executable), '--ros-args',
                                  '-r', f'__node:={launch.name}', '-r', f'__ns:={NAMESPACE}',
                                  '--params-file', params_file, '-p', 'use_sim_time:=true']
+        container_args += ['--node', f'{launch.package}/{launch.executable}:{launch.name}:{params_file}']
 
     env = dict(os.environ)
     if domain_id is not None:
@@ -216,19 +224,26 @@ def run_graph(plan, out_dir, progress=None, domain_id=None):
             processes[launch.name] = subprocess.Popen(commands[launch.name], stdout=log, env=env,
                                                       stderr=subprocess.STDOUT, start_new_session=True)
 
-        # Stages first; the plant, which starts the clock and the lockstep, once
-        # every stage's output topic is discovered, so the monitor misses nothing.
-        for launch in plan.nodes[1:]:
-            launch_node(launch)
-        failure = _wait_for_stages(plan, node, executor, processes, exit_codes)
-        if not failure:
-            launch_node(plan.nodes[0])
-        plant = processes.get('plant_node')
+        if composed:
+            # The container builds the stages first and the plant last; the plant
+            # starts once its readers are matched and the rest has settled.
+            commands['container'] = container_args
+            launch_node(NodeLaunch('container', 'maglev_bringup', 'container', 'container', {}))
+            plant = processes['container']
+        else:
+            # Stages first; the plant, which starts the clock and the lockstep, once
+            # every stage's output topic is discovered, so the monitor misses nothing.
+            for launch in plan.nodes[1:]:
+                launch_node(launch)
+            failure = _wait_for_stages(plan, node, executor, processes, exit_codes)
+            if not failure:
+                launch_node(plan.nodes[0])
+            plant = processes.get('plant_node')
         last = round(plan.duration_s * plan.control_rate_hz)
         while plant is not None and plant.poll() is None:
             executor.spin_once(timeout_sec=0.05)
             for name, process in processes.items():
-                if name != 'plant_node' and name not in exit_codes and process.poll() is not None:
+                if process is not plant and name not in exit_codes and process.poll() is not None:
                     exit_codes[name] = process.returncode
             if exit_codes and not failure:
                 name, code = next(iter(exit_codes.items()))
@@ -248,7 +263,8 @@ def run_graph(plan, out_dir, progress=None, domain_id=None):
         elif plant_code == EXIT_DIVERGED:
             failure = 'the plant state diverged (non-finite)'
         elif plant_code not in (0, None):
-            failure = f'plant (plant_node) exited with status {plant_code}'
+            who = 'container (all nodes)' if composed else 'plant (plant_node)'
+            failure = f'{who} exited with status {plant_code}'
     finally:
         _stop(processes)
         wall = time.monotonic() - start

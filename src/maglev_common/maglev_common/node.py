@@ -15,6 +15,7 @@ stepping its filters twice (:class:`SampleCache`).  Results depend only on the
 noise seeds, never on timing.
 """
 
+import os
 import sys
 import time
 
@@ -22,11 +23,12 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.exceptions import InvalidParameterTypeException, ParameterUninitializedException
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from .executor import make_executor
 from .parameters import resolve
 from .validation import ConfigError
 
@@ -200,26 +202,51 @@ def run_node(node_factory, args=None):
     A :class:`ConfigError` while building the node is reported on stderr as
     ``<field>: <message>`` and exits with status 2, before any topic is used.
     """
+    return run_nodes([node_factory], args)
+
+
+def run_nodes(node_factories, args=None):
+    """Build every node from its factory and spin them all in this process.
+
+    The exit status is the first non-zero ``exit_status`` of a node (the
+    plant's verdict), 2 for invalid parameters, else 0.
+    """
     rclpy.init(args=args)
-    node = None
+    nodes = []
     status = 0
     try:
-        node = node_factory()
-        rclpy.spin(node)
+        for factory in node_factories:
+            nodes.append(factory())
+        spin_nodes(nodes)
     except ConfigError as error:
-        print(f'[{node_factory.__name__}] invalid parameter {error}', file=sys.stderr)
+        print(f'invalid parameter {error}', file=sys.stderr)
         status = 2
-    except StopNode:
-        pass
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except (StopNode, KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        if node is not None:
-            status = getattr(node, 'exit_status', status)
+        for node in nodes:
+            status = status or getattr(node, 'exit_status', 0)
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
     return status
+
+
+def spin_nodes(nodes, context=None):
+    """Spin ``nodes`` on one lean executor (:mod:`maglev_common.executor`) until shutdown.
+
+    ``MAGLEV_EXECUTOR=stock`` selects rclpy's SingleThreadedExecutor instead.
+    """
+    if os.environ.get('MAGLEV_EXECUTOR') == 'stock':
+        executor = SingleThreadedExecutor(context=context)
+    else:
+        executor = make_executor(context, logger=nodes[0].get_logger())
+    for node in nodes:
+        executor.add_node(node)
+    try:
+        executor.spin()
+    finally:
+        executor.shutdown()
 
 
 def wall_time():

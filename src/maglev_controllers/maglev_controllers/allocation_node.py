@@ -30,8 +30,8 @@ _GAPS = 'gap_state'
 class AllocationNode(Node):
     """Thin ROS wrapper of :class:`maglev_controllers.allocation.ExactInverseAllocation`."""
 
-    def __init__(self):
-        super().__init__('allocation_node')
+    def __init__(self, **node_options):
+        super().__init__('allocation_node', **node_options)
         self.values = declare_parameters(self, ALLOCATION_PARAMETERS)
         self.allocation = build_allocation(self.values)
         self._dofs = list(self.values['dofs'])

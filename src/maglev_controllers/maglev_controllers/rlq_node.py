@@ -27,8 +27,8 @@ from .config import RLQ_PARAMETERS, build_rlq
 class RlqNode(Node):
     """Thin ROS wrapper of :class:`maglev_controllers.rlq.RlqController`."""
 
-    def __init__(self):
-        super().__init__('rlq_node')
+    def __init__(self, **node_options):
+        super().__init__('rlq_node', **node_options)
         self.values = declare_parameters(self, RLQ_PARAMETERS, on_change=self._on_parameter)
         self.controller, design, self.reference = build_rlq(self.values)
         self.dof = self.values['dof']

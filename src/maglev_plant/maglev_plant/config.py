@@ -21,6 +21,8 @@ PLANT_PARAMETERS = [
       's', 0.01, 3600.0),
     P('wait_for_subscribers', 0, 'matched subscribers of truth required before sample 0 is published',
       '', 0, 1000),
+    P('start_settle_s', 0.0, 'wall time to wait after the readers are matched, before sample 0', 's',
+      0.0, 60.0),
     P('resend_period_s', 0.25, 'wall time after which an unanswered sample is sent again', 's', 0.001, 60.0),
     P('dof_names', list(DOFS), 'generalised coordinates of the body, heave first'),
     P('mass', 97.6, 'body mass; 88.3 kg vehicle + 9.3 kg load (the text says 97 kg, erratum 1)', 'kg',

@@ -36,8 +36,8 @@ LINGER_S = 0.5
 class PlantNode(Node):
     """Thin ROS wrapper of :class:`maglev_plant.plant.Plant` (lockstep)."""
 
-    def __init__(self):
-        super().__init__('plant_node')
+    def __init__(self, **node_options):
+        super().__init__('plant_node', **node_options)
         self.values = declare_parameters(self, PLANT_PARAMETERS)
         self.plant = build_plant(self.values)
         self.exit_status = 0
@@ -51,11 +51,16 @@ class PlantNode(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(min(0.05, self.values['resend_period_s']), self._on_watchdog, clock=steady)
         self._started = False
+        self._matched_at = None
         self._waiting_since = wall_time()
         self._start_when_ready()
 
     def _start_when_ready(self):
-        if self._truth_pub.get_subscription_count() >= self.values['wait_for_subscribers']:
+        if self._matched_at is None:
+            if self._truth_pub.get_subscription_count() < self.values['wait_for_subscribers']:
+                return
+            self._matched_at = wall_time()
+        if wall_time() - self._matched_at >= self.values['start_settle_s']:
             self._started = True
             self._publish_sample()
 

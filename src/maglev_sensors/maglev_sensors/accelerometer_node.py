@@ -14,9 +14,9 @@ from .sensor_node import SensorModelNode
 class AccelerometerNode(SensorModelNode):
     """Accelerometer model node (see :mod:`maglev_sensors.accelerometer`)."""
 
-    def __init__(self):
+    def __init__(self, **node_options):
         super().__init__('accelerometer_node', ACCELEROMETER_PARAMETERS, build_accelerometers,
-                         'sensor_accelerations', 'accelerometers/volts')
+                         'sensor_accelerations', 'accelerometers/volts', **node_options)
 
 
 def main(args=None):

@@ -13,9 +13,9 @@ from .sensor_node import SensorModelNode
 class GapSensorNode(SensorModelNode):
     """Gap sensor model node (see :mod:`maglev_sensors.gap_sensor`)."""
 
-    def __init__(self):
+    def __init__(self, **node_options):
         super().__init__('gap_sensor_node', GAP_SENSOR_PARAMETERS, build_gap_sensors,
-                         'sensor_gaps', 'gap_sensors/volts')
+                         'sensor_gaps', 'gap_sensors/volts', **node_options)
 
 
 def main(args=None):

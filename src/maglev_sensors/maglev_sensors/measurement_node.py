@@ -33,8 +33,8 @@ _INPUTS = ('gap_sensors/volts', 'accelerometers/volts')
 class MeasurementNode(Node):
     """Thin ROS wrapper of :class:`maglev_sensors.measurement.MeasurementProcessor`."""
 
-    def __init__(self):
-        super().__init__('measurement_node')
+    def __init__(self, **node_options):
+        super().__init__('measurement_node', **node_options)
         self.values = declare_parameters(self, MEASUREMENT_PARAMETERS)
         self.processor = build_measurement(self.values)
         self._expected = {_INPUTS[0]: list(self.values['gap_channel_ids']),

@@ -30,8 +30,8 @@ class SensorModelNode(Node):
         Output topic (relative).
     """
 
-    def __init__(self, name, specs, build, truth_field, topic):
-        super().__init__(name)
+    def __init__(self, name, specs, build, truth_field, topic, **node_options):
+        super().__init__(name, **node_options)
         values = declare_parameters(self, specs)
         self.model = build(values)
         self._channel_ids = list(values['channel_ids'])

@@ -1,0 +1,104 @@
+"""The lean executor: pinned to the rclpy internals it uses, and still a full executor.
+
+If rclpy changes, ``lean_support()`` reports it and ``make_executor`` falls back
+to the stock executor; these tests then fail here first, naming the change.
+"""
+
+import threading
+import time
+
+import pytest
+import rclpy
+from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
+from rclpy.executors import SingleThreadedExecutor
+from std_msgs.msg import Float64
+
+from maglev_common import executor as lean
+
+
+def test_the_installed_rclpy_is_the_tested_one():
+    assert lean.lean_support() == ''
+    assert lean.rclpy_version().startswith(lean.TESTED_RCLPY)
+
+
+def test_an_untested_rclpy_falls_back_to_the_stock_executor_with_a_warning(monkeypatch):
+    monkeypatch.setattr(lean, 'rclpy_version', lambda: '99.0.0')
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        with pytest.warns(RuntimeWarning, match='lean executor unavailable .rclpy 99.0.0'):
+            chosen = lean.make_executor(context)
+        assert isinstance(chosen, SingleThreadedExecutor)
+    finally:
+        rclpy.shutdown(context=context)
+
+
+@pytest.fixture
+def spinning():
+    """Two nodes on one LeanExecutor spinning in a thread, plus a client node on a stock executor."""
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    echo = rclpy.create_node('echo', context=context)
+    client = rclpy.create_node('client', context=context)
+    executor = lean.make_executor(context)
+    assert isinstance(executor, lean.LeanExecutor)
+    executor.add_node(echo)
+    thread = threading.Thread(target=executor.spin, daemon=True)
+    thread.start()
+    stock = SingleThreadedExecutor(context=context)
+    stock.add_node(client)
+    yield context, echo, client, stock, thread
+    if context.ok():
+        rclpy.shutdown(context=context)
+    thread.join(timeout=5)
+
+
+def _spin_until(stock, condition, timeout=10.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and not condition():
+        stock.spin_once(timeout_sec=0.02)
+    return condition()
+
+
+def test_messages_timers_parameters_and_shutdown(spinning):
+    context, echo, client, stock, thread = spinning
+    # Messages: an echo through the lean loop.
+    out = echo.create_publisher(Float64, 'pong', 10)
+    echo.create_subscription(Float64, 'ping', lambda m: out.publish(Float64(data=2 * m.data)), 10)
+    ticks = []
+    echo.create_timer(0.05, lambda: ticks.append(time.monotonic()))
+    echo.declare_parameter('gain', 1.0)
+    received = []
+    client.create_subscription(Float64, 'pong', lambda m: received.append(m.data), 10)
+    ping = client.create_publisher(Float64, 'ping', 10)
+
+    deadline = time.monotonic() + 10.0
+    while not received and time.monotonic() < deadline:   # re-send until matched
+        ping.publish(Float64(data=21.0))
+        _spin_until(stock, lambda: bool(received), 0.2)
+    assert received and received[0] == 42.0
+    # Timers keep firing (served by the housekeeping poll).
+    assert _spin_until(stock, lambda: len(ticks) >= 5, 5.0)
+    periods = [b - a for a, b in zip(ticks, ticks[1:])]
+    assert max(periods) < 0.05 + 0.05
+    # Parameter services answer.
+    service = client.create_client(SetParameters, '/echo/set_parameters')
+    assert _spin_until(stock, service.service_is_ready)
+    future = service.call_async(SetParameters.Request(parameters=[ParameterMsg(
+        name='gain', value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=3.0))]))
+    assert _spin_until(stock, future.done)
+    assert future.result().results[0].successful and echo.get_parameter('gain').value == 3.0
+    # Shutdown ends spin promptly.
+    rclpy.shutdown(context=context)
+    thread.join(timeout=2.0)
+    assert not thread.is_alive()
+
+
+def test_a_guard_condition_is_served(spinning):
+    context, echo, client, stock, thread = spinning
+    fired = threading.Event()
+    guard = echo.create_guard_condition(fired.set)
+    time.sleep(0.05)
+    guard.trigger()
+    assert fired.wait(timeout=2.0)
