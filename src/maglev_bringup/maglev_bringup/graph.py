@@ -20,8 +20,8 @@ import yaml
 from ament_index_python.packages import PackageNotFoundError, get_package_prefix
 from diagnostic_msgs.msg import DiagnosticArray
 from maglev_msgs.msg import CoilCommand, DofEffort, DofState, PlantTruth
-from rclpy.executors import SingleThreadedExecutor
 
+from maglev_common.executor import make_executor, spin_until
 from maglev_common.node import SAMPLE_QOS
 from maglev_common.timebase import stamp_seconds
 
@@ -142,22 +142,31 @@ def _wait_for_stages(plan, node, executor, processes, exit_codes):
     """Wait until every stage publishes its output topic; '' or the reason it did not."""
     deadline = time.monotonic() + DISCOVERY_TIMEOUT_S
     waiting = list(plan.nodes[1:])
-    while waiting:
-        executor.spin_once(timeout_sec=0.05)
+    outcome = []
+
+    def discovered():
         for launch in list(waiting):
             code = processes[launch.name].poll()
             if code is not None:
                 exit_codes[launch.name] = code
-                return f'{launch.stage} ({launch.name}) exited with status {code}'
+                outcome.append(f'{launch.stage} ({launch.name}) exited with status {code}')
+                return True
             if node.count_publishers(_stage_topic(launch)) > 0:
                 waiting.remove(launch)
-        if time.monotonic() > deadline:
+        if waiting and time.monotonic() > deadline:
             names = ', '.join(f'{n.stage} ({n.name})' for n in waiting)
-            return f'not up after {DISCOVERY_TIMEOUT_S:g} s: {names}'
-    settle = time.monotonic() + MATCH_SETTLE_S
-    while time.monotonic() < settle:
-        executor.spin_once(timeout_sec=0.05)
-    return ''
+            outcome.append(f'not up after {DISCOVERY_TIMEOUT_S:g} s: {names}')
+        return bool(outcome) or not waiting
+
+    spin_until(executor, discovered)
+    if not outcome:
+        _spin_for(executor, MATCH_SETTLE_S)
+    return outcome[0] if outcome else ''
+
+
+def _spin_for(executor, seconds):
+    end = time.monotonic() + seconds
+    spin_until(executor, lambda: time.monotonic() >= end)
 
 
 def _silent_stage(plan, monitor, exit_codes, stalled_sample):
@@ -209,7 +218,7 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False):
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=int(env.get('ROS_DOMAIN_ID', '0') or 0))
     node = rclpy.create_node('maglev_run', namespace=NAMESPACE, context=context)
-    executor = SingleThreadedExecutor(context=context)
+    executor = make_executor(context, logger=node.get_logger())
     executor.add_node(node)
     dofs = list(plan.references)
     monitor = GraphMonitor(node, dofs, ['gap_1', 'gap_2', 'gap_3', 'gap_4'])
@@ -240,23 +249,25 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False):
                 launch_node(plan.nodes[0])
             plant = processes.get('plant_node')
         last = round(plan.duration_s * plan.control_rate_hz)
-        while plant is not None and plant.poll() is None:
-            executor.spin_once(timeout_sec=0.05)
+        def finished():
+            if plant is None or plant.poll() is not None:
+                return True
             for name, process in processes.items():
                 if process is not plant and name not in exit_codes and process.poll() is not None:
                     exit_codes[name] = process.returncode
-            if exit_codes and not failure:
-                name, code = next(iter(exit_codes.items()))
-                failure = f'{plan.node(name).stage} ({name}) exited with status {code}'
-                break
             if progress is not None:
                 progress(monitor.last_truth, last)
+            return bool(exit_codes)
+
+        if not failure:
+            spin_until(executor, finished)
+        if exit_codes and not failure:
+            name, code = next(iter(exit_codes.items()))
+            failure = f'{plan.node(name).stage} ({name}) exited with status {code}'
         plant_code = plant.wait() if plant is not None and not failure else None
         loop_end = time.monotonic()
         # Collect what is still in flight and the last heartbeats.
-        settle_until = time.monotonic() + (1.5 if plant_code else 0.5)
-        while time.monotonic() < settle_until:
-            executor.spin_once(timeout_sec=0.05)
+        _spin_for(executor, 1.5 if plant_code else 0.5)
         if plant_code == EXIT_COMMAND_TIMEOUT:
             failure = 'lockstep stalled at sample %d: %s' % (
                 monitor.last_truth, _silent_stage(plan, monitor, exit_codes, monitor.last_truth))

@@ -92,15 +92,21 @@ class LeanExecutor:
     def _subscriptions(self):
         return [s for node in self._nodes for s in node.subscriptions]
 
-    def spin(self):
-        """Run until the context shuts down (exceptions from callbacks propagate)."""
+    def spin(self, until=None):
+        """Run until the context shuts down or ``until()`` is true (checked at each housekeeping).
+
+        Exceptions raised by callbacks propagate.
+        """
+        self._until = until or (lambda: False)
         implementation = _implementation()
-        while self._context.ok():
+        while self._context.ok() and not self._until():
             subscriptions = self._subscriptions()
             if not subscriptions:
                 # rcl refuses an empty wait set: serve the rest until a subscription appears.
                 self._stock.spin_once(timeout_sec=_WAIT_TIMEOUT_NS * 1e-9)
                 continue
+            if self._until():
+                return
             with ExitStack() as stack:
                 for subscription in subscriptions:
                     stack.enter_context(subscription.handle)
@@ -133,12 +139,21 @@ class LeanExecutor:
             if now >= next_housekeeping:
                 next_housekeeping = now + self._period
                 self._stock.spin_once(timeout_sec=0.0)
-                if len(self._subscriptions()) != count:
-                    return  # a node added or removed a subscription: rebuild the wait set
+                if len(self._subscriptions()) != count or self._until():
+                    return  # done, or a subscription was added or removed: rebuild the wait set
 
     def shutdown(self, timeout_sec=None):
         """Shut the stock part down (nodes are left to their owner)."""
         return self._stock.shutdown(timeout_sec)
+
+
+def spin_until(executor, until, poll_period_s=0.05):
+    """Spin ``executor`` (lean or stock) until ``until()`` is true or the context shuts down."""
+    if isinstance(executor, LeanExecutor):
+        executor.spin(until=until)
+        return
+    while executor.context.ok() and not until():
+        executor.spin_once(timeout_sec=poll_period_s)
 
 
 def make_executor(context=None, logger=None):
