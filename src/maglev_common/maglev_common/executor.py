@@ -29,7 +29,7 @@ import xml.etree.ElementTree as ElementTree
 from contextlib import ExitStack
 
 from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.subscription import Subscription
 from rclpy.utilities import get_default_context
 
@@ -95,6 +95,7 @@ class LeanExecutor:
     def spin(self, until=None):
         """Run until the context shuts down or ``until()`` is true (checked at each housekeeping).
 
+        Unlike ``rclpy.spin``, a shutdown (SIGINT, SIGTERM) returns normally.
         Exceptions raised by callbacks propagate.
         """
         self._until = until or (lambda: False)
@@ -103,7 +104,7 @@ class LeanExecutor:
             subscriptions = self._subscriptions()
             if not subscriptions:
                 # rcl refuses an empty wait set: serve the rest until a subscription appears.
-                self._stock.spin_once(timeout_sec=_WAIT_TIMEOUT_NS * 1e-9)
+                self._housekeeping(_WAIT_TIMEOUT_NS * 1e-9)
                 continue
             if self._until():
                 return
@@ -111,8 +112,13 @@ class LeanExecutor:
                 for subscription in subscriptions:
                     stack.enter_context(subscription.handle)
                 stack.enter_context(self._context.handle)
-                wait_set = implementation.WaitSet(len(subscriptions), 0, 0, 0, 0, 0, self._context.handle)
-                self._serve(wait_set, subscriptions)
+                try:
+                    wait_set = implementation.WaitSet(len(subscriptions), 0, 0, 0, 0, 0, self._context.handle)
+                    self._serve(wait_set, subscriptions)
+                except implementation.RCLError:
+                    if self._context.ok():
+                        raise
+                    return  # shut down while waiting or taking
 
     def _serve(self, wait_set, subscriptions):
         entries = [(s.handle, s.handle.pointer, s.msg_type, s.raw, s.callback,
@@ -138,9 +144,17 @@ class LeanExecutor:
             now = time.monotonic()
             if now >= next_housekeeping:
                 next_housekeeping = now + self._period
-                self._stock.spin_once(timeout_sec=0.0)
+                self._housekeeping(0.0)
                 if len(self._subscriptions()) != count or self._until():
                     return  # done, or a subscription was added or removed: rebuild the wait set
+
+    def _housekeeping(self, timeout_sec):
+        """Serve timers, services and guard conditions; a shutdown meanwhile ends quietly."""
+        try:
+            self._stock.spin_once(timeout_sec=timeout_sec)
+        except (ExternalShutdownException, _implementation().RCLError):
+            if self._context.ok():
+                raise
 
     def shutdown(self, timeout_sec=None):
         """Shut the stock part down (nodes are left to their owner)."""
