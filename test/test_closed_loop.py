@@ -42,3 +42,15 @@ def test_sensor_offset_with_sensor_models_is_rejected():
     # The loop holds the *measured* gap 4 at 5 mm: the true gap ends 0.6 mm wider.
     assert signals['gap_4']['final_true'] - signals['gap_4']['final'] == pytest.approx(0.6e-3, abs=0.15e-3)
     assert signals['heave']['rms_points'] == 488
+
+
+def test_a_run_that_loses_levitation_is_reported_not_crashed(scenario_file):
+    """200 kg on a 97.6 kg vehicle: the magnets saturate at 5 V and the body drops onto its pads."""
+    path = scenario_file('costa_heave_step', duration_s=1.5, control_rate_hz=1000.0,
+                         initial={'heave': 5.0e-3}, references=None,
+                         disturbances={'added_mass': [{'time_s': 0.5, 'value_kg': 200.0}]},
+                         metrics={'disturbance': {'signal': 'heave', 'time_s': 0.5}})
+    metrics = _metrics(path)
+    assert metrics['stable'] is False
+    assert metrics['stability'] == 'a magnet is at a mechanical stop in the final window'
+    assert metrics['signals']['heave']['final_true'] == pytest.approx(7.5e-3, abs=0.1e-3)

@@ -3,11 +3,12 @@
 Runs ``costa_sensor_offset`` at 1 kHz and 5 kHz, first as the no-ROS closed
 loop (the same Python models in one loop: the floor), then as the node graph
 composed in one process and with one process per node, and prints samples per second, the real-time factor
-and the ratio to the floor.  The graph figures time the lockstep loop only,
+and the ratio to the floor, then the cost of every callback in a composed run.  The graph figures time the lockstep loop only,
 from the first sample to the plant's exit (process start-up excluded).
 """
 
 import datetime
+import json
 import os
 import platform
 import tempfile
@@ -55,6 +56,47 @@ def measure(rates=(1000.0, 5000.0), duration=1.0, out_dir=None):
     return [(mode, rate, n, wall, n / wall, n / rate / wall) for mode, rate, n, wall in rows]
 
 
+def callback_costs(rate=1000.0, duration=1.0, out_dir=None):
+    """Per-callback cost of a composed run: rows ``(node <- topic, calls, us per call, us per sample)``."""
+    plan = _plan(rate, duration)
+    with tempfile.TemporaryDirectory(dir=out_dir) as tmp:
+        profile_dir = os.path.join(tmp, 'profile')
+        os.makedirs(profile_dir)
+        previous = os.environ.get('MAGLEV_PROFILE_DIR')
+        os.environ['MAGLEV_PROFILE_DIR'] = profile_dir
+        try:
+            result = run_graph(plan, tmp, composed=True)
+        finally:
+            if previous is None:
+                del os.environ['MAGLEV_PROFILE_DIR']
+            else:
+                os.environ['MAGLEV_PROFILE_DIR'] = previous
+        totals = {}
+        for name in os.listdir(profile_dir):
+            with open(os.path.join(profile_dir, name), encoding='utf-8') as f:
+                for key, (calls, seconds) in json.load(f).items():
+                    entry = totals.setdefault(key, [0, 0.0])
+                    entry[0] += calls
+                    entry[1] += seconds
+    samples = max(len(result.record.complete_samples()), 1)
+    rows = [(key, calls, 1e6 * seconds / max(calls, 1), 1e6 * seconds / samples)
+            for key, (calls, seconds) in totals.items()]
+    rows.sort(key=lambda row: -row[3])
+    loop_us = 1e6 * result.loop_wall_time_s / samples
+    return rows, loop_us
+
+
+def format_costs(rows, loop_us):
+    """Markdown table of :func:`callback_costs`."""
+    lines = ['| callback (node <- topic) | calls | us per call | us per sample |', '|---|---|---|---|']
+    lines += [f'| {key} | {calls} | {per_call:.1f} | {per_sample:.1f} |' for key, calls, per_call, per_sample in rows]
+    inside = sum(row[3] for row in rows)
+    lines.append(f'| **all callbacks** | | | **{inside:.0f}** |')
+    lines.append(f'| wait, take and serialisation outside the callbacks | | | {loop_us - inside:.0f} |')
+    lines.append(f'| **one lockstep sample (loop wall time)** | | | **{loop_us:.0f}** |')
+    return '\n'.join(lines)
+
+
 def format_table(rows):
     """Markdown table with the ratio of each graph row to the floor at the same rate."""
     floor = {rate: per_s for mode, rate, _, _, per_s, _ in rows if mode.startswith('no-ROS')}
@@ -84,9 +126,13 @@ def command_bench(args):
     stamp = datetime.date.today().isoformat()
     print(f'{BENCH_SCENARIO}, {args.duration:g} s simulated per run; {stamp}; {machine()}')
     print(table)
+    costs = format_costs(*callback_costs(duration=args.duration))
+    print(costs)
     if args.write:
         section = (f'## Lockstep cost ({stamp})\n\n`maglev bench --duration {args.duration:g}` on '
-                   f'{machine()}.\n\n{table}\n')
+                   f'{machine()}.\n\n{table}\n\n### Where a sample goes (composed, 1 kHz)\n\n'
+                   f'Subscription callbacks timed by the lean executor (`MAGLEV_PROFILE_DIR`); every node '
+                   f'also takes /clock because it runs with use_sim_time.\n\n{costs}\n')
         with open(args.write, 'w', encoding='utf-8') as f:
             f.write('# Benchmarks\n\nFigures written by `maglev bench --write BENCHMARKS.md`; each run '
                     'replaces this file.\n\n' + section)

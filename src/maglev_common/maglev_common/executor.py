@@ -76,10 +76,14 @@ class LeanExecutor:
     context : rclpy.context.Context, optional
     housekeeping_period_s : float
         Longest wall time between two polls of timers and services.
+    profile : bool
+        Time every subscription callback (see :attr:`profile`).
     """
 
-    def __init__(self, context=None, housekeeping_period_s=0.01):
+    def __init__(self, context=None, housekeeping_period_s=0.01, profile=False):
         self._context = context or get_default_context()
+        #: ``{"<node> <- <topic>": [calls, seconds]}`` when profiling, else None.
+        self.profile = {} if profile else None
         self._stock = SingleThreadedExecutor(context=self._context)
         self._nodes = []
         self._period = housekeeping_period_s
@@ -91,6 +95,29 @@ class LeanExecutor:
 
     def _subscriptions(self):
         return [s for node in self._nodes for s in node.subscriptions]
+
+    def _entries(self, subscriptions):
+        owner = {id(s): node.get_fully_qualified_name() for node in self._nodes for s in node.subscriptions}
+        entries = []
+        for s in subscriptions:
+            callback = s.callback
+            if self.profile is not None:
+                callback = self._timed(f'{owner[id(s)]} <- {s.topic_name}', callback)
+            entries.append((s.handle, s.handle.pointer, s.msg_type, s.raw, callback,
+                            s._callback_type is Subscription.CallbackType.MessageOnly))
+        return entries
+
+    def _timed(self, key, callback):
+        totals = self.profile.setdefault(key, [0, 0.0])
+
+        def timed(*args):
+            start = time.perf_counter()
+            try:
+                return callback(*args)
+            finally:
+                totals[0] += 1
+                totals[1] += time.perf_counter() - start
+        return timed
 
     def spin(self, until=None):
         """Run until the context shuts down or ``until()`` is true (checked at each housekeeping).
@@ -121,8 +148,7 @@ class LeanExecutor:
                     return  # shut down while waiting or taking
 
     def _serve(self, wait_set, subscriptions):
-        entries = [(s.handle, s.handle.pointer, s.msg_type, s.raw, s.callback,
-                    s._callback_type is Subscription.CallbackType.MessageOnly) for s in subscriptions]
+        entries = self._entries(subscriptions)
         count = len(subscriptions)
         next_housekeeping = 0.0
         context = self._context
@@ -170,7 +196,7 @@ def spin_until(executor, until, poll_period_s=0.05):
         executor.spin_once(timeout_sec=poll_period_s)
 
 
-def make_executor(context=None, logger=None):
+def make_executor(context=None, logger=None, profile=False):
     """A :class:`LeanExecutor`, or the stock executor with a warning if the internals differ."""
     reason = lean_support()
     if reason:
@@ -180,4 +206,4 @@ def make_executor(context=None, logger=None):
         else:
             warnings.warn(message, RuntimeWarning, stacklevel=2)
         return SingleThreadedExecutor(context=context or get_default_context())
-    return LeanExecutor(context)
+    return LeanExecutor(context, profile=profile)

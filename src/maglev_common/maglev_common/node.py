@@ -15,6 +15,7 @@ stepping its filters twice (:class:`SampleCache`).  Results depend only on the
 noise seeds, never on timing.
 """
 
+import json
 import os
 import sys
 import time
@@ -235,18 +236,26 @@ def run_nodes(node_factories, args=None):
 def spin_nodes(nodes, context=None):
     """Spin ``nodes`` on one lean executor (:mod:`maglev_common.executor`) until shutdown.
 
-    ``MAGLEV_EXECUTOR=stock`` selects rclpy's SingleThreadedExecutor instead.
+    ``MAGLEV_EXECUTOR=stock`` selects rclpy's SingleThreadedExecutor instead;
+    ``MAGLEV_PROFILE_DIR=<dir>`` times every subscription callback and writes
+    ``<dir>/callbacks-<pid>.json`` (``{"<node> <- <topic>": [calls, seconds]}``)
+    at shutdown.
     """
+    profile_dir = os.environ.get('MAGLEV_PROFILE_DIR')
     if os.environ.get('MAGLEV_EXECUTOR') == 'stock':
         executor = SingleThreadedExecutor(context=context)
     else:
-        executor = make_executor(context, logger=nodes[0].get_logger())
+        executor = make_executor(context, logger=nodes[0].get_logger(), profile=bool(profile_dir))
     for node in nodes:
         executor.add_node(node)
     try:
         executor.spin()
     finally:
         executor.shutdown()
+        if profile_dir and getattr(executor, 'profile', None):
+            path = os.path.join(profile_dir, f'callbacks-{os.getpid()}.json')
+            with open(path, 'w', encoding='utf-8') as stream:
+                json.dump(executor.profile, stream)
 
 
 def wall_time():
