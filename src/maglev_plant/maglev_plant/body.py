@@ -175,6 +175,7 @@ class MagnetSuspendedBody:
         n = len(params.dof_names)
         self._n = n
         self._m = len(params.magnet_geometry)
+        self._columns = tuple(zip(*params.magnet_geometry))
         if position is None:
             position = (params.rest_gap,) + (0.0,) * (n - 1)
         self.position = list(vector('plant.initial_position', position, n))
@@ -207,18 +208,21 @@ class MagnetSuspendedBody:
     def _corner_forces(self, q, qd, volts):
         """Magnet forces and total upward corner forces (magnet + stop contact), N."""
         p = self.p
+        rest, low = p.rest_gap, p.min_gap
+        k_c, c_c, floor = p.contact_stiffness, p.contact_damping, 0.1 * p.min_gap
         magnet, total = [], []
         for row, kv, v in zip(p.magnet_geometry, p.magnet_kv, volts):
-            gap = sum(r * x for r, x in zip(row, q))
-            gap_rate = sum(r * x for r, x in zip(row, qd))
-            v = v if v > 0.0 else 0.0
-            f = kv * (v / max(gap, 0.1 * p.min_gap)) ** 2
+            gap = gap_rate = 0.0
+            for r, x, xd in zip(row, q, qd):
+                gap += r * x
+                gap_rate += r * xd
+            f = kv * (v / (gap if gap > floor else floor)) ** 2 if v > 0.0 else 0.0
             contact = 0.0
-            if gap > p.rest_gap:
-                contact = p.contact_stiffness * (gap - p.rest_gap) + p.contact_damping * gap_rate
+            if gap > rest:
+                contact = k_c * (gap - rest) + c_c * gap_rate
                 contact = contact if contact > 0.0 else 0.0
-            elif gap < p.min_gap:
-                contact = p.contact_stiffness * (gap - p.min_gap) + p.contact_damping * gap_rate
+            elif gap < low:
+                contact = k_c * (gap - low) + c_c * gap_rate
                 contact = contact if contact < 0.0 else 0.0
             magnet.append(f)
             total.append(f + contact)
@@ -229,13 +233,11 @@ class MagnetSuspendedBody:
         _, upward = self._corner_forces(q, qd, volts)
         mass = p.mass + self.added_mass
         qdd = []
-        for j in range(self._n):
-            generalised = -sum(p.magnet_geometry[i][j] * upward[i] for i in range(self._m))
-            generalised += self.torques[j] - p.stiffness[j] * q[j] - p.damping[j] * qd[j]
-            if j == 0:
-                qdd.append((generalised + mass * p.gravity) / mass)
-            else:
-                qdd.append(generalised / p.inertias[j - 1])
+        for j, column in enumerate(self._columns):
+            generalised = self.torques[j] - p.stiffness[j] * q[j] - p.damping[j] * qd[j]
+            for g, f in zip(column, upward):
+                generalised -= g * f
+            qdd.append((generalised + mass * p.gravity) / mass if j == 0 else generalised / p.inertias[j - 1])
         return qdd
 
     def advance(self, coil_volts, duration):
