@@ -16,6 +16,7 @@ result), 1 when it failed (a stage went silent or crashed), 2 for bad input.
 
 import argparse
 import json
+import math
 import os
 import platform
 import sys
@@ -25,9 +26,6 @@ from maglev_common.validation import ConfigError
 
 from .metrics import compute_metrics
 from .scenario import compile_scenario
-
-SEED_HEAVE = {'rise_time_s': 0.092, 'settling_time_s': 0.48, 'overshoot_pct': 39.6, 'peak_deviation': 1.4e-3}
-
 
 def _progress_printer(stream):
     state = {'next': 0.0, 'done': False}
@@ -46,6 +44,17 @@ def _progress_printer(stream):
     return progress
 
 
+def _json_safe(value):
+    """``metrics`` with NaN (a metric that never settled in the run) as JSON null."""
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_json_safe(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
 def _table(metrics):
     lines = [f"{'signal':<9} {'final':>11} {'t_r [s]':>8} {'t_s [s]':>8} {'M_p [%]':>8} "
              f"{'d_e':>11} {'t_p [s]':>8} {'RMS':>11}"]
@@ -55,7 +64,7 @@ def _table(metrics):
 
         def num(d, key, fmt):
             value = d.get(key)
-            return format(value, fmt) if value is not None else '-'
+            return format(value, fmt) if value is not None and math.isfinite(value) else '-'
         lines.append(f"{name:<9} {entry['final']:>11.4e} {num(step, 'rise_time_s', '8.3f'):>8} "
                      f"{num(step, 'settling_time_s', '8.3f'):>8} {num(step, 'overshoot_pct', '8.1f'):>8} "
                      f"{num(dist, 'peak_deviation', '11.4e'):>11} {num(dist, 'settling_time_s', '8.3f'):>8} "
@@ -96,7 +105,7 @@ def command_run(args):
                'completed': completed, 'failure': failure, 'node_exit_codes': exit_codes,
                'machine': f'{platform.node()} {platform.machine()} {os.cpu_count()} cores', **metrics}
     with open(os.path.join(args.out, 'metrics.json'), 'w', encoding='utf-8') as stream:
-        json.dump(metrics, stream, indent=2, allow_nan=True)
+        json.dump(_json_safe(metrics), stream, indent=2, allow_nan=False)
     print(_table(metrics))
     print(f"stable: {metrics['stable']} ({metrics['stability']}); {metrics['samples']} samples, "
           f"sim {sim_time:.3f} s in {wall:.1f} s wall (real-time factor {metrics['real_time_factor']:.2f})")
