@@ -119,6 +119,24 @@ def machine():
     return f'{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, {platform.system()}'
 
 
+BEGIN, END = '<!-- maglev bench: begin -->', '<!-- maglev bench: end -->'
+
+
+def write_section(path, section):
+    """Replace the generated part of ``path`` (between the markers), keeping the rest."""
+    text = ''
+    if os.path.exists(path):
+        with open(path, encoding='utf-8') as f:
+            text = f.read()
+    block = f'{BEGIN}\n{section}{END}'
+    if BEGIN in text and END in text:
+        text = text[:text.index(BEGIN)] + block + text[text.index(END) + len(END):]
+    else:
+        text = '# Benchmarks\n\n' + block + '\n'
+    with open(path, 'w', encoding='utf-8') as f:
+        f.write(text)
+
+
 def command_bench(args):
     """``maglev bench``."""
     rows = measure(duration=args.duration)
@@ -133,8 +151,6 @@ def command_bench(args):
                    f'{machine()}.\n\n{table}\n\n### Where a sample goes (composed, 1 kHz)\n\n'
                    f'Subscription callbacks timed by the lean executor (`MAGLEV_PROFILE_DIR`); every node '
                    f'also takes /clock because it runs with use_sim_time.\n\n{costs}\n')
-        with open(args.write, 'w', encoding='utf-8') as f:
-            f.write('# Benchmarks\n\nFigures written by `maglev bench --write BENCHMARKS.md`; each run '
-                    'replaces this file.\n\n' + section)
+        write_section(args.write, section)
         print(f'wrote {args.write}')
     return 0

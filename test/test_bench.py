@@ -1,0 +1,22 @@
+"""maglev bench writes only its own part of BENCHMARKS.md."""
+
+from maglev_bringup.bench import BEGIN, END, format_table, write_section
+
+
+def test_write_section_replaces_only_the_generated_block(tmp_path):
+    path = tmp_path / 'BENCHMARKS.md'
+    write_section(str(path), 'first\n')
+    text = path.read_text()
+    assert BEGIN in text and 'first' in text
+    path.write_text(text + '\n## Analysis kept by hand\n')
+    write_section(str(path), 'second\n')
+    text = path.read_text()
+    assert 'second' in text and 'first' not in text and '## Analysis kept by hand' in text
+    assert text.count(BEGIN) == 1 and text.count(END) == 1
+
+
+def test_table_shows_the_ratio_to_the_floor():
+    rows = [('no-ROS closed loop', 1000.0, 1000, 0.5, 2000.0, 2.0),
+            ('graph, composed (one process)', 1000.0, 1000, 2.5, 400.0, 0.4)]
+    table = format_table(rows)
+    assert '| graph, composed (one process) | 1 kHz | 1000 | 2.50 | 400 | 0.400 | 5.0x |' in table
