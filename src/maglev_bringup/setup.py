@@ -46,6 +46,7 @@ setup(
         'console_scripts': [
             'maglev = maglev_bringup.cli:main',
             'container = maglev_bringup.container:main',
+            'recorder_node = maglev_bringup.recorder_node:main',
         ],
     },
 )

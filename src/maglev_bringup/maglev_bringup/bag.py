@@ -1,0 +1,85 @@
+"""rosbag2 bags (MCAP storage, metadata.yaml) written and read with the rosbags library.
+
+There are no rosbag2 wheels on PyPI, so bags are written here with rosbags,
+which produces the standard layout ``<bag>/metadata.yaml`` +
+``<bag>/<bag>_0.mcap`` that ``ros2 bag info/play`` read.  Messages are stored
+as the CDR bytes received from DDS (subscriptions are raw), and every
+connection carries its full message definition: the maglev_msgs ``.msg``
+files are registered in the type store, so the MCAP schemas let any MCAP
+tool decode the custom messages.  Bags written by ``ros2 bag record`` (MCAP or
+sqlite3) are read by the same :func:`read_messages`.
+"""
+
+import glob
+import os
+
+from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+MAGLEV_MSGS = 'maglev_msgs'
+
+
+def maglev_message_definitions(share_dir=None):
+    """``{'maglev_msgs/msg/<Name>': fields}`` parsed from the installed ``.msg`` files."""
+    if share_dir is None:
+        from ament_index_python.packages import get_package_share_directory
+        share_dir = get_package_share_directory(MAGLEV_MSGS)
+    types = {}
+    for path in sorted(glob.glob(os.path.join(share_dir, 'msg', '*.msg'))):
+        name = f'{MAGLEV_MSGS}/msg/{os.path.splitext(os.path.basename(path))[0]}'
+        with open(path, encoding='utf-8') as stream:
+            types.update(get_types_from_msg(stream.read(), name))
+    return types
+
+
+def typestore():
+    """A ROS 2 Jazzy type store that also knows maglev_msgs."""
+    store = get_typestore(Stores.ROS2_JAZZY)
+    store.register(maglev_message_definitions())
+    return store
+
+
+class BagWriter:
+    """Append raw (CDR) messages to a new rosbag2 bag.
+
+    Parameters
+    ----------
+    path : str
+        Bag directory to create (must not exist).
+    """
+
+    def __init__(self, path):
+        self.path = path
+        self.store = typestore()
+        self._writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
+        self._writer.open()
+        self._connections = {}
+        self.count = 0
+
+    def add_topic(self, topic, msgtype):
+        """Register ``topic`` of ``msgtype`` (e.g. ``maglev_msgs/msg/PlantTruth``) once."""
+        if topic not in self._connections:
+            self._connections[topic] = self._writer.add_connection(topic, msgtype, typestore=self.store)
+
+    def write(self, topic, timestamp_ns, data):
+        """Write one serialized message received at ``timestamp_ns``."""
+        self._writer.write(self._connections[topic], timestamp_ns, data)
+        self.count += 1
+
+    def close(self):
+        """Close the storage and write metadata.yaml (idempotent)."""
+        if self._writer is not None:
+            self._writer.close()
+            self._writer = None
+
+
+def read_messages(path, topics=None):
+    """Yield ``(topic, msgtype, timestamp_ns, message)`` from a rosbag2 bag, in time order.
+
+    Works for MCAP and sqlite3 bags, ours or ``ros2 bag record``'s.
+    """
+    store = typestore()
+    with Reader(path) as reader:
+        connections = [c for c in reader.connections if topics is None or c.topic in topics]
+        for connection, timestamp, data in reader.messages(connections=connections):
+            yield connection.topic, connection.msgtype, timestamp, store.deserialize_cdr(data, connection.msgtype)

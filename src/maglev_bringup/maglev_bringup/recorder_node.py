@@ -1,0 +1,95 @@
+"""recorder_node: record topics of a running graph into a rosbag2 bag (MCAP), like ``ros2 bag record``.
+
+Subscribes raw (the CDR bytes as received, nothing is re-serialised) to every
+topic it discovers, or to ``topics`` only, minus ``exclude``, and appends each
+message to ``output`` with its receive time.  The subscription QoS follows the
+publishers' (reliable if they all are).  Ctrl-C or SIGTERM closes the bag
+cleanly: metadata.yaml is written and every message received is in it.
+
+    ros2 run maglev_bringup recorder_node --ros-args -p output:=runs/bag1
+"""
+
+import importlib
+
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from maglev_common.node import StageDiagnostics, declare_parameters, run_node
+from maglev_common.parameters import ParameterSpec as P
+from maglev_common.validation import ConfigError
+
+from .bag import BagWriter
+
+RECORDER_PARAMETERS = [
+    P('output', '', 'bag directory to create (must not exist)'),
+    P('topics', [], 'topics to record (empty: every topic discovered)'),
+    P('exclude', ['/rosout', '/parameter_events'], 'topics never recorded'),
+    P('discovery_period_s', 0.5, 'how often new topics are looked for', 's', 0.01, 60.0),
+]
+
+
+def message_class(msgtype):
+    """Python class of ``pkg/msg/Name``."""
+    package, _, name = msgtype.split('/')
+    return getattr(importlib.import_module(f'{package}.msg'), name)
+
+
+class RecorderNode(Node):
+    """Raw topic recorder writing a rosbag2 bag through :class:`~maglev_bringup.bag.BagWriter`."""
+
+    def __init__(self, **node_options):
+        super().__init__('recorder_node', **node_options)
+        self.values = declare_parameters(self, RECORDER_PARAMETERS)
+        if not self.values['output']:
+            raise ConfigError('recorder_node.output', 'is required: the bag directory to create')
+        try:
+            self.bag = BagWriter(self.values['output'])
+        except Exception as error:  # rosbags raises WriterError for an existing directory
+            raise ConfigError('recorder_node.output', str(error)) from None
+        self._subscribed = set()
+        self.diagnostics = StageDiagnostics(self)
+        self.discover()
+        self.create_timer(self.values['discovery_period_s'], self.discover,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _wanted(self, topic):
+        wanted = self.values['topics']
+        return (not wanted or topic in wanted) and topic not in self.values['exclude']
+
+    def discover(self):
+        """Subscribe to every wanted topic that has appeared since the last look."""
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self._subscribed or not self._wanted(topic):
+                continue
+            publishers = self.get_publishers_info_by_topic(topic)
+            if not publishers:
+                continue
+            reliable = all(p.qos_profile.reliability == ReliabilityPolicy.RELIABLE for p in publishers)
+            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                             reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+                             durability=DurabilityPolicy.VOLATILE)
+            self.bag.add_topic(topic, types[0])
+            self.create_subscription(message_class(types[0]), topic,
+                                     lambda data, topic=topic: self._on_message(topic, data), qos, raw=True)
+            self._subscribed.add(topic)
+            self.get_logger().info(f'recording {topic} ({types[0]})')
+
+    def _on_message(self, topic, data):
+        self.bag.write(topic, self.get_clock().now().nanoseconds, data)
+        self.diagnostics.values['messages'] = str(self.bag.count)
+
+    def destroy_node(self):
+        """Close the bag (metadata.yaml) before the node goes."""
+        self.bag.close()
+        self.get_logger().info(f'closed {self.values["output"]} with {self.bag.count} messages')
+        return super().destroy_node()
+
+
+def main(args=None):
+    """Console script ``recorder_node``."""
+    return run_node(RecorderNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

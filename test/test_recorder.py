@@ -1,0 +1,62 @@
+"""The recorder writes a standard rosbag2 bag and closes it cleanly when stopped mid-stream."""
+
+import os
+import re
+import signal
+import subprocess
+import time
+
+import pytest
+import rclpy
+from maglev_msgs.msg import DofState
+
+from maglev_bringup.bag import read_messages
+from maglev_bringup.graph import executable_path
+from maglev_common.node import SAMPLE_QOS
+
+
+@pytest.mark.parametrize('stop', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
+def test_a_recording_stopped_mid_run_reads_back_every_message(tmp_path, stop):
+    bag = tmp_path / 'bag'
+    recorder = subprocess.Popen([executable_path('maglev_bringup', 'recorder_node'), '--ros-args',
+                                 '-p', f'output:={bag}', '-p', 'discovery_period_s:=0.1'],
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node('publisher', context=context)
+    publisher = node.create_publisher(DofState, '/maglev/gap_state', SAMPLE_QOS)
+    try:
+        deadline = time.monotonic() + 30
+        while publisher.get_subscription_count() == 0 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert publisher.get_subscription_count() > 0, 'recorder did not subscribe'
+        for k in range(400):   # the stop arrives while this is still publishing
+            publisher.publish(DofState(sample=k, names=['gap_1'], position=[k * 1e-6], velocity=[0.0]))
+            time.sleep(0.002)
+            if k == 250:
+                recorder.send_signal(stop)
+        output, _ = recorder.communicate(timeout=30)
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+        if recorder.poll() is None:
+            recorder.kill()
+    assert recorder.returncode == 0, output
+    closed = re.search(r'closed .* with (\d+) messages', output)
+    assert closed, output
+    assert (bag / 'metadata.yaml').exists()
+    messages = list(read_messages(str(bag)))
+    assert len(messages) == int(closed.group(1)) >= 200
+    samples = [m.sample for topic, msgtype, _, m in messages]
+    assert {topic for topic, *_ in messages} == {'/maglev/gap_state'}
+    assert messages[0][1] == 'maglev_msgs/msg/DofState'
+    # Reliable, in order, nothing dropped between the first and the last message received.
+    assert samples == list(range(samples[0], samples[0] + len(samples)))
+    assert messages[10][3].position[0] == pytest.approx(samples[10] * 1e-6)
+
+
+def test_an_existing_bag_directory_is_refused(tmp_path):
+    done = subprocess.run([executable_path('maglev_bringup', 'recorder_node'), '--ros-args',
+                           '-p', f'output:={tmp_path}'], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2
+    assert 'recorder_node.output' in done.stderr and 'exists already' in done.stderr
