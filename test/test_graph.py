@@ -48,6 +48,18 @@ def test_main_job_at_the_seeds_5_khz(scenario_file, tmp_path):
     assert set(metrics['signals']) == {'heave', 'roll', 'pitch', 'torsion', 'gap_1', 'gap_2', 'gap_3', 'gap_4'}
     assert (out / 'params' / 'heave_rlq.yaml').exists()
     assert 'stable:' in done.stdout
+    # Every topic of the graph is in the bag; its truth samples are the run's samples.
+    from maglev_bringup.bag import read_messages
+    topics = {}
+    truth_samples = set()
+    for topic, _, _, message in read_messages(str(out / 'bag')):
+        topics[topic] = topics.get(topic, 0) + 1
+        if topic == '/maglev/truth':
+            truth_samples.add(message.sample)
+    assert truth_samples == set(range(1501))
+    for topic in ('/clock', '/diagnostics', '/maglev/gap_sensors/volts', '/maglev/accelerometers/volts',
+                  '/maglev/dof_state', '/maglev/gap_state', '/maglev/heave/effort', '/maglev/coil_command'):
+        assert topics.get(topic, 0) > 0, topic
 
 
 def test_a_crashed_stage_is_named(scenario_file, tmp_path):

@@ -2,11 +2,14 @@
 
 ``maglev run <scenario.yaml> --out <dir>``
     Start the node graph (one process per node), run the scenario in lockstep,
-    stop everything, print a results table and write ``<dir>/metrics.json``.
+    stop everything, print a results table and write ``<dir>/metrics.json``;
+    every topic is recorded in ``<dir>/bag`` (rosbag2, MCAP) unless ``--no-bag``.
 ``maglev run ... --composed``
     The same nodes in one container process on one lean executor.
 ``maglev run ... --no-ros``
     The same closed loop in one Python process without ROS (same models).
+``maglev record --out <bag> [--topics T ...]``
+    Record a running graph into a rosbag2 bag (MCAP) until Ctrl-C or SIGTERM.
 ``maglev bench [--duration S] [--write BENCHMARKS.md]``
     Lockstep cost of the graph at 1 and 5 kHz against the no-ROS floor.
 
@@ -17,6 +20,7 @@ result), 1 when it failed (a stage went silent or crashed), 2 for bad input.
 import argparse
 import json
 import math
+import shutil
 import os
 import platform
 import sys
@@ -92,8 +96,11 @@ def command_run(args):
         wall = time.monotonic() - start
     else:
         from .graph import run_graph
+        bag = None if args.no_bag else os.path.join(args.out, 'bag')
+        if bag and os.path.exists(bag):
+            shutil.rmtree(bag)   # the output directory belongs to this run
         result = run_graph(plan, args.out, progress=progress, domain_id=args.domain_id,
-                           composed=args.composed)
+                           composed=args.composed, bag_path=bag)
         record, completed, failure = result.record, result.completed, result.failure
         wall, exit_codes = result.wall_time_s, result.node_exit_codes
     arrays = record.arrays()
@@ -117,6 +124,22 @@ def command_run(args):
     return 0
 
 
+def command_record(args):
+    """``maglev record``: record a running graph until Ctrl-C (or SIGTERM)."""
+    from rclpy.parameter import Parameter
+
+    from maglev_common.node import run_node
+    from .recorder_node import RecorderNode
+
+    overrides = [Parameter('output', value=args.out)]
+    if args.topics:
+        overrides.append(Parameter('topics', value=list(args.topics)))
+    if args.domain_id is not None:
+        os.environ['ROS_DOMAIN_ID'] = str(args.domain_id)
+    print(f'maglev record: recording into {args.out}; Ctrl-C to stop', file=sys.stderr)
+    return run_node(lambda: RecorderNode(parameter_overrides=overrides), ['maglev_record'])
+
+
 def build_parser():
     parser = argparse.ArgumentParser(prog='maglev', description=__doc__.split('\n\n')[0])
     sub = parser.add_subparsers(dest='command', required=True)
@@ -127,10 +150,16 @@ def build_parser():
     modes.add_argument('--composed', action='store_true',
                        help='every node in one container process on one lean executor')
     modes.add_argument('--no-ros', action='store_true', help='run the closed loop in one process, no ROS')
+    run.add_argument('--no-bag', action='store_true', help='do not record <out>/bag')
     run.add_argument('--domain-id', type=int, choices=range(0, 233), metavar='[0-232]',
                      help='DDS domain of the graph (default: $ROS_DOMAIN_ID or 0); concurrent runs '
                           'need different domains')
     run.set_defaults(func=command_run)
+    record = sub.add_parser('record', help='record a running graph into a rosbag2 bag until Ctrl-C')
+    record.add_argument('--out', required=True, help='bag directory to create')
+    record.add_argument('--topics', nargs='+', help='topics to record (default: all)')
+    record.add_argument('--domain-id', type=int, choices=range(0, 233), metavar='[0-232]')
+    record.set_defaults(func=command_record)
     bench = sub.add_parser('bench', help='lockstep cost: graph against the no-ROS closed loop')
     bench.add_argument('--duration', type=float, default=1.0, help='simulated seconds per run')
     bench.add_argument('--write', metavar='FILE', help='also write the table to FILE (BENCHMARKS.md)')

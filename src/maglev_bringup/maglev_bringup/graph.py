@@ -19,12 +19,15 @@ import rclpy
 import yaml
 from ament_index_python.packages import PackageNotFoundError, get_package_prefix
 from diagnostic_msgs.msg import DiagnosticArray
-from maglev_msgs.msg import CoilCommand, DofEffort, DofState, PlantTruth
+from maglev_msgs.msg import CoilCommand, DofEffort, DofState, PlantTruth, SensorSample
+from rclpy.serialization import deserialize_message
+from rosgraph_msgs.msg import Clock
 
 from maglev_common.executor import make_executor, spin_until
 from maglev_common.node import SAMPLE_QOS
 from maglev_common.timebase import stamp_seconds
 
+from .bag import BagWriter
 from .record import RunRecord
 from .scenario import NodeLaunch
 
@@ -69,22 +72,45 @@ def write_params_file(path, node_name, parameters):
 
 
 class GraphMonitor:
-    """Subscribes to the graph's topics and fills a :class:`RunRecord` by sample."""
+    """Subscribes raw to the graph's topics, records them to a bag, and fills a :class:`RunRecord`.
 
-    def __init__(self, node, dof_names, gap_names):
+    Every message is written to ``bag`` (if given) exactly as received; the ones
+    the metrics need are also deserialised into the record by sample.
+    """
+
+    def __init__(self, node, dof_names, gap_names, bag=None):
         self.record = RunRecord(dof_names, gap_names)
         self.heartbeats = {}
         self.last_truth = -1
         self.first_truth_wall = None
         self._dofs = dof_names
         self._efforts = {}
-        node.create_subscription(PlantTruth, f'{NAMESPACE}/truth', self._on_truth, SAMPLE_QOS)
-        node.create_subscription(DofState, f'{NAMESPACE}/dof_state', self._on_dof_state, SAMPLE_QOS)
-        node.create_subscription(DofState, f'{NAMESPACE}/gap_state', self._on_gap_state, SAMPLE_QOS)
-        node.create_subscription(CoilCommand, f'{NAMESPACE}/coil_command', self._on_command, SAMPLE_QOS)
-        for dof in dof_names:
-            node.create_subscription(DofEffort, f'{NAMESPACE}/{dof}/effort', self._on_effort, SAMPLE_QOS)
-        node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 100)
+        self._bag = bag
+        self._clock = node.get_clock()
+        topics = [(f'{NAMESPACE}/truth', PlantTruth, self._on_truth),
+                  (f'{NAMESPACE}/gap_sensors/volts', SensorSample, None),
+                  (f'{NAMESPACE}/accelerometers/volts', SensorSample, None),
+                  (f'{NAMESPACE}/dof_state', DofState, self._on_dof_state),
+                  (f'{NAMESPACE}/gap_state', DofState, self._on_gap_state),
+                  (f'{NAMESPACE}/coil_command', CoilCommand, self._on_command),
+                  ('/clock', Clock, None),
+                  ('/diagnostics', DiagnosticArray, self._on_diagnostics)]
+        topics += [(f'{NAMESPACE}/{dof}/effort', DofEffort, self._on_effort) for dof in dof_names]
+        for topic, msg_type, handler in topics:
+            if bag is not None:
+                bag.add_topic(topic, _type_name(msg_type))
+            node.create_subscription(msg_type, topic, self._raw_callback(topic, msg_type, handler),
+                                     SAMPLE_QOS, raw=True)
+
+    def _raw_callback(self, topic, msg_type, handler):
+        bag, clock = self._bag, self._clock
+
+        def on_raw(data):
+            if bag is not None:
+                bag.write(topic, clock.now().nanoseconds, data)
+            if handler is not None:
+                handler(deserialize_message(data, msg_type))
+        return on_raw
 
     def _on_truth(self, msg):
         add = self.record.add
@@ -169,6 +195,11 @@ def _spin_for(executor, seconds):
     spin_until(executor, lambda: time.monotonic() >= end)
 
 
+def _type_name(msg_type):
+    """``pkg/msg/Name`` of a generated message class."""
+    return f'{msg_type.__module__.split(".")[0]}/msg/{msg_type.__name__}'
+
+
 def _silent_stage(plan, monitor, exit_codes, stalled_sample):
     """Name the first stage in data-flow order that did not deliver ``stalled_sample``."""
     for launch in plan.nodes[1:]:
@@ -184,11 +215,12 @@ def _silent_stage(plan, monitor, exit_codes, stalled_sample):
     return 'every stage reported the sample; the coil command did not reach the plant'
 
 
-def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False):
+def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_path=None):
     """Run ``plan`` as a node graph; returns a :class:`GraphResult`.
 
     One process per node, or with ``composed`` every node in one ``container``
-    process on one lean executor (still one rclpy Node each).
+    process on one lean executor (still one rclpy Node each).  With ``bag_path``
+    every topic of the graph is recorded there as a rosbag2 MCAP bag.
 
     ``domain_id`` (default: ``ROS_DOMAIN_ID`` of the environment, else 0) is the
     DDS domain of the whole graph: two runs at once need different domains, or
@@ -221,7 +253,8 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False):
     executor = make_executor(context, logger=node.get_logger())
     executor.add_node(node)
     dofs = list(plan.references)
-    monitor = GraphMonitor(node, dofs, ['gap_1', 'gap_2', 'gap_3', 'gap_4'])
+    bag = BagWriter(bag_path) if bag_path else None
+    monitor = GraphMonitor(node, dofs, ['gap_1', 'gap_2', 'gap_3', 'gap_4'], bag)
     processes, logs = {}, []
     exit_codes = {}
     failure = ''
@@ -279,6 +312,8 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False):
     finally:
         _stop(processes)
         wall = time.monotonic() - start
+        if bag is not None:
+            bag.close()
         for name, process in processes.items():
             exit_codes.setdefault(name, process.returncode)
         for log in logs:

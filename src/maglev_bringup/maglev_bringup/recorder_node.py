@@ -10,6 +10,7 @@ cleanly: metadata.yaml is written and every message received is in it.
 """
 
 import importlib
+import sys
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -82,7 +83,9 @@ class RecorderNode(Node):
     def destroy_node(self):
         """Close the bag (metadata.yaml) before the node goes."""
         self.bag.close()
-        self.get_logger().info(f'closed {self.values["output"]} with {self.bag.count} messages')
+        # print, not the logger: after a signal the context (and /rosout) is already gone.
+        print(f'[recorder_node] closed {self.values["output"]} with {self.bag.count} messages',
+              file=sys.stderr, flush=True)
         return super().destroy_node()
 
 
