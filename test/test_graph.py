@@ -60,6 +60,15 @@ def test_main_job_at_the_seeds_5_khz(scenario_file, tmp_path):
     for topic in ('/clock', '/diagnostics', '/maglev/gap_sensors/volts', '/maglev/accelerometers/volts',
                   '/maglev/dof_state', '/maglev/gap_state', '/maglev/heave/effort', '/maglev/coil_command'):
         assert topics.get(topic, 0) > 0, topic
+    # The report recomputes metrics.json from the bag alone and draws the figures.
+    report = subprocess.run(['maglev', 'report', str(out), '--compare', str(out)], capture_output=True,
+                            text=True, timeout=300)
+    assert report.returncode == 0, report.stdout + report.stderr
+    text = (out / 'report' / 'report.md').read_text()
+    assert 'metrics recomputed from the bag match metrics.json: **yes**' in text
+    assert 'Table 6.1, RLQ non-rigid (RMS)' in text
+    for figure in ('gaps.png', 'dofs.png', 'velocities.png', 'coils.png'):
+        assert (out / 'report' / figure).stat().st_size > 10000, figure
 
 
 def test_a_crashed_stage_is_named(scenario_file, tmp_path):

@@ -10,6 +10,8 @@
     The same closed loop in one Python process without ROS (same models).
 ``maglev record --out <bag> [--topics T ...]``
     Record a running graph into a rosbag2 bag (MCAP) until Ctrl-C or SIGTERM.
+``maglev report <run> [--compare <run> ...]``
+    Recompute the metrics from the bag of a run, draw the figures, write report.md.
 ``maglev bench [--duration S] [--write BENCHMARKS.md]``
     Lockstep cost of the graph at 1 and 5 kHz against the no-ROS floor.
 
@@ -84,6 +86,9 @@ def command_run(args):
         print(f'maglev run: invalid scenario {args.scenario}: {error}', file=sys.stderr)
         return 2
     os.makedirs(args.out, exist_ok=True)
+    scenario_copy = os.path.join(args.out, 'scenario.yaml')
+    if os.path.abspath(args.scenario) != os.path.abspath(scenario_copy):
+        shutil.copyfile(args.scenario, scenario_copy)   # what `maglev report` recomputes from
     mode = 'no-ros' if args.no_ros else 'composed' if args.composed else 'graph'
     print(f'maglev run: {plan.scenario} ({plan.rig}, {plan.controller}), {plan.duration_s:g} s at '
           f'{plan.control_rate_hz:g} Hz, {mode}')
@@ -160,6 +165,12 @@ def build_parser():
     record.add_argument('--topics', nargs='+', help='topics to record (default: all)')
     record.add_argument('--domain-id', type=int, choices=range(0, 233), metavar='[0-232]')
     record.set_defaults(func=command_record)
+    report = sub.add_parser('report', help='metrics, figures and report.md from the bags of runs')
+    report.add_argument('run', help='run directory (with bag/ and scenario.yaml) or a bag')
+    report.add_argument('--compare', nargs='+', metavar='RUN', help='more runs to overlay')
+    report.add_argument('--scenario', help='scenario of the first run if it is a bare bag')
+    report.add_argument('--out', help='report directory (default <run>/report)')
+    report.set_defaults(func=lambda args: __import__('maglev_bringup.report', fromlist=['x']).command_report(args))
     bench = sub.add_parser('bench', help='lockstep cost: graph against the no-ROS closed loop')
     bench.add_argument('--duration', type=float, default=1.0, help='simulated seconds per run')
     bench.add_argument('--write', metavar='FILE', help='also write the table to FILE (BENCHMARKS.md)')

@@ -25,10 +25,9 @@ from rosgraph_msgs.msg import Clock
 
 from maglev_common.executor import make_executor, spin_until
 from maglev_common.node import SAMPLE_QOS
-from maglev_common.timebase import stamp_seconds
 
 from .bag import BagWriter
-from .record import RunRecord
+from .record import RecordBuilder, RunRecord
 from .scenario import NodeLaunch
 
 NAMESPACE = '/maglev'
@@ -75,32 +74,34 @@ class GraphMonitor:
     """Subscribes raw to the graph's topics, records them to a bag, and fills a :class:`RunRecord`.
 
     Every message is written to ``bag`` (if given) exactly as received; the ones
-    the metrics need are also deserialised into the record by sample.
+    the metrics need are also deserialised into the record by sample
+    (:class:`~maglev_bringup.record.RecordBuilder`, which the report also uses on bags).
     """
 
     def __init__(self, node, dof_names, gap_names, bag=None):
-        self.record = RunRecord(dof_names, gap_names)
+        self.builder = RecordBuilder(dof_names, gap_names, NAMESPACE)
+        self.record = self.builder.record
         self.heartbeats = {}
-        self.last_truth = -1
         self.first_truth_wall = None
-        self._dofs = dof_names
-        self._efforts = {}
         self._bag = bag
         self._clock = node.get_clock()
-        topics = [(f'{NAMESPACE}/truth', PlantTruth, self._on_truth),
-                  (f'{NAMESPACE}/gap_sensors/volts', SensorSample, None),
-                  (f'{NAMESPACE}/accelerometers/volts', SensorSample, None),
-                  (f'{NAMESPACE}/dof_state', DofState, self._on_dof_state),
-                  (f'{NAMESPACE}/gap_state', DofState, self._on_gap_state),
-                  (f'{NAMESPACE}/coil_command', CoilCommand, self._on_command),
-                  ('/clock', Clock, None),
-                  ('/diagnostics', DiagnosticArray, self._on_diagnostics)]
-        topics += [(f'{NAMESPACE}/{dof}/effort', DofEffort, self._on_effort) for dof in dof_names]
-        for topic, msg_type, handler in topics:
+        types = {f'{NAMESPACE}/truth': PlantTruth, f'{NAMESPACE}/gap_sensors/volts': SensorSample,
+                 f'{NAMESPACE}/accelerometers/volts': SensorSample, f'{NAMESPACE}/dof_state': DofState,
+                 f'{NAMESPACE}/gap_state': DofState, f'{NAMESPACE}/coil_command': CoilCommand,
+                 '/clock': Clock, '/diagnostics': DiagnosticArray}
+        types.update({f'{NAMESPACE}/{dof}/effort': DofEffort for dof in dof_names})
+        handlers = dict(self.builder.handlers, **{'/diagnostics': self._on_diagnostics,
+                                                  f'{NAMESPACE}/truth': self._on_truth})
+        for topic, msg_type in types.items():
             if bag is not None:
                 bag.add_topic(topic, _type_name(msg_type))
-            node.create_subscription(msg_type, topic, self._raw_callback(topic, msg_type, handler),
+            node.create_subscription(msg_type, topic, self._raw_callback(topic, msg_type, handlers.get(topic)),
                                      SAMPLE_QOS, raw=True)
+
+    @property
+    def last_truth(self):
+        """Highest truth sample received."""
+        return self.builder.last_truth
 
     def _raw_callback(self, topic, msg_type, handler):
         bag, clock = self._bag, self._clock
@@ -113,35 +114,9 @@ class GraphMonitor:
         return on_raw
 
     def _on_truth(self, msg):
-        add = self.record.add
-        k = msg.sample
-        add(k, 'time', stamp_seconds(msg.header.stamp.sec, msg.header.stamp.nanosec))
-        add(k, 'true_position', list(msg.dof_position))
-        add(k, 'true_velocity', list(msg.dof_velocity))
-        add(k, 'true_sensor_gaps', list(msg.sensor_gaps))
-        add(k, 'magnet_gaps', list(msg.magnet_gaps))
-        add(k, 'at_stop', list(msg.at_stop))
-        self.last_truth = max(self.last_truth, k)
-        if k == 0:
+        if self.first_truth_wall is None:
             self.first_truth_wall = time.monotonic()
-
-    def _on_dof_state(self, msg):
-        self.record.add(msg.sample, 'measured_position', list(msg.position))
-        self.record.add(msg.sample, 'measured_velocity', list(msg.velocity))
-
-    def _on_gap_state(self, msg):
-        self.record.add(msg.sample, 'measured_gaps', list(msg.position))
-
-    def _on_effort(self, msg):
-        efforts = self._efforts.setdefault(msg.sample, {})
-        efforts[msg.dof] = (msg.effort, msg.reference)
-        if len(efforts) == len(self._dofs):
-            del self._efforts[msg.sample]
-            self.record.add(msg.sample, 'effort', [efforts[d][0] for d in self._dofs])
-            self.record.add(msg.sample, 'reference', [efforts[d][1] for d in self._dofs])
-
-    def _on_command(self, msg):
-        self.record.add(msg.sample, 'coil_volts', list(msg.volts))
+        self.builder.on_truth(msg)
 
     def _on_diagnostics(self, msg):
         for status in msg.status:

@@ -9,6 +9,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from maglev_common.timebase import stamp_seconds
+
 
 @dataclass
 class RunRecord:
@@ -53,3 +55,53 @@ class RunRecord:
             dtype = bool if column == 'at_stop' else float
             out[column] = np.array(values, dtype=dtype)
         return out
+
+
+class RecordBuilder:
+    """Fills a :class:`RunRecord` from the graph's messages (live from DDS or read from a bag).
+
+    Parameters
+    ----------
+    dof_names, gap_names : list of str
+    namespace : str
+        Namespace of the graph's topics.
+    """
+
+    def __init__(self, dof_names, gap_names, namespace='/maglev'):
+        self.record = RunRecord(dof_names, gap_names)
+        self.last_truth = -1
+        self._dofs = list(dof_names)
+        self._efforts = {}
+        self.handlers = {f'{namespace}/truth': self.on_truth,
+                         f'{namespace}/dof_state': self.on_dof_state,
+                         f'{namespace}/gap_state': self.on_gap_state,
+                         f'{namespace}/coil_command': self.on_command}
+        self.handlers.update({f'{namespace}/{dof}/effort': self.on_effort for dof in dof_names})
+
+    def on_truth(self, msg):
+        add, k = self.record.add, msg.sample
+        add(k, 'time', stamp_seconds(msg.header.stamp.sec, msg.header.stamp.nanosec))
+        add(k, 'true_position', list(msg.dof_position))
+        add(k, 'true_velocity', list(msg.dof_velocity))
+        add(k, 'true_sensor_gaps', list(msg.sensor_gaps))
+        add(k, 'magnet_gaps', list(msg.magnet_gaps))
+        add(k, 'at_stop', [bool(x) for x in msg.at_stop])
+        self.last_truth = max(self.last_truth, k)
+
+    def on_dof_state(self, msg):
+        self.record.add(msg.sample, 'measured_position', list(msg.position))
+        self.record.add(msg.sample, 'measured_velocity', list(msg.velocity))
+
+    def on_gap_state(self, msg):
+        self.record.add(msg.sample, 'measured_gaps', list(msg.position))
+
+    def on_effort(self, msg):
+        efforts = self._efforts.setdefault(msg.sample, {})
+        efforts[msg.dof] = (msg.effort, msg.reference)
+        if len(efforts) == len(self._dofs):
+            del self._efforts[msg.sample]
+            self.record.add(msg.sample, 'effort', [efforts[d][0] for d in self._dofs])
+            self.record.add(msg.sample, 'reference', [efforts[d][1] for d in self._dofs])
+
+    def on_command(self, msg):
+        self.record.add(msg.sample, 'coil_volts', list(msg.volts))

@@ -1,0 +1,237 @@
+"""``maglev report``: metrics, figures and a markdown report from the bags of one or more runs.
+
+A run directory written by ``maglev run`` holds ``bag/`` (every topic),
+``scenario.yaml`` (the scenario as run) and ``metrics.json``.  The report reads
+only the bag and the scenario: it rebuilds the per-sample record
+(:class:`~maglev_bringup.record.RecordBuilder`), recomputes the metrics with
+the same functions as the run (:mod:`maglev_bringup.metrics`), says whether
+they match metrics.json, draws the figures (runs overlaid, scenario events
+marked) and writes ``report.md`` with a table next to the seed's figures.
+
+Coil currents are drawn as ``i = v / k_pot`` (k_pot = 1.68 V/A, eq. C.3): the seed
+models the power stage as a static gain, and so does the plant.
+"""
+
+import json
+import math
+import os
+
+import matplotlib
+
+matplotlib.use('Agg')
+import matplotlib.pyplot as plt  # noqa: E402  (backend first)
+import numpy as np  # noqa: E402
+
+from .bag import read_messages  # noqa: E402
+from .metrics import compute_metrics  # noqa: E402
+from .record import RecordBuilder  # noqa: E402
+from .scenario import compile_scenario  # noqa: E402
+
+K_POT_V_PER_A = 1.68
+GAPS = ['gap_1', 'gap_2', 'gap_3', 'gap_4']
+
+#: Seed 001 sec. 5.8 simulation figures (heave case, eq. 5.49).
+SEED_HEAVE_STEP = {'rise_time_s': 0.092, 'settling_time_s': 0.48, 'overshoot_pct': 39.6,
+                   'peak_deviation': 1.4e-3}
+#: Seed 001 Table 6.1, RLQ non-rigid column (mm for gaps and z, rad for angles), converted to SI.
+SEED_TABLE_6_1_NONRIGID = {'gap_1': 0.1710e-3, 'gap_2': 0.1227e-3, 'gap_3': 0.1009e-3, 'gap_4': 0.1952e-3,
+                           'heave': 0.0826e-3, 'roll': 2.0654e-4, 'pitch': 4.1445e-4, 'torsion': 1.9701e-4}
+
+
+class Run:
+    """One run read back from its directory (or a bare bag plus a scenario file)."""
+
+    def __init__(self, path, scenario=None):
+        self.path = path
+        bag = os.path.join(path, 'bag') if os.path.isdir(os.path.join(path, 'bag')) else path
+        scenario = scenario or os.path.join(path, 'scenario.yaml')
+        if not os.path.exists(scenario):
+            raise FileNotFoundError(f'{scenario}: the scenario of the run is needed for its metrics '
+                                    f'(pass --scenario)')
+        self.plan = compile_scenario(scenario)
+        self.label = os.path.basename(os.path.normpath(path))
+        builder = RecordBuilder(list(self.plan.references), GAPS)
+        for topic, _, _, message in read_messages(bag, topics=set(builder.handlers)):
+            builder.handlers[topic](message)
+        self.arrays = builder.record.arrays()
+        self.metrics = compute_metrics(self.arrays, self.plan)
+        saved = os.path.join(path, 'metrics.json')
+        self.saved = None
+        if os.path.exists(saved):
+            with open(saved, encoding='utf-8') as stream:
+                self.saved = json.load(stream)
+
+    def matches_saved(self, rel=1e-9):
+        """True if the recomputed signal metrics equal those in metrics.json."""
+        if self.saved is None:
+            return False
+        return _close(_finite(self.metrics['signals']), self.saved.get('signals'), rel) and \
+            self.metrics['stable'] == self.saved.get('stable')
+
+    def events(self):
+        """``(time_s, label)`` of every scheduled step of the scenario."""
+        events = []
+        for node in self.plan.nodes:
+            for key, value in node.parameters.items():
+                if key.endswith('.times_s'):
+                    label = f'{node.name}: {key[:-len(".times_s")]}'
+                    events += [(t, label) for t in value]
+        return sorted(set(events))
+
+
+def _finite(value):
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def _close(a, b, rel):
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(_close(a[k], b[k], rel) for k in a)
+    if isinstance(a, float) and isinstance(b, (int, float)):
+        return math.isclose(a, b, rel_tol=rel, abs_tol=1e-15)
+    return a == b
+
+
+def _figure(runs, title, panels, path):
+    """One PNG: ``panels`` is a list of (name, ylabel, function(run) -> [(t, y, style, label)])."""
+    fig, axes = plt.subplots(len(panels), 1, figsize=(10, 2.4 * len(panels)), sharex=True, squeeze=False)
+    for ax, (name, ylabel, series) in zip(axes[:, 0], panels):
+        for index, run in enumerate(runs):
+            color = f'C{index}'
+            for t, y, style, label in series(run):
+                ax.plot(t, y, style, color=color, linewidth=1.0,
+                        label=f'{run.label} {label}'.strip() if len(runs) > 1 or label else None)
+        for t, _ in runs[0].events():
+            ax.axvline(t, color='0.6', linestyle=':', linewidth=0.8)
+        ax.set_ylabel(ylabel)
+        ax.set_title(name, fontsize=9, loc='left')
+        ax.grid(True, alpha=0.3)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7, loc='best')
+    axes[-1, 0].set_xlabel('time [s]  (dotted: scenario events)')
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def write_figures(runs, out_dir):
+    """gaps.png, dofs.png, velocities.png, coils.png; returns their file names."""
+    dofs = list(runs[0].plan.references)
+    units = {'heave': 'mm', 'roll': 'mrad', 'pitch': 'mrad', 'torsion': 'mrad'}
+    files = []
+
+    def gap_panel(i):
+        return (GAPS[i], 'gap [mm]', lambda r: [
+            (r.arrays['time'], 1e3 * r.arrays['measured_gaps'][:, i], '-', 'measured'),
+            (r.arrays['time'], 1e3 * r.arrays['true_sensor_gaps'][:, i], '--', 'true')])
+
+    def dof_panel(j, name):
+        return (name, f'{name} [{units.get(name, "")}]', lambda r: [
+            (r.arrays['time'], 1e3 * r.arrays['measured_position'][:, j], '-', 'measured'),
+            (r.arrays['time'], 1e3 * r.arrays['reference'][:, j], ':', 'reference')])
+
+    def velocity_panel(j, name):
+        return (f'{name} rate', f'[{units.get(name, "")}/s]', lambda r: [
+            (r.arrays['time'], 1e3 * r.arrays['measured_velocity'][:, j], '-', 'estimated'),
+            (r.arrays['time'], 1e3 * r.arrays['true_velocity'][:, j], '--', 'true')])
+
+    def coil_panel(i, current):
+        scale, unit = (1.0 / K_POT_V_PER_A, 'A') if current else (1.0, 'V')
+        return (f'coil {i + 1} {"current" if current else "voltage"}', f'[{unit}]', lambda r: [
+            (r.arrays['time'], scale * r.arrays['coil_volts'][:, i], '-', '')])
+
+    for name, panels in (('gaps.png', [gap_panel(i) for i in range(4)]),
+                         ('dofs.png', [dof_panel(j, d) for j, d in enumerate(dofs)]),
+                         ('velocities.png', [velocity_panel(j, d) for j, d in enumerate(dofs)]),
+                         ('coils.png', [coil_panel(i, False) for i in range(4)] +
+                          [coil_panel(i, True) for i in range(4)])):
+        _figure(runs, f'{name[:-4]}: {", ".join(r.label for r in runs)}', panels, os.path.join(out_dir, name))
+        files.append(name)
+    return files
+
+
+def _fmt(value, scale=1.0, digits=4):
+    return '-' if value is None or (isinstance(value, float) and not math.isfinite(value)) \
+        else f'{value * scale:.{digits}g}'
+
+
+def seed_comparison(run):
+    """Markdown rows placing the run's figures next to the seed's, with the difference."""
+    lines = []
+    heave = run.metrics['signals'].get('heave', {})
+    if 'reference_step' in heave:
+        step, dist = heave['reference_step'], heave.get('disturbance', {})
+        lines += ['| seed 001 sec. 5.8 (heave) | seed | this run | difference |', '|---|---|---|---|']
+        for key, value, unit, scale in (('rise_time_s', step.get('rise_time_s'), 's', 1.0),
+                                        ('settling_time_s', step.get('settling_time_s'), 's', 1.0),
+                                        ('overshoot_pct', step.get('overshoot_pct'), '%', 1.0),
+                                        ('peak_deviation', dist.get('peak_deviation'), 'mm', 1e3)):
+            seed = SEED_HEAVE_STEP[key]
+            diff = '-' if value is None else f'{100 * (value - seed) / seed:+.1f} %'
+            lines.append(f'| {key} [{unit}] | {_fmt(seed, scale)} | {_fmt(value, scale)} | {diff} |')
+    if any('rms_deviation' in e for e in run.metrics['signals'].values()):
+        lines += ['', '| Table 6.1, RLQ non-rigid (RMS) | seed | this run | ratio |', '|---|---|---|---|']
+        for name, seed in SEED_TABLE_6_1_NONRIGID.items():
+            value = run.metrics['signals'].get(name, {}).get('rms_deviation')
+            scale, unit = (1e3, 'mm') if name.startswith('gap') or name == 'heave' else (1.0, 'rad')
+            ratio = '-' if value is None else f'{value / seed:.2f}'
+            lines.append(f'| {name} [{unit}] | {_fmt(seed, scale)} | {_fmt(value, scale)} | {ratio} |')
+    return lines
+
+
+def write_report(runs, out_dir):
+    """Write the figures and report.md into ``out_dir``; returns the report path."""
+    os.makedirs(out_dir, exist_ok=True)
+    figures = write_figures(runs, out_dir)
+    lines = [f'# Report: {", ".join(r.label for r in runs)}', '']
+    for run in runs:
+        m = run.metrics
+        lines += [f'## {run.label}', '',
+                  f'- scenario `{run.plan.scenario}`, rig `{run.plan.rig}`, controllers `{run.plan.controller}`, '
+                  f'{run.plan.control_rate_hz:g} Hz, {m["samples"]} samples from the bag',
+                  f'- stable: **{m["stable"]}** ({m["stability"]})',
+                  f'- metrics recomputed from the bag match metrics.json: '
+                  f'**{"yes" if run.matches_saved() else "no" if run.saved else "no metrics.json"}**',
+                  f'- events: {", ".join(f"{t:g} s {label}" for t, label in run.events()) or "none"}', '',
+                  '| signal | final | t_r [s] | t_s [s] | M_p [%] | d_e | t_p [s] | RMS |',
+                  '|---|---|---|---|---|---|---|---|']
+        for name, entry in m['signals'].items():
+            step, dist = entry.get('reference_step', {}), entry.get('disturbance', {})
+            lines.append(f'| {name} | {_fmt(entry["final"])} | {_fmt(step.get("rise_time_s"))} | '
+                         f'{_fmt(step.get("settling_time_s"))} | {_fmt(step.get("overshoot_pct"))} | '
+                         f'{_fmt(dist.get("peak_deviation"))} | {_fmt(dist.get("settling_time_s"))} | '
+                         f'{_fmt(entry.get("rms_deviation"))} |')
+        comparison = seed_comparison(run)
+        if comparison:
+            lines += ['', *comparison]
+        lines.append('')
+    lines += ['## Figures', ''] + [f'![{name}]({name})' for name in figures] + ['']
+    path = os.path.join(out_dir, 'report.md')
+    with open(path, 'w', encoding='utf-8') as stream:
+        stream.write('\n'.join(lines))
+    return path
+
+
+def command_report(args):
+    """``maglev report``."""
+    paths = [args.run] + list(args.compare or [])
+    runs = []
+    for i, path in enumerate(paths):
+        print(f'maglev report: reading {path} ({i + 1}/{len(paths)})')
+        runs.append(Run(path, args.scenario if i == 0 else None))
+    out = args.out or os.path.join(args.run, 'report')
+    report = write_report(runs, out)
+    for run in runs:
+        print(f'  {run.label}: stable {run.metrics["stable"]}, {run.metrics["samples"]} samples, '
+              f'matches metrics.json: {run.matches_saved()}')
+    print(f'wrote {report}')
+    return 0 if all(r.saved is None or r.matches_saved() for r in runs) else 1
+
+
+def record_arrays_equal(a, b):
+    """True if two record arrays dicts hold the same samples (used by tests)."""
+    return a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
