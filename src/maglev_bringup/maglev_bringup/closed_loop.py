@@ -38,8 +38,8 @@ class ClosedLoop:
         for k in range(last + 1):
             t = stamp_seconds(*split_ns(sample_stamp_ns(k, rate)))
             truth = self.plant.sample(k)
-            state = self.measurement.update(t, self.gap_sensors.measure(truth.sensor_gaps),
-                                            self.accelerometers.measure(truth.sensor_accelerations))
+            state = self.measurement.update(t, self.gap_sensors.measure(truth.sensor_gaps, t),
+                                            self.accelerometers.measure(truth.sensor_accelerations, t))
             efforts, references = [], []
             for (controller, _, schedule), position, rate_k in zip(
                     self.controllers, state.dof_position, state.dof_velocity):

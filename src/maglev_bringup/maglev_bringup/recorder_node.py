@@ -24,7 +24,7 @@ from .bag import BagWriter
 
 RECORDER_PARAMETERS = [
     P('output', '', 'bag directory to create (must not exist)'),
-    P('topics', [], 'topics to record (empty: every topic discovered)'),
+    P('topics', [], 'topics to record (empty: every topic discovered)', strings=True),
     P('exclude', ['/rosout', '/parameter_events'], 'topics never recorded'),
     P('discovery_period_s', 0.5, 'how often new topics are looked for', 's', 0.01, 60.0),
 ]

@@ -16,7 +16,7 @@ import yaml
 
 from maglev_common.parameters import resolve
 from maglev_common.validation import (ConfigError, choice, finite, in_range, known_keys, non_negative,
-                                      positive)
+                                      positive, vector)
 from maglev_controllers.config import ALLOCATION_PARAMETERS, RLQ_PARAMETERS
 from maglev_plant.config import PLANT_PARAMETERS
 from maglev_sensors.config import (ACCELEROMETER_PARAMETERS, GAP_SENSOR_PARAMETERS,
@@ -25,11 +25,12 @@ from maglev_sensors.config import (ACCELEROMETER_PARAMETERS, GAP_SENSOR_PARAMETE
 from .closed_loop import ClosedLoop
 
 SCENARIO_KEYS = ('name', 'description', 'rig', 'controllers', 'duration_s', 'control_rate_hz',
-                 'sensors', 'noise_seed', 'initial', 'references', 'disturbances', 'metrics',
-                 'timeouts')
+                 'sensors', 'noise_seed', 'initial', 'references', 'disturbances', 'sensor_faults',
+                 'coil_kv', 'metrics', 'timeouts')
 RIG_SECTIONS = ('name', 'description', 'plant', 'gap_sensors', 'accelerometers', 'measurement')
 DOFS = ('heave', 'roll', 'pitch', 'torsion')
 GAPS = ('gap_1', 'gap_2', 'gap_3', 'gap_4')
+ACCELS = ('accel_1', 'accel_2', 'accel_3', 'accel_4')
 
 
 @dataclass
@@ -92,14 +93,14 @@ def _named_config(kind, name):
     return load_yaml(os.path.join(config_dir(), kind, f'{name}.yaml'), kind)
 
 
-def _steps(field_name, entries, value_key):
-    """``(times, values)`` from a list of ``{time_s, <value_key>}`` steps."""
+def _steps(field_name, entries, value_key, ramps=False, check=finite):
+    """``(times, values[, ramps])`` from a list of ``{time_s, <value_key>[, ramp_s]}`` steps."""
     if not isinstance(entries, list):
         raise ConfigError(field_name, 'must be a list of {time_s, %s} steps' % value_key)
-    times, values = [], []
+    times, values, ramp_times = [], [], []
     for i, entry in enumerate(entries):
         where = f'{field_name}[{i}]'
-        known_keys(where, entry, ('time_s', value_key))
+        known_keys(where, entry, ('time_s', value_key) + (('ramp_s',) if ramps else ()))
         for key in ('time_s', value_key):
             if key not in entry:
                 raise ConfigError(f'{where}.{key}', 'is required')
@@ -107,8 +108,13 @@ def _steps(field_name, entries, value_key):
         if times and t <= times[-1]:
             raise ConfigError(f'{where}.time_s', 'steps must be in strictly increasing time order')
         times.append(t)
-        values.append(finite(f'{where}.{value_key}', entry[value_key]))
-    return times, values
+        values.append(check(f'{where}.{value_key}', entry[value_key]))
+        ramp_times.append(non_negative(f'{where}.ramp_s', entry.get('ramp_s', 0.0), 's'))
+    return (times, values, ramp_times) if ramps else (times, values)
+
+
+def _fault_kind(field_name, value):
+    return choice(field_name, value, ('ok', 'stuck', 'dropout'))
 
 
 def compile_scenario(path):
@@ -156,8 +162,16 @@ def compile_scenario(path):
         times, values = _steps(f'disturbances.torque.{dof}', steps, 'value')
         plant.update({f'torque.{dof}.times_s': times, f'torque.{dof}.values': values})
 
+    if 'coil_kv' in spec:
+        # The plant's true magnet constants; the allocation keeps the controller set's.
+        plant['magnet_kv'] = list(vector('coil_kv', spec['coil_kv'], 4, positive, unit='N m^2/V^2'))
     gap_sensors = dict(rig.get('gap_sensors', {}), ideal=ideal, noise_seed=seed)
     accelerometers = dict(rig.get('accelerometers', {}), ideal=ideal, noise_seed=seed + 1)
+    faults = known_keys('sensor_faults', spec.get('sensor_faults', {}), GAPS + ACCELS)
+    for channel, steps in faults.items():
+        times, kinds = _steps(f'sensor_faults.{channel}', steps, 'kind', check=_fault_kind)
+        target = gap_sensors if channel in GAPS else accelerometers
+        target.update({f'fault.{channel}.times_s': times, f'fault.{channel}.kinds': kinds})
     measurement = dict(rig.get('measurement', {}), control_rate_hz=rate, dof_names=list(DOFS))
     if ideal:
         # The seed's sec. 5.8 simulations feed back exact velocities: integrate the
@@ -186,17 +200,17 @@ def compile_scenario(path):
         values = dict(controllers[dof])
         kind = values.pop('type', 'rlq')
         choice(f'controllers.controllers.{dof}.type', kind, ('rlq',))
-        times, steps = _steps(f'references.{dof}', references.get(dof, []), 'value')
+        times, steps, ramps = _steps(f'references.{dof}', references.get(dof, []), 'value', ramps=True)
         # Start in equilibrium: reference at the initial position, integrator holding the weight.
         weight = plant_values['mass'] * plant_values['gravity'] if dof == 'heave' else 0.0
         values.update({'dof': dof, 'control_rate_hz': rate, 'reference': position[i],
                        'initial_effort': weight, 'reference_steps.times_s': times,
-                       'reference_steps.values': steps})
+                       'reference_steps.values': steps, 'reference_steps.ramps_s': ramps})
         if dof == 'heave':
             for j, value in enumerate(steps):
                 in_range(f'references.heave[{j}].value', value, plant_values['min_gap'],
                          plant_values['rest_gap'], unit='m (between the mechanical stops)')
-        reference_plan[dof] = (position[i], times, steps)
+        reference_plan[dof] = (position[i], times, steps, ramps)
         nodes.append(NodeLaunch(f'{dof}_rlq', 'maglev_controllers', 'rlq_node', f'{dof} controller',
                                 resolve(RLQ_PARAMETERS, values, f'{dof}_rlq')))
     allocation = dict(ctrl.get('allocation', {}))

@@ -38,6 +38,8 @@ class ParameterSpec:
         Allowed values of a string.
     read_only : bool
         False if the node applies changes at run time (``ros2 param set``).
+    strings : bool
+        A list of strings even though the default list is empty.
     """
 
     name: str
@@ -49,6 +51,7 @@ class ParameterSpec:
     length: int = None
     choices: tuple = None
     read_only: bool = True
+    strings: bool = False
 
     @property
     def kind(self):
@@ -63,7 +66,7 @@ class ParameterSpec:
         if isinstance(d, str):
             return 'str'
         if isinstance(d, (list, tuple)):
-            return 'strs' if d and isinstance(d[0], str) else 'floats'
+            return 'strs' if self.strings or (d and isinstance(d[0], str)) else 'floats'
         raise TypeError(f'unsupported default for {self.name}: {d!r}')
 
     def range_text(self):

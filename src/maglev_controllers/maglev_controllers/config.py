@@ -35,7 +35,8 @@ RLQ_PARAMETERS = [
     P('reference', 0.0, 'reference position before any scheduled step; a run-time change replaces '
       'the schedule from then on', 'm or rad', -1.0, 1.0, read_only=False),
     P('reference_steps.times_s', [], 'instants of the reference steps', 's', 0.0, 1e6),
-    P('reference_steps.values', [], 'reference from each instant on', 'm or rad', -1.0, 1.0),
+    P('reference_steps.values', [], 'reference reached at each instant', 'm or rad', -1.0, 1.0),
+    P('reference_steps.ramps_s', [], 'ramp duration to each value (empty or 0: steps)', 's', 0.0, 1e6),
 ]
 
 ALLOCATION_PARAMETERS = [
@@ -73,7 +74,8 @@ def build_rlq(values):
         gains = design.gains
     controller = RlqController(gains, values['control_rate_hz'], values['initial_effort'])
     reference = StepSchedule('rlq_node.reference_steps', values['reference'],
-                             values['reference_steps.times_s'], values['reference_steps.values'])
+                             values['reference_steps.times_s'], values['reference_steps.values'],
+                             values['reference_steps.ramps_s'])
     return controller, design, reference
 
 

@@ -22,6 +22,7 @@ import numpy as np
 from maglev_common.validation import ConfigError, finite, non_negative, positive, vector
 
 from .adc import AdcChannel
+from .faults import ChannelFaults
 
 
 class AccelerometerArray:
@@ -43,10 +44,12 @@ class AccelerometerArray:
         Converter; ``None`` for ideal readings.
     seed : int
         Seed of the noise generator.
+    faults : ChannelFaults, optional
+        Stuck or dropped-out channels over time.
     """
 
     def __init__(self, sensitivities, rest_volts, noise_density=0.0, bandwidth_hz=1.0e4,
-                 gravity=9.807, adc=None, seed=0):
+                 gravity=9.807, adc=None, seed=0, faults=None):
         self.sensitivities = vector('accelerometers.sensitivities', sensitivities,
                                     check=positive, unit='V/g')
         self.rest_volts = vector('accelerometers.rest_volts', rest_volts, len(self.sensitivities))
@@ -58,9 +61,10 @@ class AccelerometerArray:
             raise ConfigError('accelerometers.adc', 'must be an AdcChannel or None')
         self.adc = adc
         self._rng = np.random.default_rng(seed)
+        self.faults = faults or ChannelFaults('accelerometers.fault')
 
-    def measure(self, accelerations):
-        """Output voltages (V) for the corner accelerations (m/s^2, positive downward)."""
+    def measure(self, accelerations, t=0.0):
+        """Output voltages (V) for the corner accelerations (m/s^2, positive downward) at ``t`` (s)."""
         if len(accelerations) != len(self.sensitivities):
             raise ConfigError('accelerometers.accelerations',
                               f'got {len(accelerations)} values for {len(self.sensitivities)} sensors')
@@ -72,4 +76,4 @@ class AccelerometerArray:
         volts = [u0 - s * a for u0, s, a in zip(self.rest_volts, self.sensitivities, inputs_g)]
         if self.adc is not None:
             volts = [self.adc.convert(v) for v in volts]
-        return volts
+        return self.faults.apply(t, volts)

@@ -12,6 +12,7 @@ from maglev_plant.body import four_corner_geometry
 
 from .accelerometer import AccelerometerArray
 from .adc import AdcChannel
+from .faults import ChannelFaults
 from .gap_sensor import GapSensorArray
 from .measurement import MeasurementProcessor
 
@@ -26,6 +27,21 @@ ACCEL_SENSITIVITIES = [0.88, 0.90, 0.88, 0.89]
 _SEED = P('noise_seed', 1, 'seed of the noise generator (reproducible runs)', '', 0, 2 ** 31 - 1)
 _IDEAL = P('ideal', False, 'true: no noise, no clipping, no quantisation')
 
+def _fault_parameters(channels):
+    return [p for ch in channels for p in (
+        P(f'fault.{ch}.times_s', [], f'instants of the {ch} fault steps', 's', 0.0, 1e6),
+        P(f'fault.{ch}.kinds', [], f'{ch} from each instant on: ok, stuck or dropout', strings=True))]
+
+
+def _faults(values, name):
+    schedules = {}
+    for i, ch in enumerate(values['channel_ids']):
+        times = values.get(f'fault.{ch}.times_s', [])
+        if times or values.get(f'fault.{ch}.kinds', []):
+            schedules[i] = (times, values[f'fault.{ch}.kinds'])
+    return ChannelFaults(f'{name}.fault', schedules)
+
+
 GAP_SENSOR_PARAMETERS = [
     P('channel_ids', GAP_CHANNELS, 'channel id of each gap sensor'),
     P('slopes', GAP_SLOPES, 'calibration slope of each sensor (Annex B)', 'm/V', 1e-6, 1.0),
@@ -36,7 +52,7 @@ GAP_SENSOR_PARAMETERS = [
     P('adc_high', 10.0, 'A/D input range, high end', 'V', -100.0, 100.0),
     P('adc_bits', 12, 'A/D resolution', 'bit', 0, 24),
     _IDEAL, _SEED,
-]
+] + _fault_parameters(GAP_CHANNELS)
 
 ACCELEROMETER_PARAMETERS = [
     P('channel_ids', ACCEL_CHANNELS, 'channel id of each accelerometer'),
@@ -50,7 +66,7 @@ ACCELEROMETER_PARAMETERS = [
     P('adc_high', 5.0, 'A/D input range, high end', 'V', -100.0, 100.0),
     P('adc_bits', 12, 'A/D resolution', 'bit', 0, 24),
     _IDEAL, _SEED,
-]
+] + _fault_parameters(ACCEL_CHANNELS)
 
 MEASUREMENT_PARAMETERS = [
     P('control_rate_hz', 1000.0, 'rate of the samples; the velocity filter is discretised for it',
@@ -97,7 +113,8 @@ def build_gap_sensors(values):
     _same_length('gap_sensor_node', values, ('channel_ids', 'slopes', 'offsets'))
     return GapSensorArray(values['slopes'], values['offsets'],
                           0.0 if values['ideal'] else values['noise_volts'],
-                          _adc(values, 'gap_sensor_node'), values['noise_seed'])
+                          _adc(values, 'gap_sensor_node'), values['noise_seed'],
+                          _faults(values, 'gap_sensor_node'))
 
 
 def build_accelerometers(values):
@@ -106,7 +123,8 @@ def build_accelerometers(values):
     return AccelerometerArray(values['sensitivities'], values['rest_volts'],
                               0.0 if values['ideal'] else values['noise_density'],
                               values['bandwidth_hz'], values['gravity'],
-                              _adc(values, 'accelerometer_node'), values['noise_seed'])
+                              _adc(values, 'accelerometer_node'), values['noise_seed'],
+                              _faults(values, 'accelerometer_node'))
 
 
 def build_measurement(values):

@@ -14,6 +14,7 @@ import numpy as np
 from maglev_common.validation import ConfigError, finite, non_negative, positive, vector
 
 from .adc import AdcChannel
+from .faults import ChannelFaults
 
 
 class GapSensorArray:
@@ -32,9 +33,11 @@ class GapSensorArray:
         unquantised) reading.
     seed : int
         Seed of the noise generator (runs are reproducible per seed).
+    faults : ChannelFaults, optional
+        Stuck or dropped-out channels over time.
     """
 
-    def __init__(self, slopes, offsets, noise_volts=0.0, adc=None, seed=0):
+    def __init__(self, slopes, offsets, noise_volts=0.0, adc=None, seed=0, faults=None):
         self.slopes = vector('gap_sensors.slopes', slopes, check=positive, unit='m/V')
         self.offsets = vector('gap_sensors.offsets', offsets, len(self.slopes))
         self.noise_volts = non_negative('gap_sensors.noise_volts', noise_volts, 'V')
@@ -42,9 +45,10 @@ class GapSensorArray:
             raise ConfigError('gap_sensors.adc', 'must be an AdcChannel or None')
         self.adc = adc
         self._rng = np.random.default_rng(seed)
+        self.faults = faults or ChannelFaults('gap_sensors.fault')
 
-    def measure(self, gaps):
-        """Output voltages (V) for the true gaps (m) at the sensors."""
+    def measure(self, gaps, t=0.0):
+        """Output voltages (V) for the true gaps (m) at the sensors at time ``t`` (s)."""
         if len(gaps) != len(self.slopes):
             raise ConfigError('gap_sensors.gaps', f'got {len(gaps)} gaps for {len(self.slopes)} sensors')
         volts = [(finite('gap_sensors.gaps', g) - c) / k for g, c, k in zip(gaps, self.offsets, self.slopes)]
@@ -53,4 +57,4 @@ class GapSensorArray:
             volts = [v + float(n) for v, n in zip(volts, noise)]
         if self.adc is not None:
             volts = [self.adc.convert(v) for v in volts]
-        return volts
+        return self.faults.apply(t, volts)

@@ -11,6 +11,7 @@ from maglev_msgs.msg import PlantTruth, SensorSample
 from rclpy.node import Node
 
 from maglev_common.node import SAMPLE_QOS, SampleCache, StageDiagnostics, declare_parameters
+from maglev_common.timebase import stamp_seconds
 from maglev_common.validation import ConfigError
 
 
@@ -46,7 +47,8 @@ class SensorModelNode(Node):
             self._cache.republish(truth.sample)
             return
         try:
-            volts = self.model.measure(getattr(truth, self._field))
+            volts = self.model.measure(getattr(truth, self._field),
+                                       stamp_seconds(truth.header.stamp.sec, truth.header.stamp.nanosec))
         except ConfigError as error:
             self.diagnostics.reject(self.get_logger(), truth.sample, str(error), self._cache.sample)
             return
