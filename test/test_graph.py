@@ -69,6 +69,25 @@ def test_main_job_at_the_seeds_5_khz(scenario_file, tmp_path):
     assert 'Table 6.1, RLQ non-rigid (RMS)' in text
     for figure in ('gaps.png', 'dofs.png', 'velocities.png', 'coils.png'):
         assert (out / 'report' / figure).stat().st_size > 10000, figure
+    # A sqlite3 bag (the other storage of ros2 bag record) with the same messages reads the same.
+    sqlite_bag = tmp_path / 'sqlite_bag'
+    _copy_bag_to_sqlite3(out / 'bag', sqlite_bag)
+    again = subprocess.run(['maglev', 'report', str(sqlite_bag), '--scenario', str(out / 'scenario.yaml'),
+                            '--out', str(tmp_path / 'report_sqlite')], capture_output=True, text=True,
+                           timeout=300)
+    assert again.returncode == 0, again.stdout + again.stderr
+    sqlite_text = (tmp_path / 'report_sqlite' / 'report.md').read_text()
+    table = text[text.index('| signal |'):text.index('| Table 6.1')]
+    assert table in sqlite_text
+
+
+def _copy_bag_to_sqlite3(source, target):
+    from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+    with Reader(source) as reader, Writer(target, version=9, storage_plugin=StoragePlugin.SQLITE3) as writer:
+        connections = {c.id: writer.add_connection(c.topic, c.msgtype, msgdef=c.msgdef.data, rihs01=c.digest)
+                       for c in reader.connections}
+        for connection, timestamp, data in reader.messages():
+            writer.write(connections[connection.id], timestamp, data)
 
 
 def test_a_crashed_stage_is_named(scenario_file, tmp_path):

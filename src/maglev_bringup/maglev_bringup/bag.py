@@ -73,13 +73,17 @@ class BagWriter:
             self._writer = None
 
 
-def read_messages(path, topics=None):
+def read_messages(path, topics=None, progress=None):
     """Yield ``(topic, msgtype, timestamp_ns, message)`` from a rosbag2 bag, in time order.
 
-    Works for MCAP and sqlite3 bags, ours or ``ros2 bag record``'s.
+    Works for MCAP and sqlite3 bags, ours or ``ros2 bag record``'s.  ``progress``
+    is called as ``progress(done, total)`` every 5000 messages and at the end.
     """
     store = typestore()
     with Reader(path) as reader:
         connections = [c for c in reader.connections if topics is None or c.topic in topics]
-        for connection, timestamp, data in reader.messages(connections=connections):
+        total = sum(c.msgcount for c in connections)
+        for done, (connection, timestamp, data) in enumerate(reader.messages(connections=connections), 1):
+            if progress is not None and (done % 5000 == 0 or done == total):
+                progress(done, total)
             yield connection.topic, connection.msgtype, timestamp, store.deserialize_cdr(data, connection.msgtype)

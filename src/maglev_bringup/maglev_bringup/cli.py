@@ -136,7 +136,7 @@ def command_record(args):
     from maglev_common.node import run_node
     from .recorder_node import RecorderNode
 
-    overrides = [Parameter('output', value=args.out)]
+    overrides = [Parameter('output', value=args.out), Parameter('progress', value=True)]
     if args.topics:
         overrides.append(Parameter('topics', value=list(args.topics)))
     if args.domain_id is not None:

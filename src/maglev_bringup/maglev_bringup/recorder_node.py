@@ -27,6 +27,7 @@ RECORDER_PARAMETERS = [
     P('topics', [], 'topics to record (empty: every topic discovered)', strings=True),
     P('exclude', ['/rosout', '/parameter_events'], 'topics never recorded'),
     P('discovery_period_s', 0.5, 'how often new topics are looked for', 's', 0.01, 60.0),
+    P('progress', False, 'print the message count on stderr once per second'),
 ]
 
 
@@ -51,8 +52,14 @@ class RecorderNode(Node):
         self._subscribed = set()
         self.diagnostics = StageDiagnostics(self)
         self.discover()
-        self.create_timer(self.values['discovery_period_s'], self.discover,
-                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(self.values['discovery_period_s'], self.discover, clock=steady)
+        if self.values['progress']:
+            self.create_timer(1.0, self._show_progress, clock=steady)
+
+    def _show_progress(self):
+        print(f'\r  recording: {self.bag.count} messages on {len(self._subscribed)} topics',
+              end='', file=sys.stderr, flush=True)
 
     def _wanted(self, topic):
         wanted = self.values['topics']

@@ -15,6 +15,7 @@ models the power stage as a static gain, and so does the plant.
 import json
 import math
 import os
+import sys
 
 import matplotlib
 
@@ -41,7 +42,7 @@ SEED_TABLE_6_1_NONRIGID = {'gap_1': 0.1710e-3, 'gap_2': 0.1227e-3, 'gap_3': 0.10
 class Run:
     """One run read back from its directory (or a bare bag plus a scenario file)."""
 
-    def __init__(self, path, scenario=None):
+    def __init__(self, path, scenario=None, progress=None):
         self.path = path
         bag = os.path.join(path, 'bag') if os.path.isdir(os.path.join(path, 'bag')) else path
         scenario = scenario or os.path.join(path, 'scenario.yaml')
@@ -51,7 +52,7 @@ class Run:
         self.plan = compile_scenario(scenario)
         self.label = os.path.basename(os.path.normpath(path))
         builder = RecordBuilder(list(self.plan.references), GAPS)
-        for topic, _, _, message in read_messages(bag, topics=set(builder.handlers)):
+        for topic, _, _, message in read_messages(bag, topics=set(builder.handlers), progress=progress):
             builder.handlers[topic](message)
         self.arrays = builder.record.arrays()
         self.metrics = compute_metrics(self.arrays, self.plan)
@@ -221,8 +222,11 @@ def command_report(args):
     paths = [args.run] + list(args.compare or [])
     runs = []
     for i, path in enumerate(paths):
-        print(f'maglev report: reading {path} ({i + 1}/{len(paths)})')
-        runs.append(Run(path, args.scenario if i == 0 else None))
+        def progress(done, total, path=path, i=i):
+            print(f'\r  reading {path} ({i + 1}/{len(paths)}): {done}/{total} messages '
+                  f'({100.0 * done / max(total, 1):5.1f} %)', end='\n' if done == total else '',
+                  file=sys.stderr, flush=True)
+        runs.append(Run(path, args.scenario if i == 0 else None, progress))
     out = args.out or os.path.join(args.run, 'report')
     report = write_report(runs, out)
     for run in runs:
