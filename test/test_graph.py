@@ -133,3 +133,21 @@ def test_rlq_node_runs_alone_and_designs_the_printed_gains(tmp_path):
     finally:
         process.send_signal(2)
         assert process.wait(timeout=20) == 0
+
+
+@pytest.mark.parametrize('scenario', ['costa_heave_step', 'costa_sensor_offset'])
+def test_shipped_scenarios_leave_a_bag_metrics_and_a_matching_report(tmp_path, scenario):
+    """The full shipped scenarios, composed (the same results as one process per node, tested above)."""
+    out = tmp_path / scenario
+    done = subprocess.run(['maglev', 'run', f'config/scenarios/{scenario}.yaml', '--out', str(out), '--composed'],
+                          capture_output=True, text=True, timeout=900)
+    assert done.returncode == 0, done.stderr
+    import json
+    metrics = json.loads((out / 'metrics.json').read_text())
+    assert metrics['stable'], metrics['stability']
+    report = subprocess.run(['maglev', 'report', str(out)], capture_output=True, text=True, timeout=600)
+    assert report.returncode == 0, report.stdout + report.stderr
+    text = (out / 'report' / 'report.md').read_text()
+    assert 'metrics recomputed from the bag match metrics.json: **yes**' in text
+    assert ('seed 001 sec. 5.8 (heave)' if scenario == 'costa_heave_step' else 'Table 6.1') in text
+    assert all((out / 'report' / f).exists() for f in ('gaps.png', 'dofs.png', 'velocities.png', 'coils.png'))
