@@ -24,11 +24,15 @@ GAP_OFFSETS = [-0.2e-3, -1.3e-3, 0.0, 0.1e-3]
 #: Table 2.2 sensitivities (the Pascal code has 0.90 for sensor 4: erratum 5).
 ACCEL_SENSITIVITIES = [0.88, 0.90, 0.88, 0.89]
 
-_SEED = P('noise_seed', 1, 'seed of the noise generator (reproducible runs)', '', 0, 2 ** 31 - 1)
-_IDEAL = P('ideal', False, 'true: no noise, no clipping, no quantisation')
-
-def _fault_parameters(channels):
-    return [p for ch in channels for p in (
+def _sensor_array_parameters(daq_channels, adc_high, channels):
+    """A/D range, ideal switch, noise seed and per-channel faults of a sensor array."""
+    return [
+        P('adc_low', 0.0, f'A/D input range, low end (CAD 12/36 channels {daq_channels})', 'V', -100.0, 100.0),
+        P('adc_high', adc_high, 'A/D input range, high end', 'V', -100.0, 100.0),
+        P('adc_bits', 12, 'A/D resolution', 'bit', 0, 24),
+        P('ideal', False, 'true: no noise, no clipping, no quantisation'),
+        P('noise_seed', 1, 'seed of the noise generator (reproducible runs)', '', 0, 2 ** 31 - 1),
+    ] + [p for ch in channels for p in (
         P(f'fault.{ch}.times_s', [], f'instants of the {ch} fault steps', 's', 0.0, 1e6),
         P(f'fault.{ch}.kinds', [], f'{ch} from each instant on: ok, stuck or dropout', strings=True))]
 
@@ -48,11 +52,7 @@ GAP_SENSOR_PARAMETERS = [
     P('offsets', GAP_OFFSETS, 'calibration offset of each sensor (Annex B)', 'm', -0.1, 0.1),
     P('noise_volts', 0.0, 'white output noise, standard deviation (the seed used no filter)', 'V',
       0.0, 10.0),
-    P('adc_low', 0.0, 'A/D input range, low end (CAD 12/36 channels 0-3)', 'V', -100.0, 100.0),
-    P('adc_high', 10.0, 'A/D input range, high end', 'V', -100.0, 100.0),
-    P('adc_bits', 12, 'A/D resolution', 'bit', 0, 24),
-    _IDEAL, _SEED,
-] + _fault_parameters(GAP_CHANNELS)
+] + _sensor_array_parameters('0-3', 10.0, GAP_CHANNELS)
 
 ACCELEROMETER_PARAMETERS = [
     P('channel_ids', ACCEL_CHANNELS, 'channel id of each accelerometer'),
@@ -62,11 +62,7 @@ ACCELEROMETER_PARAMETERS = [
     P('noise_density', 225e-6, 'input-referred noise density (Table 2.1)', 'g/sqrt(Hz)', 0.0, 1.0),
     P('bandwidth_hz', 1.0e4, 'noise bandwidth (Table 2.1)', 'Hz', 1.0, 1e6),
     P('gravity', 9.807, 'gravitational acceleration', 'm/s^2', 0.0, 100.0),
-    P('adc_low', 0.0, 'A/D input range, low end (CAD 12/36 channels 12-15)', 'V', -100.0, 100.0),
-    P('adc_high', 5.0, 'A/D input range, high end', 'V', -100.0, 100.0),
-    P('adc_bits', 12, 'A/D resolution', 'bit', 0, 24),
-    _IDEAL, _SEED,
-] + _fault_parameters(ACCEL_CHANNELS)
+] + _sensor_array_parameters('12-15', 5.0, ACCEL_CHANNELS)
 
 MEASUREMENT_PARAMETERS = [
     P('control_rate_hz', 1000.0, 'rate of the samples; the velocity filter is discretised for it',
