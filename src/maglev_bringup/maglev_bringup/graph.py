@@ -25,6 +25,7 @@ from rosgraph_msgs.msg import Clock
 
 from maglev_common.executor import make_executor, spin_until
 from maglev_common.node import SAMPLE_QOS
+from maglev_plant.plant_node import EXIT_COMMAND_TIMEOUT, EXIT_DIVERGED
 
 from .bag import BagWriter
 from .record import RecordBuilder, RunRecord
@@ -32,8 +33,6 @@ from .scenario import NodeLaunch
 
 NAMESPACE = '/maglev'
 STOP_GRACE_S = 5.0
-EXIT_COMMAND_TIMEOUT = 3
-EXIT_DIVERGED = 4
 
 
 @dataclass
@@ -227,7 +226,7 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
     node = rclpy.create_node('maglev_run', namespace=NAMESPACE, context=context)
     executor = make_executor(context, logger=node.get_logger())
     executor.add_node(node)
-    dofs = list(plan.references)
+    dofs = list(plan.dofs)
     bag = BagWriter(bag_path) if bag_path else None
     monitor = GraphMonitor(node, dofs, ['gap_1', 'gap_2', 'gap_3', 'gap_4'], bag)
     processes, logs = {}, []

@@ -110,7 +110,7 @@ def _signals(arrays, dof_names, gap_names):
 
 def compute_metrics(arrays, plan, completed=True):
     """metrics.json content (without run-time figures) from recorded arrays."""
-    dof_names = list(plan.references)
+    dof_names = list(plan.dofs)
     gap_names = ['gap_1', 'gap_2', 'gap_3', 'gap_4']
     stable, reason = stability(arrays, dof_names, plan.duration_s, completed)
     time = arrays['time']

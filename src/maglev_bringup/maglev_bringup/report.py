@@ -51,7 +51,7 @@ class Run:
                                     f'(pass --scenario)')
         self.plan = compile_scenario(scenario)
         self.label = os.path.basename(os.path.normpath(path))
-        builder = RecordBuilder(list(self.plan.references), GAPS)
+        builder = RecordBuilder(list(self.plan.dofs), GAPS)
         for topic, _, _, message in read_messages(bag, topics=set(builder.handlers), progress=progress):
             builder.handlers[topic](message)
         self.arrays = builder.record.arrays()
@@ -121,7 +121,7 @@ def _figure(runs, title, panels, path):
 
 def write_figures(runs, out_dir):
     """gaps.png, dofs.png, velocities.png, coils.png; returns their file names."""
-    dofs = list(runs[0].plan.references)
+    dofs = list(runs[0].plan.dofs)
     units = {'heave': 'mm', 'roll': 'mrad', 'pitch': 'mrad', 'torsion': 'mrad'}
     files = []
 

@@ -55,7 +55,7 @@ class GraphPlan:
     control_rate_hz: float
     nodes: list
     metrics: dict = field(default_factory=dict)
-    references: dict = field(default_factory=dict)
+    dofs: list = field(default_factory=list)
 
     def node(self, name):
         """The :class:`NodeLaunch` called ``name``."""
@@ -193,7 +193,6 @@ def compile_scenario(path):
         NodeLaunch('measurement_node', 'maglev_sensors', 'measurement_node', 'measurement',
                    resolve(MEASUREMENT_PARAMETERS, measurement, 'measurement_node')),
     ]
-    reference_plan = {}
     for i, dof in enumerate(DOFS):
         if dof not in controllers:
             raise ConfigError(f'controllers.controllers.{dof}', 'is required for the non-rigid set')
@@ -210,7 +209,6 @@ def compile_scenario(path):
             for j, value in enumerate(steps):
                 in_range(f'references.heave[{j}].value', value, plant_values['min_gap'],
                          plant_values['rest_gap'], unit='m (between the mechanical stops)')
-        reference_plan[dof] = (position[i], times, steps, ramps)
         nodes.append(NodeLaunch(f'{dof}_rlq', 'maglev_controllers', 'rlq_node', f'{dof} controller',
                                 resolve(RLQ_PARAMETERS, values, f'{dof}_rlq')))
     allocation = dict(ctrl.get('allocation', {}))
@@ -224,7 +222,7 @@ def compile_scenario(path):
     plan = GraphPlan(scenario=spec.get('name', os.path.splitext(os.path.basename(path))[0]),
                      rig=rig.get('name', spec['rig']), controller=ctrl.get('name', spec['controllers']),
                      duration_s=duration, control_rate_hz=rate, nodes=nodes, metrics=metrics,
-                     references=reference_plan)
+                     dofs=list(DOFS))
     # Build every stage once, as the nodes will: cross-field checks (gaps inside
     # the stops, list lengths against the DOFs) fail here, before any process starts.
     ClosedLoop(plan)
