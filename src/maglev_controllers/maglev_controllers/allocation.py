@@ -86,3 +86,36 @@ class ExactInverseAllocation:
             v = abs(gap) * math.sqrt(force / kv)
             commands.append(v if v < self.max_volts else self.max_volts)
         return commands
+
+
+def min_max_forces(fz, mx, my, lateral, longitudinal):
+    """Rigid-body allocation of sec. 3.3.2: the four forces with the smallest maximum.
+
+    Solves ``F1+F2+F3+F4 = Fz``, ``(F1+F2-F3-F4) B = Mx``, ``(-F1+F2+F3-F4) L = My``,
+    ``F_i >= 0`` for the free force ``F4`` that minimises ``max F_i`` (eqs.
+    3.17-3.34, Fig. 3.8): ``F4 = clip((b3 + b4) / 2, b1, b2)``.  The request must
+    be admissible (:func:`admissible_rigid_efforts`).
+    """
+    u, w = mx / lateral, my / longitudinal
+    a1 = 0.5 * (fz - w)
+    a2 = 0.5 * (u + w)
+    a3 = 0.5 * (fz - u)
+    b1, b2 = max(0.0, -a2), min(a1, a3)
+    b3, b4 = max(a1, a3), min(0.0, -a2)
+    f4 = min(max(0.5 * (b3 + b4), b1), b2)
+    return [a1 - f4, a2 + f4, a3 - f4, f4]
+
+
+def admissible_rigid_efforts(fz, mx, my, lateral, longitudinal):
+    """The nearest efforts that four attraction-only magnets can produce (the seed's limit functions).
+
+    Exact condition (notes sec. 3.2, stricter than needed in the text's 3.23):
+    ``Fz >= 0``, ``|Mx/B| <= Fz`` and ``|My/L| <= Fz``.  The seed does not print its
+    ``limite_Fz/Mx/My``; here ``Fz`` is clamped at 0 and each moment is clipped to
+    the admissible band, which keeps lift first.
+    """
+    fz = fz if fz > 0.0 else 0.0
+    limit_x, limit_y = fz * lateral, fz * longitudinal
+    mx = -limit_x if mx < -limit_x else limit_x if mx > limit_x else mx
+    my = -limit_y if my < -limit_y else limit_y if my > limit_y else my
+    return fz, mx, my
