@@ -9,6 +9,7 @@ earlier and overshoots ~1.5 points less.  So: t_r within 5 %, M_p within
 3 points, d_e within 7 %, t_s within 15 %.
 """
 
+import numpy as np
 import pytest
 
 from maglev_bringup.closed_loop import ClosedLoop
@@ -54,3 +55,20 @@ def test_a_run_that_loses_levitation_is_reported_not_crashed(scenario_file):
     assert metrics['stable'] is False
     assert metrics['stability'] == 'a magnet is at a mechanical stop in the final window'
     assert metrics['signals']['heave']['final_true'] == pytest.approx(7.5e-3, abs=0.1e-3)
+
+
+def test_rigid_rlq_lets_the_uncontrolled_torsion_drift_as_in_fig_6_1():
+    """Seed 001 ch. 6: the rigid-body set holds z, phi, theta but not xi; the non-rigid set holds all."""
+    rigid = compile_scenario('config/scenarios/costa_sensor_offset_rigid.yaml')
+    arrays = ClosedLoop(rigid).run().arrays()
+    metrics = compute_metrics(arrays, rigid)
+    xi = arrays['true_position'][:, 3]
+    t = arrays['time']
+    assert not metrics['stable']
+    assert abs(xi[-1]) > 2e-3 and abs(xi[-1]) > 3 * abs(xi[t <= 2.0][-1])   # growing torsion
+    nonrigid = compile_scenario('config/scenarios/costa_sensor_offset.yaml')
+    held = ClosedLoop(nonrigid).run().arrays()['true_position'][:, 3]
+    # Held: the measured torsion returns to 0, so the true one keeps the offset's share,
+    # 0.6 mm / (2 b) ~ 0.6 mrad, after a transient below 2 mrad.
+    assert np.max(np.abs(held)) < 2e-3 and abs(held[-1]) == pytest.approx(0.6e-3 / 0.994, abs=0.1e-3)
+    assert abs(xi[-1]) > 5 * abs(held[-1])

@@ -11,16 +11,18 @@ from maglev_bringup.graph import executable_path, run_graph
 from maglev_bringup.scenario import compile_scenario
 
 
-def _short_offset_plan(scenario_file, rate=1000.0, duration=0.4):
-    path = scenario_file('costa_sensor_offset', duration_s=duration, control_rate_hz=rate,
+def _short_offset_plan(scenario_file, rate=1000.0, duration=0.4, controllers='costa_rlq_nonrigid'):
+    path = scenario_file('costa_sensor_offset', duration_s=duration, control_rate_hz=rate, controllers=controllers,
                          disturbances={'gap_offset': {'gap_4': [{'time_s': 0.25, 'value_m': -0.6e-3}]}},
                          metrics={'rms': {'time_s': 0.25}})
     return compile_scenario(path)
 
 
-@pytest.mark.parametrize('composed', [False, True], ids=['one process per node', 'composed'])
-def test_graph_equals_the_closed_loop_sample_for_sample(scenario_file, tmp_path, composed):
-    plan = _short_offset_plan(scenario_file)
+@pytest.mark.parametrize('composed, controllers', [(False, 'costa_rlq_nonrigid'), (True, 'costa_rlq_nonrigid'),
+                                                   (True, 'costa_rlq_rigid')],
+                         ids=['one process per node', 'composed', 'composed rigid set'])
+def test_graph_equals_the_closed_loop_sample_for_sample(scenario_file, tmp_path, composed, controllers):
+    plan = _short_offset_plan(scenario_file, controllers=controllers)
     result = run_graph(plan, str(tmp_path), composed=composed)
     assert result.completed, result.failure
     graph = result.record.arrays()

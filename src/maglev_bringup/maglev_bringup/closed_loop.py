@@ -27,7 +27,8 @@ class ClosedLoop:
         self.measurement = build_measurement(measurement)
         self.dofs = list(measurement['dof_names'])
         self.gap_names = list(measurement['gap_channel_ids'])
-        self.controllers = [build_rlq(plan.node(f'{dof}_rlq').parameters) for dof in self.dofs]
+        self.controlled = list(plan.controlled or self.dofs)
+        self.controllers = {dof: build_rlq(plan.node(f'{dof}_rlq').parameters) for dof in self.controlled}
         self.allocation = build_allocation(plan.node('allocation_node').parameters)
 
     def run(self, record=None, progress=None):
@@ -41,12 +42,17 @@ class ClosedLoop:
             state = self.measurement.update(t, self.gap_sensors.measure(truth.sensor_gaps, t),
                                             self.accelerometers.measure(truth.sensor_accelerations, t))
             efforts, references = [], []
-            for (controller, _, schedule), position, rate_k in zip(
-                    self.controllers, state.dof_position, state.dof_velocity):
-                reference = schedule.value_at(t)
-                efforts.append(controller.update(reference - position, rate_k))
+            for dof, position, rate_k in zip(self.dofs, state.dof_position, state.dof_velocity):
+                if dof in self.controllers:
+                    controller, _, schedule = self.controllers[dof]
+                    reference = schedule.value_at(t)
+                    efforts.append(controller.update(reference - position, rate_k))
+                else:
+                    reference = 0.0
+                    efforts.append(0.0)
                 references.append(reference)
-            volts = self.allocation.volts(efforts, state.gap_position)
+            volts = self.allocation.volts([e for d, e in zip(self.dofs, efforts) if d in self.controllers],
+                                          state.gap_position)
             for column, value in (('time', t), ('true_position', truth.position),
                                   ('true_velocity', truth.velocity), ('true_sensor_gaps', truth.sensor_gaps),
                                   ('magnet_gaps', truth.magnet_gaps), ('at_stop', truth.at_stop),

@@ -77,8 +77,8 @@ class GraphMonitor:
     (:class:`~maglev_bringup.record.RecordBuilder`, which the report also uses on bags).
     """
 
-    def __init__(self, node, dof_names, gap_names, bag=None):
-        self.builder = RecordBuilder(dof_names, gap_names, NAMESPACE)
+    def __init__(self, node, dof_names, gap_names, bag=None, controlled=None):
+        self.builder = RecordBuilder(dof_names, gap_names, NAMESPACE, controlled)
         self.record = self.builder.record
         self.heartbeats = {}
         self.first_truth_wall = None
@@ -88,7 +88,7 @@ class GraphMonitor:
                  f'{NAMESPACE}/accelerometers/volts': SensorSample, f'{NAMESPACE}/dof_state': DofState,
                  f'{NAMESPACE}/gap_state': DofState, f'{NAMESPACE}/coil_command': CoilCommand,
                  '/clock': Clock, '/diagnostics': DiagnosticArray}
-        types.update({f'{NAMESPACE}/{dof}/effort': DofEffort for dof in dof_names})
+        types.update({f'{NAMESPACE}/{dof}/effort': DofEffort for dof in controlled or dof_names})
         handlers = dict(self.builder.handlers, **{'/diagnostics': self._on_diagnostics,
                                                   f'{NAMESPACE}/truth': self._on_truth})
         for topic, msg_type in types.items():
@@ -228,7 +228,7 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
     executor.add_node(node)
     dofs = list(plan.dofs)
     bag = BagWriter(bag_path) if bag_path else None
-    monitor = GraphMonitor(node, dofs, ['gap_1', 'gap_2', 'gap_3', 'gap_4'], bag)
+    monitor = GraphMonitor(node, dofs, ['gap_1', 'gap_2', 'gap_3', 'gap_4'], bag, plan.controlled)
     processes, logs = {}, []
     exit_codes = {}
     failure = ''

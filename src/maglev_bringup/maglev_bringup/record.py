@@ -25,8 +25,8 @@ class RunRecord:
     at_stop : (N, 4) bool
     measured_position, measured_velocity : (N, n_dof) from dof_state
     measured_gaps : (N, 4) m from gap_state
-    reference : (N, n_dof) m or rad, from the controllers' efforts
-    effort : (N, n_dof) N or N m
+    reference : (N, n_dof) m or rad, from the controllers' efforts (0 for an uncontrolled DOF)
+    effort : (N, n_dof) N or N m (0 for an uncontrolled DOF)
     coil_volts : (N, 4) V applied from each sample on
     """
 
@@ -67,16 +67,17 @@ class RecordBuilder:
         Namespace of the graph's topics.
     """
 
-    def __init__(self, dof_names, gap_names, namespace='/maglev'):
+    def __init__(self, dof_names, gap_names, namespace='/maglev', controlled=None):
         self.record = RunRecord(dof_names, gap_names)
         self.last_truth = -1
         self._dofs = list(dof_names)
+        self._controlled = list(controlled or dof_names)
         self._efforts = {}
         self.handlers = {f'{namespace}/truth': self.on_truth,
                          f'{namespace}/dof_state': self.on_dof_state,
                          f'{namespace}/gap_state': self.on_gap_state,
                          f'{namespace}/coil_command': self.on_command}
-        self.handlers.update({f'{namespace}/{dof}/effort': self.on_effort for dof in dof_names})
+        self.handlers.update({f'{namespace}/{dof}/effort': self.on_effort for dof in self._controlled})
 
     def on_truth(self, msg):
         add, k = self.record.add, msg.sample
@@ -98,10 +99,11 @@ class RecordBuilder:
     def on_effort(self, msg):
         efforts = self._efforts.setdefault(msg.sample, {})
         efforts[msg.dof] = (msg.effort, msg.reference)
-        if len(efforts) == len(self._dofs):
+        if len(efforts) == len(self._controlled):
             del self._efforts[msg.sample]
-            self.record.add(msg.sample, 'effort', [efforts[d][0] for d in self._dofs])
-            self.record.add(msg.sample, 'reference', [efforts[d][1] for d in self._dofs])
+            # An uncontrolled coordinate (torsion under the rigid set) has no effort and a zero nominal.
+            self.record.add(msg.sample, 'effort', [efforts.get(d, (0.0, 0.0))[0] for d in self._dofs])
+            self.record.add(msg.sample, 'reference', [efforts.get(d, (0.0, 0.0))[1] for d in self._dofs])
 
     def on_command(self, msg):
         self.record.add(msg.sample, 'coil_volts', list(msg.volts))

@@ -51,7 +51,7 @@ class Run:
                                     f'(pass --scenario)')
         self.plan = compile_scenario(scenario)
         self.label = os.path.basename(os.path.normpath(path))
-        builder = RecordBuilder(list(self.plan.dofs), GAPS)
+        builder = RecordBuilder(list(self.plan.dofs), GAPS, controlled=self.plan.controlled)
         for topic, _, _, message in read_messages(bag, topics=set(builder.handlers), progress=progress):
             builder.handlers[topic](message)
         self.arrays = builder.record.arrays()

@@ -55,7 +55,8 @@ class GraphPlan:
     control_rate_hz: float
     nodes: list
     metrics: dict = field(default_factory=dict)
-    dofs: list = field(default_factory=list)
+    dofs: list = field(default_factory=list)        # measured coordinates (dof_state)
+    controlled: list = field(default_factory=list)  # those with a controller (rigid set: no torsion)
 
     def node(self, name):
         """The :class:`NodeLaunch` called ``name``."""
@@ -138,12 +139,12 @@ def compile_scenario(path):
     ideal = sensors == 'ideal'
     timeouts = known_keys('timeouts', spec.get('timeouts', {}), ('startup_s', 'command_s'))
 
-    dofs = list(ctrl.get('dofs', DOFS))
-    if dofs != list(DOFS):
-        raise ConfigError('controllers.dofs', f'only the non-rigid set {list(DOFS)} is supported so far')
+    controlled = list(ctrl.get('dofs', DOFS))
+    if controlled not in (list(DOFS), list(DOFS[:3])):
+        raise ConfigError('controllers.dofs', f'must be the non-rigid {list(DOFS)} or the rigid {list(DOFS[:3])}')
     initial = known_keys('initial', spec.get('initial', {}), DOFS)
     position = [finite(f'initial.{d}', initial.get(d, 7.5e-3 if d == 'heave' else 0.0)) for d in DOFS]
-    references = known_keys('references', spec.get('references', {}), DOFS)
+    references = known_keys('references', spec.get('references', {}), controlled)
     disturbances = known_keys('disturbances', spec.get('disturbances', {}),
                               ('added_mass', 'torque', 'gap_offset'))
 
@@ -182,7 +183,7 @@ def compile_scenario(path):
         times, values = _steps(f'disturbances.gap_offset.{gap}', steps, 'value_m')
         measurement.update({f'gap_offset.{gap}.times_s': times, f'gap_offset.{gap}.values_m': values})
 
-    controllers = known_keys('controllers.controllers', ctrl.get('controllers', {}), DOFS)
+    controllers = known_keys('controllers.controllers', ctrl.get('controllers', {}), controlled)
     plant_values = resolve(PLANT_PARAMETERS, plant, 'plant_node')
     nodes = [
         NodeLaunch('plant_node', 'maglev_plant', 'plant_node', 'plant', plant_values),
@@ -193,9 +194,9 @@ def compile_scenario(path):
         NodeLaunch('measurement_node', 'maglev_sensors', 'measurement_node', 'measurement',
                    resolve(MEASUREMENT_PARAMETERS, measurement, 'measurement_node')),
     ]
-    for i, dof in enumerate(DOFS):
+    for i, dof in enumerate(controlled):
         if dof not in controllers:
-            raise ConfigError(f'controllers.controllers.{dof}', 'is required for the non-rigid set')
+            raise ConfigError(f'controllers.controllers.{dof}', f'is required: the set controls {controlled}')
         values = dict(controllers[dof])
         kind = values.pop('type', 'rlq')
         choice(f'controllers.controllers.{dof}.type', kind, ('rlq',))
@@ -212,8 +213,9 @@ def compile_scenario(path):
         nodes.append(NodeLaunch(f'{dof}_rlq', 'maglev_controllers', 'rlq_node', f'{dof} controller',
                                 resolve(RLQ_PARAMETERS, values, f'{dof}_rlq')))
     allocation = dict(ctrl.get('allocation', {}))
-    choice('controllers.allocation.type', allocation.pop('type', 'exact_inverse'), ('exact_inverse',))
-    allocation['dofs'] = list(DOFS)
+    expected = 'exact_inverse' if len(controlled) == 4 else 'min_max'
+    allocation['method'] = choice('controllers.allocation.type', allocation.pop('type', expected), (expected,))
+    allocation['dofs'] = controlled
     nodes.append(NodeLaunch('allocation_node', 'maglev_controllers', 'allocation_node', 'allocation',
                             resolve(ALLOCATION_PARAMETERS, allocation, 'allocation_node')))
 
@@ -222,7 +224,7 @@ def compile_scenario(path):
     plan = GraphPlan(scenario=spec.get('name', os.path.splitext(os.path.basename(path))[0]),
                      rig=rig.get('name', spec['rig']), controller=ctrl.get('name', spec['controllers']),
                      duration_s=duration, control_rate_hz=rate, nodes=nodes, metrics=metrics,
-                     dofs=list(DOFS))
+                     dofs=list(DOFS), controlled=controlled)
     # Build every stage once, as the nodes will: cross-field checks (gaps inside
     # the stops, list lengths against the DOFs) fail here, before any process starts.
     ClosedLoop(plan)

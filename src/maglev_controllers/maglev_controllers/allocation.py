@@ -2,7 +2,8 @@
 
 From per-DOF efforts to one voltage per coil:
 
-1. efforts to corner forces.  Non-rigid, 4 DOF (eq. 3.41, the exact inverse
+1. efforts to corner forces.  Rigid body, 3 DOF: the min-max optimisation of
+   sec. 3.3.2 (:class:`MinMaxAllocation`).  Non-rigid, 4 DOF (eq. 3.41, the exact inverse
    of eqs. 3.35-3.38)::
 
        F1 = (Fz + Mx/B - My/L + Mt/B) / 4
@@ -47,8 +48,32 @@ def effort_to_force_matrix(magnet_geometry):
     return tuple(tuple(float(x) for x in row) for row in np.linalg.inv(w))
 
 
-class ExactInverseAllocation:
-    """Efforts to coil voltages through the exact inverse and the inverse force law.
+class _Allocation:
+    """Shared inverse force law: forces (from the subclass) to limited coil voltages."""
+
+    def __init__(self, efforts, magnet_kv, max_volts, negative_force):
+        self.efforts = efforts
+        self.magnet_kv = vector('allocation.magnet_kv', magnet_kv, 4, positive, unit='N m^2/V^2')
+        self.max_volts = positive('allocation.max_volts', max_volts, 'V')
+        self.negative_force = choice('allocation.negative_force', negative_force, ('clamp', 'abs'))
+
+    def volts(self, efforts, gaps):
+        """Coil voltages (V) for the efforts and the measured gaps (m)."""
+        if len(efforts) != self.efforts or len(gaps) != len(self.magnet_kv):
+            raise ConfigError('allocation.inputs', f'expected {self.efforts} efforts and {len(self.magnet_kv)} '
+                                                   f'gaps, got {len(efforts)} and {len(gaps)}')
+        commands = []
+        clamp = self.negative_force == 'clamp'
+        for force, gap, kv in zip(self.forces(efforts), gaps, self.magnet_kv):
+            if force < 0.0:
+                force = 0.0 if clamp else -force
+            v = abs(gap) * math.sqrt(force / kv)
+            commands.append(v if v < self.max_volts else self.max_volts)
+        return commands
+
+
+class ExactInverseAllocation(_Allocation):
+    """Non-rigid (4-DOF) allocation: the exact inverse (3.41), then the inverse force law.
 
     Parameters
     ----------
@@ -64,28 +89,33 @@ class ExactInverseAllocation:
 
     def __init__(self, magnet_geometry, magnet_kv, max_volts=5.0, negative_force='clamp'):
         self.matrix = effort_to_force_matrix(magnet_geometry)
-        self.magnet_kv = vector('allocation.magnet_kv', magnet_kv, len(self.matrix),
-                                positive, unit='N m^2/V^2')
-        self.max_volts = positive('allocation.max_volts', max_volts, 'V')
-        self.negative_force = choice('allocation.negative_force', negative_force, ('clamp', 'abs'))
+        super().__init__(len(self.matrix), magnet_kv, max_volts, negative_force)
 
     def forces(self, efforts):
         """Corner forces (N) for the efforts ``[Fz (N), Mx, My, Mt (N m)]``."""
         return [sum(m * e for m, e in zip(row, efforts)) for row in self.matrix]
 
-    def volts(self, efforts, gaps):
-        """Coil voltages (V) for the efforts and the measured gaps (m)."""
-        if len(efforts) != len(self.matrix) or len(gaps) != len(self.matrix):
-            raise ConfigError('allocation.inputs', f'expected {len(self.matrix)} efforts and gaps, '
-                                                   f'got {len(efforts)} and {len(gaps)}')
-        commands = []
-        clamp = self.negative_force == 'clamp'
-        for force, gap, kv in zip(self.forces(efforts), gaps, self.magnet_kv):
-            if force < 0.0:
-                force = 0.0 if clamp else -force
-            v = abs(gap) * math.sqrt(force / kv)
-            commands.append(v if v < self.max_volts else self.max_volts)
-        return commands
+
+class MinMaxAllocation(_Allocation):
+    """Rigid-body (3-DOF) allocation of sec. 3.3.2: admissible efforts, min-max forces, force law.
+
+    Parameters
+    ----------
+    lateral, longitudinal : float
+        B and L, m.
+    magnet_kv, max_volts, negative_force
+        As :class:`ExactInverseAllocation`.
+    """
+
+    def __init__(self, lateral, longitudinal, magnet_kv, max_volts=5.0, negative_force='clamp'):
+        self.lateral = positive('allocation.magnet_lateral', lateral, 'm')
+        self.longitudinal = positive('allocation.magnet_longitudinal', longitudinal, 'm')
+        super().__init__(3, magnet_kv, max_volts, negative_force)
+
+    def forces(self, efforts):
+        """Corner forces (N) for the efforts ``[Fz (N), Mx, My (N m)]``."""
+        b, l = self.lateral, self.longitudinal
+        return min_max_forces(*admissible_rigid_efforts(*efforts, b, l), b, l)
 
 
 def min_max_forces(fz, mx, my, lateral, longitudinal):

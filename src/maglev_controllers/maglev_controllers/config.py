@@ -10,7 +10,7 @@ from maglev_common.schedule import StepSchedule
 from maglev_common.validation import ConfigError
 from maglev_plant.body import four_corner_geometry
 
-from .allocation import ExactInverseAllocation
+from .allocation import ExactInverseAllocation, MinMaxAllocation
 from .rlq import RlqController, design_rlq, dof_input_sign
 
 #: Seed-001 designs (sec. 5.4-5.6): dof -> (inertia, auxiliary zero, 1/rho).
@@ -40,6 +40,8 @@ RLQ_PARAMETERS = [
 ]
 
 ALLOCATION_PARAMETERS = [
+    P('method', 'exact_inverse', 'exact_inverse (non-rigid, 4 DOF, eq. 3.41) or min_max (rigid, 3 DOF, '
+      'sec. 3.3.2)', choices=('exact_inverse', 'min_max')),
     P('dofs', ['heave', 'roll', 'pitch', 'torsion'], 'efforts to combine, in this order'),
     P('gap_names', ['gap_1', 'gap_2', 'gap_3', 'gap_4'], 'expected names on gap_state'),
     P('magnet_lateral', 0.1575, 'B used by the allocation', 'm', 1e-6, 10.0),
@@ -80,13 +82,17 @@ def build_rlq(values):
 
 
 def build_allocation(values):
-    """An :class:`ExactInverseAllocation` from validated allocation_node parameters."""
+    """The allocation object chosen by ``method`` from validated allocation_node parameters."""
     dofs = tuple(values['dofs'])
-    allowed = ('heave', 'roll', 'pitch', 'torsion')
-    if dofs != allowed:
-        raise ConfigError('allocation_node.dofs', f'the exact inverse needs {list(allowed)}, got {list(dofs)}')
+    expected = ('heave', 'roll', 'pitch', 'torsion') if values['method'] == 'exact_inverse' \
+        else ('heave', 'roll', 'pitch')
+    if dofs != expected:
+        raise ConfigError('allocation_node.dofs', f'{values["method"]} needs {list(expected)}, got {list(dofs)}')
     if len(values['gap_names']) != 4:
         raise ConfigError('allocation_node.gap_names', 'needs one name per magnet (4)')
+    if values['method'] == 'min_max':
+        return MinMaxAllocation(values['magnet_lateral'], values['magnet_longitudinal'], values['magnet_kv'],
+                                values['max_volts'], values['negative_force'])
     geometry = four_corner_geometry(values['magnet_lateral'], values['magnet_longitudinal'], dofs)
     return ExactInverseAllocation(geometry, values['magnet_kv'], values['max_volts'],
                                   values['negative_force'])
