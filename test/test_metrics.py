@@ -44,3 +44,12 @@ def test_rms_uses_the_table_6_1_sampling():
     assert value == pytest.approx(1 / np.sqrt(2), rel=0.02)
     _, used_short = rms_deviation(t[t <= 6.0], signal[t <= 6.0], np.zeros(np.sum(t <= 6.0)), 2.0)
     assert used_short == 488
+
+
+def test_metrics_of_a_run_that_ended_early_are_nan_not_a_crash():
+    t = np.arange(0.0, 1.0, 1e-3)
+    y = np.zeros_like(t)
+    m = step_metrics(t, y, 2.0, 3.0, 7.5e-3, 5e-3)
+    assert all(np.isnan(v) for v in m.values())
+    assert np.isnan(disturbance_metrics(t, y, y, 2.0)['peak_deviation'])
+    assert rms_deviation(t, y, y, 2.0) == (pytest.approx(float('nan'), nan_ok=True), 0)

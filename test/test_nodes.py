@@ -101,7 +101,8 @@ def test_allocation_waits_for_every_effort_then_falls_back_to_the_safe_command(r
     for dof in ('heave', 'roll', 'pitch'):
         efforts[dof].publish(DofEffort(sample=1, dof=dof, effort=957.2 if dof == 'heave' else 0.0))
     assert spin_until(lambda: commands[-1].sample == 1)
-    assert list(commands[-1].volts) == [0.0] * 4
+    assert list(commands[-1].volts) == [0.0] * 4 and commands[-1].safe_state
+    assert not commands[0].safe_state
 
     def lost_torsion():
         return any(s.level == DiagnosticStatus.ERROR and 'lost input torsion' in s.message

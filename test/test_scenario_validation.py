@@ -73,3 +73,28 @@ def test_negative_mass_and_wrong_lengths_in_the_rig(tmp_path, monkeypatch):
 
 def test_missing_file_is_named():
     assert _error('config/scenarios/nope.yaml').startswith('scenario: cannot read')
+
+
+def test_a_null_or_scalar_section_is_named(tmp_path, monkeypatch):
+    import shutil
+    config = tmp_path / 'config'
+    shutil.copytree('config', config)
+    monkeypatch.setenv('MAGLEV_CONFIG_DIR', str(config))
+    controllers = config / 'controllers' / 'costa_rlq_nonrigid.yaml'
+    text = controllers.read_text()
+    controllers.write_text(text.replace('  roll:    {type: rlq, inertia: 5.9156, auxiliary_zero: -32.0, inverse_rho: 700.0}',
+                                        '  roll: fast'))
+    assert _error('config/scenarios/costa_heave_step.yaml') == \
+        'controllers.controllers.roll: must be a mapping, got str'
+
+
+def test_overlapping_ramps_are_named_in_the_scenario(scenario_file):
+    steps = [{'time_s': 2.0, 'value': 5e-3, 'ramp_s': 1.0}, {'time_s': 2.5, 'value': 6e-3}]
+    assert _error(scenario_file('costa_heave_step', references={'heave': steps})).startswith(
+        'references.heave[0].ramp_s: the ramp must end before the next step starts')
+
+
+def test_an_added_mass_that_removes_the_body_is_refused(scenario_file):
+    message = _error(scenario_file('costa_heave_step', disturbances={'added_mass': [{'time_s': 3.0,
+                                                                                   'value_kg': -100.0}]}))
+    assert message.startswith('plant_node.added_mass.values_kg[0]: -100 kg would leave no mass')

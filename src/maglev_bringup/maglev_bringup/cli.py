@@ -23,6 +23,7 @@ import argparse
 import json
 import math
 import shutil
+import signal
 import os
 import platform
 import sys
@@ -178,10 +179,25 @@ def build_parser():
     return parser
 
 
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt(f'signal {signum}')
+
+
 def main(argv=None):
-    """Console script ``maglev``."""
+    """Console script ``maglev``.
+
+    SIGTERM and SIGHUP end a run like Ctrl-C: the node processes are stopped and
+    the bag is closed before the command exits.
+    """
     args = build_parser().parse_args(argv)
-    return args.func(args)
+    if args.command != 'record':   # the recorder node has rclpy's own handlers
+        signal.signal(signal.SIGTERM, _interrupt)
+        signal.signal(signal.SIGHUP, _interrupt)
+    try:
+        return args.func(args)
+    except KeyboardInterrupt:
+        print('maglev: interrupted; node processes stopped', file=sys.stderr)
+        return 130
 
 
 if __name__ == '__main__':

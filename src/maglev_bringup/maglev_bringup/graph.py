@@ -8,6 +8,7 @@ SIGTERM, then SIGKILL).  If the lockstep stalls, the stage that went silent is
 named from the nodes' /diagnostics heartbeats and from which processes died.
 """
 
+import ctypes
 import os
 import signal
 import subprocess
@@ -33,6 +34,7 @@ from .scenario import NodeLaunch
 
 NAMESPACE = '/maglev'
 STOP_GRACE_S = 5.0
+PR_SET_PDEATHSIG = 1
 
 
 @dataclass
@@ -223,26 +225,28 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
         env['ROS_DOMAIN_ID'] = str(domain_id)
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=int(env.get('ROS_DOMAIN_ID', '0') or 0))
-    node = rclpy.create_node('maglev_run', namespace=NAMESPACE, context=context)
-    executor = make_executor(context, logger=node.get_logger())
-    executor.add_node(node)
-    dofs = list(plan.dofs)
-    bag = BagWriter(bag_path) if bag_path else None
-    monitor = GraphMonitor(node, dofs, ['gap_1', 'gap_2', 'gap_3', 'gap_4'], bag, plan.controlled)
+    node = executor = bag = None
     processes, logs = {}, []
     exit_codes = {}
     failure = ''
     start = loop_end = time.monotonic()
     try:
+        node = rclpy.create_node('maglev_run', namespace=NAMESPACE, context=context)
+        executor = make_executor(context, logger=node.get_logger())
+        executor.add_node(node)
+        bag = BagWriter(bag_path) if bag_path else None
+        monitor = GraphMonitor(node, list(plan.dofs), ['gap_1', 'gap_2', 'gap_3', 'gap_4'], bag, plan.controlled)
+
         def launch_node(launch):
             log = open(os.path.join(logs_dir, f'{launch.name}.log'), 'w', encoding='utf-8')
             logs.append(log)
             processes[launch.name] = subprocess.Popen(commands[launch.name], stdout=log, env=env,
-                                                      stderr=subprocess.STDOUT, start_new_session=True)
+                                                      stderr=subprocess.STDOUT, start_new_session=True,
+                                                      preexec_fn=_die_with_parent)
 
         if composed:
-            # The container builds the stages first and the plant last; the plant
-            # starts once its readers are matched and the rest has settled.
+            # One process for all nodes; the plant starts sample 0 once its truth
+            # readers are matched and the rest has had COMPOSED_SETTLE_S to match.
             commands['container'] = container_args
             launch_node(NodeLaunch('container', 'maglev_bringup', 'container', 'container', {}))
             plant = processes['container']
@@ -279,7 +283,7 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
             failure = 'lockstep stalled at sample %d: %s' % (
                 monitor.last_truth, _silent_stage(plan, monitor, exit_codes, monitor.last_truth))
         elif plant_code == EXIT_DIVERGED:
-            failure = 'the plant state diverged (non-finite)'
+            pass  # a result: the record ends early and the metrics say unstable
         elif plant_code not in (0, None):
             who = 'container (all nodes)' if composed else 'plant (plant_node)'
             failure = f'{who} exited with status {plant_code}'
@@ -292,12 +296,19 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
             exit_codes.setdefault(name, process.returncode)
         for log in logs:
             log.close()
-        executor.shutdown()
-        node.destroy_node()
+        if executor is not None:
+            executor.shutdown()
+        if node is not None:
+            node.destroy_node()
         rclpy.shutdown(context=context)
     loop_wall = (loop_end - monitor.first_truth_wall) if monitor.first_truth_wall else 0.0
     return GraphResult(record=monitor.record, completed=not failure, failure=failure,
                        wall_time_s=wall, loop_wall_time_s=loop_wall, node_exit_codes=exit_codes)
+
+
+def _die_with_parent():
+    """In the child: get SIGTERM when the runner dies, however it dies (Linux prctl)."""
+    ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
 
 
 def _stop(processes):

@@ -32,6 +32,9 @@ GAP_RANGE_M = (2.1e-3, 8.5e-3)   # Annex B calibration range of the gap sensors
 def step_metrics(time, signal, start_s, until_s, initial, final):
     """Seed-definition step metrics of ``signal`` for a step ``initial -> final`` at ``start_s``."""
     window = (time >= start_s - 1e-12) & (time <= until_s + 1e-12)
+    if np.count_nonzero(window) < 2 or final == initial:
+        # The run ended before the step, or the reference does not change there.
+        return {'rise_time_s': float('nan'), 'settling_time_s': float('nan'), 'overshoot_pct': float('nan')}
     t = time[window] - start_s
     normalised = (signal[window] - initial) / (final - initial)
     info = control.step_info(normalised, t, final_output=1.0, SettlingTimeThreshold=0.02,
@@ -43,6 +46,8 @@ def step_metrics(time, signal, start_s, until_s, initial, final):
 def disturbance_metrics(time, signal, reference, start_s):
     """Peak deviation from ``reference`` after ``start_s`` and its 2 %-of-peak settling time."""
     after = time >= start_s - 1e-12
+    if not np.any(after):
+        return {'peak_deviation': float('nan'), 'settling_time_s': float('nan')}
     t = time[after] - start_s
     deviation = signal[after] - reference[after]
     peak = float(np.max(np.abs(deviation)))
@@ -60,6 +65,8 @@ def rms_deviation(time, signal, nominal, start_s, period_s=8.2e-3, points=500):
     """
     wanted = start_s + period_s * np.arange(points)
     wanted = wanted[wanted <= time[-1] + 1e-12]
+    if wanted.size == 0:
+        return float('nan'), 0
     index = np.clip(np.searchsorted(time, wanted - 1e-12), 0, time.size - 1)
     deviation = signal[index] - nominal[index]
     return float(np.sqrt(np.mean(deviation ** 2))), int(index.size)
@@ -68,9 +75,10 @@ def rms_deviation(time, signal, nominal, start_s, period_s=8.2e-3, points=500):
 def stability(arrays, dof_names, duration_s, completed):
     """``(stable, reason)`` of a run.
 
-    A run is stable when it completed, every value is finite, and over the
-    final ``FINAL_WINDOW_S``: no magnet is at a stop, every true gap is inside
-    the gap sensors' calibrated range (2.1-8.5 mm), and every measured DOF is
+    A run is stable when it completed and reached ``duration_s`` (a diverged
+    run stops early), every value is finite, and over the final
+    ``FINAL_WINDOW_S``: no magnet is at a stop, every true gap at the gap sensors
+    is inside their calibrated range (2.1-8.5 mm), and every measured DOF is
     within tolerance of its reference (heave 0.2 mm, angles 2 mrad).
     """
     if not completed:
@@ -78,13 +86,15 @@ def stability(arrays, dof_names, duration_s, completed):
     time = arrays['time']
     if time.size == 0:
         return False, 'no samples'
+    if time[-1] < duration_s - 1e-9:
+        return False, f'the run stopped at t = {time[-1]:.4g} s, before {duration_s:g} s (plant diverged)'
     for key in ('true_position', 'measured_position', 'coil_volts'):
         if not np.all(np.isfinite(arrays[key])):
             return False, f'{key} is not finite'
     final = time >= time[-1] - FINAL_WINDOW_S
     if np.any(arrays['at_stop'][final]):
         return False, 'a magnet is at a mechanical stop in the final window'
-    gaps = arrays['magnet_gaps'][final]
+    gaps = arrays['true_sensor_gaps'][final]
     if np.any(gaps < GAP_RANGE_M[0]) or np.any(gaps > GAP_RANGE_M[1]):
         return False, 'a gap is outside the sensor range in the final window'
     errors = np.abs(arrays['measured_position'][final] - arrays['reference'][final])
@@ -124,7 +134,7 @@ def compute_metrics(arrays, plan, completed=True):
         if step and step['signal'] == name:
             before = time < step['time_s']
             initial = float(nominal[before][-1]) if np.any(before) else float(nominal[0])
-            final = float(nominal[np.searchsorted(time, step['time_s'])])
+            final = float(nominal[min(np.searchsorted(time, step['time_s']), time.size - 1)])
             entry['reference_step'] = step_metrics(time, signal, step['time_s'],
                                                    step.get('until_s', plan.duration_s), initial, final)
         disturbance = spec.get('disturbance')

@@ -88,6 +88,17 @@ def load_yaml(path, field_name):
     return data
 
 
+def _section(field_name, mapping, key):
+    """``mapping[key]`` as a dict ({} if absent or null), or a named error."""
+    value = mapping.get(key)
+    if value is None:
+        return {}
+    if not isinstance(value, dict):
+        raise ConfigError(f'{field_name}.{key}' if field_name else key,
+                          f'must be a mapping, got {type(value).__name__}')
+    return dict(value)
+
+
 def _named_config(kind, name):
     if not isinstance(name, str) or not name or '/' in name:
         raise ConfigError(kind, f'{name!r} must be the name of a file in config/{kind}/')
@@ -111,6 +122,8 @@ def _steps(field_name, entries, value_key, ramps=False, check=finite):
         times.append(t)
         values.append(check(f'{where}.{value_key}', entry[value_key]))
         ramp_times.append(non_negative(f'{where}.ramp_s', entry.get('ramp_s', 0.0), 's'))
+        if i and times[-2] + ramp_times[-2] > t:
+            raise ConfigError(f'{field_name}[{i - 1}].ramp_s', 'the ramp must end before the next step starts')
     return (times, values, ramp_times) if ramps else (times, values)
 
 
@@ -134,8 +147,9 @@ def compile_scenario(path):
     rate = in_range('control_rate_hz', spec.get('control_rate_hz', 1000.0), 1.0, 1e5, unit='Hz')
     sensors = choice('sensors', spec.get('sensors', 'modelled'), ('ideal', 'modelled'))
     seed = spec.get('noise_seed', 1)
-    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2 ** 31:
-        raise ConfigError('noise_seed', f'{seed!r} must be an integer in [0, 2^31)')
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2 ** 31 - 1:
+        raise ConfigError('noise_seed', f'{seed!r} must be an integer in [0, 2^31 - 2] '
+                                        '(the accelerometers use noise_seed + 1)')
     ideal = sensors == 'ideal'
     timeouts = known_keys('timeouts', spec.get('timeouts', {}), ('startup_s', 'command_s'))
 
@@ -148,7 +162,7 @@ def compile_scenario(path):
     disturbances = known_keys('disturbances', spec.get('disturbances', {}),
                               ('added_mass', 'torque', 'gap_offset'))
 
-    plant = dict(rig.get('plant', {}))
+    plant = _section('rig', rig, 'plant')
     plant.update(control_rate_hz=rate, duration_s=duration, initial_position=position,
                  dof_names=list(DOFS))
     if 'startup_s' in timeouts:
@@ -166,14 +180,14 @@ def compile_scenario(path):
     if 'coil_kv' in spec:
         # The plant's true magnet constants; the allocation keeps the controller set's.
         plant['magnet_kv'] = list(vector('coil_kv', spec['coil_kv'], 4, positive, unit='N m^2/V^2'))
-    gap_sensors = dict(rig.get('gap_sensors', {}), ideal=ideal, noise_seed=seed)
-    accelerometers = dict(rig.get('accelerometers', {}), ideal=ideal, noise_seed=seed + 1)
+    gap_sensors = dict(_section('rig', rig, 'gap_sensors'), ideal=ideal, noise_seed=seed)
+    accelerometers = dict(_section('rig', rig, 'accelerometers'), ideal=ideal, noise_seed=seed + 1)
     faults = known_keys('sensor_faults', spec.get('sensor_faults', {}), GAPS + ACCELS)
     for channel, steps in faults.items():
         times, kinds = _steps(f'sensor_faults.{channel}', steps, 'kind', check=_fault_kind)
         target = gap_sensors if channel in GAPS else accelerometers
         target.update({f'fault.{channel}.times_s': times, f'fault.{channel}.kinds': kinds})
-    measurement = dict(rig.get('measurement', {}), control_rate_hz=rate, dof_names=list(DOFS))
+    measurement = dict(_section('rig', rig, 'measurement'), control_rate_hz=rate, dof_names=list(DOFS))
     if ideal:
         # The seed's sec. 5.8 simulations feed back exact velocities: integrate the
         # ideal accelerometers without the high-pass.
@@ -197,7 +211,7 @@ def compile_scenario(path):
     for i, dof in enumerate(controlled):
         if dof not in controllers:
             raise ConfigError(f'controllers.controllers.{dof}', f'is required: the set controls {controlled}')
-        values = dict(controllers[dof])
+        values = _section('controllers.controllers', controllers, dof)
         kind = values.pop('type', 'rlq')
         choice(f'controllers.controllers.{dof}.type', kind, ('rlq',))
         times, steps, ramps = _steps(f'references.{dof}', references.get(dof, []), 'value', ramps=True)
@@ -212,7 +226,7 @@ def compile_scenario(path):
                          plant_values['rest_gap'], unit='m (between the mechanical stops)')
         nodes.append(NodeLaunch(f'{dof}_rlq', 'maglev_controllers', 'rlq_node', f'{dof} controller',
                                 resolve(RLQ_PARAMETERS, values, f'{dof}_rlq')))
-    allocation = dict(ctrl.get('allocation', {}))
+    allocation = _section('controllers', ctrl, 'allocation')
     expected = 'exact_inverse' if len(controlled) == 4 else 'min_max'
     allocation['method'] = choice('controllers.allocation.type', allocation.pop('type', expected), (expected,))
     allocation['dofs'] = controlled

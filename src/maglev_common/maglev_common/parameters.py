@@ -92,7 +92,8 @@ class ParameterSpec:
                 raise ConfigError(field, f'{value!r} is not {self.range_text()}')
             return value
         if kind == 'strs':
-            if isinstance(value, str) or not all(isinstance(v, str) for v in value):
+            if isinstance(value, str) or not hasattr(value, '__iter__') or \
+                    not all(isinstance(v, str) for v in value):
                 raise ConfigError(field, f'{value!r} is not a list of strings')
             values = list(value)
         elif kind == 'floats':

@@ -41,10 +41,16 @@ class AllocationNode(Node):
         self._publisher = self.create_publisher(CoilCommand, 'coil_command', SAMPLE_QOS)
         for dof in self._dofs:
             self.create_subscription(DofEffort, f'{dof}/effort',
-                                     lambda msg, dof=dof: self._on_input(dof, msg, msg.effort), SAMPLE_QOS)
+                                     lambda msg, dof=dof: self._on_effort(dof, msg), SAMPLE_QOS)
         self.create_subscription(DofState, _GAPS, self._on_gaps, SAMPLE_QOS)
         self.diagnostics = StageDiagnostics(self)
         self.create_timer(0.05, self._check_inputs, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _on_effort(self, dof, msg):
+        if msg.dof != dof:
+            self._reject(msg.sample, f'{dof}/effort carries the effort of {msg.dof!r}')
+            return
+        self._on_input(dof, msg, msg.effort)
 
     def _on_gaps(self, msg):
         if list(msg.names) != self._gap_names or len(msg.position) != len(self._gap_names):
@@ -73,8 +79,8 @@ class AllocationNode(Node):
         self._command(header, msg.sample, volts)
         self.diagnostics.set(DiagnosticStatus.OK, 'running', last_sample=msg.sample)
 
-    def _command(self, header, sample, volts):
-        out = CoilCommand(header=header, sample=sample, volts=volts)
+    def _command(self, header, sample, volts, safe_state=False):
+        out = CoilCommand(header=header, sample=sample, volts=volts, safe_state=safe_state)
         self._publisher.publish(out)
         self._cache.store(sample, (self._publisher, out))
 
@@ -90,7 +96,7 @@ class AllocationNode(Node):
         self.get_logger().error(message)
         self.diagnostics.set(DiagnosticStatus.ERROR, message, last_sample=self._cache.sample)
         header = next(iter(self._inputs.abandon(sample).values()))[0]
-        self._command(header, sample, list(self.values['safe_volts']))
+        self._command(header, sample, list(self.values['safe_volts']), safe_state=True)
 
 
 def main(args=None):

@@ -9,7 +9,7 @@ The gains are designed at start-up from ``inertia``, ``auxiliary_zero`` and
 Run one loop by itself::
 
     ros2 run maglev_controllers rlq_node --ros-args -r __ns:=/maglev \
-        --params-file config/ros/rlq_heave.yaml
+        --params-file runs/offset/params/heave_rlq.yaml   # written by maglev run
 """
 
 import math
@@ -52,6 +52,10 @@ class RlqNode(Node):
     def _on_state(self, msg):
         if self._cache.repeat(msg.sample):
             self._cache.republish(msg.sample)
+            return
+        if len(msg.position) != len(msg.names) or len(msg.velocity) != len(msg.names):
+            self._reject(msg.sample, f'dof_state has {len(msg.names)} names, {len(msg.position)} positions '
+                                     f'and {len(msg.velocity)} velocities; they must be equal')
             return
         if self._index is None:
             if self.dof not in msg.names:

@@ -83,6 +83,10 @@ def build_plant(values):
                               f'[{params.min_gap * 1e3:g}, {params.rest_gap * 1e3:g}] mm')
     added_mass = StepSchedule('plant_node.added_mass', 0.0, values['added_mass.times_s'],
                               values['added_mass.values_kg'])
+    for i, mass in enumerate(added_mass.values):
+        if mass <= -params.mass:
+            raise ConfigError(f'plant_node.added_mass.values_kg[{i}]',
+                              f'{mass:g} kg would leave no mass (the body is {params.mass:g} kg)')
     torques = {dof: StepSchedule(f'plant_node.torque.{dof}', 0.0, values[f'torque.{dof}.times_s'],
                                  values[f'torque.{dof}.values'])
                for dof in dofs if values[f'torque.{dof}.times_s']}

@@ -42,15 +42,17 @@ class Plant:
         return k / self.rate
 
     def sample(self, k):
-        """Apply the disturbances in effect at sample ``k`` and measure the body."""
+        """Measure the body at sample ``k``, then apply the disturbances from ``t_k`` on.
+
+        The measurement is the left limit at ``t_k`` (previous command, previous
+        disturbances); a step at ``t_k`` acts over ``[t_k, t_k+1)``.
+        """
         t = self.time(k)
-        mass = self.added_mass.value_at(t)
-        if mass < -self.body.p.mass:
-            raise ConfigError('disturbances.added_mass', f'{mass:g} kg would make the body mass negative')
-        self.body.added_mass = mass
+        measured = self.body.sample()
+        self.body.added_mass = self.added_mass.value_at(t)
         for index, schedule in self._torques:
             self.body.torques[index] = schedule.value_at(t)
-        return self.body.sample()
+        return measured
 
     def advance(self, coil_volts):
         """Hold ``coil_volts`` (V) from the current sample to the next."""

@@ -6,6 +6,8 @@ Topics (relative names; ``maglev run`` starts every node in namespace ``/maglev`
   for sample ``k`` at ``t_k = k / control_rate_hz``;
 * subscribes ``coil_command`` (maglev_msgs/CoilCommand); the command of
   sample ``k`` is held over ``[t_k, t_k+1)``, then sample ``k + 1`` is published.
+  A ``safe_state`` command (the allocation lost an input) is not an answer in
+  lockstep: the plant keeps waiting and its timeout reports the silent stage.
 
 If the command of a sample does not come within ``command_timeout_s`` (wall
 time; ``startup_timeout_s`` for sample 0) the node reports it on /diagnostics
@@ -94,6 +96,12 @@ class PlantNode(Node):
     def _on_command(self, msg):
         if self._finish_at is not None or msg.sample != self.k:
             return  # a repeat of an answered sample
+        if msg.safe_state:
+            # In lockstep the allocation's fallback is not an answer: keep waiting, so
+            # the timeout names the stage that went silent (hardware applies it).
+            self.diagnostics.set(DiagnosticStatus.WARN, f'safe-state command for sample {msg.sample}: '
+                                 'an input of the allocation was lost', last_sample=self.k)
+            return
         volts = list(msg.volts)
         if len(volts) != len(self.plant.body.coil_volts) or not all(map(math.isfinite, volts)):
             self.get_logger().error(
