@@ -1,5 +1,7 @@
 """Bad scenario input is rejected before anything starts, naming the field."""
 
+import shutil
+
 import pytest
 
 from maglev_bringup.scenario import compile_scenario
@@ -56,12 +58,17 @@ def test_unknown_sensor_channel(scenario_file):
         'disturbances.gap_offset.gap_5: unknown key')
 
 
-def test_negative_mass_and_wrong_lengths_in_the_rig(tmp_path, monkeypatch):
-    import shutil
+@pytest.fixture
+def private_config(tmp_path, monkeypatch):
+    """A copy of config/ that the scenario compiler reads instead of the repository's."""
     config = tmp_path / 'config'
     shutil.copytree('config', config)
     monkeypatch.setenv('MAGLEV_CONFIG_DIR', str(config))
-    rig = config / 'rigs' / 'costa_vehicle.yaml'
+    return config
+
+
+def test_negative_mass_and_wrong_lengths_in_the_rig(private_config):
+    rig = private_config / 'rigs' / 'costa_vehicle.yaml'
     text = rig.read_text()
     rig.write_text(text.replace('mass: 97.6', 'mass: -3.0'))
     assert 'plant_node.mass: -3 is outside the allowed range [0, 100000] kg' in _error(
@@ -75,12 +82,8 @@ def test_missing_file_is_named():
     assert _error('config/scenarios/nope.yaml').startswith('scenario: cannot read')
 
 
-def test_a_null_or_scalar_section_is_named(tmp_path, monkeypatch):
-    import shutil
-    config = tmp_path / 'config'
-    shutil.copytree('config', config)
-    monkeypatch.setenv('MAGLEV_CONFIG_DIR', str(config))
-    controllers = config / 'controllers' / 'costa_rlq_nonrigid.yaml'
+def test_a_null_or_scalar_section_is_named(private_config):
+    controllers = private_config / 'controllers' / 'costa_rlq_nonrigid.yaml'
     text = controllers.read_text()
     controllers.write_text(text.replace('  roll:    {type: rlq, inertia: 5.9156, auxiliary_zero: -32.0, inverse_rho: 700.0}',
                                         '  roll: fast'))
