@@ -1,6 +1,5 @@
 """Graph tests: real node processes over DDS (needs the built workspace: source ./env.sh)."""
 
-import os
 import subprocess
 
 import numpy as np

@@ -1,6 +1,5 @@
 """The recorder writes a standard rosbag2 bag and closes it cleanly when stopped mid-stream."""
 
-import os
 import re
 import signal
 import subprocess
