@@ -1,9 +1,11 @@
-"""Allocation: the exact inverse (3.41) and the inverse force law (3.10)."""
+"""Allocation: the exact inverse (3.41), pass-through (3.3.4) and the inverse force law (3.10)."""
+
+import math
 
 import numpy as np
 import pytest
 
-from maglev_controllers.allocation import ExactInverseAllocation
+from maglev_controllers.allocation import ExactInverseAllocation, PassThroughAllocation
 from maglev_plant.body import four_corner_geometry
 
 B, L = 0.1575, 0.2565
@@ -46,3 +48,9 @@ def test_negative_force_is_clamped_or_mirrored_as_configured():
 def test_unknown_negative_force_mode_is_rejected():
     with pytest.raises(ValueError, match="allocation.negative_force: 'push' is not one of"):
         _allocation(negative_force='push')
+
+
+def test_pass_through_sends_each_corner_force_to_its_own_magnet():
+    allocation = PassThroughAllocation(KV)
+    volts = allocation.volts([240.0, 0.0, -10.0, 100.0], [5e-3, 5e-3, 5e-3, 4e-3])
+    assert volts == pytest.approx([5e-3 * math.sqrt(240.0 / KV[0]), 0.0, 0.0, 4e-3 * math.sqrt(100.0 / KV[3])])

@@ -34,6 +34,39 @@ def test_heave_step_with_ideal_sensors_lands_near_the_seed():
     assert heave['final'] == pytest.approx(5.0e-3, abs=1e-6)
 
 
+# Sec. 5.8 roll, pitch, torsion and SISO cases, against the notes' re-simulation of the
+# printed closed loops (t_r, t_s, M_p, d_e), with the tolerances of the heave case.  Roll
+# and torsion run with the sensors on the magnets, as the seed's linear models assume
+# (config/rigs/costa_vehicle_colocated.yaml); pitch needs no change (l/2 = L).
+@pytest.mark.parametrize('case, signal, rise, settle, overshoot, peak', [
+    ('roll', 'roll', 0.092, 0.471, 39.5, 0.00579),
+    ('pitch', 'pitch', 0.091, 0.465, 39.5, 0.00422),
+    ('torsion', 'torsion', 0.068, 0.340, 38.9, 0.00310),
+    ('siso', 'gap_1', 0.090, 0.461, 39.4, 1.32e-3),
+])
+def test_section_5_8_designs_land_near_the_seed(case, signal, rise, settle, overshoot, peak):
+    metrics = _metrics(f'config/scenarios/costa_{case}_step.yaml')
+    assert metrics['stable'], metrics['stability']
+    entry = metrics['signals'][signal]
+    assert entry['reference_step']['rise_time_s'] == pytest.approx(rise, rel=0.05)
+    assert entry['reference_step']['overshoot_pct'] == pytest.approx(overshoot, abs=3.0)
+    assert entry['reference_step']['settling_time_s'] == pytest.approx(settle, rel=0.15)
+    assert entry['disturbance']['peak_deviation'] == pytest.approx(peak, rel=0.07)
+    assert entry['disturbance']['settling_time_s'] < 0.7
+
+
+def test_roll_on_the_real_sensor_geometry_is_stiffer_than_the_seed_assumed(scenario_file):
+    """Sensors at b/2 = 0.2485 m, magnets at B = 0.1575 m: the inverse force law fed with the
+    sensor gaps adds ~5.5 kN m/rad of roll stiffness, so the same design barely overshoots."""
+    colocated = _metrics('config/scenarios/costa_roll_step.yaml')
+    real = _metrics(scenario_file('costa_roll_step', rig='costa_vehicle', initial={'heave': 5e-3},
+                                  references={'roll': [{'time_s': 2.0, 'value': -0.008, 'ramp_s': 0.0}]},
+                                  metrics={'disturbance': {'signal': 'roll', 'time_s': 3.0}}))
+    assert real['stable'], real['stability']
+    assert real['signals']['roll']['disturbance']['peak_deviation'] < \
+        0.7 * colocated['signals']['roll']['disturbance']['peak_deviation']
+
+
 def test_sensor_offset_with_sensor_models_is_rejected():
     metrics = _metrics('config/scenarios/costa_sensor_offset.yaml')
     assert metrics['stable'], metrics['stability']

@@ -18,8 +18,10 @@ def _short_offset_plan(scenario_file, rate=1000.0, duration=0.4, controllers='co
 
 
 @pytest.mark.parametrize('composed, controllers', [(False, 'costa_rlq_nonrigid'), (True, 'costa_rlq_nonrigid'),
-                                                   (True, 'costa_rlq_rigid')],
-                         ids=['one process per node', 'composed', 'composed rigid set'])
+                                                   (True, 'costa_rlq_rigid'), (True, 'costa_rlq_siso'),
+                                                   (False, 'costa_hinf_rigid')],
+                         ids=['one process per node', 'composed', 'composed rigid set', 'composed SISO set',
+                              'H2/Hinf set, one process per node'])
 def test_graph_equals_the_closed_loop_sample_for_sample(scenario_file, tmp_path, composed, controllers):
     plan = _short_offset_plan(scenario_file, controllers=controllers)
     result = run_graph(plan, str(tmp_path), composed=composed)

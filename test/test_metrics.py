@@ -53,3 +53,11 @@ def test_metrics_of_a_run_that_ended_early_are_nan_not_a_crash():
     assert all(np.isnan(v) for v in m.values())
     assert np.isnan(disturbance_metrics(t, y, y, 2.0)['peak_deviation'])
     assert rms_deviation(t, y, y, 2.0) == (pytest.approx(float('nan'), nan_ok=True), 0)
+
+
+def test_a_step_that_never_reaches_its_reference_has_no_rise_time():
+    time = np.linspace(0.0, 1.0, 1001)
+    response = 0.9 * (1.0 - np.exp(-time / 0.05))
+    info = step_metrics(time, response, 0.0, 1.0, 0.0, 1.0)
+    assert np.isnan(info['rise_time_s']) and info['overshoot_pct'] == 0.0
+    assert np.isnan(info['settling_time_s'])   # never inside the 2 % band of the reference

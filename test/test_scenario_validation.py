@@ -101,3 +101,27 @@ def test_an_added_mass_that_removes_the_body_is_refused(scenario_file):
     message = _error(scenario_file('costa_heave_step', disturbances={'added_mass': [{'time_s': 3.0,
                                                                                    'value_kg': -100.0}]}))
     assert message.startswith('plant_node.added_mass.values_kg[0]: -100 kg would leave no mass')
+
+
+def test_a_rig_extends_another_and_replaces_only_what_it_names(private_config):
+    plan = compile_scenario('config/scenarios/costa_roll_step.yaml')
+    plant = plan.node('plant_node').parameters
+    assert plant['sensor_lateral'] == 0.1575 and plant['sensor_longitudinal'] == 0.2565 and plant['mass'] == 97.6
+    rig = private_config / 'rigs' / 'costa_vehicle.yaml'
+    rig.write_text(rig.read_text().replace('name: costa_vehicle', 'name: costa_vehicle\nextends: costa_vehicle_colocated'))
+    assert _error('config/scenarios/costa_roll_step.yaml') == \
+        "rig.extends: 'costa_vehicle_colocated' extends itself " \
+        "(costa_vehicle_colocated -> costa_vehicle -> costa_vehicle_colocated)"
+
+
+def test_controller_type_and_the_set_shape_are_checked(private_config):
+    controllers = private_config / 'controllers' / 'costa_hinf_rigid.yaml'
+    text = controllers.read_text()
+    controllers.write_text(text.replace('heave: {type: hinf', 'heave: {type: pid'))
+    assert _error('config/scenarios/costa_sensor_offset_hinf.yaml') == \
+        "controllers.controllers.heave.type: 'pid' is not one of 'rlq', 'hinf'"
+    controllers.write_text(text.replace('dofs: [heave, roll, pitch]', 'dofs: [heave, roll]'))
+    assert _error('config/scenarios/costa_sensor_offset_hinf.yaml').startswith('controllers.dofs: must be the non-rigid')
+    controllers.write_text(text.replace('type: min_max', 'type: pass_through'))
+    assert _error('config/scenarios/costa_sensor_offset_hinf.yaml') == \
+        "controllers.allocation.type: 'pass_through' is not one of 'min_max'"

@@ -21,6 +21,7 @@ setup(
     entry_points={
         'console_scripts': [
             'rlq_node = maglev_controllers.rlq_node:main',
+            'hinf_node = maglev_controllers.hinf_node:main',
             'allocation_node = maglev_controllers.allocation_node:main',
         ],
     },

@@ -8,7 +8,7 @@ on the way).
 """
 
 from maglev_common.timebase import sample_stamp_ns, split_ns, stamp_seconds
-from maglev_controllers.config import build_allocation, build_rlq
+from maglev_controllers.config import CONTROLLER_TYPES, build_allocation
 from maglev_plant.config import build_plant
 from maglev_sensors.config import build_accelerometers, build_gap_sensors, build_measurement
 
@@ -27,13 +27,13 @@ class ClosedLoop:
         self.measurement = build_measurement(measurement)
         self.dofs = list(measurement['dof_names'])
         self.gap_names = list(measurement['gap_channel_ids'])
-        self.controlled = list(plan.controlled or self.dofs)
-        self.controllers = {dof: build_rlq(plan.node(f'{dof}_rlq').parameters) for dof in self.controlled}
+        factories = {executable: build for executable, _, build in CONTROLLER_TYPES.values()}
+        self.controllers = [(n.dof, factories[n.executable](n.parameters)) for n in plan.controller_nodes()]
         self.allocation = build_allocation(plan.node('allocation_node').parameters)
 
     def run(self, record=None, progress=None):
         """Run to the plan's duration; returns the filled :class:`RunRecord`."""
-        record = record or RunRecord(self.dofs, self.gap_names)
+        record = record or RunRecord(self.dofs, self.gap_names, list(self.plan.controlled))
         rate = self.plan.control_rate_hz
         last = round(self.plan.duration_s * rate)
         for k in range(last + 1):
@@ -41,18 +41,16 @@ class ClosedLoop:
             truth = self.plant.sample(k)
             state = self.measurement.update(t, self.gap_sensors.measure(truth.sensor_gaps, t),
                                             self.accelerometers.measure(truth.sensor_accelerations, t))
+            positions = dict(zip(self.dofs, state.dof_position))
+            positions.update(zip(self.gap_names, state.gap_position))
+            rates = dict(zip(self.dofs, state.dof_velocity))
+            rates.update(zip(self.gap_names, state.gap_velocity))
             efforts, references = [], []
-            for dof, position, rate_k in zip(self.dofs, state.dof_position, state.dof_velocity):
-                if dof in self.controllers:
-                    controller, _, schedule = self.controllers[dof]
-                    reference = schedule.value_at(t)
-                    efforts.append(controller.update(reference - position, rate_k))
-                else:
-                    reference = 0.0
-                    efforts.append(0.0)
+            for dof, (controller, _, schedule) in self.controllers:
+                reference = schedule.value_at(t)
+                efforts.append(controller.update(reference - positions[dof], rates[dof]))
                 references.append(reference)
-            volts = self.allocation.volts([e for d, e in zip(self.dofs, efforts) if d in self.controllers],
-                                          state.gap_position)
+            volts = self.allocation.volts(efforts, state.gap_position)
             for column, value in (('time', t), ('true_position', truth.position),
                                   ('true_velocity', truth.velocity), ('true_sensor_gaps', truth.sensor_gaps),
                                   ('magnet_gaps', truth.magnet_gaps), ('at_stop', truth.at_stop),

@@ -25,6 +25,7 @@ NODE_CLASSES = {
     'maglev_sensors/accelerometer_node': 'maglev_sensors.accelerometer_node:AccelerometerNode',
     'maglev_sensors/measurement_node': 'maglev_sensors.measurement_node:MeasurementNode',
     'maglev_controllers/rlq_node': 'maglev_controllers.rlq_node:RlqNode',
+    'maglev_controllers/hinf_node': 'maglev_controllers.hinf_node:HinfNode',
     'maglev_controllers/allocation_node': 'maglev_controllers.allocation_node:AllocationNode',
 }
 

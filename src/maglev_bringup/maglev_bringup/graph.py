@@ -80,7 +80,7 @@ class GraphMonitor:
     """
 
     def __init__(self, node, dof_names, gap_names, bag=None, controlled=None):
-        self.builder = RecordBuilder(dof_names, gap_names, NAMESPACE, controlled)
+        self.builder = RecordBuilder(dof_names, gap_names, controlled, NAMESPACE)
         self.record = self.builder.record
         self.heartbeats = {}
         self.first_truth_wall = None

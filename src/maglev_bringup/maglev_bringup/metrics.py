@@ -22,11 +22,14 @@ seed's sec. 5.8 simulations).  The true final values are reported beside.
 import control
 import numpy as np
 
+from maglev_plant.body import four_corner_geometry
+
 #: Final-window tolerances of :func:`stability`.
 FINAL_WINDOW_S = 0.5
 HEAVE_TOLERANCE_M = 0.2e-3
 ANGLE_TOLERANCE_RAD = 2.0e-3
 GAP_RANGE_M = (2.1e-3, 8.5e-3)   # Annex B calibration range of the gap sensors
+GAP_NAMES = ('gap_1', 'gap_2', 'gap_3', 'gap_4')
 
 
 def step_metrics(time, signal, start_s, until_s, initial, final):
@@ -37,6 +40,13 @@ def step_metrics(time, signal, start_s, until_s, initial, final):
         return {'rise_time_s': float('nan'), 'settling_time_s': float('nan'), 'overshoot_pct': float('nan')}
     t = time[window] - start_s
     normalised = (signal[window] - initial) / (final - initial)
+    if np.max(normalised) < 1.0:
+        # Never reaches the reference in the window: no 0-100 % rise time, no overshoot
+        # (python-control's step_info cannot take this case).
+        outside = np.nonzero(np.abs(normalised - 1.0) > 0.02)[0]
+        settled = outside.size and outside[-1] + 1 < t.size
+        return {'rise_time_s': float('nan'), 'overshoot_pct': 0.0,
+                'settling_time_s': float(t[outside[-1] + 1]) if settled else float('nan')}
     info = control.step_info(normalised, t, final_output=1.0, SettlingTimeThreshold=0.02,
                              RiseTimeLimits=(0.0, 1.0))
     return {'rise_time_s': info['RiseTime'], 'settling_time_s': info['SettlingTime'],
@@ -72,7 +82,28 @@ def rms_deviation(time, signal, nominal, start_s, period_s=8.2e-3, points=500):
     return float(np.sqrt(np.mean(deviation ** 2))), int(index.size)
 
 
-def stability(arrays, dof_names, duration_s, completed):
+def nominal_signals(arrays, plan):
+    """``(dof nominal (N, n_dof), gap nominal (N, 4))``: where each measured signal should be.
+
+    From the controllers' references: a DOF set's references (0 for an
+    uncontrolled DOF: the rigid set's torsion) map to the gaps by the sensor
+    geometry ``S``; the SISO set's corner references map to the DOFs by
+    ``T = pinv(S)``.
+    """
+    measurement = plan.node('measurement_node').parameters
+    sensors = np.array(four_corner_geometry(measurement['sensor_lateral'], measurement['sensor_longitudinal']))
+    reference = arrays['reference']
+    controlled = list(plan.controlled)
+    if controlled == list(GAP_NAMES):
+        return reference @ np.linalg.pinv(sensors).T, reference
+    dofs = np.zeros((reference.shape[0], len(plan.dofs)))
+    for j, name in enumerate(plan.dofs):
+        if name in controlled:
+            dofs[:, j] = reference[:, controlled.index(name)]
+    return dofs, dofs @ sensors.T
+
+
+def stability(arrays, nominal, dof_names, duration_s, completed):
     """``(stable, reason)`` of a run.
 
     A run is stable when it completed and reached ``duration_s`` (a diverged
@@ -97,7 +128,7 @@ def stability(arrays, dof_names, duration_s, completed):
     gaps = arrays['true_sensor_gaps'][final]
     if np.any(gaps < GAP_RANGE_M[0]) or np.any(gaps > GAP_RANGE_M[1]):
         return False, 'a gap is outside the sensor range in the final window'
-    errors = np.abs(arrays['measured_position'][final] - arrays['reference'][final])
+    errors = np.abs(arrays['measured_position'][final] - nominal[final])
     for j, name in enumerate(dof_names):
         tolerance = HEAVE_TOLERANCE_M if name == 'heave' else ANGLE_TOLERANCE_RAD
         if np.max(errors[:, j]) > tolerance:
@@ -105,30 +136,28 @@ def stability(arrays, dof_names, duration_s, completed):
     return True, 'settled: no stop contact, gaps in range, errors within tolerance'
 
 
-def _signals(arrays, dof_names, gap_names):
+def _signals(arrays, nominal, dof_names):
     """name -> (measured signal, nominal, true signal)."""
+    dof_nominal, gap_nominal = nominal
     signals = {}
     for j, name in enumerate(dof_names):
-        signals[name] = (arrays['measured_position'][:, j], arrays['reference'][:, j],
-                         arrays['true_position'][:, j])
-    heave = dof_names.index('heave')
-    for i, name in enumerate(gap_names):
-        signals[name] = (arrays['measured_gaps'][:, i], arrays['reference'][:, heave],
-                         arrays['true_sensor_gaps'][:, i])
+        signals[name] = (arrays['measured_position'][:, j], dof_nominal[:, j], arrays['true_position'][:, j])
+    for i, name in enumerate(GAP_NAMES):
+        signals[name] = (arrays['measured_gaps'][:, i], gap_nominal[:, i], arrays['true_sensor_gaps'][:, i])
     return signals
 
 
 def compute_metrics(arrays, plan, completed=True):
     """metrics.json content (without run-time figures) from recorded arrays."""
     dof_names = list(plan.dofs)
-    gap_names = ['gap_1', 'gap_2', 'gap_3', 'gap_4']
-    stable, reason = stability(arrays, dof_names, plan.duration_s, completed)
     time = arrays['time']
+    nominal = nominal_signals(arrays, plan) if time.size else (None, None)
+    stable, reason = stability(arrays, nominal[0], dof_names, plan.duration_s, completed)
     out = {'stable': stable, 'stability': reason, 'samples': int(time.size), 'signals': {}}
     if time.size < 2:
         return out
     spec = plan.metrics
-    for name, (signal, nominal, true) in _signals(arrays, dof_names, gap_names).items():
+    for name, (signal, nominal, true) in _signals(arrays, nominal, dof_names).items():
         entry = {'final': float(signal[-1]), 'final_true': float(true[-1])}
         step = spec.get('reference_step')
         if step and step['signal'] == name:

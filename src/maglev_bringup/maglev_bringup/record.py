@@ -19,19 +19,22 @@ class RunRecord:
     Attributes
     ----------
     dof_names, gap_names : list of str
+    controlled : list of str
+        Coordinates with a controller (a DOF set, or the corner gaps of the SISO set).
     time : (N,) s
     true_position, true_velocity : (N, n_dof) m, rad and rates
     true_sensor_gaps, magnet_gaps : (N, 4) m
     at_stop : (N, 4) bool
     measured_position, measured_velocity : (N, n_dof) from dof_state
     measured_gaps : (N, 4) m from gap_state
-    reference : (N, n_dof) m or rad, from the controllers' efforts (0 for an uncontrolled DOF)
-    effort : (N, n_dof) N or N m (0 for an uncontrolled DOF)
+    reference : (N, n_controlled) m or rad, from the controllers' efforts
+    effort : (N, n_controlled) N or N m
     coil_volts : (N, 4) V applied from each sample on
     """
 
     dof_names: list
     gap_names: list
+    controlled: list
     rows: dict = field(default_factory=dict)
 
     COLUMNS = ('time', 'true_position', 'true_velocity', 'true_sensor_gaps', 'magnet_gaps', 'at_stop',
@@ -67,11 +70,10 @@ class RecordBuilder:
         Namespace of the graph's topics.
     """
 
-    def __init__(self, dof_names, gap_names, namespace='/maglev', controlled=None):
-        self.record = RunRecord(dof_names, gap_names)
+    def __init__(self, dof_names, gap_names, controlled, namespace='/maglev'):
+        self._controlled = list(controlled)
+        self.record = RunRecord(list(dof_names), list(gap_names), self._controlled)
         self.last_truth = -1
-        self._dofs = list(dof_names)
-        self._controlled = list(controlled or dof_names)
         self._efforts = {}
         self.handlers = {f'{namespace}/truth': self.on_truth,
                          f'{namespace}/dof_state': self.on_dof_state,
@@ -101,9 +103,8 @@ class RecordBuilder:
         efforts[msg.dof] = (msg.effort, msg.reference)
         if len(efforts) == len(self._controlled):
             del self._efforts[msg.sample]
-            # An uncontrolled coordinate (torsion under the rigid set) has no effort and a zero nominal.
-            self.record.add(msg.sample, 'effort', [efforts.get(d, (0.0, 0.0))[0] for d in self._dofs])
-            self.record.add(msg.sample, 'reference', [efforts.get(d, (0.0, 0.0))[1] for d in self._dofs])
+            self.record.add(msg.sample, 'effort', [efforts[d][0] for d in self._controlled])
+            self.record.add(msg.sample, 'reference', [efforts[d][1] for d in self._controlled])
 
     def on_command(self, msg):
         self.record.add(msg.sample, 'coil_volts', list(msg.volts))

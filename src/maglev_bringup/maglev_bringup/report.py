@@ -24,7 +24,7 @@ import matplotlib.pyplot as plt  # noqa: E402  (backend first)
 import numpy as np  # noqa: E402
 
 from .bag import read_messages  # noqa: E402
-from .metrics import compute_metrics  # noqa: E402
+from .metrics import compute_metrics, nominal_signals  # noqa: E402
 from .record import RecordBuilder  # noqa: E402
 from .scenario import compile_scenario  # noqa: E402
 
@@ -51,11 +51,12 @@ class Run:
                                     f'(pass --scenario)')
         self.plan = compile_scenario(scenario)
         self.label = os.path.basename(os.path.normpath(path))
-        builder = RecordBuilder(list(self.plan.dofs), GAPS, controlled=self.plan.controlled)
+        builder = RecordBuilder(list(self.plan.dofs), GAPS, self.plan.controlled)
         for topic, _, _, message in read_messages(bag, topics=set(builder.handlers), progress=progress):
             builder.handlers[topic](message)
         self.arrays = builder.record.arrays()
         self.metrics = compute_metrics(self.arrays, self.plan)
+        self.nominal = nominal_signals(self.arrays, self.plan)
         saved = os.path.join(path, 'metrics.json')
         self.saved = None
         if os.path.exists(saved):
@@ -133,7 +134,7 @@ def write_figures(runs, out_dir):
     def dof_panel(j, name):
         return (name, f'{name} [{units.get(name, "")}]', lambda r: [
             (r.arrays['time'], 1e3 * r.arrays['measured_position'][:, j], '-', 'measured'),
-            (r.arrays['time'], 1e3 * r.arrays['reference'][:, j], ':', 'reference')])
+            (r.arrays['time'], 1e3 * r.nominal[0][:, j], ':', 'reference')])
 
     def velocity_panel(j, name):
         return (f'{name} rate', f'[{units.get(name, "")}/s]', lambda r: [

@@ -17,7 +17,8 @@ import yaml
 from maglev_common.parameters import resolve
 from maglev_common.validation import (ConfigError, choice, finite, in_range, known_keys, non_negative,
                                       positive, vector)
-from maglev_controllers.config import ALLOCATION_PARAMETERS, RLQ_PARAMETERS
+from maglev_controllers.config import ALLOCATION_DOFS, ALLOCATION_PARAMETERS, CONTROLLER_TYPES
+from maglev_plant.body import four_corner_geometry
 from maglev_plant.config import PLANT_PARAMETERS
 from maglev_sensors.config import (ACCELEROMETER_PARAMETERS, GAP_SENSOR_PARAMETERS,
                                    MEASUREMENT_PARAMETERS)
@@ -27,7 +28,7 @@ from .closed_loop import ClosedLoop
 SCENARIO_KEYS = ('name', 'description', 'rig', 'controllers', 'duration_s', 'control_rate_hz',
                  'sensors', 'noise_seed', 'initial', 'references', 'disturbances', 'sensor_faults',
                  'coil_kv', 'metrics', 'timeouts')
-RIG_SECTIONS = ('name', 'description', 'plant', 'gap_sensors', 'accelerometers', 'measurement')
+RIG_SECTIONS = ('name', 'description', 'extends', 'plant', 'gap_sensors', 'accelerometers', 'measurement')
 DOFS = ('heave', 'roll', 'pitch', 'torsion')
 GAPS = ('gap_1', 'gap_2', 'gap_3', 'gap_4')
 ACCELS = ('accel_1', 'accel_2', 'accel_3', 'accel_4')
@@ -42,6 +43,7 @@ class NodeLaunch:
     executable: str
     stage: str
     parameters: dict
+    dof: str = None     # the coordinate a controller node controls (None: not a controller)
 
 
 @dataclass
@@ -61,6 +63,10 @@ class GraphPlan:
     def node(self, name):
         """The :class:`NodeLaunch` called ``name``."""
         return next(n for n in self.nodes if n.name == name)
+
+    def controller_nodes(self):
+        """The controller nodes, in the order of ``controlled``."""
+        return [n for n in self.nodes if n.dof is not None]
 
 
 def config_dir():
@@ -105,6 +111,22 @@ def _named_config(kind, name):
     return load_yaml(os.path.join(config_dir(), kind, f'{name}.yaml'), kind)
 
 
+def load_rig(name, _seen=()):
+    """The rig ``config/rigs/<name>.yaml``; ``extends: <base>`` starts from the base rig
+    and replaces the values it names, key by key within each section."""
+    if name in _seen:
+        raise ConfigError('rig.extends', f'{name!r} extends itself ({" -> ".join(_seen + (name,))})')
+    rig = _named_config('rigs', name)
+    known_keys('rig', rig, RIG_SECTIONS)
+    if 'extends' not in rig:
+        return rig
+    merged = load_rig(rig.pop('extends'), _seen + (name,))
+    for key, value in rig.items():
+        merged[key] = dict(_section('rig', merged, key), **_section('rig', rig, key)) \
+            if key not in ('name', 'description') else value
+    return merged
+
+
 def _steps(field_name, entries, value_key, ramps=False, check=finite):
     """``(times, values[, ramps])`` from a list of ``{time_s, <value_key>[, ramp_s]}`` steps."""
     if not isinstance(entries, list):
@@ -138,8 +160,7 @@ def compile_scenario(path):
     for key in ('rig', 'controllers', 'duration_s'):
         if key not in spec:
             raise ConfigError(key, 'is required')
-    rig = _named_config('rigs', spec['rig'])
-    known_keys('rig', rig, RIG_SECTIONS)
+    rig = load_rig(spec['rig'])
     ctrl = _named_config('controllers', spec['controllers'])
     known_keys('controllers', ctrl, ('name', 'description', 'dofs', 'controllers', 'allocation'))
 
@@ -154,8 +175,10 @@ def compile_scenario(path):
     timeouts = known_keys('timeouts', spec.get('timeouts', {}), ('startup_s', 'command_s'))
 
     controlled = list(ctrl.get('dofs', DOFS))
-    if controlled not in (list(DOFS), list(DOFS[:3])):
-        raise ConfigError('controllers.dofs', f'must be the non-rigid {list(DOFS)} or the rigid {list(DOFS[:3])}')
+    methods = {tuple(dofs): method for method, dofs in ALLOCATION_DOFS.items()}
+    if tuple(controlled) not in methods:
+        raise ConfigError('controllers.dofs', f'must be the non-rigid {list(DOFS)}, the rigid {list(DOFS[:3])} '
+                                              f'or the SISO corners {list(GAPS)}')
     initial = known_keys('initial', spec.get('initial', {}), DOFS)
     position = [finite(f'initial.{d}', initial.get(d, 7.5e-3 if d == 'heave' else 0.0)) for d in DOFS]
     references = known_keys('references', spec.get('references', {}), controlled)
@@ -208,26 +231,33 @@ def compile_scenario(path):
         NodeLaunch('measurement_node', 'maglev_sensors', 'measurement_node', 'measurement',
                    resolve(MEASUREMENT_PARAMETERS, measurement, 'measurement_node')),
     ]
-    for i, dof in enumerate(controlled):
+    # Start in equilibrium: each reference at the initial position (a corner's at its
+    # initial sensor gap), the integrators holding the weight (a corner a quarter of it).
+    weight = plant_values['mass'] * plant_values['gravity']
+    sensors = four_corner_geometry(nodes[3].parameters['sensor_lateral'],
+                                   nodes[3].parameters['sensor_longitudinal'])
+    start = dict(zip(DOFS, position))
+    start.update({gap: sum(g * q for g, q in zip(row, position)) for gap, row in zip(GAPS, sensors)})
+    for dof in controlled:
         if dof not in controllers:
             raise ConfigError(f'controllers.controllers.{dof}', f'is required: the set controls {controlled}')
         values = _section('controllers.controllers', controllers, dof)
-        kind = values.pop('type', 'rlq')
-        choice(f'controllers.controllers.{dof}.type', kind, ('rlq',))
+        kind = choice(f'controllers.controllers.{dof}.type', values.pop('type', 'rlq'), tuple(CONTROLLER_TYPES))
+        executable, parameters, _ = CONTROLLER_TYPES[kind]
         times, steps, ramps = _steps(f'references.{dof}', references.get(dof, []), 'value', ramps=True)
-        # Start in equilibrium: reference at the initial position, integrator holding the weight.
-        weight = plant_values['mass'] * plant_values['gravity'] if dof == 'heave' else 0.0
-        values.update({'dof': dof, 'control_rate_hz': rate, 'reference': position[i],
-                       'initial_effort': weight, 'reference_steps.times_s': times,
+        effort = weight if dof == 'heave' else weight / 4 if dof in GAPS else 0.0
+        values.update({'dof': dof, 'control_rate_hz': rate, 'reference': start[dof],
+                       'initial_effort': effort, 'reference_steps.times_s': times,
                        'reference_steps.values': steps, 'reference_steps.ramps_s': ramps})
-        if dof == 'heave':
+        if dof == 'heave' or dof in GAPS:
             for j, value in enumerate(steps):
-                in_range(f'references.heave[{j}].value', value, plant_values['min_gap'],
+                in_range(f'references.{dof}[{j}].value', value, plant_values['min_gap'],
                          plant_values['rest_gap'], unit='m (between the mechanical stops)')
-        nodes.append(NodeLaunch(f'{dof}_rlq', 'maglev_controllers', 'rlq_node', f'{dof} controller',
-                                resolve(RLQ_PARAMETERS, values, f'{dof}_rlq')))
+        name = f'{dof}_{kind}'
+        nodes.append(NodeLaunch(name, 'maglev_controllers', executable, f'{dof} controller',
+                                resolve(parameters, values, name), dof=dof))
     allocation = _section('controllers', ctrl, 'allocation')
-    expected = 'exact_inverse' if len(controlled) == 4 else 'min_max'
+    expected = methods[tuple(controlled)]
     allocation['method'] = choice('controllers.allocation.type', allocation.pop('type', expected), (expected,))
     allocation['dofs'] = controlled
     nodes.append(NodeLaunch('allocation_node', 'maglev_controllers', 'allocation_node', 'allocation',

@@ -9,6 +9,8 @@ multiply-adds is cheaper than any numpy call on arrays this small).
 """
 
 import control
+import numpy as np
+from scipy import signal
 
 from .validation import ConfigError, positive
 
@@ -81,3 +83,53 @@ class DiscreteFilter:
         if n:
             s[n - 1] = b[n] * u - a[n] * y
         return y
+
+
+class DiscreteCascade:
+    """A high-order discrete filter as a cascade of first- and second-order sections.
+
+    A single polynomial ``b(z) / a(z)`` loses its poles to rounding when they
+    crowd near ``z = 1`` (slow poles at a fast rate: the 5th-order (5.48) at 5 kHz
+    puts its integrator at ``|z| = 1 + 1e-8``).  Sections keep each pole pair
+    exact.
+
+    Parameters
+    ----------
+    sections : sequence of DiscreteFilter
+        Stepped in order, each output feeding the next.
+    """
+
+    def __init__(self, sections):
+        self.sections = list(sections)
+        if not self.sections:
+            raise ConfigError('filter.sections', 'needs at least one section')
+
+    @classmethod
+    def from_zpk(cls, zeros, poles, gain, sample_rate_hz):
+        """Tustin discretisation of ``gain * prod(s - z) / prod(s - p)``, section by section.
+
+        The bilinear map sends each pole and zero exactly (``z = (1 + sT/2) / (1 - sT/2)``,
+        extra zeros at ``z = -1``); sections pair the nearest poles and zeros
+        (:func:`scipy.signal.zpk2sos`), and a section holding an integrator is
+        stepped last so that :meth:`reset` can preload it alone.
+        """
+        rate = positive('sample_rate_hz', sample_rate_hz, 'Hz')
+        zd, pd, kd = signal.bilinear_zpk(np.asarray(zeros, complex), np.asarray(poles, complex), gain, rate)
+        sos = signal.zpk2sos(zd, pd, kd, pairing='nearest')
+        sections = [DiscreteFilter(row[:3], row[3:]) for row in sos]
+        sections.sort(key=lambda f: abs(sum(f.a)) < 1e-12)   # the integrator's a(1) = 0: last
+        return cls(sections)
+
+    def reset(self, output=0.0):
+        """Zero-input steady state with this output: needs an integrator in the last section."""
+        if output and abs(sum(self.sections[-1].a)) >= 1e-12:
+            raise ConfigError('filter.reset', 'a non-zero output at zero input needs an integrator')
+        for section in self.sections[:-1]:
+            section.reset()
+        self.sections[-1].reset(output=output)
+
+    def step(self, u):
+        """Feed one input sample and return the output sample."""
+        for section in self.sections:
+            u = section.step(u)
+        return u

@@ -15,7 +15,9 @@ From per-DOF efforts to one voltage per coil:
    expansion and the Pascal code are the above).  Computed here as
    ``F = W^-1 [Fz, Mx, My, Mt]`` with ``W = diag(1, -1, -1, -1) G^T`` (the
    efforts are the resultants of the upward corner forces), which is that
-   matrix for the vehicle's magnet geometry ``G``.
+   matrix for the vehicle's magnet geometry ``G``.  SISO corners (sec.
+   3.3.4): each corner controller's effort is its magnet's force
+   (:class:`PassThroughAllocation`).
 2. the inverse force law (eq. 3.10) with the *measured* gaps,
    ``v_i = z_i sqrt(F_i / k_v,i)``, limited to ``0..v_max`` (5 V).
 
@@ -116,6 +118,23 @@ class MinMaxAllocation(_Allocation):
         """Corner forces (N) for the efforts ``[Fz (N), Mx, My (N m)]``."""
         b, l = self.lateral, self.longitudinal
         return min_max_forces(*admissible_rigid_efforts(*efforts, b, l), b, l)
+
+
+class PassThroughAllocation(_Allocation):
+    """SISO allocation of sec. 3.3.4: corner controller ``i`` commands magnet ``i`` directly.
+
+    Parameters
+    ----------
+    magnet_kv, max_volts, negative_force
+        As :class:`ExactInverseAllocation`.
+    """
+
+    def __init__(self, magnet_kv, max_volts=5.0, negative_force='clamp'):
+        super().__init__(4, magnet_kv, max_volts, negative_force)
+
+    def forces(self, efforts):
+        """Corner forces (N): the efforts ``[F1, F2, F3, F4]`` themselves."""
+        return efforts
 
 
 def min_max_forces(fz, mx, my, lateral, longitudinal):

@@ -1,8 +1,13 @@
-"""Parameters of rlq_node and allocation_node, and the objects they build.
+"""Parameters of rlq_node, hinf_node and allocation_node, and the objects they build.
 
-Defaults: the heave RLQ design of seed 001 (sec. 5.4, with M = 97.6 kg, see
-erratum 1) and the non-rigid exact-inverse allocation (sec. 3.3.3) with the
-adjusted k_v of Table C.4.
+Defaults: the heave designs of seed 001 (RLQ of sec. 5.4 with M = 97.6 kg, see
+erratum 1; H2/Hinf of sec. 5.7 with the maximum-phase-margin K_c) and the
+non-rigid exact-inverse allocation (sec. 3.3.3) with the adjusted k_v of
+Table C.4.
+
+A controller node controls one coordinate, ``dof``: heave, roll, pitch or
+torsion, read from ``dof_state``, or a corner gap ``gap_1``..``gap_4`` (the
+SISO set of sec. 3.3.4), read from ``gap_state``.
 """
 
 from maglev_common.parameters import ParameterSpec as P
@@ -10,7 +15,8 @@ from maglev_common.schedule import StepSchedule
 from maglev_common.validation import ConfigError
 from maglev_plant.body import four_corner_geometry
 
-from .allocation import ExactInverseAllocation, MinMaxAllocation
+from .allocation import ExactInverseAllocation, MinMaxAllocation, PassThroughAllocation
+from .hinf import HinfController, max_phase_margin_gain
 from .rlq import RlqController, design_rlq, dof_input_sign
 
 #: Seed-001 designs (sec. 5.4-5.6): dof -> (inertia, auxiliary zero, 1/rho).
@@ -19,29 +25,53 @@ SEED_RLQ_DESIGNS = {
     'roll': (5.9156, -32.0, 700.0),
     'pitch': (7.9287, -32.0, 1340.0),
     'torsion': (5.9156, -40.0, 1800.0),
+    'corner': (24.4, -32.0, 13300.0),
 }
 
-RLQ_PARAMETERS = [
-    P('dof', 'heave', 'controlled coordinate; the node reads it from dof_state and publishes <dof>/effort',
-      choices=('heave', 'roll', 'pitch', 'torsion')),
-    P('control_rate_hz', 1000.0, 'rate of the samples; the integral is discretised for it', 'Hz', 1.0, 1e5),
-    P('inertia', 97.6, 'mass (heave) or moment of inertia of the DOF used in the design', 'kg or kg m^2',
-      1e-9, 1e6),
+DOF_COORDINATES = ('heave', 'roll', 'pitch', 'torsion')
+CORNER_GAPS = ('gap_1', 'gap_2', 'gap_3', 'gap_4')
+CONTROLLED_CHOICES = DOF_COORDINATES + CORNER_GAPS
+
+
+def state_topic(dof):
+    """Topic a controller of ``dof`` reads: ``gap_state`` for a corner gap, else ``dof_state``."""
+    return 'gap_state' if dof in CORNER_GAPS else 'dof_state'
+
+
+def _loop_parameters(inertia_description):
+    """Parameters every per-DOF controller node has (the coordinate, rate, start and reference)."""
+    return [
+        P('dof', 'heave', 'controlled coordinate: heave, roll, pitch, torsion (from dof_state) or a corner '
+          'gap gap_1..gap_4 (from gap_state); the node publishes <dof>/effort', choices=CONTROLLED_CHOICES),
+        P('control_rate_hz', 1000.0, 'rate of the samples; the design is discretised for it', 'Hz', 1.0, 1e5),
+        P('inertia', 97.6, inertia_description, 'kg or kg m^2', 1e-9, 1e6),
+        P('initial_effort', 0.0, 'effort at zero error on the first sample (equilibrium start)', 'N or N m',
+          -1e6, 1e6),
+        P('reference', 0.0, 'reference position before any scheduled step; a run-time change replaces '
+          'the schedule from then on', 'm or rad', -1.0, 1.0, read_only=False),
+        P('reference_steps.times_s', [], 'instants of the reference steps', 's', 0.0, 1e6),
+        P('reference_steps.values', [], 'reference reached at each instant', 'm or rad', -1.0, 1.0),
+        P('reference_steps.ramps_s', [], 'ramp duration to each value (empty or 0: steps)', 's', 0.0, 1e6),
+    ]
+
+RLQ_PARAMETERS = _loop_parameters('mass (heave; M/4 for a corner) or moment of inertia of the DOF '
+                                  'used in the design') + [
     P('auxiliary_zero', -32.0, 'double auxiliary zero of the root-square-locus design', 'rad/s', -1e4, -1e-9),
     P('inverse_rho', 184000.0, '1/rho, the gain of the root-square locus', '', 1e-12, 1e15),
     P('gains', [], 'K1, K2, K3 to use instead of the design (empty: design at start-up)'),
-    P('initial_effort', 0.0, 'effort at zero error on the first sample (equilibrium start)', 'N or N m',
-      -1e6, 1e6),
-    P('reference', 0.0, 'reference position before any scheduled step; a run-time change replaces '
-      'the schedule from then on', 'm or rad', -1.0, 1.0, read_only=False),
-    P('reference_steps.times_s', [], 'instants of the reference steps', 's', 0.0, 1e6),
-    P('reference_steps.values', [], 'reference reached at each instant', 'm or rad', -1.0, 1.0),
-    P('reference_steps.ramps_s', [], 'ramp duration to each value (empty or 0: steps)', 's', 0.0, 1e6),
 ]
 
+HINF_PARAMETERS = _loop_parameters('mass or moment of inertia of the DOF: the plant 1/(I s^2) for which '
+                                   'K_c is chosen') + [
+    P('gain', 0.0, 'K_c of G_c(s) (5.48); 0: the gain of maximum phase margin for inertia', '', 0.0, 1e15),
+]
+
+#: Efforts each allocation method combines, in order.
+ALLOCATION_DOFS = {'exact_inverse': DOF_COORDINATES, 'min_max': DOF_COORDINATES[:3], 'pass_through': CORNER_GAPS}
+
 ALLOCATION_PARAMETERS = [
-    P('method', 'exact_inverse', 'exact_inverse (non-rigid, 4 DOF, eq. 3.41) or min_max (rigid, 3 DOF, '
-      'sec. 3.3.2)', choices=('exact_inverse', 'min_max')),
+    P('method', 'exact_inverse', 'exact_inverse (non-rigid, 4 DOF, eq. 3.41), min_max (rigid, 3 DOF, '
+      'sec. 3.3.2) or pass_through (SISO corners, sec. 3.3.4)', choices=tuple(ALLOCATION_DOFS)),
     P('dofs', ['heave', 'roll', 'pitch', 'torsion'], 'efforts to combine, in this order'),
     P('gap_names', ['gap_1', 'gap_2', 'gap_3', 'gap_4'], 'expected names on gap_state'),
     P('magnet_lateral', 0.1575, 'B used by the allocation', 'm', 1e-6, 10.0),
@@ -58,38 +88,61 @@ ALLOCATION_PARAMETERS = [
 ]
 
 
+def _reference(values, node):
+    return StepSchedule(f'{node}.reference_steps', values['reference'], values['reference_steps.times_s'],
+                        values['reference_steps.values'], values['reference_steps.ramps_s'])
+
+
 def build_rlq(values):
     """``(controller, design, reference schedule)`` from validated rlq_node parameters.
 
     ``design`` is the :class:`~maglev_controllers.rlq.RlqDesign` computed from
     the inertia, zero and 1/rho, or ``None`` when explicit gains are given.
     """
-    dof = values['dof']
     design = None
     gains = values['gains']
     if gains:
         if len(gains) != 3:
             raise ConfigError('rlq_node.gains', f'has {len(gains)} elements, 3 (K1, K2, K3) are required')
     else:
-        design = design_rlq(values['inertia'], dof_input_sign(dof), values['auxiliary_zero'],
+        design = design_rlq(values['inertia'], dof_input_sign(values['dof']), values['auxiliary_zero'],
                             values['inverse_rho'])
         gains = design.gains
     controller = RlqController(gains, values['control_rate_hz'], values['initial_effort'])
-    reference = StepSchedule('rlq_node.reference_steps', values['reference'],
-                             values['reference_steps.times_s'], values['reference_steps.values'],
-                             values['reference_steps.ramps_s'])
-    return controller, design, reference
+    return controller, design, _reference(values, 'rlq_node')
+
+
+def build_hinf(values):
+    """``(controller, gain choice, reference schedule)`` from validated hinf_node parameters.
+
+    The gain choice is the :class:`~maglev_controllers.hinf.GainChoice` of the
+    maximum-phase-margin rule, or ``None`` when ``gain`` is given.
+    """
+    choice = None
+    gain = values['gain']
+    if gain == 0.0:
+        choice = max_phase_margin_gain(values['inertia'])
+        gain = choice.gain
+    controller = HinfController(gain, dof_input_sign(values['dof']), values['control_rate_hz'],
+                                values['initial_effort'])
+    return controller, choice, _reference(values, 'hinf_node')
+
+
+#: Controller ``type`` of a controller set -> (executable, parameters, factory).
+CONTROLLER_TYPES = {'rlq': ('rlq_node', RLQ_PARAMETERS, build_rlq),
+                    'hinf': ('hinf_node', HINF_PARAMETERS, build_hinf)}
 
 
 def build_allocation(values):
     """The allocation object chosen by ``method`` from validated allocation_node parameters."""
     dofs = tuple(values['dofs'])
-    expected = ('heave', 'roll', 'pitch', 'torsion') if values['method'] == 'exact_inverse' \
-        else ('heave', 'roll', 'pitch')
+    expected = ALLOCATION_DOFS[values['method']]
     if dofs != expected:
         raise ConfigError('allocation_node.dofs', f'{values["method"]} needs {list(expected)}, got {list(dofs)}')
     if len(values['gap_names']) != 4:
         raise ConfigError('allocation_node.gap_names', 'needs one name per magnet (4)')
+    if values['method'] == 'pass_through':
+        return PassThroughAllocation(values['magnet_kv'], values['max_volts'], values['negative_force'])
     if values['method'] == 'min_max':
         return MinMaxAllocation(values['magnet_lateral'], values['magnet_longitudinal'], values['magnet_kv'],
                                 values['max_volts'], values['negative_force'])

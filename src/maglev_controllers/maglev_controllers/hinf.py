@@ -17,7 +17,8 @@ import control
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from maglev_common.validation import positive
+from maglev_common.discrete import DiscreteCascade
+from maglev_common.validation import finite, positive
 
 ZEROS = (-0.8, -60.0, -62.6, -100.0)
 POLES = (0.0, -57.5, -71.5, -301.7 + 299.2j, -301.7 - 299.2j)
@@ -65,3 +66,34 @@ def max_phase_margin_gain(inertia):
     gm, pm, _, wc = control.margin(loop(gain, inertia))
     return GainChoice(gain=float(gain), phase_margin_deg=float(pm), crossover_rad_s=float(wc),
                       gain_margin=float(gm))
+
+
+class HinfController:
+    """``K_c G_c(s)`` of eq. 5.48 on the position error, Tustin-discretised in sections, one sample per call.
+
+    Sign convention as the RLQ laws (notes sec. 6.4): ``u = s K_c G_c (ref - y)``
+    with ``s = input_sign`` (-1 for heave and corner gaps, +1 for the angles),
+    which is negative feedback on ``P = s / (I s^2)``.
+
+    Parameters
+    ----------
+    gain : float
+        ``K_c`` > 0.
+    input_sign : float
+        See :func:`maglev_controllers.rlq.dof_input_sign`.
+    sample_rate_hz : float
+        Rate of :meth:`update`, Hz.
+    initial_effort : float
+        Output at zero error on the first sample, N or N m: ``G_c`` has an
+        integrator, whose state is preloaded so a run can start in equilibrium.
+    """
+
+    def __init__(self, gain, input_sign, sample_rate_hz, initial_effort=0.0):
+        self.gain = positive('controller.gain', gain)
+        self.input_sign = float(input_sign)
+        self._filter = DiscreteCascade.from_zpk(ZEROS, POLES, self.gain, sample_rate_hz)
+        self._filter.reset(output=self.input_sign * finite('controller.initial_effort', initial_effort))
+
+    def update(self, error, rate=None):
+        """Effort for this sample from the position error ``ref - y`` (``rate`` is not used: no accelerometers)."""
+        return self.input_sign * self._filter.step(error)
