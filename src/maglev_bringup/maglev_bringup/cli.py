@@ -8,6 +8,9 @@
     The same nodes in one container process on one lean executor.
 ``maglev run ... --no-ros``
     The same closed loop in one Python process without ROS (same models).
+``maglev compare <experiment.yaml> --out <dir>``
+    Run one experiment under several controller sets and tabulate them side by
+    side with the seed's figures (seed 001 Table 6.1), with overlay figures.
 ``maglev record --out <bag> [--topics T ...]``
     Record a running graph into a rosbag2 bag (MCAP) until Ctrl-C or SIGTERM.
 ``maglev report <run> [--compare <run> ...]``
@@ -79,34 +82,35 @@ def _table(metrics):
     return '\n'.join(lines)
 
 
-def command_run(args):
-    """``maglev run``."""
-    try:
-        plan = compile_scenario(args.scenario)
-    except ConfigError as error:
-        print(f'maglev run: invalid scenario {args.scenario}: {error}', file=sys.stderr)
-        return 2
-    os.makedirs(args.out, exist_ok=True)
-    scenario_copy = os.path.join(args.out, 'scenario.yaml')
-    if os.path.abspath(args.scenario) != os.path.abspath(scenario_copy):
-        shutil.copyfile(args.scenario, scenario_copy)   # what `maglev report` recomputes from
-    mode = 'no-ros' if args.no_ros else 'composed' if args.composed else 'graph'
+def run_scenario(scenario, out, mode='graph', bag=True, domain_id=None):
+    """Run a scenario file into ``out``; returns ``(plan, arrays, metrics, failure)``.
+
+    ``mode`` is ``graph`` (one process per node), ``composed`` or ``no-ros``.
+    Writes ``out/scenario.yaml`` (what ``maglev report`` recomputes from),
+    ``out/metrics.json`` and, for the graph modes, ``out/bag`` unless ``bag`` is
+    false.  Raises :class:`ConfigError` for a bad scenario.
+    """
+    plan = compile_scenario(scenario)
+    os.makedirs(out, exist_ok=True)
+    scenario_copy = os.path.join(out, 'scenario.yaml')
+    if os.path.abspath(scenario) != os.path.abspath(scenario_copy):
+        shutil.copyfile(scenario, scenario_copy)
     print(f'maglev run: {plan.scenario} ({plan.rig}, {plan.controller}), {plan.duration_s:g} s at '
           f'{plan.control_rate_hz:g} Hz, {mode}')
     progress = _progress_printer(sys.stderr)
     start = time.monotonic()
-    if args.no_ros:
+    if mode == 'no-ros':
         from .closed_loop import ClosedLoop
         record = ClosedLoop(plan).run(progress=progress)
         completed, failure, exit_codes = True, '', {}
         wall = time.monotonic() - start
     else:
         from .graph import run_graph
-        bag = None if args.no_bag else os.path.join(args.out, 'bag')
-        if bag and os.path.exists(bag):
-            shutil.rmtree(bag)   # the output directory belongs to this run
-        result = run_graph(plan, args.out, progress=progress, domain_id=args.domain_id,
-                           composed=args.composed, bag_path=bag)
+        bag_path = os.path.join(out, 'bag') if bag else None
+        if bag_path and os.path.exists(bag_path):
+            shutil.rmtree(bag_path)   # the output directory belongs to this run
+        result = run_graph(plan, out, progress=progress, domain_id=domain_id,
+                           composed=mode == 'composed', bag_path=bag_path)
         record, completed, failure = result.record, result.completed, result.failure
         wall, exit_codes = result.wall_time_s, result.node_exit_codes
     arrays = record.arrays()
@@ -117,14 +121,29 @@ def command_run(args):
                'wall_time_s': wall, 'real_time_factor': sim_time / wall if wall > 0 else 0.0,
                'completed': completed, 'failure': failure, 'node_exit_codes': exit_codes,
                'machine': f'{platform.node()} {platform.machine()} {os.cpu_count()} cores', **metrics}
-    with open(os.path.join(args.out, 'metrics.json'), 'w', encoding='utf-8') as stream:
+    with open(os.path.join(out, 'metrics.json'), 'w', encoding='utf-8') as stream:
         json.dump(_json_safe(metrics), stream, indent=2, allow_nan=False)
     print(_table(metrics))
     print(f"stable: {metrics['stable']} ({metrics['stability']}); {metrics['samples']} samples, "
           f"sim {sim_time:.3f} s in {wall:.1f} s wall (real-time factor {metrics['real_time_factor']:.2f})")
     if failure:
-        print(f'maglev run: FAILED: {failure} (node logs in {os.path.join(args.out, "logs")})',
-              file=sys.stderr)
+        print(f'maglev run: FAILED: {failure} (node logs in {os.path.join(out, "logs")})', file=sys.stderr)
+    return plan, arrays, metrics, failure
+
+
+def run_mode(args):
+    """``graph``, ``composed`` or ``no-ros`` from the --composed / --no-ros flags."""
+    return 'no-ros' if args.no_ros else 'composed' if args.composed else 'graph'
+
+
+def command_run(args):
+    """``maglev run``."""
+    try:
+        _, _, _, failure = run_scenario(args.scenario, args.out, run_mode(args), not args.no_bag, args.domain_id)
+    except ConfigError as error:
+        print(f'maglev run: invalid scenario {args.scenario}: {error}', file=sys.stderr)
+        return 2
+    if failure:
         return 1
     print(f"wrote {os.path.join(args.out, 'metrics.json')}")
     return 0
@@ -146,21 +165,30 @@ def command_record(args):
     return run_node(lambda: RecorderNode(parameter_overrides=overrides), ['maglev_record'])
 
 
+def _run_options(parser):
+    modes = parser.add_mutually_exclusive_group()
+    modes.add_argument('--composed', action='store_true',
+                       help='every node in one container process on one lean executor')
+    modes.add_argument('--no-ros', action='store_true', help='run the closed loop in one process, no ROS')
+    parser.add_argument('--no-bag', action='store_true', help='do not record <out>/bag')
+    parser.add_argument('--domain-id', type=int, choices=range(0, 233), metavar='[0-232]',
+                        help='DDS domain of the graph (default: $ROS_DOMAIN_ID or 0); concurrent runs '
+                             'need different domains')
+
+
 def build_parser():
     parser = argparse.ArgumentParser(prog='maglev', description=__doc__.split('\n\n')[0])
     sub = parser.add_subparsers(dest='command', required=True)
     run = sub.add_parser('run', help='run a scenario and write metrics.json')
     run.add_argument('scenario', help='scenario YAML, e.g. config/scenarios/costa_heave_step.yaml')
     run.add_argument('--out', required=True, help='output directory')
-    modes = run.add_mutually_exclusive_group()
-    modes.add_argument('--composed', action='store_true',
-                       help='every node in one container process on one lean executor')
-    modes.add_argument('--no-ros', action='store_true', help='run the closed loop in one process, no ROS')
-    run.add_argument('--no-bag', action='store_true', help='do not record <out>/bag')
-    run.add_argument('--domain-id', type=int, choices=range(0, 233), metavar='[0-232]',
-                     help='DDS domain of the graph (default: $ROS_DOMAIN_ID or 0); concurrent runs '
-                          'need different domains')
+    _run_options(run)
     run.set_defaults(func=command_run)
+    compare = sub.add_parser('compare', help='one experiment under several controller sets (Table 6.1)')
+    compare.add_argument('experiment', help='experiment YAML, e.g. config/experiments/costa_table_6_1.yaml')
+    compare.add_argument('--out', required=True, help='output directory (one run directory per set)')
+    _run_options(compare)
+    compare.set_defaults(func=lambda args: __import__('maglev_bringup.compare', fromlist=['x']).command_compare(args))
     record = sub.add_parser('record', help='record a running graph into a rosbag2 bag until Ctrl-C')
     record.add_argument('--out', required=True, help='bag directory to create')
     record.add_argument('--topics', nargs='+', help='topics to record (default: all)')

@@ -40,28 +40,45 @@ SEED_TABLE_6_1_NONRIGID = {'gap_1': 0.1710e-3, 'gap_2': 0.1227e-3, 'gap_3': 0.10
 
 
 class Run:
-    """One run read back from its directory (or a bare bag plus a scenario file)."""
+    """One run's record, plan and metrics, as drawn and tabulated by the report.
 
-    def __init__(self, path, scenario=None, progress=None):
-        self.path = path
+    Parameters
+    ----------
+    label : str
+        Name in legends and tables.
+    plan : GraphPlan
+        The compiled scenario of the run.
+    arrays : dict
+        :meth:`RunRecord.arrays` of the run.
+    saved : dict, optional
+        The run's metrics.json, to check the recomputed metrics against.
+    """
+
+    def __init__(self, label, plan, arrays, saved=None):
+        self.label = label
+        self.plan = plan
+        self.arrays = arrays
+        self.metrics = compute_metrics(arrays, plan)
+        self.nominal = nominal_signals(arrays, plan)
+        self.saved = saved
+
+    @classmethod
+    def read(cls, path, scenario=None, progress=None):
+        """A run read back from its directory (bag/, scenario.yaml, metrics.json) or a bare bag."""
         bag = os.path.join(path, 'bag') if os.path.isdir(os.path.join(path, 'bag')) else path
         scenario = scenario or os.path.join(path, 'scenario.yaml')
         if not os.path.exists(scenario):
             raise FileNotFoundError(f'{scenario}: the scenario of the run is needed for its metrics '
                                     f'(pass --scenario)')
-        self.plan = compile_scenario(scenario)
-        self.label = os.path.basename(os.path.normpath(path))
-        builder = RecordBuilder(list(self.plan.dofs), GAPS, self.plan.controlled)
+        plan = compile_scenario(scenario)
+        builder = RecordBuilder(list(plan.dofs), GAPS, plan.controlled)
         for topic, _, _, message in read_messages(bag, topics=set(builder.handlers), progress=progress):
             builder.handlers[topic](message)
-        self.arrays = builder.record.arrays()
-        self.metrics = compute_metrics(self.arrays, self.plan)
-        self.nominal = nominal_signals(self.arrays, self.plan)
-        saved = os.path.join(path, 'metrics.json')
-        self.saved = None
-        if os.path.exists(saved):
-            with open(saved, encoding='utf-8') as stream:
-                self.saved = json.load(stream)
+        saved = None
+        if os.path.exists(os.path.join(path, 'metrics.json')):
+            with open(os.path.join(path, 'metrics.json'), encoding='utf-8') as stream:
+                saved = json.load(stream)
+        return cls(os.path.basename(os.path.normpath(path)), plan, builder.record.arrays(), saved)
 
     def matches_saved(self, rel=1e-9):
         """True if the recomputed signal metrics equal those in metrics.json."""
@@ -227,7 +244,7 @@ def command_report(args):
             print(f'\r  reading {path} ({i + 1}/{len(paths)}): {done}/{total} messages '
                   f'({100.0 * done / max(total, 1):5.1f} %)', end='\n' if done == total else '',
                   file=sys.stderr, flush=True)
-        runs.append(Run(path, args.scenario if i == 0 else None, progress))
+        runs.append(Run.read(path, args.scenario if i == 0 else None, progress))
     out = args.out or os.path.join(args.run, 'report')
     report = write_report(runs, out)
     for run in runs:

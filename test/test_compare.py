@@ -1,0 +1,54 @@
+"""maglev compare: the Table 6.1 experiment under the four seed-001 controller sets."""
+
+import json
+import subprocess
+
+import pytest
+
+from maglev_bringup.compare import SIGNALS, load_experiment, rank
+from maglev_common.validation import ConfigError
+
+EXPERIMENT = 'config/experiments/costa_table_6_1.yaml'
+
+
+def test_the_ranking_rule_gives_the_seeds_order_on_the_seeds_table():
+    experiment = load_experiment(EXPERIMENT)
+    results = [(r['label'], r['seed_stable'], r['seed_rms']) for r in experiment['runs']]
+    assert rank(results) == ['RLQ / non-rigid', 'RLQ / SISO', 'H2/Hinf / rigid', 'RLQ / rigid']
+
+
+def test_bad_experiments_name_the_field(tmp_path):
+    path = tmp_path / 'bad.yaml'
+    path.write_text('scenario: costa_sensor_offset\nruns: [{label: a, controllers: costa_rlq_rigid, '
+                    'seed: {rms: {gap_9: 1.0}}}]\n')
+    with pytest.raises(ConfigError, match=r'experiment.runs\[0\].seed.rms.gap_9: unknown key'):
+        load_experiment(str(path))
+    path.write_text('scenario: costa_sensor_offset\nruns: [{label: a}]\n')
+    with pytest.raises(ConfigError, match=r'experiment.runs\[0\].controllers: is required'):
+        load_experiment(str(path))
+
+
+def test_table_6_1_outcomes_and_ranking(tmp_path):
+    """Seed: non-rigid RLQ best, SISO RLQ second, rigid RLQ unstable (uncontrolled torsion).
+
+    The H2/Hinf set is where this model departs from the seed: with torsion neither
+    controlled nor stiffened, it drifts under both rigid sets alike (docs/comparison.md),
+    so the model cannot show the seed's stable H2/Hinf run.
+    """
+    done = subprocess.run(['maglev', 'compare', EXPERIMENT, '--out', str(tmp_path), '--no-ros'],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    summary = json.loads((tmp_path / 'comparison.json').read_text())
+    outcome = {r['label']: r['stable'] for r in summary['runs']}
+    assert outcome == {'RLQ / rigid': False, 'RLQ / non-rigid': True, 'RLQ / SISO': True,
+                       'H2/Hinf / rigid': False}
+    assert summary['ranking'][:2] == ['RLQ / non-rigid', 'RLQ / SISO']
+    rms = {r['label']: r['rms'] for r in summary['runs']}
+    # The uncontrolled torsion: an order of magnitude above the sets that control it (seed: 11.7e-4 vs 2e-4).
+    assert rms['RLQ / rigid']['torsion'] > 10 * rms['RLQ / non-rigid']['torsion']
+    assert rms['RLQ / non-rigid']['torsion'] < rms['RLQ / SISO']['torsion']   # seed: 1.97e-4 < 3.03e-4
+    table = (tmp_path / 'comparison.md').read_text()
+    assert '| xi [rad] |' in table and 'unstable (' in table
+    for name in ('gaps.png', 'dofs.png'):
+        assert (tmp_path / name).stat().st_size > 10000
+    assert set(rms['RLQ / SISO']) == set(SIGNALS)
