@@ -1,6 +1,7 @@
 """Shared fixtures: repository paths and scenario helpers."""
 
 import os
+import shutil
 
 import pytest
 import yaml
@@ -27,3 +28,12 @@ def scenario_file(tmp_path):
         path.write_text(yaml.safe_dump(data))
         return str(path)
     return make
+
+
+@pytest.fixture
+def private_config(tmp_path, monkeypatch):
+    """A copy of config/ that the scenario compiler reads instead of the repository's."""
+    config = tmp_path / 'config'
+    shutil.copytree(os.path.join(REPO, 'config'), config)
+    monkeypatch.setenv('MAGLEV_CONFIG_DIR', str(config))
+    return config

@@ -67,6 +67,25 @@ def test_roll_on_the_real_sensor_geometry_is_stiffer_than_the_seed_assumed(scena
         0.7 * colocated['signals']['roll']['disturbance']['peak_deviation']
 
 
+def test_coil_dynamics_add_lag_and_need_supply_headroom(scenario_file):
+    """The R-L coils behind the current loop (rig costa_vehicle_coils) lag the seed's static
+    stage: more overshoot, same steady state."""
+    static = _metrics(scenario_file('costa_heave_step', control_rate_hz=1000.0, duration_s=4.0))
+    coils = _metrics(scenario_file('costa_heave_step_coils', control_rate_hz=1000.0, duration_s=4.0))
+    assert coils['stable'], coils['stability']
+    assert coils['signals']['heave']['reference_step']['overshoot_pct'] > \
+        static['signals']['heave']['reference_step']['overshoot_pct'] + 3.0
+    assert coils['signals']['heave']['final'] == pytest.approx(static['signals']['heave']['final'], abs=1e-6)
+
+
+def test_a_supply_without_headroom_cannot_lift_the_vehicle(private_config, scenario_file):
+    """25 V cannot drive the 2.6 A needed at the 7.5 mm rest gap through 10 ohm: no lift."""
+    rig = private_config / 'rigs' / 'costa_vehicle_coils.yaml'
+    rig.write_text(rig.read_text().replace('supply_volts: 55.0', 'supply_volts: 25.0'))
+    metrics = _metrics(scenario_file('costa_heave_step_coils', control_rate_hz=1000.0, duration_s=3.0))
+    assert not metrics['stable'] and metrics['stability'] == 'a magnet is at a mechanical stop in the final window'
+
+
 def test_sensor_offset_with_sensor_models_is_rejected():
     metrics = _metrics('config/scenarios/costa_sensor_offset.yaml')
     assert metrics['stable'], metrics['stability']

@@ -3,6 +3,8 @@
 import numpy as np
 import pytest
 
+from maglev_common.validation import ConfigError
+from maglev_plant.coil import CoilParameters, PoweredCoils
 from maglev_plant.config import PLANT_PARAMETERS, build_plant
 from maglev_common.parameters import resolve
 
@@ -62,3 +64,31 @@ def test_added_mass_step_takes_effect_at_its_instant():
 def test_initial_gap_outside_the_stops_is_rejected():
     with pytest.raises(ValueError, match=r'plant_node.initial_position: puts magnet 1 at a gap of 9.000 mm'):
         _plant(initial_position=[9e-3, 0.0, 0.0, 0.0])
+
+
+def _coils(**kwargs):
+    return PoweredCoils(CoilParameters(magnet_kv=(7.22e-4,), **kwargs))
+
+
+def test_coil_settles_at_the_seeds_static_gain_and_lags_with_its_current_loop():
+    coils, k_pot, r, k_a = _coils(), 1.68, 10.0, 400.0
+    gap = 5e-3
+    inductance = 2.0 * 7.22e-4 * k_pot ** 2 / gap
+    assert inductance == pytest.approx(0.816, abs=0.001)        # notes sec. 3.6: L(5 mm) ~ 0.816 H
+    settled = coils.settled_currents([2.87])[0]
+    assert coils.current_rates([settled], [2.87], [gap], [0.0], 1e-5) == [pytest.approx(0.0, abs=1e-12)]
+    # 10 mA below the reference: first-order return at (R + K_a) / L.
+    rate = coils.current_rates([settled - 0.01], [2.87], [gap], [0.0], 1e-5)[0]
+    assert rate == pytest.approx(0.01 * (r + k_a) / inductance, rel=1e-9)
+    # A large step saturates the stage at the 55 V supply.
+    rate = coils.current_rates([settled], [5.0], [gap], [0.0], 1e-5)[0]
+    assert rate == pytest.approx((55.0 - r * settled) / inductance, rel=1e-9)
+    # The current does not reverse; a closing gap raises L and induces a current (motional EMF).
+    assert coils.current_rates([0.0], [0.0], [gap], [0.0], 1e-5) == [0.0]
+    rate = coils.current_rates([settled], [2.87], [gap], [-0.01], 1e-5)[0]
+    assert rate == pytest.approx(-2.0 * 7.22e-4 * k_pot ** 2 * settled * 0.01 / gap ** 2 / inductance, rel=1e-9)
+
+
+def test_coil_parameters_are_checked():
+    with pytest.raises(ConfigError, match='plant.coil_resistance'):
+        CoilParameters(magnet_kv=(7.22e-4,), resistance=0.0)

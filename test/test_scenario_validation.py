@@ -1,7 +1,5 @@
 """Bad scenario input is rejected before anything starts, naming the field."""
 
-import shutil
-
 import pytest
 
 from maglev_bringup.scenario import compile_scenario
@@ -56,15 +54,6 @@ def test_unknown_sensor_channel(scenario_file):
     offsets = {'gap_offset': {'gap_5': [{'time_s': 2.0, 'value_m': 1e-3}]}}
     assert _error(scenario_file('costa_sensor_offset', disturbances=offsets)).startswith(
         'disturbances.gap_offset.gap_5: unknown key')
-
-
-@pytest.fixture
-def private_config(tmp_path, monkeypatch):
-    """A copy of config/ that the scenario compiler reads instead of the repository's."""
-    config = tmp_path / 'config'
-    shutil.copytree('config', config)
-    monkeypatch.setenv('MAGLEV_CONFIG_DIR', str(config))
-    return config
 
 
 def test_negative_mass_and_wrong_lengths_in_the_rig(private_config):

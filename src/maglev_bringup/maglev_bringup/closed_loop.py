@@ -54,6 +54,7 @@ class ClosedLoop:
             for column, value in (('time', t), ('true_position', truth.position),
                                   ('true_velocity', truth.velocity), ('true_sensor_gaps', truth.sensor_gaps),
                                   ('magnet_gaps', truth.magnet_gaps), ('at_stop', truth.at_stop),
+                                  ('coil_currents', truth.coil_currents),
                                   ('measured_position', state.dof_position),
                                   ('measured_velocity', state.dof_velocity),
                                   ('measured_gaps', state.gap_position), ('reference', references),

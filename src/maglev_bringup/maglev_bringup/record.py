@@ -25,6 +25,7 @@ class RunRecord:
     true_position, true_velocity : (N, n_dof) m, rad and rates
     true_sensor_gaps, magnet_gaps : (N, 4) m
     at_stop : (N, 4) bool
+    coil_currents : (N, 4) A
     measured_position, measured_velocity : (N, n_dof) from dof_state
     measured_gaps : (N, 4) m from gap_state
     reference : (N, n_controlled) m or rad, from the controllers' efforts
@@ -38,7 +39,7 @@ class RunRecord:
     rows: dict = field(default_factory=dict)
 
     COLUMNS = ('time', 'true_position', 'true_velocity', 'true_sensor_gaps', 'magnet_gaps', 'at_stop',
-               'measured_position', 'measured_velocity', 'measured_gaps', 'reference', 'effort',
+               'coil_currents',                'measured_position', 'measured_velocity', 'measured_gaps', 'reference', 'effort',
                'coil_volts')
 
     def add(self, sample, column, value):
@@ -89,6 +90,7 @@ class RecordBuilder:
         add(k, 'true_sensor_gaps', list(msg.sensor_gaps))
         add(k, 'magnet_gaps', list(msg.magnet_gaps))
         add(k, 'at_stop', [bool(x) for x in msg.at_stop])
+        add(k, 'coil_currents', list(msg.coil_currents))
         self.last_truth = max(self.last_truth, k)
 
     def on_dof_state(self, msg):

@@ -8,8 +8,8 @@ the same functions as the run (:mod:`maglev_bringup.metrics`), says whether
 they match metrics.json, draws the figures (runs overlaid, scenario events
 marked) and writes ``report.md`` with a table next to the seed's figures.
 
-Coil currents are drawn as ``i = v / k_pot`` (k_pot = 1.68 V/A, eq. C.3): the seed
-models the power stage as a static gain, and so does the plant.
+Coil currents are the plant's (with the seed's static power stage, ``v / k_pot``,
+k_pot = 1.68 V/A, eq. C.3; with coil dynamics, the integrated currents).
 """
 
 import json
@@ -28,7 +28,6 @@ from .metrics import compute_metrics, nominal_signals  # noqa: E402
 from .record import RecordBuilder  # noqa: E402
 from .scenario import compile_scenario  # noqa: E402
 
-K_POT_V_PER_A = 1.68
 GAPS = ['gap_1', 'gap_2', 'gap_3', 'gap_4']
 
 #: Seed 001 sec. 5.8 simulation figures (heave case, eq. 5.49).
@@ -159,9 +158,9 @@ def write_figures(runs, out_dir):
             (r.arrays['time'], 1e3 * r.arrays['true_velocity'][:, j], '--', 'true')])
 
     def coil_panel(i, current):
-        scale, unit = (1.0 / K_POT_V_PER_A, 'A') if current else (1.0, 'V')
-        return (f'coil {i + 1} {"current" if current else "voltage"}', f'[{unit}]', lambda r: [
-            (r.arrays['time'], scale * r.arrays['coil_volts'][:, i], '-', '')])
+        column, unit = ('coil_currents', 'A') if current else ('coil_volts', 'V')
+        return (f'coil {i + 1} {"current" if current else "command"}', f'[{unit}]', lambda r: [
+            (r.arrays['time'], r.arrays[column][:, i], '-', '')])
 
     for name, panels in (('gaps.png', [gap_panel(i) for i in range(4)]),
                          ('dofs.png', [dof_panel(j, d) for j, d in enumerate(dofs)]),

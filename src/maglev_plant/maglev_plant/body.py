@@ -14,7 +14,9 @@ Coordinates and signs (seed 001, da Costa 2004, sec. 3.1 and fig. 3.3):
 Forces on the body:
 
 * magnet ``i``: ``F_i = k_v,i (v_i / g_i)^2`` (eq. 3.9) with ``v_i`` the
-  power-stage input voltage magnitude; only attractive (``v_i < 0`` gives 0);
+  power-stage input voltage magnitude; only attractive (``v_i < 0`` gives 0).
+  With the optional coil dynamics (:mod:`maglev_plant.coil`) ``v_i`` is replaced
+  by ``k_pot i_i``, the coil current integrated behind the power stage;
 * gravity on the body and on any added mass (which also adds inertia);
 * optional linear stiffness and damping per coordinate (torsional elasticity);
 * disturbance torques per coordinate;
@@ -23,7 +25,8 @@ Forces on the body:
   rail), as stiff penalty springs with damping.
 
 The model is integrated with fixed-step classical Runge-Kutta (RK4) under a
-zero-order hold on the coil voltages.
+zero-order hold on the coil voltages (state: coordinates, rates and, with coil
+dynamics, the coil currents).
 """
 
 from dataclasses import dataclass, field
@@ -31,6 +34,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from maglev_common.validation import ConfigError, non_negative, positive, vector
+
+from .coil import PoweredCoils
 
 
 @dataclass
@@ -62,6 +67,12 @@ class BodyParameters:
         Penalty contact at a stop, per magnet, N/m and N s/m.
     gravity : float
         m/s^2 (the seed uses 9.807).
+    substeps : int
+        RK4 steps per :meth:`MagnetSuspendedBody.advance`.
+    power_stage_gain : float
+        ``k_pot``, V/A (eq. C.3): the static stage's coil current is ``v / k_pot``.
+    coils : maglev_plant.coil.CoilParameters or None
+        Coil electrical dynamics; ``None``: the seed's static power stage.
     """
 
     dof_names: tuple
@@ -78,6 +89,8 @@ class BodyParameters:
     contact_damping: float = 5.0e4
     gravity: float = 9.807
     substeps: int = field(default=4)
+    power_stage_gain: float = 1.68
+    coils: object = None
 
     def __post_init__(self):
         n = len(self.dof_names)
@@ -103,6 +116,10 @@ class BodyParameters:
         self.gravity = positive('plant.gravity', self.gravity, 'm/s^2')
         if isinstance(self.substeps, bool) or not isinstance(self.substeps, int) or self.substeps < 1:
             raise ConfigError('plant.substeps', f'{self.substeps!r} must be an integer >= 1')
+        self.power_stage_gain = positive('plant.power_stage_gain', self.power_stage_gain, 'V/A')
+        if self.coils is not None and len(self.coils.magnet_kv) != len(self.magnet_geometry):
+            raise ConfigError('plant.coils', f'describe {len(self.coils.magnet_kv)} coils for '
+                              f'{len(self.magnet_geometry)} magnets')
 
 
 def _matrix(field_name, rows, columns):
@@ -155,6 +172,7 @@ class BodySample:
     sensor_accelerations: tuple
     magnet_forces: tuple
     at_stop: tuple
+    coil_currents: tuple
 
 
 class MagnetSuspendedBody:
@@ -185,6 +203,9 @@ class MagnetSuspendedBody:
         if coil_volts is None:
             coil_volts = self.equilibrium_volts()
         self.coil_volts = list(vector('plant.initial_coil_volts', coil_volts, self._m))
+        self._coils = PoweredCoils(params.coils) if params.coils is not None else None
+        # Coil currents (A) with coil dynamics, starting settled; [] with the static stage.
+        self.currents = self._coils.settled_currents(self.coil_volts) if self._coils else []
 
     # -- kinematics -------------------------------------------------------------
     @staticmethod
@@ -228,9 +249,10 @@ class MagnetSuspendedBody:
             total.append(f + contact)
         return magnet, total
 
-    def _accelerations(self, q, qd, volts):
+    def _accelerations(self, q, qd, drive):
+        """Generalised accelerations under the magnet drive volts ``drive`` (V or k_pot i)."""
         p = self.p
-        _, upward = self._corner_forces(q, qd, volts)
+        _, upward = self._corner_forces(q, qd, drive)
         mass = p.mass + self.added_mass
         qdd = []
         for j, column in enumerate(self._columns):
@@ -240,27 +262,41 @@ class MagnetSuspendedBody:
             qdd.append((generalised + mass * p.gravity) / mass if j == 0 else generalised / p.inertias[j - 1])
         return qdd
 
+    def _drive(self, currents, volts):
+        return self._coils.drive_volts(currents) if self._coils else volts
+
+    def _derivatives(self, q, qd, currents, volts):
+        """``(qdd, di/dt)`` at a state; ``di/dt`` is [] with the static power stage."""
+        if not self._coils:
+            return self._accelerations(q, qd, volts), []
+        rows = self.p.magnet_geometry
+        rates = self._coils.current_rates(currents, volts, self._rows_dot(rows, q), self._rows_dot(rows, qd),
+                                          0.1 * self.p.min_gap)
+        return self._accelerations(q, qd, self._coils.drive_volts(currents)), rates
+
     def advance(self, coil_volts, duration):
         """Hold ``coil_volts`` (V) for ``duration`` seconds and integrate (RK4)."""
         self.coil_volts = list(coil_volts)
         h = duration / self.p.substeps
-        q, qd, v = self.position, self.velocity, self.coil_volts
+        q, qd, c, v = self.position, self.velocity, self.currents, self.coil_volts
+
+        def step(x, dx, scale):
+            return [a + scale * b for a, b in zip(x, dx)]
         for _ in range(self.p.substeps):
-            a1 = self._accelerations(q, qd, v)
-            q2 = [x + 0.5 * h * dx for x, dx in zip(q, qd)]
-            qd2 = [x + 0.5 * h * dx for x, dx in zip(qd, a1)]
-            a2 = self._accelerations(q2, qd2, v)
-            q3 = [x + 0.5 * h * dx for x, dx in zip(q, qd2)]
-            qd3 = [x + 0.5 * h * dx for x, dx in zip(qd, a2)]
-            a3 = self._accelerations(q3, qd3, v)
-            q4 = [x + h * dx for x, dx in zip(q, qd3)]
-            qd4 = [x + h * dx for x, dx in zip(qd, a3)]
-            a4 = self._accelerations(q4, qd4, v)
+            a1, r1 = self._derivatives(q, qd, c, v)
+            q2, qd2, c2 = step(q, qd, 0.5 * h), step(qd, a1, 0.5 * h), step(c, r1, 0.5 * h)
+            a2, r2 = self._derivatives(q2, qd2, c2, v)
+            q3, qd3, c3 = step(q, qd2, 0.5 * h), step(qd, a2, 0.5 * h), step(c, r2, 0.5 * h)
+            a3, r3 = self._derivatives(q3, qd3, c3, v)
+            q4, qd4, c4 = step(q, qd3, h), step(qd, a3, h), step(c, r3, h)
+            a4, r4 = self._derivatives(q4, qd4, c4, v)
             q = [x + h / 6.0 * (d1 + 2 * d2 + 2 * d3 + d4)
                  for x, d1, d2, d3, d4 in zip(q, qd, qd2, qd3, qd4)]
             qd = [x + h / 6.0 * (d1 + 2 * d2 + 2 * d3 + d4)
                   for x, d1, d2, d3, d4 in zip(qd, a1, a2, a3, a4)]
-        self.position, self.velocity = q, qd
+            c = [max(x + h / 6.0 * (d1 + 2 * d2 + 2 * d3 + d4), 0.0)
+                 for x, d1, d2, d3, d4 in zip(c, r1, r2, r3, r4)]
+        self.position, self.velocity, self.currents = q, qd, c
 
     def is_finite(self):
         """False once the state has overflowed (a diverged simulation)."""
@@ -275,8 +311,9 @@ class MagnetSuspendedBody:
         """
         p = self.p
         q, qd = self.position, self.velocity
-        magnet, _ = self._corner_forces(q, qd, self.coil_volts)
-        qdd = self._accelerations(q, qd, self.coil_volts)
+        drive = self._drive(self.currents, self.coil_volts)
+        magnet, _ = self._corner_forces(q, qd, drive)
+        qdd = self._accelerations(q, qd, drive)
         gaps = self._rows_dot(p.magnet_geometry, q)
         return BodySample(
             position=tuple(q),
@@ -286,4 +323,6 @@ class MagnetSuspendedBody:
             sensor_accelerations=tuple(self._rows_dot(p.sensor_geometry, qdd)),
             magnet_forces=tuple(magnet),
             at_stop=tuple(g >= p.rest_gap or g <= p.min_gap for g in gaps),
+            coil_currents=tuple(self.currents) if self._coils else
+            tuple(max(v, 0.0) / p.power_stage_gain for v in self.coil_volts),
         )

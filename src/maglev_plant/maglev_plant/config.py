@@ -9,6 +9,7 @@ from maglev_common.schedule import StepSchedule
 from maglev_common.validation import ConfigError
 
 from .body import BodyParameters, MagnetSuspendedBody, four_corner_geometry
+from .coil import CoilParameters
 from .plant import Plant
 
 DOFS = ('heave', 'roll', 'pitch', 'torsion')
@@ -46,6 +47,14 @@ PLANT_PARAMETERS = [
     P('contact_damping', 5.0e4, 'penalty damping of a stop, per magnet', 'N s/m', 0.0, 1e9),
     P('gravity', 9.807, 'gravitational acceleration (seed value)', 'm/s^2', 0.0, 100.0),
     P('substeps', 4, 'RK4 steps per control period', '', 1, 1000),
+    P('coil_model', 'static', 'power stage and coils: static (the seed: v = k_pot i at once) or rl (coil '
+      'R-L dynamics behind a current-loop power stage, maglev_plant.coil)', choices=('static', 'rl')),
+    P('power_stage_gain', 1.68, 'k_pot of eq. C.3: settled coil current = command / k_pot', 'V/A', 1e-6, 1e3),
+    P('coil_resistance', 10.0, 'coil resistance (rl; not in the seed: an assumption)', 'ohm', 1e-6, 1e4),
+    P('supply_volts', 55.0, 'power-stage supply, the coil voltage limit (rl; Table 1.1)', 'V', 1e-3, 1e4),
+    P('current_loop_gain', 400.0, 'proportional gain of the power stage current loop (rl; an assumption)',
+      'V/A', 0.0, 1e6),
+    P('leakage_inductance', 0.0, 'inductance in series with 2 k_f / z (rl)', 'H', 0.0, 100.0),
     P('initial_position', [7.5e-3, 0.0, 0.0, 0.0], 'initial [z, phi, theta, xi]; z is the gap, down +',
       'm, rad', -1.0, 1.0),
     P('added_mass.times_s', [], 'instants of the added-mass steps', 's', 0.0, 1e6),
@@ -74,7 +83,12 @@ def build_plant(values):
         magnet_kv=tuple(values['magnet_kv']), stiffness=tuple(values['stiffness']),
         damping=tuple(values['damping']), rest_gap=values['rest_gap'], min_gap=values['min_gap'],
         contact_stiffness=values['contact_stiffness'], contact_damping=values['contact_damping'],
-        gravity=values['gravity'], substeps=values['substeps'])
+        gravity=values['gravity'], substeps=values['substeps'], power_stage_gain=values['power_stage_gain'],
+        coils=None if values['coil_model'] == 'static'
+        else CoilParameters(magnet_kv=tuple(values['magnet_kv']), power_stage_gain=values['power_stage_gain'],
+                            resistance=values['coil_resistance'], supply_volts=values['supply_volts'],
+                            current_loop_gain=values['current_loop_gain'],
+                            leakage_inductance=values['leakage_inductance']))
     body = MagnetSuspendedBody(params, position=values['initial_position'])
     for i, gap in enumerate(body.sample().magnet_gaps):
         if not params.min_gap <= gap <= params.rest_gap + 1e-9:

@@ -81,6 +81,7 @@ class PlantNode(Node):
         truth.sensor_accelerations = sample.sensor_accelerations
         truth.coil_volts = self.plant.body.coil_volts
         truth.magnet_forces = sample.magnet_forces
+        truth.coil_currents = sample.coil_currents
         truth.at_stop = list(sample.at_stop)
         truth.added_mass = self.plant.body.added_mass
         self._clock_msg = ClockMsg(clock=stamp)

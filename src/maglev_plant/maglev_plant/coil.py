@@ -1,0 +1,97 @@
+"""Coil electrical dynamics behind a current-controlled power stage (optional; seed 001 notes sec. 3.6).
+
+The seed models the power stage as the static gain ``v = k_pot i`` (eq. C.3) and
+gives no coil resistance or inductance.  This module adds what a real coil
+does, for studies of how much that idealisation matters:
+
+* inductance from the magnetic circuit, ``L(z) = 2 k_f / z`` (+ leakage), with
+  ``k_f = k_v k_pot^2`` per magnet (so that a settled coil gives the seed's force
+  ``F = k_v (v / z)^2``; 0.816 H at 5 mm for the theoretical k_v);
+* the flux equation ``d(L i)/dt = u - R i``, i.e.
+  ``L di/dt = u - R i + (2 k_f i / z^2) dz/dt`` (the motional EMF);
+* the power stage as a proportional current loop with resistance feed-forward,
+  ``u = clip(R i_ref + K_a (i_ref - i), -U_s, U_s)``, ``i_ref = v / k_pot``: it
+  settles exactly at the seed's static gain, with a small-signal current
+  bandwidth ``(R + K_a) / L(z)`` and a slew limited by the supply ``U_s`` (55 V,
+  Table 1.1); the current cannot reverse (``i >= 0``, freewheeling diodes).
+
+``R`` and ``K_a`` are not in the seed: their defaults are assumptions, named
+as such in the plant's parameters and docs/design.md.
+"""
+
+from dataclasses import dataclass
+
+from maglev_common.validation import non_negative, positive, vector
+
+
+@dataclass
+class CoilParameters:
+    """Electrical parameters of the coils and their power stage (SI units).
+
+    Attributes
+    ----------
+    magnet_kv : tuple of float
+        ``k_v`` per magnet, N m^2/V^2 (``k_f = k_v k_pot^2``).
+    power_stage_gain : float
+        ``k_pot``, V/A: the settled current is ``v / k_pot`` (eq. C.3, 1.68).
+    resistance : float
+        Coil resistance ``R``, ohm (not in the seed).
+    supply_volts : float
+        Supply ``U_s`` of the power stage, V (55 V, Table 1.1).
+    current_loop_gain : float
+        ``K_a``, V/A, proportional gain of the power stage's current loop.
+    leakage_inductance : float
+        Inductance in series with ``2 k_f / z``, H.
+    """
+
+    magnet_kv: tuple
+    power_stage_gain: float = 1.68
+    resistance: float = 10.0
+    supply_volts: float = 55.0
+    current_loop_gain: float = 400.0
+    leakage_inductance: float = 0.0
+
+    def __post_init__(self):
+        self.magnet_kv = vector('plant.magnet_kv', self.magnet_kv, check=positive, unit='N m^2/V^2')
+        self.power_stage_gain = positive('plant.power_stage_gain', self.power_stage_gain, 'V/A')
+        self.resistance = positive('plant.coil_resistance', self.resistance, 'ohm')
+        self.supply_volts = positive('plant.supply_volts', self.supply_volts, 'V')
+        self.current_loop_gain = non_negative('plant.current_loop_gain', self.current_loop_gain, 'V/A')
+        self.leakage_inductance = non_negative('plant.leakage_inductance', self.leakage_inductance, 'H')
+        self.magnet_kf = tuple(kv * self.power_stage_gain ** 2 for kv in self.magnet_kv)
+
+
+class PoweredCoils:
+    """Current derivatives of the coils for given commands, gaps and gap rates.
+
+    Parameters
+    ----------
+    params : CoilParameters
+    """
+
+    def __init__(self, params):
+        self.p = params
+
+    def drive_volts(self, currents):
+        """Equivalent static-stage volts ``k_pot i`` (the force law is ``k_v (k_pot i / z)^2``)."""
+        k = self.p.power_stage_gain
+        return [k * i for i in currents]
+
+    def settled_currents(self, volts):
+        """Currents the static stage would hold for ``volts``, A."""
+        k = self.p.power_stage_gain
+        return [max(v, 0.0) / k for v in volts]
+
+    def current_rates(self, currents, volts, gaps, gap_rates, floor):
+        """``di/dt`` (A/s) of each coil; gaps below ``floor`` (m) are taken as ``floor``."""
+        p = self.p
+        out = []
+        for i, v, z, zd, kf in zip(currents, volts, gaps, gap_rates, p.magnet_kf):
+            z = z if z > floor else floor
+            reference = (v if v > 0.0 else 0.0) / p.power_stage_gain
+            u = p.resistance * reference + p.current_loop_gain * (reference - i)
+            u = p.supply_volts if u > p.supply_volts else -p.supply_volts if u < -p.supply_volts else u
+            rate = (u - p.resistance * i + 2.0 * kf * i * zd / (z * z)) / (2.0 * kf / z + p.leakage_inductance)
+            out.append(0.0 if i <= 0.0 and rate < 0.0 else rate)
+        return out
+
