@@ -124,3 +124,17 @@ def test_rigid_rlq_lets_the_uncontrolled_torsion_drift_as_in_fig_6_1():
     # 0.6 mm / (2 b) ~ 0.6 mrad, after a transient below 2 mrad.
     assert np.max(np.abs(held)) < 2e-3 and abs(held[-1]) == pytest.approx(0.6e-3 / 0.994, abs=0.1e-3)
     assert abs(xi[-1]) > 5 * abs(held[-1])
+
+
+def test_seed_002_published_gains_lose_the_ball_and_the_redesign_tracks():
+    """Seed 002's gains were placed on a model missing a factor 2 (a21 = g/x0): on the
+    nonlinear plant of its own eq. 10 the ball is lost; the same poles placed on the correct
+    linearisation levitate it through the steps and the load."""
+    published = _metrics('config/scenarios/mota_ball_published.yaml')
+    assert not published['stable']
+    redesign = _metrics('config/scenarios/mota_ball_redesign.yaml')
+    assert redesign['stable'], redesign['stability']
+    heave = redesign['signals']['heave']
+    assert heave['final'] == pytest.approx(0.011, abs=0.05e-3)
+    assert heave['reference_step']['overshoot_pct'] < 25.0
+    assert heave['disturbance']['settling_time_s'] < 2.5

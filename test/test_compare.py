@@ -5,7 +5,7 @@ import subprocess
 
 import pytest
 
-from maglev_bringup.compare import SIGNALS, load_experiment, rank
+from maglev_bringup.compare import load_experiment, rank
 from maglev_common.validation import ConfigError
 
 EXPERIMENT = 'config/experiments/costa_table_6_1.yaml'
@@ -48,7 +48,7 @@ def test_table_6_1_outcomes_and_ranking(tmp_path):
     assert rms['RLQ / rigid']['torsion'] > 10 * rms['RLQ / non-rigid']['torsion']
     assert rms['RLQ / non-rigid']['torsion'] < rms['RLQ / SISO']['torsion']   # seed: 1.97e-4 < 3.03e-4
     table = (tmp_path / 'comparison.md').read_text()
-    assert '| xi [rad] |' in table and 'unstable (' in table
+    assert '| xi RMS [rad] |' in table and 'unstable (' in table
     for name in ('gaps.png', 'dofs.png'):
         assert (tmp_path / name).stat().st_size > 10000
-    assert set(rms['RLQ / SISO']) == set(SIGNALS)
+    assert set(rms['RLQ / SISO']) == {'gap_1', 'gap_2', 'gap_3', 'gap_4', 'heave', 'roll', 'pitch', 'torsion'}

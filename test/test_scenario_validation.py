@@ -108,9 +108,19 @@ def test_controller_type_and_the_set_shape_are_checked(private_config):
     text = controllers.read_text()
     controllers.write_text(text.replace('heave: {type: hinf', 'heave: {type: pid'))
     assert _error('config/scenarios/costa_sensor_offset_hinf.yaml') == \
-        "controllers.controllers.heave.type: 'pid' is not one of 'rlq', 'hinf'"
+        "controllers.controllers.heave.type: 'pid' is not one of 'rlq', 'hinf', 'state_feedback'"
     controllers.write_text(text.replace('dofs: [heave, roll, pitch]', 'dofs: [heave, roll]'))
-    assert _error('config/scenarios/costa_sensor_offset_hinf.yaml').startswith('controllers.dofs: must be the non-rigid')
+    assert _error('config/scenarios/costa_sensor_offset_hinf.yaml').startswith(
+        "controllers.dofs: ['heave', 'roll'] is not a controller set of the ems_vehicle rig")
     controllers.write_text(text.replace('type: min_max', 'type: pass_through'))
     assert _error('config/scenarios/costa_sensor_offset_hinf.yaml') == \
         "controllers.allocation.type: 'pass_through' is not one of 'min_max'"
+
+
+def test_the_ball_rig_refuses_what_it_does_not_have(scenario_file):
+    assert _error(scenario_file('mota_ball_redesign', coil_kv=[7.2e-4] * 4)) == \
+        'coil_kv: is not available on the levitated_ball rig'
+    assert _error(scenario_file('mota_ball_redesign', initial={'roll': 0.01})).startswith(
+        'initial.roll: unknown key')
+    assert _error(scenario_file('mota_ball_redesign', controllers='costa_rlq_nonrigid')).startswith(
+        "controllers.dofs: ['heave', 'roll', 'pitch', 'torsion'] is not a controller set of the levitated_ball rig")

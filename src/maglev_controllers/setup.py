@@ -22,6 +22,7 @@ setup(
         'console_scripts': [
             'rlq_node = maglev_controllers.rlq_node:main',
             'hinf_node = maglev_controllers.hinf_node:main',
+            'state_feedback_node = maglev_controllers.state_feedback_node:main',
             'allocation_node = maglev_controllers.allocation_node:main',
         ],
     },

@@ -21,6 +21,7 @@ setup(
     entry_points={
         'console_scripts': [
             'plant_node = maglev_plant.plant_node:main',
+            'ball_plant_node = maglev_plant.plant_node:ball_main',
         ],
     },
 )

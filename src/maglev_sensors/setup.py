@@ -23,6 +23,8 @@ setup(
             'gap_sensor_node = maglev_sensors.gap_sensor_node:main',
             'accelerometer_node = maglev_sensors.accelerometer_node:main',
             'measurement_node = maglev_sensors.measurement_node:main',
+            'barrier_sensor_node = maglev_sensors.barrier_sensor_node:main',
+            'position_measurement_node = maglev_sensors.position_measurement_node:main',
         ],
     },
 )

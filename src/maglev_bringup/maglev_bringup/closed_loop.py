@@ -9,8 +9,9 @@ on the way).
 
 from maglev_common.timebase import sample_stamp_ns, split_ns, stamp_seconds
 from maglev_controllers.config import CONTROLLER_TYPES, build_allocation
-from maglev_plant.config import build_plant
-from maglev_sensors.config import build_accelerometers, build_gap_sensors, build_measurement
+from maglev_plant.config import build_ball_plant, build_plant
+from maglev_sensors.config import (build_accelerometers, build_barriers, build_gap_sensors, build_measurement,
+                                   build_position_measurement)
 
 from .record import RunRecord
 
@@ -20,13 +21,25 @@ class ClosedLoop:
 
     def __init__(self, plan):
         self.plan = plan
-        self.plant = build_plant(plan.node('plant_node').parameters)
-        self.gap_sensors = build_gap_sensors(plan.node('gap_sensor_node').parameters)
-        self.accelerometers = build_accelerometers(plan.node('accelerometer_node').parameters)
-        measurement = plan.node('measurement_node').parameters
-        self.measurement = build_measurement(measurement)
-        self.dofs = list(measurement['dof_names'])
-        self.gap_names = list(measurement['gap_channel_ids'])
+        self.dofs = list(plan.dofs)
+        self.gap_names = list(plan.gaps)
+        if plan.kind == 'ems_vehicle':
+            self.plant = build_plant(plan.node('plant_node').parameters)
+            gap_sensors = build_gap_sensors(plan.node('gap_sensor_node').parameters)
+            accelerometers = build_accelerometers(plan.node('accelerometer_node').parameters)
+            measurement = build_measurement(plan.node('measurement_node').parameters)
+
+            def measure(t, truth):
+                return measurement.update(t, gap_sensors.measure(truth.sensor_gaps, t),
+                                          accelerometers.measure(truth.sensor_accelerations, t))
+        else:
+            self.plant = build_ball_plant(plan.node('plant_node').parameters)
+            barriers = build_barriers(plan.node('barrier_sensor_node').parameters)
+            position = build_position_measurement(plan.node('position_measurement_node').parameters)
+
+            def measure(t, truth):
+                return position.update(barriers.measure(truth.sensor_gaps, t))
+        self._measure = measure
         factories = {executable: build for executable, _, build in CONTROLLER_TYPES.values()}
         self.controllers = [(n.dof, factories[n.executable](n.parameters)) for n in plan.controller_nodes()]
         self.allocation = build_allocation(plan.node('allocation_node').parameters)
@@ -39,8 +52,7 @@ class ClosedLoop:
         for k in range(last + 1):
             t = stamp_seconds(*split_ns(sample_stamp_ns(k, rate)))
             truth = self.plant.sample(k)
-            state = self.measurement.update(t, self.gap_sensors.measure(truth.sensor_gaps, t),
-                                            self.accelerometers.measure(truth.sensor_accelerations, t))
+            state = self._measure(t, truth)
             positions = dict(zip(self.dofs, state.dof_position))
             positions.update(zip(self.gap_names, state.gap_position))
             rates = dict(zip(self.dofs, state.dof_velocity))
@@ -48,7 +60,7 @@ class ClosedLoop:
             efforts, references = [], []
             for dof, (controller, _, schedule) in self.controllers:
                 reference = schedule.value_at(t)
-                efforts.append(controller.update(reference - positions[dof], rates[dof]))
+                efforts.append(controller.step(reference, positions[dof], rates[dof]))
                 references.append(reference)
             volts = self.allocation.volts(efforts, state.gap_position)
             for column, value in (('time', t), ('true_position', truth.position),

@@ -6,8 +6,9 @@ seed's figures for it (``seed.stable``, ``seed.rms`` in SI units).  Every run
 is the base scenario with its ``controllers`` replaced, run like ``maglev run``
 into ``<out>/<controllers>/``.  The comparison writes ``comparison.md`` (the
 Table 6.1 layout: RMS deviation of z1..z4, z, phi, theta, xi per set, ours next to
-the seed's, "unstable" for a set that lost levitation), ``comparison.json`` and
-the overlay figures of all runs.
+the seed's, "unstable" for a set that lost levitation; then the step and
+disturbance metrics the scenario asks for), ``comparison.json`` and the overlay
+figures of all runs.
 
 Ranking (:func:`rank`): stable sets first, ordered by the mean over the signals of
 each set's RMS divided by the smallest RMS of that signal among the stable sets;
@@ -26,11 +27,18 @@ from maglev_common.validation import ConfigError, known_keys, non_negative
 
 from .cli import _json_safe, run_mode, run_scenario
 from .report import Run, write_figures
-from .scenario import config_dir, load_yaml
+from .scenario import compile_scenario, config_dir, load_yaml
 
-SIGNALS = ('gap_1', 'gap_2', 'gap_3', 'gap_4', 'heave', 'roll', 'pitch', 'torsion')
-TABLE_NAMES = {'gap_1': 'z1 [mm]', 'gap_2': 'z2 [mm]', 'gap_3': 'z3 [mm]', 'gap_4': 'z4 [mm]',
-               'heave': 'z [mm]', 'roll': 'phi [rad]', 'pitch': 'theta [rad]', 'torsion': 'xi [rad]'}
+#: Table 6.1 names of the vehicle's signals (others are shown by their own name).
+TABLE_NAMES = {'gap_1': 'z1', 'gap_2': 'z2', 'gap_3': 'z3', 'gap_4': 'z4', 'heave': 'z', 'roll': 'phi',
+               'pitch': 'theta', 'torsion': 'xi'}
+ANGLES = ('roll', 'pitch', 'torsion')
+#: Step and disturbance rows: (metrics.json group, key, label, scale, unit).
+RESPONSE_ROWS = (('reference_step', 'rise_time_s', 't_r', 1.0, 's'),
+                 ('reference_step', 'settling_time_s', 't_s', 1.0, 's'),
+                 ('reference_step', 'overshoot_pct', 'M_p', 1.0, '%'),
+                 ('disturbance', 'peak_deviation', 'd_e', None, None),
+                 ('disturbance', 'settling_time_s', 't_p', 1.0, 's'))
 
 
 def load_experiment(path):
@@ -41,6 +49,8 @@ def load_experiment(path):
         if key not in spec:
             raise ConfigError(f'experiment.{key}', 'is required')
     scenario = os.path.join(config_dir(), 'scenarios', f'{spec["scenario"]}.yaml')
+    plan = compile_scenario(scenario)
+    signals = tuple(plan.gaps) + tuple(plan.dofs)
     if not isinstance(spec['runs'], list) or not spec['runs']:
         raise ConfigError('experiment.runs', 'must be a non-empty list of {label, controllers[, seed]}')
     runs, seen = [], set()
@@ -56,19 +66,20 @@ def load_experiment(path):
         seed = known_keys(f'{where}.seed', entry.get('seed', {}), ('stable', 'rms'))
         if 'stable' in seed and not isinstance(seed['stable'], bool):
             raise ConfigError(f'{where}.seed.stable', f'{seed["stable"]!r} must be true or false')
-        rms = known_keys(f'{where}.seed.rms', seed.get('rms', {}), SIGNALS)
+        rms = known_keys(f'{where}.seed.rms', seed.get('rms', {}), signals)
         rms = {k: non_negative(f'{where}.seed.rms.{k}', v) for k, v in rms.items()}
         runs.append({'label': entry['label'], 'controllers': entry['controllers'],
                      'seed_stable': seed.get('stable'), 'seed_rms': rms})
     return {'name': spec.get('name', os.path.splitext(os.path.basename(path))[0]),
-            'description': spec.get('description', ''), 'scenario': scenario, 'runs': runs}
+            'description': spec.get('description', ''), 'scenario': scenario, 'runs': runs,
+            'signals': signals, 'metrics': plan.metrics}
 
 
 def rank(results):
     """Labels in ranking order (see the module docstring) from ``[(label, stable, {signal: rms})]``."""
-    stable = [(label, rms) for label, ok, rms in results if ok]
-    best = {s: min(rms[s] for _, rms in stable if s in rms) for s in SIGNALS
-            if any(s in rms for _, rms in stable)}
+    stable = [(label, {s: v for s, v in rms.items() if v is not None}) for label, ok, rms in results if ok]
+    names = {s for _, rms in stable for s in rms}
+    best = {s: min(rms[s] for _, rms in stable if s in rms) for s in names}
 
     def score(rms):
         ratios = [rms[s] / best[s] for s in best if s in rms and best[s] > 0]
@@ -81,6 +92,10 @@ def _cell(value, scale):
     return '-' if value is None or not math.isfinite(value) else f'{value * scale:.4g}'
 
 
+def _scale(signal):
+    return (1.0, 'rad') if signal in ANGLES else (1e3, 'mm')
+
+
 def comparison_table(experiment, results):
     """Markdown lines of the Table 6.1 layout, this run beside the seed for every set."""
     header = '| | ' + ' | '.join(f'{r["label"]} (ours) | {r["label"]} (seed)' for r in results) + ' |'
@@ -88,8 +103,9 @@ def comparison_table(experiment, results):
     lines.append('| stable | ' + ' | '.join(
         f'{"yes" if r["stable"] else "**no**"} | '
         f'{"-" if r["seed_stable"] is None else "yes" if r["seed_stable"] else "no"}' for r in results) + ' |')
-    for signal in SIGNALS:
-        scale = 1e3 if signal.startswith('gap') or signal == 'heave' else 1.0
+    rms_rows = experiment['signals'] if 'rms' in experiment['metrics'] else ()
+    for signal in rms_rows:
+        scale, unit = _scale(signal)
         cells = []
         for r in results:
             ours = _cell(r['rms'].get(signal), scale)
@@ -99,8 +115,22 @@ def comparison_table(experiment, results):
             seed = ('unstable' if r['seed_stable'] is False and signal.startswith('gap') else '-') \
                 if seed is None else _cell(seed, scale)
             cells.append(f'{ours} | {seed}')
-        lines.append(f'| {TABLE_NAMES[signal]} | ' + ' | '.join(cells) + ' |')
+        lines.append(f'| {TABLE_NAMES.get(signal, signal)} RMS [{unit}] | ' + ' | '.join(cells) + ' |')
+    for group, key, label, scale, unit in RESPONSE_ROWS:
+        if group not in experiment['metrics']:
+            continue
+        signal = experiment['metrics'][group]['signal']
+        if scale is None:
+            scale, unit = _scale(signal)
+        cells = [f'{_cell(r["response"].get(group, {}).get(key), scale)} | -' for r in results]
+        lines.append(f'| {label} ({TABLE_NAMES.get(signal, signal)}) [{unit}] | ' + ' | '.join(cells) + ' |')
     return lines
+
+
+def _response(metrics, spec):
+    """The run's step and disturbance metrics of the signals the scenario names."""
+    return {group: metrics['signals'][spec[group]['signal']].get(group, {})
+            for group in ('reference_step', 'disturbance') if group in spec}
 
 
 def command_compare(args):
@@ -132,14 +162,18 @@ def command_compare(args):
             return 1
         runs.append(Run(entry['label'], plan, arrays))
         results.append(dict(entry, stable=metrics['stable'], stability=metrics['stability'],
-                            rms={s: metrics['signals'][s].get('rms_deviation') for s in SIGNALS}))
+                            rms={s: metrics['signals'][s].get('rms_deviation') for s in experiment['signals']},
+                            response=_response(metrics, experiment['metrics'])))
     ours = rank([(r['label'], r['stable'], r['rms']) for r in results])
-    seed = rank([(r['label'], r['seed_stable'] is not False, r['seed_rms']) for r in results])
+    seeded = all(r['seed_stable'] is not None for r in results)
+    seed = rank([(r['label'], r['seed_stable'], r['seed_rms']) for r in results]) if seeded else []
     table = comparison_table(experiment, results)
     lines = [f'# {experiment["name"]}', '', experiment['description'], '',
-             f'Base scenario `{os.path.basename(experiment["scenario"])}`, mode {mode}.  RMS deviation from '
-             'nominal (eq. 6.1) of the measured signals after the perturbation.', '', *table, '',
-             f'Ranking, this run: {" > ".join(ours)}', '', f'Ranking, seed: {" > ".join(seed)}', '',
+             f'Base scenario `{os.path.basename(experiment["scenario"])}`, mode {mode}.' +
+             ('  RMS: deviation from nominal (eq. 6.1) of the measured signals after the perturbation.'
+              if 'rms' in experiment['metrics'] else ''), '', *table, '',
+             f'Ranking, this run: {" > ".join(ours)}', '',
+             f'Ranking, seed: {" > ".join(seed) or "- (the seed does not report every run)"}', '',
              *[f'- {r["label"]}: {r["stability"]}' for r in results], '']
     figures = write_figures(runs, args.out)
     lines += ['## Figures', ''] + [f'![{name}]({name})' for name in figures] + ['']
@@ -149,6 +183,6 @@ def command_compare(args):
         json.dump(_json_safe({'experiment': experiment['name'], 'mode': mode, 'runs': results,
                               'ranking': ours, 'seed_ranking': seed}), stream, indent=2, allow_nan=False)
     print('\n'.join(table))
-    print(f'ranking: {" > ".join(ours)}\nseed ranking: {" > ".join(seed)}')
+    print(f'ranking: {" > ".join(ours)}\nseed ranking: {" > ".join(seed) or "-"}')
     print(f'wrote {os.path.join(args.out, "comparison.md")}')
     return 0

@@ -79,18 +79,18 @@ class GraphMonitor:
     (:class:`~maglev_bringup.record.RecordBuilder`, which the report also uses on bags).
     """
 
-    def __init__(self, node, dof_names, gap_names, bag=None, controlled=None):
-        self.builder = RecordBuilder(dof_names, gap_names, controlled, NAMESPACE)
+    def __init__(self, node, plan, bag=None):
+        self.builder = RecordBuilder(plan.dofs, plan.gaps, plan.controlled, NAMESPACE)
         self.record = self.builder.record
         self.heartbeats = {}
         self.first_truth_wall = None
         self._bag = bag
         self._clock = node.get_clock()
-        types = {f'{NAMESPACE}/truth': PlantTruth, f'{NAMESPACE}/gap_sensors/volts': SensorSample,
-                 f'{NAMESPACE}/accelerometers/volts': SensorSample, f'{NAMESPACE}/dof_state': DofState,
+        types = {f'{NAMESPACE}/truth': PlantTruth, f'{NAMESPACE}/dof_state': DofState,
                  f'{NAMESPACE}/gap_state': DofState, f'{NAMESPACE}/coil_command': CoilCommand,
                  '/clock': Clock, '/diagnostics': DiagnosticArray}
-        types.update({f'{NAMESPACE}/{dof}/effort': DofEffort for dof in controlled or dof_names})
+        types.update({f'{NAMESPACE}/{dof}/effort': DofEffort for dof in plan.controlled})
+        types.update({f'{NAMESPACE}/{topic}': SensorSample for topic in plan.sensor_topics})
         handlers = dict(self.builder.handlers, **{'/diagnostics': self._on_diagnostics,
                                                   f'{NAMESPACE}/truth': self._on_truth})
         for topic, msg_type in types.items():
@@ -127,10 +127,10 @@ class GraphMonitor:
 
 
 STAGE_TOPICS = {'gap_sensor_node': 'gap_sensors/volts', 'accelerometer_node': 'accelerometers/volts',
+                'barrier_sensor_node': 'position_sensors/volts', 'position_measurement_node': 'gap_state',
                 'measurement_node': 'gap_state', 'allocation_node': 'coil_command'}
 DISCOVERY_TIMEOUT_S = 60.0
 MATCH_SETTLE_S = 0.5
-MONITOR_SUBSCRIBERS = 3  # truth readers: gap sensors, accelerometers, this monitor
 COMPOSED_SETTLE_S = 1.0  # composed: let the monitor match every topic before sample 0
 
 
@@ -212,7 +212,7 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
         params_file = os.path.join(params_dir, f'{launch.name}.yaml')
         parameters = dict(launch.parameters)
         if launch.name == 'plant_node':
-            parameters['wait_for_subscribers'] = MONITOR_SUBSCRIBERS
+            parameters['wait_for_subscribers'] = len(plan.sensor_topics) + 1   # sensor models + the monitor
             parameters['start_settle_s'] = COMPOSED_SETTLE_S if composed else 0.0
         write_params_file(params_file, launch.name, parameters)
         commands[launch.name] = [executable_path(launch.package, launch.executable), '--ros-args',
@@ -235,7 +235,7 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
         executor = make_executor(context, logger=node.get_logger())
         executor.add_node(node)
         bag = BagWriter(bag_path) if bag_path else None
-        monitor = GraphMonitor(node, list(plan.dofs), ['gap_1', 'gap_2', 'gap_3', 'gap_4'], bag, plan.controlled)
+        monitor = GraphMonitor(node, plan, bag)
 
         def launch_node(launch):
             log = open(os.path.join(logs_dir, f'{launch.name}.log'), 'w', encoding='utf-8')

@@ -22,14 +22,10 @@ seed's sec. 5.8 simulations).  The true final values are reported beside.
 import control
 import numpy as np
 
-from maglev_plant.body import four_corner_geometry
-
 #: Final-window tolerances of :func:`stability`.
 FINAL_WINDOW_S = 0.5
 HEAVE_TOLERANCE_M = 0.2e-3
 ANGLE_TOLERANCE_RAD = 2.0e-3
-GAP_RANGE_M = (2.1e-3, 8.5e-3)   # Annex B calibration range of the gap sensors
-GAP_NAMES = ('gap_1', 'gap_2', 'gap_3', 'gap_4')
 
 
 def step_metrics(time, signal, start_s, until_s, initial, final):
@@ -90,11 +86,10 @@ def nominal_signals(arrays, plan):
     geometry ``S``; the SISO set's corner references map to the DOFs by
     ``T = pinv(S)``.
     """
-    measurement = plan.node('measurement_node').parameters
-    sensors = np.array(four_corner_geometry(measurement['sensor_lateral'], measurement['sensor_longitudinal']))
+    sensors = np.array(plan.sensor_geometry, dtype=float)
     reference = arrays['reference']
     controlled = list(plan.controlled)
-    if controlled == list(GAP_NAMES):
+    if controlled == list(plan.gaps):
         return reference @ np.linalg.pinv(sensors).T, reference
     dofs = np.zeros((reference.shape[0], len(plan.dofs)))
     for j, name in enumerate(plan.dofs):
@@ -103,13 +98,14 @@ def nominal_signals(arrays, plan):
     return dofs, dofs @ sensors.T
 
 
-def stability(arrays, nominal, dof_names, duration_s, completed):
+def stability(arrays, nominal, plan, completed):
     """``(stable, reason)`` of a run.
 
     A run is stable when it completed and reached ``duration_s`` (a diverged
     run stops early), every value is finite, and over the final
     ``FINAL_WINDOW_S``: no magnet is at a stop, every true gap at the gap sensors
-    is inside their calibrated range (2.1-8.5 mm), and every measured DOF is
+    is inside their range (``plan.gap_range``; the vehicle's Annex B
+    calibration, 2.1-8.5 mm), and every measured DOF is
     within tolerance of its reference (heave 0.2 mm, angles 2 mrad).
     """
     if not completed:
@@ -117,8 +113,8 @@ def stability(arrays, nominal, dof_names, duration_s, completed):
     time = arrays['time']
     if time.size == 0:
         return False, 'no samples'
-    if time[-1] < duration_s - 1e-9:
-        return False, f'the run stopped at t = {time[-1]:.4g} s, before {duration_s:g} s (plant diverged)'
+    if time[-1] < plan.duration_s - 1e-9:
+        return False, f'the run stopped at t = {time[-1]:.4g} s, before {plan.duration_s:g} s (plant diverged)'
     for key in ('true_position', 'measured_position', 'coil_volts'):
         if not np.all(np.isfinite(arrays[key])):
             return False, f'{key} is not finite'
@@ -126,23 +122,23 @@ def stability(arrays, nominal, dof_names, duration_s, completed):
     if np.any(arrays['at_stop'][final]):
         return False, 'a magnet is at a mechanical stop in the final window'
     gaps = arrays['true_sensor_gaps'][final]
-    if np.any(gaps < GAP_RANGE_M[0]) or np.any(gaps > GAP_RANGE_M[1]):
+    if np.any(gaps < plan.gap_range[0]) or np.any(gaps > plan.gap_range[1]):
         return False, 'a gap is outside the sensor range in the final window'
     errors = np.abs(arrays['measured_position'][final] - nominal[final])
-    for j, name in enumerate(dof_names):
+    for j, name in enumerate(plan.dofs):
         tolerance = HEAVE_TOLERANCE_M if name == 'heave' else ANGLE_TOLERANCE_RAD
         if np.max(errors[:, j]) > tolerance:
             return False, f'{name} error {np.max(errors[:, j]):.3g} exceeds {tolerance:g} in the final window'
     return True, 'settled: no stop contact, gaps in range, errors within tolerance'
 
 
-def _signals(arrays, nominal, dof_names):
+def _signals(arrays, nominal, dof_names, gap_names):
     """name -> (measured signal, nominal, true signal)."""
     dof_nominal, gap_nominal = nominal
     signals = {}
     for j, name in enumerate(dof_names):
         signals[name] = (arrays['measured_position'][:, j], dof_nominal[:, j], arrays['true_position'][:, j])
-    for i, name in enumerate(GAP_NAMES):
+    for i, name in enumerate(gap_names):
         signals[name] = (arrays['measured_gaps'][:, i], gap_nominal[:, i], arrays['true_sensor_gaps'][:, i])
     return signals
 
@@ -152,12 +148,12 @@ def compute_metrics(arrays, plan, completed=True):
     dof_names = list(plan.dofs)
     time = arrays['time']
     nominal = nominal_signals(arrays, plan) if time.size else (None, None)
-    stable, reason = stability(arrays, nominal[0], dof_names, plan.duration_s, completed)
+    stable, reason = stability(arrays, nominal[0], plan, completed)
     out = {'stable': stable, 'stability': reason, 'samples': int(time.size), 'signals': {}}
     if time.size < 2:
         return out
     spec = plan.metrics
-    for name, (signal, nominal, true) in _signals(arrays, nominal, dof_names).items():
+    for name, (signal, nominal, true) in _signals(arrays, nominal, dof_names, plan.gaps).items():
         entry = {'final': float(signal[-1]), 'final_true': float(true[-1])}
         step = spec.get('reference_step')
         if step and step['signal'] == name:

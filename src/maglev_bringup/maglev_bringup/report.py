@@ -28,7 +28,6 @@ from .metrics import compute_metrics, nominal_signals  # noqa: E402
 from .record import RecordBuilder  # noqa: E402
 from .scenario import compile_scenario  # noqa: E402
 
-GAPS = ['gap_1', 'gap_2', 'gap_3', 'gap_4']
 
 #: Seed 001 sec. 5.8 simulation figures (heave case, eq. 5.49).
 SEED_HEAVE_STEP = {'rise_time_s': 0.092, 'settling_time_s': 0.48, 'overshoot_pct': 39.6,
@@ -70,7 +69,7 @@ class Run:
             raise FileNotFoundError(f'{scenario}: the scenario of the run is needed for its metrics '
                                     f'(pass --scenario)')
         plan = compile_scenario(scenario)
-        builder = RecordBuilder(list(plan.dofs), GAPS, plan.controlled)
+        builder = RecordBuilder(plan.dofs, plan.gaps, plan.controlled)
         for topic, _, _, message in read_messages(bag, topics=set(builder.handlers), progress=progress):
             builder.handlers[topic](message)
         saved = None
@@ -139,11 +138,13 @@ def _figure(runs, title, panels, path):
 def write_figures(runs, out_dir):
     """gaps.png, dofs.png, velocities.png, coils.png; returns their file names."""
     dofs = list(runs[0].plan.dofs)
+    gaps = list(runs[0].plan.gaps)
+    coils = runs[0].arrays['coil_volts'].shape[1]
     units = {'heave': 'mm', 'roll': 'mrad', 'pitch': 'mrad', 'torsion': 'mrad'}
     files = []
 
     def gap_panel(i):
-        return (GAPS[i], 'gap [mm]', lambda r: [
+        return (gaps[i], 'gap [mm]', lambda r: [
             (r.arrays['time'], 1e3 * r.arrays['measured_gaps'][:, i], '-', 'measured'),
             (r.arrays['time'], 1e3 * r.arrays['true_sensor_gaps'][:, i], '--', 'true')])
 
@@ -162,11 +163,11 @@ def write_figures(runs, out_dir):
         return (f'coil {i + 1} {"current" if current else "command"}', f'[{unit}]', lambda r: [
             (r.arrays['time'], r.arrays[column][:, i], '-', '')])
 
-    for name, panels in (('gaps.png', [gap_panel(i) for i in range(4)]),
+    for name, panels in (('gaps.png', [gap_panel(i) for i in range(len(gaps))]),
                          ('dofs.png', [dof_panel(j, d) for j, d in enumerate(dofs)]),
                          ('velocities.png', [velocity_panel(j, d) for j, d in enumerate(dofs)]),
-                         ('coils.png', [coil_panel(i, False) for i in range(4)] +
-                          [coil_panel(i, True) for i in range(4)])):
+                         ('coils.png', [coil_panel(i, False) for i in range(coils)] +
+                          [coil_panel(i, True) for i in range(coils)])):
         _figure(runs, f'{name[:-4]}: {", ".join(r.label for r in runs)}', panels, os.path.join(out_dir, name))
         files.append(name)
     return files
@@ -180,6 +181,8 @@ def _fmt(value, scale=1.0, digits=4):
 def seed_comparison(run):
     """Markdown rows placing the run's figures next to the seed's, with the difference."""
     lines = []
+    if run.plan.kind != 'ems_vehicle':
+        return lines   # the seed figures below are seed 001's
     heave = run.metrics['signals'].get('heave', {})
     if 'reference_step' in heave:
         step, dist = heave['reference_step'], heave.get('disturbance', {})

@@ -19,19 +19,22 @@ from maglev_common.validation import (ConfigError, choice, finite, in_range, kno
                                       positive, vector)
 from maglev_controllers.config import ALLOCATION_DOFS, ALLOCATION_PARAMETERS, CONTROLLER_TYPES
 from maglev_plant.body import four_corner_geometry
-from maglev_plant.config import PLANT_PARAMETERS
-from maglev_sensors.config import (ACCELEROMETER_PARAMETERS, GAP_SENSOR_PARAMETERS,
-                                   MEASUREMENT_PARAMETERS)
+from maglev_plant.config import BALL_PLANT_PARAMETERS, PLANT_PARAMETERS
+from maglev_sensors.barrier_sensor import barrier_calibration
+from maglev_sensors.config import (ACCELEROMETER_PARAMETERS, BARRIER_PARAMETERS, GAP_SENSOR_PARAMETERS,
+                                   MEASUREMENT_PARAMETERS, POSITION_MEASUREMENT_PARAMETERS)
 
 from .closed_loop import ClosedLoop
 
 SCENARIO_KEYS = ('name', 'description', 'rig', 'controllers', 'duration_s', 'control_rate_hz',
                  'sensors', 'noise_seed', 'initial', 'references', 'disturbances', 'sensor_faults',
                  'coil_kv', 'metrics', 'timeouts')
-RIG_SECTIONS = ('name', 'description', 'extends', 'plant', 'gap_sensors', 'accelerometers', 'measurement')
+RIG_SECTIONS = ('name', 'description', 'extends', 'kind', 'plant', 'gap_sensors', 'accelerometers',
+                'position_sensors', 'measurement')
 DOFS = ('heave', 'roll', 'pitch', 'torsion')
 GAPS = ('gap_1', 'gap_2', 'gap_3', 'gap_4')
 ACCELS = ('accel_1', 'accel_2', 'accel_3', 'accel_4')
+GAP_SENSOR_RANGE_M = (2.1e-3, 8.5e-3)   # Annex B calibration range of the vehicle's gap sensors
 
 
 @dataclass
@@ -59,6 +62,11 @@ class GraphPlan:
     metrics: dict = field(default_factory=dict)
     dofs: list = field(default_factory=list)        # measured coordinates (dof_state)
     controlled: list = field(default_factory=list)  # those with a controller (rigid set: no torsion)
+    kind: str = 'ems_vehicle'                       # rig kind (RIG_KINDS)
+    gaps: list = field(default_factory=list)        # measured gaps (gap_state)
+    sensor_geometry: list = field(default_factory=list)   # S: gaps = S q
+    gap_range: tuple = (0.0, 1.0)                   # m, the sensors' range (stability check)
+    sensor_topics: list = field(default_factory=list)     # SensorSample topics of the sensor models
 
     def node(self, name):
         """The :class:`NodeLaunch` called ``name``."""
@@ -122,8 +130,8 @@ def load_rig(name, _seen=()):
         return rig
     merged = load_rig(rig.pop('extends'), _seen + (name,))
     for key, value in rig.items():
-        merged[key] = dict(_section('rig', merged, key), **_section('rig', rig, key)) \
-            if key not in ('name', 'description') else value
+        merged[key] = value if key in ('name', 'description', 'kind') else \
+            dict(_section('rig', merged, key), **_section('rig', rig, key))
     return merged
 
 
@@ -153,45 +161,41 @@ def _fault_kind(field_name, value):
     return choice(field_name, value, ('ok', 'stuck', 'dropout'))
 
 
-def compile_scenario(path):
-    """Load ``path`` and return its :class:`GraphPlan` (raises :class:`ConfigError`)."""
-    spec = load_yaml(path, 'scenario')
-    known_keys('', spec, SCENARIO_KEYS)
-    for key in ('rig', 'controllers', 'duration_s'):
-        if key not in spec:
-            raise ConfigError(key, 'is required')
-    rig = load_rig(spec['rig'])
-    ctrl = _named_config('controllers', spec['controllers'])
-    known_keys('controllers', ctrl, ('name', 'description', 'dofs', 'controllers', 'allocation'))
+@dataclass
+class RigStages:
+    """What a rig kind contributes to a plan: its sensing and plant nodes and its coordinates."""
 
-    duration = positive('duration_s', spec['duration_s'], 's')
-    rate = in_range('control_rate_hz', spec.get('control_rate_hz', 1000.0), 1.0, 1e5, unit='Hz')
-    sensors = choice('sensors', spec.get('sensors', 'modelled'), ('ideal', 'modelled'))
-    seed = spec.get('noise_seed', 1)
-    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2 ** 31 - 1:
-        raise ConfigError('noise_seed', f'{seed!r} must be an integer in [0, 2^31 - 2] '
-                                        '(the accelerometers use noise_seed + 1)')
-    ideal = sensors == 'ideal'
-    timeouts = known_keys('timeouts', spec.get('timeouts', {}), ('startup_s', 'command_s'))
+    nodes: list
+    dofs: list                  # coordinates on dof_state
+    gaps: list                  # gaps on gap_state
+    sensor_geometry: list       # S, gaps = S q
+    start: dict                 # initial value of every coordinate and gap
+    initial_effort: dict        # effort holding the start (equilibrium), per controllable name
+    gap_stops: tuple            # (min, max) m: the mechanical stops
+    gap_range: tuple            # (min, max) m: the sensors' range, for the stability check
+    sensor_topics: list         # SensorSample topics of the sensor models
 
-    controlled = list(ctrl.get('dofs', DOFS))
-    methods = {tuple(dofs): method for method, dofs in ALLOCATION_DOFS.items()}
-    if tuple(controlled) not in methods:
-        raise ConfigError('controllers.dofs', f'must be the non-rigid {list(DOFS)}, the rigid {list(DOFS[:3])} '
-                                              f'or the SISO corners {list(GAPS)}')
-    initial = known_keys('initial', spec.get('initial', {}), DOFS)
-    position = [finite(f'initial.{d}', initial.get(d, 7.5e-3 if d == 'heave' else 0.0)) for d in DOFS]
-    references = known_keys('references', spec.get('references', {}), controlled)
-    disturbances = known_keys('disturbances', spec.get('disturbances', {}),
-                              ('added_mass', 'torque', 'gap_offset'))
 
-    plant = _section('rig', rig, 'plant')
-    plant.update(control_rate_hz=rate, duration_s=duration, initial_position=position,
-                 dof_names=list(DOFS))
+def _plant_common(plant, common):
+    plant.update(control_rate_hz=common['rate'], duration_s=common['duration'])
+    timeouts = common['timeouts']
     if 'startup_s' in timeouts:
         plant['startup_timeout_s'] = timeouts['startup_s']
     if 'command_s' in timeouts:
         plant['command_timeout_s'] = timeouts['command_s']
+
+
+def _vehicle_stages(spec, rig, common):
+    """The EMS vehicle of seed 001: body, gap sensors, accelerometers, measurement (sec. 2-3)."""
+    known_keys('rig', rig, ('name', 'description', 'extends', 'kind', 'plant', 'gap_sensors', 'accelerometers',
+                            'measurement'))
+    rate, ideal, seed = common['rate'], common['ideal'], common['seed']
+    initial = known_keys('initial', spec.get('initial', {}), DOFS)
+    position = [finite(f'initial.{d}', initial.get(d, 7.5e-3 if d == 'heave' else 0.0)) for d in DOFS]
+    disturbances = known_keys('disturbances', spec.get('disturbances', {}), ('added_mass', 'torque', 'gap_offset'))
+    plant = _section('rig', rig, 'plant')
+    _plant_common(plant, common)
+    plant.update(initial_position=position, dof_names=list(DOFS))
     if 'added_mass' in disturbances:
         times, values = _steps('disturbances.added_mass', disturbances['added_mass'], 'value_kg')
         plant.update({'added_mass.times_s': times, 'added_mass.values_kg': values})
@@ -199,7 +203,6 @@ def compile_scenario(path):
     for dof, steps in torques.items():
         times, values = _steps(f'disturbances.torque.{dof}', steps, 'value')
         plant.update({f'torque.{dof}.times_s': times, f'torque.{dof}.values': values})
-
     if 'coil_kv' in spec:
         # The plant's true magnet constants; the allocation keeps the controller set's.
         plant['magnet_kv'] = list(vector('coil_kv', spec['coil_kv'], 4, positive, unit='N m^2/V^2'))
@@ -219,64 +222,149 @@ def compile_scenario(path):
     for gap, steps in offsets.items():
         times, values = _steps(f'disturbances.gap_offset.{gap}', steps, 'value_m')
         measurement.update({f'gap_offset.{gap}.times_s': times, f'gap_offset.{gap}.values_m': values})
-
-    controllers = known_keys('controllers.controllers', ctrl.get('controllers', {}), controlled)
     plant_values = resolve(PLANT_PARAMETERS, plant, 'plant_node')
+    measurement_values = resolve(MEASUREMENT_PARAMETERS, measurement, 'measurement_node')
     nodes = [
         NodeLaunch('plant_node', 'maglev_plant', 'plant_node', 'plant', plant_values),
         NodeLaunch('gap_sensor_node', 'maglev_sensors', 'gap_sensor_node', 'gap sensors',
                    resolve(GAP_SENSOR_PARAMETERS, gap_sensors, 'gap_sensor_node')),
         NodeLaunch('accelerometer_node', 'maglev_sensors', 'accelerometer_node', 'accelerometers',
                    resolve(ACCELEROMETER_PARAMETERS, accelerometers, 'accelerometer_node')),
-        NodeLaunch('measurement_node', 'maglev_sensors', 'measurement_node', 'measurement',
-                   resolve(MEASUREMENT_PARAMETERS, measurement, 'measurement_node')),
+        NodeLaunch('measurement_node', 'maglev_sensors', 'measurement_node', 'measurement', measurement_values),
     ]
+    sensors = four_corner_geometry(measurement_values['sensor_lateral'], measurement_values['sensor_longitudinal'])
     # Start in equilibrium: each reference at the initial position (a corner's at its
     # initial sensor gap), the integrators holding the weight (a corner a quarter of it).
-    weight = plant_values['mass'] * plant_values['gravity']
-    sensors = four_corner_geometry(nodes[3].parameters['sensor_lateral'],
-                                   nodes[3].parameters['sensor_longitudinal'])
     start = dict(zip(DOFS, position))
     start.update({gap: sum(g * q for g, q in zip(row, position)) for gap, row in zip(GAPS, sensors)})
+    weight = plant_values['mass'] * plant_values['gravity']
+    effort = dict({gap: weight / 4 for gap in GAPS}, heave=weight)
+    return RigStages(nodes=nodes, dofs=list(DOFS), gaps=list(GAPS), sensor_geometry=[list(r) for r in sensors],
+                     start=start, initial_effort=effort,
+                     gap_stops=(plant_values['min_gap'], plant_values['rest_gap']),
+                     gap_range=GAP_SENSOR_RANGE_M, sensor_topics=['gap_sensors/volts', 'accelerometers/volts'])
+
+
+def _ball_stages(spec, rig, common):
+    """The levitated ball of seed 002: ball and coil, light barrier, position measurement."""
+    known_keys('rig', rig, ('name', 'description', 'extends', 'kind', 'plant', 'position_sensors', 'measurement'))
+    initial = known_keys('initial', spec.get('initial', {}), ('heave',))
+    disturbances = known_keys('disturbances', spec.get('disturbances', {}), ('added_mass', 'torque'))
+    plant = _section('rig', rig, 'plant')
+    _plant_common(plant, common)
+    if 'heave' in initial:
+        plant['initial_position'] = [finite('initial.heave', initial['heave'])]
+    if 'added_mass' in disturbances:
+        times, values = _steps('disturbances.added_mass', disturbances['added_mass'], 'value_kg')
+        plant.update({'added_mass.times_s': times, 'added_mass.values_kg': values})
+    torques = known_keys('disturbances.torque', disturbances.get('torque', {}), ('heave',))
+    if 'heave' in torques:
+        times, values = _steps('disturbances.torque.heave', torques['heave'], 'value')
+        plant.update({'torque.heave.times_s': times, 'torque.heave.values': values})
+    for key in ('coil_kv', 'sensor_faults'):
+        if key in spec:
+            raise ConfigError(key, 'is not available on the levitated_ball rig')
+    barrier = resolve(BARRIER_PARAMETERS, dict(_section('rig', rig, 'position_sensors'), ideal=common['ideal'],
+                                               noise_seed=common['seed']), 'barrier_sensor_node')
+    # The measurement inverts the barrier's own line unless the rig gives another calibration.
+    lines = [barrier_calibration(*c) for c in zip(barrier['window_low'], barrier['window_height'],
+                                                   barrier['dark_volts'], barrier['light_volts'])]
+    measurement = dict({'slopes': [k for k, _ in lines], 'offsets': [c for _, c in lines]},
+                       **_section('rig', rig, 'measurement'), control_rate_hz=common['rate'],
+                       channel_ids=barrier['channel_ids'], dof_names=['heave'], sensor_geometry=[1.0])
+    plant_values = resolve(BALL_PLANT_PARAMETERS, plant, 'plant_node')
+    nodes = [
+        NodeLaunch('plant_node', 'maglev_plant', 'ball_plant_node', 'plant', plant_values),
+        NodeLaunch('barrier_sensor_node', 'maglev_sensors', 'barrier_sensor_node', 'position sensor', barrier),
+        NodeLaunch('position_measurement_node', 'maglev_sensors', 'position_measurement_node', 'measurement',
+                   resolve(POSITION_MEASUREMENT_PARAMETERS, measurement, 'position_measurement_node')),
+    ]
+    gap = plant_values['initial_position'][0]
+    low, high = barrier['window_low'][0], barrier['window_low'][0] + barrier['window_height'][0]
+    return RigStages(nodes=nodes, dofs=['heave'], gaps=list(barrier['channel_ids']), sensor_geometry=[[1.0]],
+                     start={'heave': gap, barrier['channel_ids'][0]: gap}, initial_effort={},
+                     gap_stops=(plant_values['min_gap'], plant_values['rest_gap']), gap_range=(low, high),
+                     sensor_topics=['position_sensors/volts'])
+
+
+#: Rig ``kind`` -> the function that builds its stages.
+RIG_KINDS = {'ems_vehicle': _vehicle_stages, 'levitated_ball': _ball_stages}
+
+
+def compile_scenario(path):
+    """Load ``path`` and return its :class:`GraphPlan` (raises :class:`ConfigError`)."""
+    spec = load_yaml(path, 'scenario')
+    known_keys('', spec, SCENARIO_KEYS)
+    for key in ('rig', 'controllers', 'duration_s'):
+        if key not in spec:
+            raise ConfigError(key, 'is required')
+    rig = load_rig(spec['rig'])
+    ctrl = _named_config('controllers', spec['controllers'])
+    known_keys('controllers', ctrl, ('name', 'description', 'dofs', 'controllers', 'allocation'))
+
+    duration = positive('duration_s', spec['duration_s'], 's')
+    rate = in_range('control_rate_hz', spec.get('control_rate_hz', 1000.0), 1.0, 1e5, unit='Hz')
+    sensors = choice('sensors', spec.get('sensors', 'modelled'), ('ideal', 'modelled'))
+    seed = spec.get('noise_seed', 1)
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2 ** 31 - 1:
+        raise ConfigError('noise_seed', f'{seed!r} must be an integer in [0, 2^31 - 2] '
+                                        '(the accelerometers use noise_seed + 1)')
+    timeouts = known_keys('timeouts', spec.get('timeouts', {}), ('startup_s', 'command_s'))
+    kind = choice('rig.kind', rig.get('kind', 'ems_vehicle'), tuple(RIG_KINDS))
+    stages = RIG_KINDS[kind](spec, rig, {'rate': rate, 'duration': duration, 'ideal': sensors == 'ideal',
+                                         'seed': seed, 'timeouts': timeouts})
+
+    controlled = list(ctrl.get('dofs', stages.dofs))
+    methods = {tuple(dofs): method for method, dofs in ALLOCATION_DOFS.items()}
+    if tuple(controlled) not in methods or not set(controlled) <= set(stages.dofs) | set(stages.gaps):
+        sets = [list(d) for d in ALLOCATION_DOFS.values() if set(d) <= set(stages.dofs) | set(stages.gaps)]
+        raise ConfigError('controllers.dofs', f'{controlled} is not a controller set of the {kind} rig; '
+                                              f'allowed: {sets}')
+    references = known_keys('references', spec.get('references', {}), controlled)
+    controllers = known_keys('controllers.controllers', ctrl.get('controllers', {}), controlled)
+    nodes = stages.nodes
     for dof in controlled:
         if dof not in controllers:
             raise ConfigError(f'controllers.controllers.{dof}', f'is required: the set controls {controlled}')
         values = _section('controllers.controllers', controllers, dof)
-        kind = choice(f'controllers.controllers.{dof}.type', values.pop('type', 'rlq'), tuple(CONTROLLER_TYPES))
-        executable, parameters, _ = CONTROLLER_TYPES[kind]
+        kind_of = choice(f'controllers.controllers.{dof}.type', values.pop('type', 'rlq'), tuple(CONTROLLER_TYPES))
+        executable, parameters, _ = CONTROLLER_TYPES[kind_of]
         times, steps, ramps = _steps(f'references.{dof}', references.get(dof, []), 'value', ramps=True)
-        effort = weight if dof == 'heave' else weight / 4 if dof in GAPS else 0.0
-        values.update({'dof': dof, 'control_rate_hz': rate, 'reference': start[dof],
-                       'initial_effort': effort, 'reference_steps.times_s': times,
-                       'reference_steps.values': steps, 'reference_steps.ramps_s': ramps})
-        if dof == 'heave' or dof in GAPS:
+        values.update({'dof': dof, 'control_rate_hz': rate, 'reference': stages.start[dof],
+                       'reference_steps.times_s': times, 'reference_steps.values': steps,
+                       'reference_steps.ramps_s': ramps})
+        if any(p.name == 'initial_effort' for p in parameters):
+            values['initial_effort'] = stages.initial_effort.get(dof, 0.0)
+        if dof == 'heave' or dof in stages.gaps:
             for j, value in enumerate(steps):
-                in_range(f'references.{dof}[{j}].value', value, plant_values['min_gap'],
-                         plant_values['rest_gap'], unit='m (between the mechanical stops)')
-        name = f'{dof}_{kind}'
+                in_range(f'references.{dof}[{j}].value', value, *stages.gap_stops,
+                         unit='m (between the mechanical stops)')
+        name = f'{dof}_{kind_of}'
         nodes.append(NodeLaunch(name, 'maglev_controllers', executable, f'{dof} controller',
                                 resolve(parameters, values, name), dof=dof))
     allocation = _section('controllers', ctrl, 'allocation')
     expected = methods[tuple(controlled)]
     allocation['method'] = choice('controllers.allocation.type', allocation.pop('type', expected), (expected,))
     allocation['dofs'] = controlled
+    allocation.setdefault('gap_names', list(stages.gaps))
     nodes.append(NodeLaunch('allocation_node', 'maglev_controllers', 'allocation_node', 'allocation',
                             resolve(ALLOCATION_PARAMETERS, allocation, 'allocation_node')))
 
     metrics = known_keys('metrics', spec.get('metrics', {}), ('reference_step', 'disturbance', 'rms'))
-    _check_metrics(metrics, duration)
+    _check_metrics(metrics, duration, stages.dofs + stages.gaps)
     plan = GraphPlan(scenario=spec.get('name', os.path.splitext(os.path.basename(path))[0]),
                      rig=rig.get('name', spec['rig']), controller=ctrl.get('name', spec['controllers']),
                      duration_s=duration, control_rate_hz=rate, nodes=nodes, metrics=metrics,
-                     dofs=list(DOFS), controlled=controlled)
+                     dofs=stages.dofs, controlled=controlled, kind=kind, gaps=stages.gaps,
+                     sensor_geometry=stages.sensor_geometry, gap_range=stages.gap_range,
+                     sensor_topics=stages.sensor_topics)
     # Build every stage once, as the nodes will: cross-field checks (gaps inside
     # the stops, list lengths against the DOFs) fail here, before any process starts.
     ClosedLoop(plan)
     return plan
 
 
-def _check_metrics(metrics, duration):
-    signals = DOFS + GAPS
+def _check_metrics(metrics, duration, signals):
     for key in ('reference_step', 'disturbance'):
         if key in metrics:
             entry = known_keys(f'metrics.{key}', metrics[key], ('signal', 'time_s', 'until_s'))

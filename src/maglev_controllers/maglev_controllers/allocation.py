@@ -137,6 +137,25 @@ class PassThroughAllocation(_Allocation):
         return efforts
 
 
+class DirectVoltage:
+    """One coil driven by voltage (seed 002): the effort is the coil voltage, limited to ``0..max_volts``.
+
+    The gap is not needed (``gaps`` is accepted for the common interface).
+    """
+
+    efforts = 1
+
+    def __init__(self, max_volts):
+        self.max_volts = positive('allocation.max_volts', max_volts, 'V')
+
+    def volts(self, efforts, gaps=None):
+        """``[v]`` for ``efforts = [v_requested]``."""
+        if len(efforts) != 1:
+            raise ConfigError('allocation.inputs', f'expected 1 effort (the coil voltage), got {len(efforts)}')
+        v = efforts[0]
+        return [0.0 if v < 0.0 else self.max_volts if v > self.max_volts else v]
+
+
 def min_max_forces(fz, mx, my, lateral, longitudinal):
     """Rigid-body allocation of sec. 3.3.2: the four forces with the smallest maximum.
 

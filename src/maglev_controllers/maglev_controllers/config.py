@@ -15,9 +15,10 @@ from maglev_common.schedule import StepSchedule
 from maglev_common.validation import ConfigError
 from maglev_plant.body import four_corner_geometry
 
-from .allocation import ExactInverseAllocation, MinMaxAllocation, PassThroughAllocation
+from .allocation import DirectVoltage, ExactInverseAllocation, MinMaxAllocation, PassThroughAllocation
 from .hinf import HinfController, max_phase_margin_gain
 from .rlq import RlqController, design_rlq, dof_input_sign
+from .state_feedback import ObserverStateFeedback, ball_linear_model, conjugate_poles, design_state_feedback
 
 #: Seed-001 designs (sec. 5.4-5.6): dof -> (inertia, auxiliary zero, 1/rho).
 SEED_RLQ_DESIGNS = {
@@ -67,11 +68,13 @@ HINF_PARAMETERS = _loop_parameters('mass or moment of inertia of the DOF: the pl
 ]
 
 #: Efforts each allocation method combines, in order.
-ALLOCATION_DOFS = {'exact_inverse': DOF_COORDINATES, 'min_max': DOF_COORDINATES[:3], 'pass_through': CORNER_GAPS}
+ALLOCATION_DOFS = {'exact_inverse': DOF_COORDINATES, 'min_max': DOF_COORDINATES[:3], 'pass_through': CORNER_GAPS,
+                   'direct': ('heave',)}
 
 ALLOCATION_PARAMETERS = [
     P('method', 'exact_inverse', 'exact_inverse (non-rigid, 4 DOF, eq. 3.41), min_max (rigid, 3 DOF, '
-      'sec. 3.3.2) or pass_through (SISO corners, sec. 3.3.4)', choices=tuple(ALLOCATION_DOFS)),
+      'sec. 3.3.2), pass_through (SISO corners, sec. 3.3.4) or direct (one coil: the effort is its '
+      'voltage)', choices=tuple(ALLOCATION_DOFS)),
     P('dofs', ['heave', 'roll', 'pitch', 'torsion'], 'efforts to combine, in this order'),
     P('gap_names', ['gap_1', 'gap_2', 'gap_3', 'gap_4'], 'expected names on gap_state'),
     P('magnet_lateral', 0.1575, 'B used by the allocation', 'm', 1e-6, 10.0),
@@ -81,8 +84,8 @@ ALLOCATION_PARAMETERS = [
     P('max_volts', 5.0, 'command limit (the seed kept |v| <= 5 V)', 'V', 0.0, 1000.0),
     P('negative_force', 'clamp', 'negative force request: clamp to 0, or abs() as the seed code did',
       choices=('clamp', 'abs')),
-    P('safe_volts', [0.0, 0.0, 0.0, 0.0], 'command sent when inputs are lost (coils off: the vehicle '
-      'settles on its pads)', 'V', 0.0, 1000.0, length=4),
+    P('safe_volts', [0.0, 0.0, 0.0, 0.0], 'command sent when inputs are lost, one per coil (coils off: '
+      'the vehicle settles on its pads)', 'V', 0.0, 1000.0),
     P('input_timeout_s', 0.5, 'wall time an incomplete sample may wait before the safe command', 's',
       0.001, 60.0),
 ]
@@ -128,9 +131,46 @@ def build_hinf(values):
     return controller, choice, _reference(values, 'hinf_node')
 
 
+STATE_FEEDBACK_PARAMETERS = [p for p in _loop_parameters('') if p.name not in ('inertia', 'initial_effort')] + [
+    P('mass', 0.04, 'ball mass of the design model (seed 002)', 'kg', 0.0, 100.0),
+    P('force_constant', 1e-4, 'k of F = k (i / x)^2 of the design model', 'N m^2/A^2', 0.0, 10.0),
+    P('coil_resistance', 1.2, 'R of the design model', 'ohm', 0.0, 1e4),
+    P('coil_inductance', 0.01, 'L of the design model', 'H', 0.0, 100.0),
+    P('gravity', 9.81, 'g of the design model', 'm/s^2', 0.0, 100.0),
+    P('equilibrium_gap', 0.012, 'x0, the linearisation point (seed 002: 12 mm)', 'm', 0.0, 1.0),
+    P('linearisation', 'exact', 'exact (a21 = 2 g / x0, the derivative of eq. 10) or printed (a21 = g / x0, '
+      "eq. 14 as printed: the seed's erratum, which its published gains use)", choices=('exact', 'printed')),
+    P('controller_poles_real', [0.9199, 0.9199, 0.0, 0.0], 'z-plane poles of the tracking loop at the node '
+      'rate, real parts (seed 002: 0.9199 +- 0.0774j, 0, 0)', '', -1.0, 1.0),
+    P('controller_poles_imag', [0.0774, -0.0774, 0.0, 0.0], 'imaginary parts', '', -1.0, 1.0),
+    P('observer_poles_real', [0.46, 0.46, 0.0], 'z-plane observer poles, real parts (seed: 0.46 +- 0.0387j, 0)',
+      '', -1.0, 1.0),
+    P('observer_poles_imag', [0.0387, -0.0387, 0.0], 'imaginary parts', '', -1.0, 1.0),
+    P('min_volts', 0.0, 'lowest coil voltage the driver applies', 'V', -1000.0, 1000.0),
+    P('max_volts', 12.0, 'highest coil voltage the driver applies', 'V', -1000.0, 1000.0),
+]
+
+
+def build_state_feedback(values):
+    """``(controller, design, reference schedule)`` from validated state_feedback_node parameters."""
+    a, b, c, i0 = ball_linear_model(values['mass'], values['force_constant'], values['coil_resistance'],
+                                    values['coil_inductance'], values['equilibrium_gap'], values['gravity'],
+                                    values['linearisation'])
+    design = design_state_feedback(
+        a, b, c, 1.0 / values['control_rate_hz'],
+        conjugate_poles(values['controller_poles_real'], values['controller_poles_imag'],
+                        'state_feedback_node.controller_poles'),
+        conjugate_poles(values['observer_poles_real'], values['observer_poles_imag'],
+                        'state_feedback_node.observer_poles'))
+    controller = ObserverStateFeedback(design, values['equilibrium_gap'], values['coil_resistance'] * i0,
+                                       values['min_volts'], values['max_volts'])
+    return controller, design, _reference(values, 'state_feedback_node')
+
+
 #: Controller ``type`` of a controller set -> (executable, parameters, factory).
 CONTROLLER_TYPES = {'rlq': ('rlq_node', RLQ_PARAMETERS, build_rlq),
-                    'hinf': ('hinf_node', HINF_PARAMETERS, build_hinf)}
+                    'hinf': ('hinf_node', HINF_PARAMETERS, build_hinf),
+                    'state_feedback': ('state_feedback_node', STATE_FEEDBACK_PARAMETERS, build_state_feedback)}
 
 
 def build_allocation(values):
@@ -139,8 +179,12 @@ def build_allocation(values):
     expected = ALLOCATION_DOFS[values['method']]
     if dofs != expected:
         raise ConfigError('allocation_node.dofs', f'{values["method"]} needs {list(expected)}, got {list(dofs)}')
-    if len(values['gap_names']) != 4:
-        raise ConfigError('allocation_node.gap_names', 'needs one name per magnet (4)')
+    coils = 1 if values['method'] == 'direct' else 4
+    for key in ('gap_names', 'safe_volts'):
+        if len(values[key]) != coils:
+            raise ConfigError(f'allocation_node.{key}', f'needs one entry per coil ({coils})')
+    if values['method'] == 'direct':
+        return DirectVoltage(values['max_volts'])
     if values['method'] == 'pass_through':
         return PassThroughAllocation(values['magnet_kv'], values['max_volts'], values['negative_force'])
     if values['method'] == 'min_max':

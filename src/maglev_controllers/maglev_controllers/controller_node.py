@@ -6,7 +6,7 @@ topic that carries it (``dof_state`` for heave, roll, pitch, torsion;
 schedule (or from a run-time ``reference`` parameter change), and publishes
 ``<dof>/effort`` (maglev_msgs/DofEffort) with the effort, reference and error of
 the sample.  The control law is a plain object with
-``update(error, rate) -> effort`` built by a factory of
+``step(reference, position, rate) -> effort`` built by a factory of
 :mod:`maglev_controllers.config`.
 """
 
@@ -80,9 +80,9 @@ class DofControllerNode(Node):
         reference = self._reference_override
         if reference is None:
             reference = self.reference.value_at(t)
-        error = reference - position
         out = DofEffort(header=msg.header, sample=msg.sample, dof=self.dof,
-                        effort=self.controller.update(error, rate), reference=reference, error=error)
+                        effort=self.controller.step(reference, position, rate), reference=reference,
+                        error=reference - position)
         self._publisher.publish(out)
         self._cache.store(msg.sample, (self._publisher, out))
         self.diagnostics.set(DiagnosticStatus.OK, 'running', last_sample=msg.sample)

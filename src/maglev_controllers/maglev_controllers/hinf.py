@@ -94,6 +94,10 @@ class HinfController:
         self._filter = DiscreteCascade.from_zpk(ZEROS, POLES, self.gain, sample_rate_hz)
         self._filter.reset(output=self.input_sign * finite('controller.initial_effort', initial_effort))
 
-    def update(self, error, rate=None):
-        """Effort for this sample from the position error ``ref - y`` (``rate`` is not used: no accelerometers)."""
+    def update(self, error):
+        """Effort for this sample from the position error ``ref - y``."""
         return self.input_sign * self._filter.step(error)
+
+    def step(self, reference, position, rate=None):
+        """Effort from the reference and position (``rate`` is not used: no accelerometers)."""
+        return self.update(reference - position)

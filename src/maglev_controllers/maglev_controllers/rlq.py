@@ -127,3 +127,7 @@ class RlqController:
         """Effort for this sample from the error ``ref - y`` and the rate ``ydot``."""
         k1, k2, _ = self.gains
         return -(self._integral.step(error) + k1 * error + k2 * rate)
+
+    def step(self, reference, position, rate):
+        """Effort for this sample from the reference, position and rate (the nodes' interface)."""
+        return self.update(reference - position, rate)

@@ -1,20 +1,24 @@
-"""Parameters of plant_node and how they build a :class:`~maglev_plant.plant.Plant`.
+"""Parameters of the plant nodes and how they build a :class:`~maglev_plant.plant.Plant`.
 
-Defaults are the seed-001 vehicle (da Costa 2004): see
-``../shared/reference/001_notes.md`` sec. 1.2 and 5 for the sources.
+``plant_node`` (the EMS body; defaults: the seed-001 vehicle, da Costa 2004, see
+``../shared/reference/001_notes.md`` sec. 1.2 and 5) and ``ball_plant_node``
+(the levitated ball of seed 002) share the lockstep parameters.
 """
+
+import math
 
 from maglev_common.parameters import ParameterSpec as P
 from maglev_common.schedule import StepSchedule
 from maglev_common.validation import ConfigError
 
+from .ball import BallParameters, LevitatedBall
 from .body import BodyParameters, MagnetSuspendedBody, four_corner_geometry
 from .coil import CoilParameters
 from .plant import Plant
 
 DOFS = ('heave', 'roll', 'pitch', 'torsion')
 
-PLANT_PARAMETERS = [
+LOCKSTEP_PARAMETERS = [
     P('control_rate_hz', 1000.0, 'rate of the coil commands and of the published samples', 'Hz', 1.0, 1e5),
     P('duration_s', 0.0, 'simulated time after which the plant stops (0: run until shut down)', 's', 0.0, 1e6),
     P('startup_timeout_s', 60.0, 'wall time allowed for the coil command of sample 0', 's', 0.1, 3600.0),
@@ -24,7 +28,12 @@ PLANT_PARAMETERS = [
       '', 0, 1000),
     P('start_settle_s', 0.0, 'wall time to wait after the readers are matched, before sample 0', 's',
       0.0, 60.0),
+    P('clock_period_s', 1e-3, 'simulated time between /clock messages (at most one per sample)', 's',
+      0.0, 10.0),
     P('resend_period_s', 0.25, 'wall time after which an unanswered sample is sent again', 's', 0.001, 60.0),
+]
+
+PLANT_PARAMETERS = LOCKSTEP_PARAMETERS + [
     P('dof_names', list(DOFS), 'generalised coordinates of the body, heave first'),
     P('mass', 97.6, 'body mass; 88.3 kg vehicle + 9.3 kg load (the text says 97 kg, erratum 1)', 'kg',
       0.0, 1e5),
@@ -46,7 +55,8 @@ PLANT_PARAMETERS = [
     P('contact_stiffness', 2.5e7, 'penalty stiffness of a stop, per magnet', 'N/m', 0.0, 1e12),
     P('contact_damping', 5.0e4, 'penalty damping of a stop, per magnet', 'N s/m', 0.0, 1e9),
     P('gravity', 9.807, 'gravitational acceleration (seed value)', 'm/s^2', 0.0, 100.0),
-    P('substeps', 4, 'RK4 steps per control period', '', 1, 1000),
+    P('integration_step_s', 2.5e-4, 'longest RK4 step: ceil(period / step) steps per control period (4 at '
+      '1 kHz, 1 at 5 kHz; the fastest mode, a stop contact, is ~1000 rad/s)', 's', 1e-7, 0.1),
     P('coil_model', 'static', 'power stage and coils: static (the seed: v = k_pot i at once) or rl (coil '
       'R-L dynamics behind a current-loop power stage, maglev_plant.coil)', choices=('static', 'rl')),
     P('power_stage_gain', 1.68, 'k_pot of eq. C.3: settled coil current = command / k_pot', 'V/A', 1e-6, 1e3),
@@ -83,7 +93,7 @@ def build_plant(values):
         magnet_kv=tuple(values['magnet_kv']), stiffness=tuple(values['stiffness']),
         damping=tuple(values['damping']), rest_gap=values['rest_gap'], min_gap=values['min_gap'],
         contact_stiffness=values['contact_stiffness'], contact_damping=values['contact_damping'],
-        gravity=values['gravity'], substeps=values['substeps'], power_stage_gain=values['power_stage_gain'],
+        gravity=values['gravity'], substeps=_substeps(values), power_stage_gain=values['power_stage_gain'],
         coils=None if values['coil_model'] == 'static'
         else CoilParameters(magnet_kv=tuple(values['magnet_kv']), power_stage_gain=values['power_stage_gain'],
                             resistance=values['coil_resistance'], supply_volts=values['supply_volts'],
@@ -95,13 +105,57 @@ def build_plant(values):
             raise ConfigError('plant_node.initial_position',
                               f'puts magnet {i + 1} at a gap of {gap * 1e3:.3f} mm, outside the stops '
                               f'[{params.min_gap * 1e3:g}, {params.rest_gap * 1e3:g}] mm')
+    return Plant(body, values['control_rate_hz'], *_disturbances(values, params.mass, dofs))
+
+
+def _substeps(values):
+    """RK4 steps per control period: the fewest with steps of at most ``integration_step_s``."""
+    return max(1, math.ceil(1.0 / (values['control_rate_hz'] * values['integration_step_s']) - 1e-9))
+
+
+def _disturbances(values, body_mass, dofs):
+    """``(added mass, torques)`` schedules of a plant node's parameter values."""
     added_mass = StepSchedule('plant_node.added_mass', 0.0, values['added_mass.times_s'],
                               values['added_mass.values_kg'])
     for i, mass in enumerate(added_mass.values):
-        if mass <= -params.mass:
+        if mass <= -body_mass:
             raise ConfigError(f'plant_node.added_mass.values_kg[{i}]',
-                              f'{mass:g} kg would leave no mass (the body is {params.mass:g} kg)')
+                              f'{mass:g} kg would leave no mass (the body is {body_mass:g} kg)')
     torques = {dof: StepSchedule(f'plant_node.torque.{dof}', 0.0, values[f'torque.{dof}.times_s'],
                                  values[f'torque.{dof}.values'])
                for dof in dofs if values[f'torque.{dof}.times_s']}
-    return Plant(body, values['control_rate_hz'], added_mass, torques)
+    return added_mass, torques
+
+
+BALL_PLANT_PARAMETERS = LOCKSTEP_PARAMETERS + [
+    P('mass', 0.04, 'ball mass (seed 002)', 'kg', 0.0, 100.0),
+    P('force_constant', 1e-4, 'k of F = k (i / x)^2 (seed 002; unit inferred)', 'N m^2/A^2', 0.0, 10.0),
+    P('coil_resistance', 1.2, 'coil resistance R', 'ohm', 0.0, 1e4),
+    P('coil_inductance', 0.01, 'coil inductance L (constant, as eq. 10)', 'H', 0.0, 100.0),
+    P('rest_gap', 0.02, 'gap at which the ball rests on its support (not in the seed)', 'm', 0.0, 1.0),
+    P('min_gap', 0.002, 'gap at which the ball touches the coil (not in the seed)', 'm', 0.0, 1.0),
+    P('contact_stiffness', 2.0e4, 'penalty stiffness of a stop', 'N/m', 0.0, 1e12),
+    P('contact_damping', 20.0, 'penalty damping of a stop', 'N s/m', 0.0, 1e9),
+    P('gravity', 9.81, 'gravitational acceleration (seed 002 value)', 'm/s^2', 0.0, 100.0),
+    P('integration_step_s', 2.5e-4, 'longest RK4 step', 's', 1e-7, 0.1),
+    P('initial_position', [0.012], 'initial gap [x] (the ball starts at rest there, coil at the holding '
+      'current unless it rests on its support)', 'm', 0.0, 1.0, length=1),
+    P('added_mass.times_s', [], 'instants of the added-mass steps', 's', 0.0, 1e6),
+    P('added_mass.values_kg', [], 'added mass from each instant on', 'kg', -100.0, 100.0),
+    P('torque.heave.times_s', [], 'instants of the disturbance-force steps', 's', 0.0, 1e6),
+    P('torque.heave.values', [], 'disturbance force on the ball from each instant on, N down +', 'N',
+      -1e3, 1e3),
+]
+
+
+def build_ball_plant(values):
+    """A :class:`Plant` around a :class:`~maglev_plant.ball.LevitatedBall` from ball_plant_node values."""
+    rate = values['control_rate_hz']
+    params = BallParameters(
+        mass=values['mass'], force_constant=values['force_constant'], resistance=values['coil_resistance'],
+        inductance=values['coil_inductance'], rest_gap=values['rest_gap'], min_gap=values['min_gap'],
+        contact_stiffness=values['contact_stiffness'], contact_damping=values['contact_damping'],
+        gravity=values['gravity'], substeps=_substeps(values))
+    gap = values['initial_position'][0]
+    body = LevitatedBall(params, gap, energised=gap < params.rest_gap)
+    return Plant(body, rate, *_disturbances(values, params.mass, ('heave',)))

@@ -2,8 +2,10 @@
 
 Topics (relative names; ``maglev run`` starts every node in namespace ``/maglev``):
 
-* publishes ``/clock`` (rosgraph_msgs/Clock) and ``truth`` (maglev_msgs/PlantTruth)
-  for sample ``k`` at ``t_k = k / control_rate_hz``;
+* publishes ``truth`` (maglev_msgs/PlantTruth) for sample ``k`` at
+  ``t_k = k / control_rate_hz``, and ``/clock`` (rosgraph_msgs/Clock) at ``t_k`` every
+  ``clock_period_s`` of simulated time (every sample at 1 kHz, every 5th at 5 kHz: each
+  node with use_sim_time takes every /clock message, and the data carry their own stamps);
 * subscribes ``coil_command`` (maglev_msgs/CoilCommand); the command of
   sample ``k`` is held over ``[t_k, t_k+1)``, then sample ``k + 1`` is published.
   A ``safe_state`` command (the allocation lost an input) is not an answer in
@@ -27,7 +29,7 @@ from maglev_common.node import (CLOCK_QOS, SAMPLE_QOS, StageDiagnostics, StopNod
                                 declare_parameters, run_node, wall_time)
 from maglev_common.timebase import sample_stamp_ns
 
-from .config import PLANT_PARAMETERS, build_plant
+from .config import BALL_PLANT_PARAMETERS, PLANT_PARAMETERS, build_ball_plant, build_plant
 
 EXIT_COMMAND_TIMEOUT = 3
 EXIT_DIVERGED = 4
@@ -36,16 +38,25 @@ LINGER_S = 0.5
 
 
 class PlantNode(Node):
-    """Thin ROS wrapper of :class:`maglev_plant.plant.Plant` (lockstep)."""
+    """Thin ROS wrapper of :class:`maglev_plant.plant.Plant` (lockstep): the EMS body by default.
 
-    def __init__(self, **node_options):
-        super().__init__('plant_node', **node_options)
-        self.values = declare_parameters(self, PLANT_PARAMETERS)
-        self.plant = build_plant(self.values)
+    Parameters
+    ----------
+    node_name, parameters, build
+        Default node name, parameter specs and ``build(values) -> Plant`` of the
+        plant model (:class:`BallPlantNode` passes the ball's).
+    """
+
+    def __init__(self, node_name='plant_node', parameters=PLANT_PARAMETERS, build=build_plant, **node_options):
+        super().__init__(node_name, **node_options)
+        self.values = declare_parameters(self, parameters)
+        self.plant = build(self.values)
         self.exit_status = 0
         self.k = 0
         self._finish_at = None
-        self._dof_names = list(self.values['dof_names'])
+        self._dof_names = list(self.plant.body.p.dof_names)
+        self._clock_every = max(1, round(self.values['clock_period_s'] * self.plant.rate))
+        self._clock_msg = None
         self._clock_pub = self.create_publisher(ClockMsg, '/clock', CLOCK_QOS)
         self._truth_pub = self.create_publisher(PlantTruth, 'truth', SAMPLE_QOS)
         self.create_subscription(CoilCommand, 'coil_command', self._on_command, SAMPLE_QOS)
@@ -84,10 +95,12 @@ class PlantNode(Node):
         truth.coil_currents = sample.coil_currents
         truth.at_stop = list(sample.at_stop)
         truth.added_mass = self.plant.body.added_mass
-        self._clock_msg = ClockMsg(clock=stamp)
         self._truth_msg = truth
-        self._resend()
-        self._waiting_since = wall_time()
+        if self.k % self._clock_every == 0:
+            self._clock_msg = ClockMsg(clock=stamp)
+            self._clock_pub.publish(self._clock_msg)
+        self._truth_pub.publish(truth)
+        self._sent_at = self._waiting_since = wall_time()
 
     def _resend(self):
         self._clock_pub.publish(self._clock_msg)
@@ -145,9 +158,21 @@ class PlantNode(Node):
             self._resend()
 
 
+class BallPlantNode(PlantNode):
+    """The levitated ball of seed 002 (:mod:`maglev_plant.ball`) in the same lockstep wrapper."""
+
+    def __init__(self, **node_options):
+        super().__init__('ball_plant_node', BALL_PLANT_PARAMETERS, build_ball_plant, **node_options)
+
+
 def main(args=None):
     """Console script ``plant_node``."""
     return run_node(PlantNode, args)
+
+
+def ball_main(args=None):
+    """Console script ``ball_plant_node``."""
+    return run_node(BallPlantNode, args)
 
 
 if __name__ == '__main__':

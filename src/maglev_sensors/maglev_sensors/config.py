@@ -12,9 +12,11 @@ from maglev_plant.body import four_corner_geometry
 
 from .accelerometer import AccelerometerArray
 from .adc import AdcChannel
+from .barrier_sensor import LightBarrierArray
 from .faults import ChannelFaults
 from .gap_sensor import GapSensorArray
 from .measurement import MeasurementProcessor
+from .position_measurement import PositionMeasurement
 
 GAP_CHANNELS = ['gap_1', 'gap_2', 'gap_3', 'gap_4']
 ACCEL_CHANNELS = ['accel_1', 'accel_2', 'accel_3', 'accel_4']
@@ -142,3 +144,55 @@ def build_measurement(values):
         values['gap_slopes'], values['gap_offsets'], values['accel_sensitivities'], geometry,
         values['control_rate_hz'], values['cutoff_rad_s'], max(values['reference_time_s'], 1e-9),
         values['gravity'], schedules)
+
+
+#: Light barrier of the ball rig (seed 002 gives no characteristic: assumed values).
+BARRIER_PARAMETERS = [
+    P('channel_ids', ['gap_1'], 'channel id of each barrier'),
+    P('window_low', [7e-3], 'gap at which each beam window starts', 'm', -1.0, 1.0),
+    P('window_height', [10e-3], 'height of each beam window', 'm', 1e-6, 1.0),
+    P('dark_volts', [0.1], 'receiver output with the window blocked (cut-off)', 'V', -100.0, 100.0),
+    P('light_volts', [4.5], 'receiver output with the window clear (saturation)', 'V', -100.0, 100.0),
+    P('noise_volts', 0.002, 'white output noise, standard deviation', 'V', 0.0, 10.0),
+    P('adc_low', 0.0, 'A/D input range, low end', 'V', -100.0, 100.0),
+    P('adc_high', 5.0, 'A/D input range, high end', 'V', -100.0, 100.0),
+    P('adc_bits', 12, 'A/D resolution', 'bit', 0, 24),
+    P('ideal', False, 'true: no noise, no clipping, no quantisation'),
+    P('noise_seed', 1, 'seed of the noise generator (reproducible runs)', '', 0, 2 ** 31 - 1),
+]
+
+POSITION_MEASUREMENT_PARAMETERS = [
+    P('control_rate_hz', 100.0, 'rate of the samples (the velocity difference uses it)', 'Hz', 1.0, 1e5),
+    P('input_topic', 'position_sensors/volts', 'SensorSample topic of the position sensors'),
+    P('channel_ids', ['gap_1'], 'expected channel ids on the input topic; published on gap_state'),
+    P('dof_names', ['heave'], 'coordinates published on dof_state'),
+    P('slopes', [10e-3 / 4.4], 'calibration slope of each channel, gap = slope * volts + offset', 'm/V',
+      -1.0, 1.0),
+    P('offsets', [7e-3 - 0.1 * 10e-3 / 4.4], 'calibration offset of each channel', 'm', -1.0, 1.0),
+    P('sensor_geometry', [1.0], 'S row by row (channels x coordinates): gap = S q', '', -100.0, 100.0),
+]
+
+
+def _length(name, values, key, n):
+    if len(values[key]) != n:
+        raise ConfigError(f'{name}.{key}', f'has {len(values[key])} elements, {n} are required')
+
+
+def build_barriers(values):
+    """A :class:`LightBarrierArray` from validated barrier_sensor_node parameters."""
+    n = len(values['channel_ids'])
+    for key in ('window_low', 'window_height', 'dark_volts', 'light_volts'):
+        _length('barrier_sensor_node', values, key, n)
+    return LightBarrierArray(values['window_low'], values['window_height'], values['dark_volts'],
+                             values['light_volts'], 0.0 if values['ideal'] else values['noise_volts'],
+                             _adc(values, 'barrier_sensor_node'), values['noise_seed'])
+
+
+def build_position_measurement(values):
+    """A :class:`PositionMeasurement` from validated position_measurement_node parameters."""
+    n, m = len(values['channel_ids']), len(values['dof_names'])
+    for key in ('slopes', 'offsets'):
+        _length('position_measurement_node', values, key, n)
+    _length('position_measurement_node', values, 'sensor_geometry', n * m)
+    rows = [values['sensor_geometry'][i * m:(i + 1) * m] for i in range(n)]
+    return PositionMeasurement(values['slopes'], values['offsets'], rows, values['control_rate_hz'])
