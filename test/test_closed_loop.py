@@ -138,3 +138,17 @@ def test_seed_002_published_gains_lose_the_ball_and_the_redesign_tracks():
     assert heave['final'] == pytest.approx(0.011, abs=0.05e-3)
     assert heave['reference_step']['overshoot_pct'] < 25.0
     assert heave['disturbance']['settling_time_s'] < 2.5
+
+
+def test_seed_000_tuning_3_holds_small_steps_on_the_nonlinear_beam_but_not_its_headline_step():
+    """Notes sec. 5.4: around 0.001 rad the nonlinear loop behaves as the linear one (M_p ~7 %,
+    T_s ~0.87 s for +0.1 mrad); the seed's step to 0.028 rad runs away (the i^2 / sin^2 law and
+    a gravity restoring torque m g r / J of only 0.021 rad/s^2)."""
+    small = _metrics('config/scenarios/rabelo_beam_small_step.yaml')
+    assert small['stable'], small['stability']
+    step = small['signals']['pitch']['reference_step']
+    assert step['overshoot_pct'] == pytest.approx(7.4, abs=2.0)
+    assert step['settling_time_s'] == pytest.approx(0.87, abs=0.1)
+    headline = _metrics('config/scenarios/rabelo_beam_headline_step.yaml')
+    assert not headline['stable']
+    assert headline['signals']['pitch']['reference_step']['overshoot_pct'] > 100.0

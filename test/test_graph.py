@@ -17,14 +17,16 @@ def _short_offset_plan(scenario_file, rate=1000.0, duration=0.4, controllers='co
     return compile_scenario(path)
 
 
-def test_the_ball_rig_runs_in_the_same_graph(scenario_file, tmp_path):
-    """Seed 002's rig (ball plant, light barrier, position measurement, state feedback) in the
-    composed graph gives the no-ROS loop's samples exactly."""
-    plan = compile_scenario(scenario_file('mota_ball_redesign', duration_s=1.5, metrics=None))
+@pytest.mark.parametrize('scenario, samples', [('mota_ball_redesign', 151), ('rabelo_beam_small_step', 1501)],
+                         ids=['ball (seed 002)', 'beam (seed 000)'])
+def test_the_other_rigs_run_in_the_same_graph(scenario_file, tmp_path, scenario, samples):
+    """Seeds 002 and 000 (their plant, sensor, position measurement and controller nodes) in the
+    composed graph give the no-ROS loop's samples exactly."""
+    plan = compile_scenario(scenario_file(scenario, duration_s=1.5, metrics=None))
     result = run_graph(plan, str(tmp_path), composed=True)
     assert result.completed, result.failure
     graph, reference = result.record.arrays(), ClosedLoop(plan).run().arrays()
-    assert graph['sample'].size == reference['sample'].size == 151
+    assert graph['sample'].size == reference['sample'].size == samples
     for column in ('true_position', 'measured_position', 'effort', 'coil_volts', 'coil_currents'):
         assert np.array_equal(graph[column], reference[column]), column
 

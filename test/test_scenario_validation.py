@@ -106,9 +106,9 @@ def test_a_rig_extends_another_and_replaces_only_what_it_names(private_config):
 def test_controller_type_and_the_set_shape_are_checked(private_config):
     controllers = private_config / 'controllers' / 'costa_hinf_rigid.yaml'
     text = controllers.read_text()
-    controllers.write_text(text.replace('heave: {type: hinf', 'heave: {type: pid'))
+    controllers.write_text(text.replace('heave: {type: hinf', 'heave: {type: lqg'))
     assert _error('config/scenarios/costa_sensor_offset_hinf.yaml') == \
-        "controllers.controllers.heave.type: 'pid' is not one of 'rlq', 'hinf', 'state_feedback'"
+        "controllers.controllers.heave.type: 'lqg' is not one of 'rlq', 'hinf', 'state_feedback', 'pid'"
     controllers.write_text(text.replace('dofs: [heave, roll, pitch]', 'dofs: [heave, roll]'))
     assert _error('config/scenarios/costa_sensor_offset_hinf.yaml').startswith(
         "controllers.dofs: ['heave', 'roll'] is not a controller set of the ems_vehicle rig")
@@ -124,3 +124,12 @@ def test_the_ball_rig_refuses_what_it_does_not_have(scenario_file):
         'initial.roll: unknown key')
     assert _error(scenario_file('mota_ball_redesign', controllers='costa_rlq_nonrigid')).startswith(
         "controllers.dofs: ['heave', 'roll', 'pitch', 'torsion'] is not a controller set of the levitated_ball rig")
+
+
+def test_rise_limits_must_rise_inside_0_1(scenario_file):
+    bad = {'reference_step': {'signal': 'pitch', 'time_s': 1.0, 'rise_limits': [0.9, 0.1]}}
+    assert _error(scenario_file('rabelo_beam_small_step', metrics=bad)) == \
+        'metrics.reference_step.rise_limits: [0.9, 0.1] must rise (e.g. [0.1, 0.9])'
+    bad['reference_step']['rise_limits'] = [0.1, 1.5]
+    assert _error(scenario_file('rabelo_beam_small_step', metrics=bad)).startswith(
+        'metrics.reference_step.rise_limits[1]: 1.5 is outside the allowed range')

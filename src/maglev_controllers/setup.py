@@ -23,6 +23,7 @@ setup(
             'rlq_node = maglev_controllers.rlq_node:main',
             'hinf_node = maglev_controllers.hinf_node:main',
             'state_feedback_node = maglev_controllers.state_feedback_node:main',
+            'pid_node = maglev_controllers.pid_node:main',
             'allocation_node = maglev_controllers.allocation_node:main',
         ],
     },

@@ -22,6 +22,7 @@ setup(
         'console_scripts': [
             'plant_node = maglev_plant.plant_node:main',
             'ball_plant_node = maglev_plant.plant_node:ball_main',
+            'beam_plant_node = maglev_plant.plant_node:beam_main',
         ],
     },
 )

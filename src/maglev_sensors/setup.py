@@ -24,6 +24,7 @@ setup(
             'accelerometer_node = maglev_sensors.accelerometer_node:main',
             'measurement_node = maglev_sensors.measurement_node:main',
             'barrier_sensor_node = maglev_sensors.barrier_sensor_node:main',
+            'hall_sensor_node = maglev_sensors.hall_sensor_node:main',
             'position_measurement_node = maglev_sensors.position_measurement_node:main',
         ],
     },

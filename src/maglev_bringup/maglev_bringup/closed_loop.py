@@ -9,9 +9,9 @@ on the way).
 
 from maglev_common.timebase import sample_stamp_ns, split_ns, stamp_seconds
 from maglev_controllers.config import CONTROLLER_TYPES, build_allocation
-from maglev_plant.config import build_ball_plant, build_plant
-from maglev_sensors.config import (build_accelerometers, build_barriers, build_gap_sensors, build_measurement,
-                                   build_position_measurement)
+from maglev_plant.config import build_ball_plant, build_beam_plant, build_plant
+from maglev_sensors.config import (build_accelerometers, build_barriers, build_gap_sensors, build_hall,
+                                   build_measurement, build_position_measurement)
 
 from .record import RunRecord
 
@@ -32,13 +32,20 @@ class ClosedLoop:
             def measure(t, truth):
                 return measurement.update(t, gap_sensors.measure(truth.sensor_gaps, t),
                                           accelerometers.measure(truth.sensor_accelerations, t))
-        else:
+        elif plan.kind == 'levitated_ball':
             self.plant = build_ball_plant(plan.node('plant_node').parameters)
             barriers = build_barriers(plan.node('barrier_sensor_node').parameters)
             position = build_position_measurement(plan.node('position_measurement_node').parameters)
 
             def measure(t, truth):
                 return position.update(barriers.measure(truth.sensor_gaps, t))
+        else:
+            self.plant = build_beam_plant(plan.node('plant_node').parameters)
+            hall = build_hall(plan.node('hall_sensor_node').parameters)
+            position = build_position_measurement(plan.node('position_measurement_node').parameters)
+
+            def measure(t, truth):
+                return position.update(hall.measure(truth.sensor_gaps, t, truth.coil_currents))
         self._measure = measure
         factories = {executable: build for executable, _, build in CONTROLLER_TYPES.values()}
         self.controllers = [(n.dof, factories[n.executable](n.parameters)) for n in plan.controller_nodes()]

@@ -10,9 +10,9 @@ the seed's, "unstable" for a set that lost levitation; then the step and
 disturbance metrics the scenario asks for), ``comparison.json`` and the overlay
 figures of all runs.
 
-Ranking (:func:`rank`): stable sets first, ordered by the mean over the signals of
-each set's RMS divided by the smallest RMS of that signal among the stable sets;
-unstable sets last.  Applied to the seed's Table 6.1 it gives the seed's own
+Ranking (:func:`rank`, when the scenario computes RMS): stable sets first,
+ordered by the mean over the signals of each set's RMS divided by the smallest
+RMS of that signal among the stable sets; unstable sets last.  Applied to the seed's Table 6.1 it gives the seed's own
 order (non-rigid, SISO, H2/Hinf; rigid unstable).
 """
 
@@ -72,7 +72,8 @@ def load_experiment(path):
                      'seed_stable': seed.get('stable'), 'seed_rms': rms})
     return {'name': spec.get('name', os.path.splitext(os.path.basename(path))[0]),
             'description': spec.get('description', ''), 'scenario': scenario, 'runs': runs,
-            'signals': signals, 'metrics': plan.metrics}
+            'signals': signals, 'metrics': plan.metrics,
+            'angles': tuple(plan.gaps) if plan.gap_unit == 'mrad' else ()}
 
 
 def rank(results):
@@ -92,8 +93,8 @@ def _cell(value, scale):
     return '-' if value is None or not math.isfinite(value) else f'{value * scale:.4g}'
 
 
-def _scale(signal):
-    return (1.0, 'rad') if signal in ANGLES else (1e3, 'mm')
+def _scale(signal, angles=ANGLES):
+    return (1.0, 'rad') if signal in angles else (1e3, 'mm')
 
 
 def comparison_table(experiment, results):
@@ -104,8 +105,9 @@ def comparison_table(experiment, results):
         f'{"yes" if r["stable"] else "**no**"} | '
         f'{"-" if r["seed_stable"] is None else "yes" if r["seed_stable"] else "no"}' for r in results) + ' |')
     rms_rows = experiment['signals'] if 'rms' in experiment['metrics'] else ()
+    angles = ANGLES + tuple(experiment['angles'])
     for signal in rms_rows:
-        scale, unit = _scale(signal)
+        scale, unit = _scale(signal, angles)
         cells = []
         for r in results:
             ours = _cell(r['rms'].get(signal), scale)
@@ -121,7 +123,7 @@ def comparison_table(experiment, results):
             continue
         signal = experiment['metrics'][group]['signal']
         if scale is None:
-            scale, unit = _scale(signal)
+            scale, unit = _scale(signal, angles)
         cells = [f'{_cell(r["response"].get(group, {}).get(key), scale)} | -' for r in results]
         lines.append(f'| {label} ({TABLE_NAMES.get(signal, signal)}) [{unit}] | ' + ' | '.join(cells) + ' |')
     return lines
@@ -172,8 +174,9 @@ def command_compare(args):
              f'Base scenario `{os.path.basename(experiment["scenario"])}`, mode {mode}.' +
              ('  RMS: deviation from nominal (eq. 6.1) of the measured signals after the perturbation.'
               if 'rms' in experiment['metrics'] else ''), '', *table, '',
-             f'Ranking, this run: {" > ".join(ours)}', '',
-             f'Ranking, seed: {" > ".join(seed) or "- (the seed does not report every run)"}', '',
+             *([f'Ranking, this run: {" > ".join(ours)}', '',
+                f'Ranking, seed: {" > ".join(seed) or "- (the seed does not report every run)"}', '']
+               if 'rms' in experiment['metrics'] else []),
              *[f'- {r["label"]}: {r["stability"]}' for r in results], '']
     figures = write_figures(runs, args.out)
     lines += ['## Figures', ''] + [f'![{name}]({name})' for name in figures] + ['']
@@ -183,6 +186,7 @@ def command_compare(args):
         json.dump(_json_safe({'experiment': experiment['name'], 'mode': mode, 'runs': results,
                               'ranking': ours, 'seed_ranking': seed}), stream, indent=2, allow_nan=False)
     print('\n'.join(table))
-    print(f'ranking: {" > ".join(ours)}\nseed ranking: {" > ".join(seed) or "-"}')
+    if 'rms' in experiment['metrics']:
+        print(f'ranking: {" > ".join(ours)}\nseed ranking: {" > ".join(seed) or "-"}')
     print(f'wrote {os.path.join(args.out, "comparison.md")}')
     return 0

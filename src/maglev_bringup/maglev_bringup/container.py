@@ -22,14 +22,17 @@ from maglev_common.node import run_nodes
 NODE_CLASSES = {
     'maglev_plant/plant_node': 'maglev_plant.plant_node:PlantNode',
     'maglev_plant/ball_plant_node': 'maglev_plant.plant_node:BallPlantNode',
+    'maglev_plant/beam_plant_node': 'maglev_plant.plant_node:BeamPlantNode',
     'maglev_sensors/gap_sensor_node': 'maglev_sensors.gap_sensor_node:GapSensorNode',
     'maglev_sensors/accelerometer_node': 'maglev_sensors.accelerometer_node:AccelerometerNode',
     'maglev_sensors/measurement_node': 'maglev_sensors.measurement_node:MeasurementNode',
     'maglev_sensors/barrier_sensor_node': 'maglev_sensors.barrier_sensor_node:BarrierSensorNode',
+    'maglev_sensors/hall_sensor_node': 'maglev_sensors.hall_sensor_node:HallSensorNode',
     'maglev_sensors/position_measurement_node': 'maglev_sensors.position_measurement_node:PositionMeasurementNode',
     'maglev_controllers/rlq_node': 'maglev_controllers.rlq_node:RlqNode',
     'maglev_controllers/hinf_node': 'maglev_controllers.hinf_node:HinfNode',
     'maglev_controllers/state_feedback_node': 'maglev_controllers.state_feedback_node:StateFeedbackNode',
+    'maglev_controllers/pid_node': 'maglev_controllers.pid_node:PidNode',
     'maglev_controllers/allocation_node': 'maglev_controllers.allocation_node:AllocationNode',
 }
 

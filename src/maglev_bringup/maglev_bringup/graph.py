@@ -127,7 +127,8 @@ class GraphMonitor:
 
 
 STAGE_TOPICS = {'gap_sensor_node': 'gap_sensors/volts', 'accelerometer_node': 'accelerometers/volts',
-                'barrier_sensor_node': 'position_sensors/volts', 'position_measurement_node': 'gap_state',
+                'barrier_sensor_node': 'position_sensors/volts', 'hall_sensor_node': 'position_sensors/volts',
+                'position_measurement_node': 'gap_state',
                 'measurement_node': 'gap_state', 'allocation_node': 'coil_command'}
 DISCOVERY_TIMEOUT_S = 60.0
 MATCH_SETTLE_S = 0.5

@@ -2,7 +2,8 @@
 
 * Reference step: python-control's :func:`control.step_info` on the response
   normalised to the step, with the seed's definitions: rise time 0-100 %
-  (``RiseTimeLimits=(0, 1)``), settling time to a 2 % band of the step,
+  (``RiseTimeLimits=(0, 1)``; a scenario may ask for another, e.g. seed 000's
+  10-90 %), settling time to a 2 % band of the step,
   overshoot in percent of the step.
 * Disturbance: ``d_e``, the peak deviation from the reference after the
   disturbance, and its settling time, the last time the deviation leaves a
@@ -28,7 +29,7 @@ HEAVE_TOLERANCE_M = 0.2e-3
 ANGLE_TOLERANCE_RAD = 2.0e-3
 
 
-def step_metrics(time, signal, start_s, until_s, initial, final):
+def step_metrics(time, signal, start_s, until_s, initial, final, rise_limits=(0.0, 1.0)):
     """Seed-definition step metrics of ``signal`` for a step ``initial -> final`` at ``start_s``."""
     window = (time >= start_s - 1e-12) & (time <= until_s + 1e-12)
     if np.count_nonzero(window) < 2 or final == initial:
@@ -44,7 +45,7 @@ def step_metrics(time, signal, start_s, until_s, initial, final):
         return {'rise_time_s': float('nan'), 'overshoot_pct': 0.0,
                 'settling_time_s': float(t[outside[-1] + 1]) if settled else float('nan')}
     info = control.step_info(normalised, t, final_output=1.0, SettlingTimeThreshold=0.02,
-                             RiseTimeLimits=(0.0, 1.0))
+                             RiseTimeLimits=tuple(rise_limits))
     return {'rise_time_s': info['RiseTime'], 'settling_time_s': info['SettlingTime'],
             'overshoot_pct': info['Overshoot']}
 
@@ -161,7 +162,8 @@ def compute_metrics(arrays, plan, completed=True):
             initial = float(nominal[before][-1]) if np.any(before) else float(nominal[0])
             final = float(nominal[min(np.searchsorted(time, step['time_s']), time.size - 1)])
             entry['reference_step'] = step_metrics(time, signal, step['time_s'],
-                                                   step.get('until_s', plan.duration_s), initial, final)
+                                                   step.get('until_s', plan.duration_s), initial, final,
+                                                   step.get('rise_limits', (0.0, 1.0)))
         disturbance = spec.get('disturbance')
         if disturbance and disturbance['signal'] == name:
             entry['disturbance'] = disturbance_metrics(time, signal, nominal, disturbance['time_s'])

@@ -139,12 +139,13 @@ def write_figures(runs, out_dir):
     """gaps.png, dofs.png, velocities.png, coils.png; returns their file names."""
     dofs = list(runs[0].plan.dofs)
     gaps = list(runs[0].plan.gaps)
+    gap_label = 'angle' if runs[0].plan.gap_unit == 'mrad' else 'gap'
     coils = runs[0].arrays['coil_volts'].shape[1]
     units = {'heave': 'mm', 'roll': 'mrad', 'pitch': 'mrad', 'torsion': 'mrad'}
     files = []
 
     def gap_panel(i):
-        return (gaps[i], 'gap [mm]', lambda r: [
+        return (gaps[i], f'{gap_label} [{runs[0].plan.gap_unit}]', lambda r: [
             (r.arrays['time'], 1e3 * r.arrays['measured_gaps'][:, i], '-', 'measured'),
             (r.arrays['time'], 1e3 * r.arrays['true_sensor_gaps'][:, i], '--', 'true')])
 

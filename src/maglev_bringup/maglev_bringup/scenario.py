@@ -19,10 +19,11 @@ from maglev_common.validation import (ConfigError, choice, finite, in_range, kno
                                       positive, vector)
 from maglev_controllers.config import ALLOCATION_DOFS, ALLOCATION_PARAMETERS, CONTROLLER_TYPES
 from maglev_plant.body import four_corner_geometry
-from maglev_plant.config import BALL_PLANT_PARAMETERS, PLANT_PARAMETERS
+from maglev_plant.config import BALL_PLANT_PARAMETERS, BEAM_PLANT_PARAMETERS, PLANT_PARAMETERS
 from maglev_sensors.barrier_sensor import barrier_calibration
 from maglev_sensors.config import (ACCELEROMETER_PARAMETERS, BARRIER_PARAMETERS, GAP_SENSOR_PARAMETERS,
-                                   MEASUREMENT_PARAMETERS, POSITION_MEASUREMENT_PARAMETERS)
+                                   HALL_PARAMETERS, MEASUREMENT_PARAMETERS, POSITION_MEASUREMENT_PARAMETERS)
+from maglev_sensors.hall_sensor import calibration_line
 
 from .closed_loop import ClosedLoop
 
@@ -67,6 +68,7 @@ class GraphPlan:
     sensor_geometry: list = field(default_factory=list)   # S: gaps = S q
     gap_range: tuple = (0.0, 1.0)                   # m, the sensors' range (stability check)
     sensor_topics: list = field(default_factory=list)     # SensorSample topics of the sensor models
+    gap_unit: str = 'mm'                            # display unit of the gaps (the beam's: mrad)
 
     def node(self, name):
         """The :class:`NodeLaunch` called ``name``."""
@@ -174,6 +176,8 @@ class RigStages:
     gap_stops: tuple            # (min, max) m: the mechanical stops
     gap_range: tuple            # (min, max) m: the sensors' range, for the stability check
     sensor_topics: list         # SensorSample topics of the sensor models
+    allocations: dict           # controlled names (tuple) -> allocation method
+    gap_unit: str = 'mm'        # how the gaps are shown: mm (m x 1e3) or mrad (the beam's angle)
 
 
 def _plant_common(plant, common):
@@ -242,53 +246,88 @@ def _vehicle_stages(spec, rig, common):
     return RigStages(nodes=nodes, dofs=list(DOFS), gaps=list(GAPS), sensor_geometry=[list(r) for r in sensors],
                      start=start, initial_effort=effort,
                      gap_stops=(plant_values['min_gap'], plant_values['rest_gap']),
-                     gap_range=GAP_SENSOR_RANGE_M, sensor_topics=['gap_sensors/volts', 'accelerometers/volts'])
+                     gap_range=GAP_SENSOR_RANGE_M, sensor_topics=['gap_sensors/volts', 'accelerometers/volts'],
+                     allocations={tuple(dofs): method for method, dofs in ALLOCATION_DOFS.items()})
+
+
+def _single_coil_stages(spec, rig, common, dof, plant_launch, sensor_launch):
+    """A one-coil rig: plant, one position sensor, position measurement, one coordinate ``dof``.
+
+    ``plant_launch = (executable, parameters)``; ``sensor_launch = (executable,
+    parameters, rig section, calibration(values) -> (slope, offset))``.
+    """
+    sections = ('name', 'description', 'extends', 'kind', 'plant', sensor_launch[2], 'measurement')
+    known_keys('rig', rig, sections)
+    initial = known_keys('initial', spec.get('initial', {}), (dof,))
+    disturbances = known_keys('disturbances', spec.get('disturbances', {}),
+                              ('added_mass', 'torque') if dof == 'heave' else ('torque',))
+    plant = _section('rig', rig, 'plant')
+    _plant_common(plant, common)
+    if dof in initial:
+        plant['initial_position'] = [finite(f'initial.{dof}', initial[dof])]
+    if 'added_mass' in disturbances:
+        times, values = _steps('disturbances.added_mass', disturbances['added_mass'], 'value_kg')
+        plant.update({'added_mass.times_s': times, 'added_mass.values_kg': values})
+    torques = known_keys('disturbances.torque', disturbances.get('torque', {}), (dof,))
+    if dof in torques:
+        times, values = _steps(f'disturbances.torque.{dof}', torques[dof], 'value')
+        plant.update({f'torque.{dof}.times_s': times, f'torque.{dof}.values': values})
+    for key in ('coil_kv', 'sensor_faults'):
+        if key in spec:
+            raise ConfigError(key, f'is not available on the {rig.get("kind")} rig')
+    executable, parameters, section, calibration = sensor_launch
+    sensor = resolve(parameters, dict(_section('rig', rig, section), ideal=common['ideal'],
+                                      noise_seed=common['seed']), executable)
+    # The measurement inverts the sensor's own calibration unless the rig gives another.
+    lines = calibration(sensor)
+    measurement = dict({'slopes': [k for k, _ in lines], 'offsets': [c for _, c in lines]},
+                       **_section('rig', rig, 'measurement'), control_rate_hz=common['rate'],
+                       channel_ids=sensor['channel_ids'], dof_names=[dof], sensor_geometry=[1.0])
+    plant_executable, plant_parameters = plant_launch
+    plant_values = resolve(plant_parameters, plant, 'plant_node')
+    nodes = [
+        NodeLaunch('plant_node', 'maglev_plant', plant_executable, 'plant', plant_values),
+        NodeLaunch(executable, 'maglev_sensors', executable, 'position sensor', sensor),
+        NodeLaunch('position_measurement_node', 'maglev_sensors', 'position_measurement_node', 'measurement',
+                   resolve(POSITION_MEASUREMENT_PARAMETERS, measurement, 'position_measurement_node')),
+    ]
+    start = plant_values['initial_position'][0]
+    channel = sensor['channel_ids'][0]
+    return RigStages(nodes=nodes, dofs=[dof], gaps=[channel], sensor_geometry=[[1.0]],
+                     start={dof: start, channel: start}, initial_effort={}, gap_stops=(0.0, 0.0),
+                     gap_range=(0.0, 0.0), sensor_topics=['position_sensors/volts'],
+                     allocations={(dof,): 'direct'})
 
 
 def _ball_stages(spec, rig, common):
     """The levitated ball of seed 002: ball and coil, light barrier, position measurement."""
-    known_keys('rig', rig, ('name', 'description', 'extends', 'kind', 'plant', 'position_sensors', 'measurement'))
-    initial = known_keys('initial', spec.get('initial', {}), ('heave',))
-    disturbances = known_keys('disturbances', spec.get('disturbances', {}), ('added_mass', 'torque'))
-    plant = _section('rig', rig, 'plant')
-    _plant_common(plant, common)
-    if 'heave' in initial:
-        plant['initial_position'] = [finite('initial.heave', initial['heave'])]
-    if 'added_mass' in disturbances:
-        times, values = _steps('disturbances.added_mass', disturbances['added_mass'], 'value_kg')
-        plant.update({'added_mass.times_s': times, 'added_mass.values_kg': values})
-    torques = known_keys('disturbances.torque', disturbances.get('torque', {}), ('heave',))
-    if 'heave' in torques:
-        times, values = _steps('disturbances.torque.heave', torques['heave'], 'value')
-        plant.update({'torque.heave.times_s': times, 'torque.heave.values': values})
-    for key in ('coil_kv', 'sensor_faults'):
-        if key in spec:
-            raise ConfigError(key, 'is not available on the levitated_ball rig')
-    barrier = resolve(BARRIER_PARAMETERS, dict(_section('rig', rig, 'position_sensors'), ideal=common['ideal'],
-                                               noise_seed=common['seed']), 'barrier_sensor_node')
-    # The measurement inverts the barrier's own line unless the rig gives another calibration.
-    lines = [barrier_calibration(*c) for c in zip(barrier['window_low'], barrier['window_height'],
-                                                   barrier['dark_volts'], barrier['light_volts'])]
-    measurement = dict({'slopes': [k for k, _ in lines], 'offsets': [c for _, c in lines]},
-                       **_section('rig', rig, 'measurement'), control_rate_hz=common['rate'],
-                       channel_ids=barrier['channel_ids'], dof_names=['heave'], sensor_geometry=[1.0])
-    plant_values = resolve(BALL_PLANT_PARAMETERS, plant, 'plant_node')
-    nodes = [
-        NodeLaunch('plant_node', 'maglev_plant', 'ball_plant_node', 'plant', plant_values),
-        NodeLaunch('barrier_sensor_node', 'maglev_sensors', 'barrier_sensor_node', 'position sensor', barrier),
-        NodeLaunch('position_measurement_node', 'maglev_sensors', 'position_measurement_node', 'measurement',
-                   resolve(POSITION_MEASUREMENT_PARAMETERS, measurement, 'position_measurement_node')),
-    ]
-    gap = plant_values['initial_position'][0]
-    low, high = barrier['window_low'][0], barrier['window_low'][0] + barrier['window_height'][0]
-    return RigStages(nodes=nodes, dofs=['heave'], gaps=list(barrier['channel_ids']), sensor_geometry=[[1.0]],
-                     start={'heave': gap, barrier['channel_ids'][0]: gap}, initial_effort={},
-                     gap_stops=(plant_values['min_gap'], plant_values['rest_gap']), gap_range=(low, high),
-                     sensor_topics=['position_sensors/volts'])
+    def lines(b):
+        return [barrier_calibration(*c) for c in zip(b['window_low'], b['window_height'], b['dark_volts'],
+                                                     b['light_volts'])]
+    stages = _single_coil_stages(spec, rig, common, 'heave', ('ball_plant_node', BALL_PLANT_PARAMETERS),
+                                 ('barrier_sensor_node', BARRIER_PARAMETERS, 'position_sensors', lines))
+    plant, barrier = stages.nodes[0].parameters, stages.nodes[1].parameters
+    stages.gap_stops = (plant['min_gap'], plant['rest_gap'])
+    stages.gap_range = (barrier['window_low'][0], barrier['window_low'][0] + barrier['window_height'][0])
+    return stages
+
+
+def _beam_stages(spec, rig, common):
+    """The pivoted beam of seed 000: beam and coil, Hall sensor, position measurement (angle)."""
+    def lines(hall):
+        slope, offset = calibration_line(hall['calibration_angles'], hall['calibration_volts'])
+        return [(1.0 / slope, -offset / slope)]
+    stages = _single_coil_stages(spec, rig, common, 'pitch', ('beam_plant_node', BEAM_PLANT_PARAMETERS),
+                                 ('hall_sensor_node', HALL_PARAMETERS, 'position_sensors', lines))
+    plant, hall = stages.nodes[0].parameters, stages.nodes[1].parameters
+    stages.gap_stops = (plant['min_angle'], plant['max_angle'])
+    stages.gap_range = (hall['calibration_angles'][0], hall['calibration_angles'][-1])
+    stages.gap_unit = 'mrad'
+    return stages
 
 
 #: Rig ``kind`` -> the function that builds its stages.
-RIG_KINDS = {'ems_vehicle': _vehicle_stages, 'levitated_ball': _ball_stages}
+RIG_KINDS = {'ems_vehicle': _vehicle_stages, 'levitated_ball': _ball_stages, 'pivoted_beam': _beam_stages}
 
 
 def compile_scenario(path):
@@ -315,11 +354,10 @@ def compile_scenario(path):
                                          'seed': seed, 'timeouts': timeouts})
 
     controlled = list(ctrl.get('dofs', stages.dofs))
-    methods = {tuple(dofs): method for method, dofs in ALLOCATION_DOFS.items()}
-    if tuple(controlled) not in methods or not set(controlled) <= set(stages.dofs) | set(stages.gaps):
-        sets = [list(d) for d in ALLOCATION_DOFS.values() if set(d) <= set(stages.dofs) | set(stages.gaps)]
+    methods = stages.allocations
+    if tuple(controlled) not in methods:
         raise ConfigError('controllers.dofs', f'{controlled} is not a controller set of the {kind} rig; '
-                                              f'allowed: {sets}')
+                                              f'allowed: {[list(d) for d in methods]}')
     references = known_keys('references', spec.get('references', {}), controlled)
     controllers = known_keys('controllers.controllers', ctrl.get('controllers', {}), controlled)
     nodes = stages.nodes
@@ -335,10 +373,10 @@ def compile_scenario(path):
                        'reference_steps.ramps_s': ramps})
         if any(p.name == 'initial_effort' for p in parameters):
             values['initial_effort'] = stages.initial_effort.get(dof, 0.0)
-        if dof == 'heave' or dof in stages.gaps:
+        if dof == stages.dofs[0] or dof in stages.gaps:   # a gap (the beam: its angle)
             for j, value in enumerate(steps):
                 in_range(f'references.{dof}[{j}].value', value, *stages.gap_stops,
-                         unit='m (between the mechanical stops)')
+                         unit='(between the mechanical stops)')
         name = f'{dof}_{kind_of}'
         nodes.append(NodeLaunch(name, 'maglev_controllers', executable, f'{dof} controller',
                                 resolve(parameters, values, name), dof=dof))
@@ -357,7 +395,7 @@ def compile_scenario(path):
                      duration_s=duration, control_rate_hz=rate, nodes=nodes, metrics=metrics,
                      dofs=stages.dofs, controlled=controlled, kind=kind, gaps=stages.gaps,
                      sensor_geometry=stages.sensor_geometry, gap_range=stages.gap_range,
-                     sensor_topics=stages.sensor_topics)
+                     sensor_topics=stages.sensor_topics, gap_unit=stages.gap_unit)
     # Build every stage once, as the nodes will: cross-field checks (gaps inside
     # the stops, list lengths against the DOFs) fail here, before any process starts.
     ClosedLoop(plan)
@@ -367,11 +405,17 @@ def compile_scenario(path):
 def _check_metrics(metrics, duration, signals):
     for key in ('reference_step', 'disturbance'):
         if key in metrics:
-            entry = known_keys(f'metrics.{key}', metrics[key], ('signal', 'time_s', 'until_s'))
+            entry = known_keys(f'metrics.{key}', metrics[key], ('signal', 'time_s', 'until_s') +
+                               (('rise_limits',) if key == 'reference_step' else ()))
             choice(f'metrics.{key}.signal', entry.get('signal'), signals)
             start = in_range(f'metrics.{key}.time_s', entry.get('time_s'), 0.0, duration, unit='s')
             if 'until_s' in entry:
                 in_range(f'metrics.{key}.until_s', entry['until_s'], start, duration, low_open=True, unit='s')
+            if 'rise_limits' in entry:
+                low, high = vector(f'metrics.{key}.rise_limits', entry['rise_limits'], 2, in_range, low=0.0,
+                                   high=1.0)
+                if low >= high:
+                    raise ConfigError(f'metrics.{key}.rise_limits', f'[{low:g}, {high:g}] must rise (e.g. [0.1, 0.9])')
     if 'rms' in metrics:
         entry = known_keys('metrics.rms', metrics['rms'], ('time_s', 'period_s', 'points'))
         in_range('metrics.rms.time_s', entry.get('time_s'), 0.0, duration, unit='s')

@@ -13,10 +13,12 @@ SISO set of sec. 3.3.4), read from ``gap_state``.
 from maglev_common.parameters import ParameterSpec as P
 from maglev_common.schedule import StepSchedule
 from maglev_common.validation import ConfigError
+from maglev_plant.beam import BeamParameters
 from maglev_plant.body import four_corner_geometry
 
 from .allocation import DirectVoltage, ExactInverseAllocation, MinMaxAllocation, PassThroughAllocation
 from .hinf import HinfController, max_phase_margin_gain
+from .pid import PidController, beam_linear_model, beam_transfer_function, closed_loop
 from .rlq import RlqController, design_rlq, dof_input_sign
 from .state_feedback import ObserverStateFeedback, ball_linear_model, conjugate_poles, design_state_feedback
 
@@ -68,13 +70,12 @@ HINF_PARAMETERS = _loop_parameters('mass or moment of inertia of the DOF: the pl
 ]
 
 #: Efforts each allocation method combines, in order.
-ALLOCATION_DOFS = {'exact_inverse': DOF_COORDINATES, 'min_max': DOF_COORDINATES[:3], 'pass_through': CORNER_GAPS,
-                   'direct': ('heave',)}
+ALLOCATION_DOFS = {'exact_inverse': DOF_COORDINATES, 'min_max': DOF_COORDINATES[:3], 'pass_through': CORNER_GAPS}
 
 ALLOCATION_PARAMETERS = [
     P('method', 'exact_inverse', 'exact_inverse (non-rigid, 4 DOF, eq. 3.41), min_max (rigid, 3 DOF, '
       'sec. 3.3.2), pass_through (SISO corners, sec. 3.3.4) or direct (one coil: the effort is its '
-      'voltage)', choices=tuple(ALLOCATION_DOFS)),
+      'voltage)', choices=tuple(ALLOCATION_DOFS) + ('direct',)),
     P('dofs', ['heave', 'roll', 'pitch', 'torsion'], 'efforts to combine, in this order'),
     P('gap_names', ['gap_1', 'gap_2', 'gap_3', 'gap_4'], 'expected names on gap_state'),
     P('magnet_lateral', 0.1575, 'B used by the allocation', 'm', 1e-6, 10.0),
@@ -176,8 +177,11 @@ CONTROLLER_TYPES = {'rlq': ('rlq_node', RLQ_PARAMETERS, build_rlq),
 def build_allocation(values):
     """The allocation object chosen by ``method`` from validated allocation_node parameters."""
     dofs = tuple(values['dofs'])
-    expected = ALLOCATION_DOFS[values['method']]
-    if dofs != expected:
+    expected = ALLOCATION_DOFS.get(values['method'])
+    if values['method'] == 'direct':
+        if len(dofs) != 1:
+            raise ConfigError('allocation_node.dofs', f'direct drives one coil from one effort, got {list(dofs)}')
+    elif dofs != expected:
         raise ConfigError('allocation_node.dofs', f'{values["method"]} needs {list(expected)}, got {list(dofs)}')
     coils = 1 if values['method'] == 'direct' else 4
     for key in ('gap_names', 'safe_volts'):
@@ -193,3 +197,48 @@ def build_allocation(values):
     geometry = four_corner_geometry(values['magnet_lateral'], values['magnet_longitudinal'], dofs)
     return ExactInverseAllocation(geometry, values['magnet_kv'], values['max_volts'],
                                   values['negative_force'])
+
+
+PID_PARAMETERS = [p for p in _loop_parameters('') if p.name not in ('inertia', 'initial_effort')] + [
+    P('kp', 37.15, 'proportional gain on the error in sensor volts (seed 000 tuning 3)', 'V/V', -1e6, 1e6),
+    P('ki', 87.09, 'integral gain', 'V/(V s)', 0.0, 1e6),
+    P('kd', 3.82, 'derivative gain (on the measurement)', 'V s/V', 0.0, 1e6),
+    P('sensor_gain', 23.57, 'H: sensor volts per unit of position, the seed feedback gain (eq. 7.1)', 'V/rad',
+      -1e6, 1e6),
+    P('derivative_cutoff_rad_s', 1000.0, 'w_d of the derivative filter K_d s / (1 + s / w_d)', 'rad/s',
+      1e-3, 1e7),
+    P('min_volts', 0.0, 'lowest coil voltage the driver applies (unipolar)', 'V', -1000.0, 1000.0),
+    P('max_volts', 12.0, 'highest coil voltage the driver applies', 'V', -1000.0, 1000.0),
+    P('mass', 0.15, 'beam mass of the design model', 'kg', 0.0, 100.0),
+    P('magnet_arm', 0.23, 'l of the design model', 'm', 0.0, 10.0),
+    P('cm_offset', 0.014, 'r of the design model', 'm', 0.0, 10.0),
+    P('beam_inertia', 0.967, 'J of the design model', 'kg m^2', 0.0, 1e3),
+    P('force_constant', 3.0e-7, 'C_e of the design model', '', 0.0, 1.0),
+    P('coil_resistance', 1.6, 'R of the design model (the bias is R i0)', 'ohm', 0.0, 1e4),
+    P('coil_inductance', 0.96e-3, 'L of the design model', 'H', 0.0, 100.0),
+    P('gravity', 9.81, 'g of the design model', 'm/s^2', 0.0, 100.0),
+    P('equilibrium_angle', 0.001, 'linearisation point and bias angle (seed 000: 0.001 rad)', 'rad', -1.5, 1.5),
+]
+
+
+def build_pid(values):
+    """``(controller, closed-loop design, reference schedule)`` from validated pid_node parameters.
+
+    The design is python-control's ``feedback(G_c G_p, H)`` of the linear beam model,
+    whose poles the node logs (seed 000 Table 8).
+    """
+    args = [values[k] for k in ('mass', 'magnet_arm', 'cm_offset', 'beam_inertia', 'force_constant',
+                                'coil_resistance', 'coil_inductance', 'gravity', 'equilibrium_angle')]
+    a, b, _ = beam_linear_model(*args)
+    design = closed_loop(beam_transfer_function(a, b), values['kp'], values['ki'], values['kd'],
+                         values['sensor_gain'])
+    beam = BeamParameters(mass=args[0], magnet_arm=args[1], cm_offset=args[2], inertia=args[3],
+                          force_constant=args[4], resistance=args[5], inductance=args[6], gravity=args[7])
+    bias = values['coil_resistance'] * beam.equilibrium_current(values['equilibrium_angle'])
+    controller = PidController(values['kp'], values['ki'], values['kd'], values['sensor_gain'],
+                               values['control_rate_hz'], values['derivative_cutoff_rad_s'], bias,
+                               values['min_volts'], values['max_volts'])
+    return controller, design, _reference(values, 'pid_node')
+
+
+CONTROLLER_TYPES['pid'] = ('pid_node', PID_PARAMETERS, build_pid)

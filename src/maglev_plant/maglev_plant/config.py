@@ -12,6 +12,7 @@ from maglev_common.schedule import StepSchedule
 from maglev_common.validation import ConfigError
 
 from .ball import BallParameters, LevitatedBall
+from .beam import BeamParameters, PivotedBeam
 from .body import BodyParameters, MagnetSuspendedBody, four_corner_geometry
 from .coil import CoilParameters
 from .plant import Plant
@@ -114,9 +115,10 @@ def _substeps(values):
 
 
 def _disturbances(values, body_mass, dofs):
-    """``(added mass, torques)`` schedules of a plant node's parameter values."""
-    added_mass = StepSchedule('plant_node.added_mass', 0.0, values['added_mass.times_s'],
-                              values['added_mass.values_kg'])
+    """``(added mass, torques)`` schedules of a plant node's parameter values (no added mass if the
+    node has no such parameters: the beam)."""
+    added_mass = StepSchedule('plant_node.added_mass', 0.0, values.get('added_mass.times_s', []),
+                              values.get('added_mass.values_kg', []))
     for i, mass in enumerate(added_mass.values):
         if mass <= -body_mass:
             raise ConfigError(f'plant_node.added_mass.values_kg[{i}]',
@@ -159,3 +161,38 @@ def build_ball_plant(values):
     gap = values['initial_position'][0]
     body = LevitatedBall(params, gap, energised=gap < params.rest_gap)
     return Plant(body, rate, *_disturbances(values, params.mass, ('heave',)))
+
+
+BEAM_PLANT_PARAMETERS = LOCKSTEP_PARAMETERS + [
+    P('mass', 0.15, 'beam mass m (seed 000, Table 6)', 'kg', 0.0, 100.0),
+    P('magnet_arm', 0.23, 'l: beam centre to the permanent magnet', 'm', 0.0, 10.0),
+    P('cm_offset', 0.014, 'r: centre of mass to the pivot', 'm', 0.0, 10.0),
+    P('inertia', 0.967, 'J about the pivot (Table 6; a 0.15 kg, 0.46 m beam would have ~2.6e-3)', 'kg m^2',
+      0.0, 1e3),
+    P('force_constant', 3.0e-7, 'C_e of the torque C_e (i / (l sin theta))^2 (Table 6, eq. 7.4)', '', 0.0, 1.0),
+    P('coil_resistance', 1.6, 'coil resistance R', 'ohm', 0.0, 1e4),
+    P('coil_inductance', 0.96e-3, 'coil inductance L', 'H', 0.0, 100.0),
+    P('gravity', 9.81, 'gravitational acceleration', 'm/s^2', 0.0, 100.0),
+    P('min_angle', -0.029, 'lower stop: the magnet reaches the surface (sec. 7.2)', 'rad', -1.5, 1.5),
+    P('max_angle', 0.1, 'upper stop (not in the seed)', 'rad', -1.5, 1.5),
+    P('singular_angle', 1e-4, '|sin theta| of the force law is floored at sin of this (singular at 0)', 'rad',
+      1e-9, 0.1),
+    P('integration_step_s', 1e-4, 'longest RK4 step (the electrical pole is at -R/L = -1667 rad/s)', 's',
+      1e-7, 0.1),
+    P('initial_position', [0.001], 'initial angle [theta] (the seed linearises at 0.001 rad)', 'rad',
+      -1.5, 1.5, length=1),
+    P('torque.pitch.times_s', [], 'instants of the disturbance-torque steps', 's', 0.0, 1e6),
+    P('torque.pitch.values', [], 'disturbance torque about the pivot from each instant on, theta +', 'N m',
+      -100.0, 100.0),
+]
+
+
+def build_beam_plant(values):
+    """A :class:`Plant` around a :class:`~maglev_plant.beam.PivotedBeam` from beam_plant_node values."""
+    params = BeamParameters(
+        mass=values['mass'], magnet_arm=values['magnet_arm'], cm_offset=values['cm_offset'],
+        inertia=values['inertia'], force_constant=values['force_constant'], resistance=values['coil_resistance'],
+        inductance=values['coil_inductance'], gravity=values['gravity'], min_angle=values['min_angle'],
+        max_angle=values['max_angle'], singular_angle=values['singular_angle'], substeps=_substeps(values))
+    body = PivotedBeam(params, values['initial_position'][0])
+    return Plant(body, values['control_rate_hz'], *_disturbances(values, params.mass, ('pitch',)))

@@ -29,7 +29,8 @@ from maglev_common.node import (CLOCK_QOS, SAMPLE_QOS, StageDiagnostics, StopNod
                                 declare_parameters, run_node, wall_time)
 from maglev_common.timebase import sample_stamp_ns
 
-from .config import BALL_PLANT_PARAMETERS, PLANT_PARAMETERS, build_ball_plant, build_plant
+from .config import (BALL_PLANT_PARAMETERS, BEAM_PLANT_PARAMETERS, PLANT_PARAMETERS, build_ball_plant,
+                     build_beam_plant, build_plant)
 
 EXIT_COMMAND_TIMEOUT = 3
 EXIT_DIVERGED = 4
@@ -165,9 +166,21 @@ class BallPlantNode(PlantNode):
         super().__init__('ball_plant_node', BALL_PLANT_PARAMETERS, build_ball_plant, **node_options)
 
 
+class BeamPlantNode(PlantNode):
+    """The pivoted beam of seed 000 (:mod:`maglev_plant.beam`) in the same lockstep wrapper."""
+
+    def __init__(self, **node_options):
+        super().__init__('beam_plant_node', BEAM_PLANT_PARAMETERS, build_beam_plant, **node_options)
+
+
 def main(args=None):
     """Console script ``plant_node``."""
     return run_node(PlantNode, args)
+
+
+def beam_main(args=None):
+    """Console script ``beam_plant_node``."""
+    return run_node(BeamPlantNode, args)
 
 
 def ball_main(args=None):

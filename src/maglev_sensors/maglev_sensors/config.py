@@ -15,6 +15,7 @@ from .adc import AdcChannel
 from .barrier_sensor import LightBarrierArray
 from .faults import ChannelFaults
 from .gap_sensor import GapSensorArray
+from .hall_sensor import HallSensor
 from .measurement import MeasurementProcessor
 from .position_measurement import PositionMeasurement
 
@@ -196,3 +197,37 @@ def build_position_measurement(values):
     _length('position_measurement_node', values, 'sensor_geometry', n * m)
     rows = [values['sensor_geometry'][i * m:(i + 1) * m] for i in range(n)]
     return PositionMeasurement(values['slopes'], values['offsets'], rows, values['control_rate_hz'])
+
+
+#: Seed 000 Table 5: Hall output against the beam angle (simulated "measurements" of the seed).
+HALL_TABLE_ANGLES = [-0.029, -0.022, -0.019, -0.014, -0.009, -0.004, 0.004, 0.009, 0.013, 0.015, 0.019, 0.022,
+                     0.024, 0.026, 0.028]
+HALL_TABLE_VOLTS = [1.003, 1.129, 1.238, 1.315, 1.413, 1.545, 1.711, 1.833, 1.961, 2.020, 2.094, 2.165, 2.251,
+                    2.298, 2.313]
+
+HALL_PARAMETERS = [
+    P('channel_ids', ['hall_1'], 'channel id of the sensor'),
+    P('calibration_angles', HALL_TABLE_ANGLES, 'calibration angles, increasing (Table 5)', 'rad', -1.0, 1.0),
+    P('calibration_volts', HALL_TABLE_VOLTS, 'output at each calibration angle (Table 5)', 'V', -100.0, 100.0),
+    P('coil_crosstalk', 0.0, 'output per ampere of coil current: the coil field the sensor also sees', 'V/A',
+      -100.0, 100.0),
+    P('noise_volts', 0.0, 'white output noise, standard deviation', 'V', 0.0, 10.0),
+    P('supply_volts', 5.0, 'supply: the output is clipped to 0..supply', 'V', 0.0, 100.0),
+    P('adc_low', 0.0, 'A/D input range, low end', 'V', -100.0, 100.0),
+    P('adc_high', 5.0, 'A/D input range, high end', 'V', -100.0, 100.0),
+    P('adc_bits', 10, 'A/D resolution', 'bit', 0, 24),
+    P('ideal', False, 'true: the least-squares line itself (the seed\'s pure gain 23.58 V/rad), no noise, no '
+      'crosstalk, no clipping, no quantisation'),
+    P('noise_seed', 1, 'seed of the noise generator (reproducible runs)', '', 0, 2 ** 31 - 1),
+]
+
+
+def build_hall(values):
+    """A :class:`HallSensor` from validated hall_sensor_node parameters."""
+    if len(values['channel_ids']) != 1:
+        raise ConfigError('hall_sensor_node.channel_ids', 'one channel (the beam has one sensor)')
+    ideal = values['ideal']
+    return HallSensor(values['calibration_angles'], values['calibration_volts'],
+                      0.0 if ideal else values['coil_crosstalk'], 0.0 if ideal else values['noise_volts'],
+                      1e9 if ideal else values['supply_volts'], _adc(values, 'hall_sensor_node'),
+                      values['noise_seed'], linear=ideal)

@@ -29,14 +29,17 @@ class SensorModelNode(Node):
         PlantTruth field the sensors see (e.g. ``sensor_gaps``).
     topic : str
         Output topic (relative).
+    extra_field : str, optional
+        A second PlantTruth field passed to ``measure`` (the Hall sensor's coil currents).
     """
 
-    def __init__(self, name, specs, build, truth_field, topic, **node_options):
+    def __init__(self, name, specs, build, truth_field, topic, extra_field=None, **node_options):
         super().__init__(name, **node_options)
         values = declare_parameters(self, specs)
         self.model = build(values)
         self._channel_ids = list(values['channel_ids'])
         self._field = truth_field
+        self._extra = extra_field
         self._cache = SampleCache()
         self._publisher = self.create_publisher(SensorSample, topic, SAMPLE_QOS)
         self.create_subscription(PlantTruth, 'truth', self._on_truth, SAMPLE_QOS)
@@ -47,8 +50,9 @@ class SensorModelNode(Node):
             self._cache.republish(truth.sample)
             return
         try:
-            volts = self.model.measure(getattr(truth, self._field),
-                                       stamp_seconds(truth.header.stamp.sec, truth.header.stamp.nanosec))
+            t = stamp_seconds(truth.header.stamp.sec, truth.header.stamp.nanosec)
+            extra = () if self._extra is None else (getattr(truth, self._extra),)
+            volts = self.model.measure(getattr(truth, self._field), t, *extra)
         except ConfigError as error:
             self.diagnostics.reject(self.get_logger(), truth.sample, str(error), self._cache.sample)
             return
