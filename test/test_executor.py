@@ -102,3 +102,37 @@ def test_a_guard_condition_is_served(spinning):
     time.sleep(0.05)
     guard.trigger()
     assert fired.wait(timeout=2.0)
+
+
+def test_in_process_delivery_hands_over_the_object_once_and_still_publishes_on_dds():
+    """Composed mode: the subscriber in the same executor gets the publisher's object itself,
+    exactly once (its DDS copy is not taken), while another process's reader (here: a raw
+    subscription, which stays on DDS) still receives every message."""
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        sender = rclpy.create_node('sender', context=context)
+        receiver = rclpy.create_node('receiver', context=context)
+        publisher = sender.create_publisher(Float64, 'x', 10)
+        objects, raw = [], []
+        receiver.create_subscription(Float64, 'x', objects.append, 10)
+        receiver.create_subscription(Float64, 'x', raw.append, 10, raw=True)
+        executor = lean.LeanExecutor(context, intra_process=True)
+        executor.add_node(sender)
+        executor.add_node(receiver)
+        sent = []
+
+        def tick():
+            if len(sent) < 5:
+                sent.append(Float64(data=float(len(sent))))
+                publisher.publish(sent[-1])
+        sender.create_timer(0.02, tick)
+        deadline = time.monotonic() + 5.0
+        executor.spin(until=lambda: (len(raw) >= 5 and len(objects) >= 5) or time.monotonic() > deadline)
+        settle = time.monotonic() + 0.3
+        executor.spin(until=lambda: time.monotonic() > settle)   # any late duplicate would arrive now
+        assert len(objects) == 5 and all(a is b for a, b in zip(objects, sent))
+        assert len(raw) == 5 and all(isinstance(r, bytes) for r in raw)
+        executor.shutdown()
+    finally:
+        rclpy.shutdown(context=context)

@@ -3,7 +3,9 @@
 The analogue of an rclcpp component container for this graph: every node
 stays a separate rclpy Node with its own name, parameters and topics, but they
 share one process and one :class:`~maglev_common.executor.LeanExecutor`, so a
-lockstep sample costs no process wake-ups.  Usage::
+lockstep sample costs no process wake-ups, and messages between them are
+delivered in-process (as rclcpp's intra-process communication; still published
+on DDS for the other processes).  ``MAGLEV_INTRA_PROCESS=0`` turns that off.  Usage::
 
     container --node maglev_plant/plant_node:plant_node:params/plant_node.yaml \\
               --node maglev_controllers/rlq_node:heave_rlq:params/heave_rlq.yaml ... \\
@@ -67,7 +69,7 @@ def main(argv=None):
     parser.add_argument('--namespace', default='/maglev')
     args = parser.parse_args(argv)
     factories = [node_factory(spec, args.namespace) for spec in args.node]
-    return run_nodes(factories, ['container'] + ros_args)
+    return run_nodes(factories, ['container'] + ros_args, intra_process=True)
 
 
 if __name__ == '__main__':

@@ -15,6 +15,17 @@ least every ``housekeeping_period_s``: timers keep their period to within
 that, ``ros2 param set`` keeps working, and shutdown (SIGINT, SIGTERM,
 ``rclpy.shutdown``) ends :meth:`spin` within one wait timeout.
 
+In-process delivery (``intra_process=True``, the composed container): a message
+published by one of the executor's nodes on a topic that another of its nodes
+subscribes is handed to that subscription's callback as the same Python
+object, through a FIFO served by the loop, without serialisation or a DDS
+round trip; it is still published on DDS for every other process (monitor,
+recorder, ``ros2 topic echo``).  Those subscriptions are left out of the DDS wait
+set, so they never see the DDS copy (no duplicates); the consequence, named
+here because it matters when swapping nodes: inside one container, a topic
+with an in-process publisher is served by that publisher only.  Subscribers
+must not modify a received message (the nodes of this workspace do not).
+
 The wait set and message take use ``rclpy.impl.implementation_singleton``,
 which rclpy's own executors use but which is not a documented API.  The
 module checks for exactly the calls it needs against the rclpy version it was
@@ -26,6 +37,7 @@ import os
 import time
 import warnings
 import xml.etree.ElementTree as ElementTree
+from collections import deque
 from contextlib import ExitStack
 
 from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
@@ -68,6 +80,13 @@ def lean_support():
     return ''
 
 
+class _Housekeeping(SingleThreadedExecutor):
+    """The stock executor for everything but subscriptions (the lean loop owns those)."""
+
+    def can_execute(self, entity):
+        return not isinstance(entity, Subscription) and super().can_execute(entity)
+
+
 class LeanExecutor:
     """Waits on subscriptions only; serves every other entity through a stock executor.
 
@@ -78,15 +97,20 @@ class LeanExecutor:
         Longest wall time between two polls of timers and services.
     profile : bool
         Time every subscription callback (see :attr:`profile`).
+    intra_process : bool
+        Deliver messages between this executor's nodes in-process (module docstring).
     """
 
-    def __init__(self, context=None, housekeeping_period_s=0.01, profile=False):
+    def __init__(self, context=None, housekeeping_period_s=0.01, profile=False, intra_process=False):
         self._context = context or get_default_context()
         #: ``{"<node> <- <topic>": [calls, seconds]}`` when profiling, else None.
         self.profile = {} if profile else None
-        self._stock = SingleThreadedExecutor(context=self._context)
+        self._stock = _Housekeeping(context=self._context)
         self._nodes = []
         self._period = housekeeping_period_s
+        self._intra_process = intra_process
+        self._queue = deque()
+        self._routed = {}   # id(publisher) -> its original publish
 
     def add_node(self, node):
         """Serve ``node``; returns True as rclpy's executors do."""
@@ -96,16 +120,46 @@ class LeanExecutor:
     def _subscriptions(self):
         return [s for node in self._nodes for s in node.subscriptions]
 
-    def _entries(self, subscriptions):
-        owner = {id(s): node.get_fully_qualified_name() for node in self._nodes for s in node.subscriptions}
-        entries = []
+    def _route(self, subscriptions):
+        """Wire in-process delivery; returns the subscriptions left to the DDS wait set."""
+        if not self._intra_process:
+            return subscriptions
+        owner = self._owners()
+        by_topic = {}
         for s in subscriptions:
-            callback = s.callback
-            if self.profile is not None:
-                callback = self._timed(f'{owner[id(s)]} <- {s.topic_name}', callback)
-            entries.append((s.handle, s.handle.pointer, s.msg_type, s.raw, callback,
-                            s._callback_type is Subscription.CallbackType.MessageOnly))
-        return entries
+            if s._callback_type is Subscription.CallbackType.MessageOnly and not s.raw:
+                by_topic.setdefault(s.topic_name, []).append(s)
+        routed = set()
+        for node in self._nodes:
+            for publisher in node.publishers:
+                targets = by_topic.get(publisher.topic_name)
+                if targets:
+                    original = self._routed.setdefault(id(publisher), publisher.publish)
+                    publisher.publish = self._publisher(original, tuple(self._callback(s, owner) for s in targets))
+                    routed.update(id(s) for s in targets)
+        return [s for s in subscriptions if id(s) not in routed]
+
+    def _publisher(self, original, targets):
+        queue = self._queue
+
+        def publish(msg):
+            for callback in targets:
+                queue.append((callback, msg))
+            original(msg)
+        return publish
+
+    def _owners(self):
+        return {id(s): node.get_fully_qualified_name() for node in self._nodes for s in node.subscriptions}
+
+    def _callback(self, subscription, owner):
+        if self.profile is None:
+            return subscription.callback
+        return self._timed(f'{owner[id(subscription)]} <- {subscription.topic_name}', subscription.callback)
+
+    def _entries(self, subscriptions):
+        owner = self._owners()
+        return [(s.handle, s.handle.pointer, s.msg_type, s.raw, self._callback(s, owner),
+                 s._callback_type is Subscription.CallbackType.MessageOnly) for s in subscriptions]
 
     def _timed(self, key, callback):
         totals = self.profile.setdefault(key, [0, 0.0])
@@ -128,10 +182,11 @@ class LeanExecutor:
         self._until = until or (lambda: False)
         implementation = _implementation()
         while self._context.ok() and not self._until():
-            subscriptions = self._subscriptions()
+            subscriptions = self._route(self._subscriptions())
+            count = len(self._subscriptions())
             if not subscriptions:
-                # rcl refuses an empty wait set: serve the rest until a subscription appears.
-                self._housekeeping(_WAIT_TIMEOUT_NS * 1e-9)
+                # rcl refuses an empty wait set: serve the queue and the rest until a subscription appears.
+                self._serve_queue_only(count)
                 continue
             if self._until():
                 return
@@ -141,22 +196,42 @@ class LeanExecutor:
                 stack.enter_context(self._context.handle)
                 try:
                     wait_set = implementation.WaitSet(len(subscriptions), 0, 0, 0, 0, 0, self._context.handle)
-                    self._serve(wait_set, subscriptions)
+                    self._serve(wait_set, subscriptions, count)
                 except implementation.RCLError:
                     if self._context.ok():
                         raise
                     return  # shut down while waiting or taking
 
-    def _serve(self, wait_set, subscriptions):
+    def _drain(self, deadline):
+        """Deliver queued in-process messages until the queue is empty or ``deadline``; True if empty."""
+        queue = self._queue
+        n = 0
+        while queue:
+            callback, msg = queue.popleft()
+            callback(msg)
+            n += 1
+            if not n % 64 and time.monotonic() >= deadline:
+                return not queue
+        return True
+
+    def _serve_queue_only(self, count):
+        while self._context.ok() and not self._until():
+            drained = self._drain(time.monotonic() + self._period)
+            self._housekeeping(0.0 if not drained or self._queue else _WAIT_TIMEOUT_NS * 1e-9)
+            if len(self._subscriptions()) != count:
+                return  # a subscription was added or removed: rebuild
+
+    def _serve(self, wait_set, subscriptions, count):
         entries = self._entries(subscriptions)
-        count = len(subscriptions)
         next_housekeeping = 0.0
         context = self._context
         while context.ok():
+            # In-process messages first; while any are left, poll DDS without blocking.
+            drained = self._drain(next_housekeeping)
             wait_set.clear_entities()
             for entry in entries:
                 wait_set.add_subscription(entry[0])
-            wait_set.wait(_WAIT_TIMEOUT_NS)
+            wait_set.wait(_WAIT_TIMEOUT_NS if drained and not self._queue else 0)
             ready = wait_set.get_ready_entities('subscription')
             if ready:
                 for handle, pointer, msg_type, raw, callback, message_only in entries:
@@ -196,7 +271,7 @@ def spin_until(executor, until, poll_period_s=0.05):
         executor.spin_once(timeout_sec=poll_period_s)
 
 
-def make_executor(context=None, logger=None, profile=False):
+def make_executor(context=None, logger=None, profile=False, intra_process=False):
     """A :class:`LeanExecutor`, or the stock executor with a warning if the internals differ."""
     reason = lean_support()
     if reason:
@@ -206,4 +281,4 @@ def make_executor(context=None, logger=None, profile=False):
         else:
             warnings.warn(message, RuntimeWarning, stacklevel=2)
         return SingleThreadedExecutor(context=context or get_default_context())
-    return LeanExecutor(context, profile=profile)
+    return LeanExecutor(context, profile=profile, intra_process=intra_process)

@@ -206,10 +206,11 @@ def run_node(node_factory, args=None):
     return run_nodes([node_factory], args)
 
 
-def run_nodes(node_factories, args=None):
+def run_nodes(node_factories, args=None, intra_process=False):
     """Build every node from its factory and spin them all in this process.
 
-    The exit status is the first non-zero ``exit_status`` of a node (the
+    ``intra_process``: deliver messages between these nodes in-process (see
+    :mod:`maglev_common.executor`; ``MAGLEV_INTRA_PROCESS=0`` turns it off).  The exit status is the first non-zero ``exit_status`` of a node (the
     plant's verdict), 2 for invalid parameters, else 0.
     """
     rclpy.init(args=args)
@@ -218,7 +219,7 @@ def run_nodes(node_factories, args=None):
     try:
         for factory in node_factories:
             nodes.append(factory())
-        spin_nodes(nodes)
+        spin_nodes(nodes, intra_process=intra_process)
     except ConfigError as error:
         print(f'invalid parameter {error}', file=sys.stderr)
         status = 2
@@ -233,7 +234,7 @@ def run_nodes(node_factories, args=None):
     return status
 
 
-def spin_nodes(nodes, context=None):
+def spin_nodes(nodes, context=None, intra_process=False):
     """Spin ``nodes`` on one lean executor (:mod:`maglev_common.executor`) until shutdown.
 
     ``MAGLEV_EXECUTOR=stock`` selects rclpy's SingleThreadedExecutor instead;
@@ -245,7 +246,8 @@ def spin_nodes(nodes, context=None):
     if os.environ.get('MAGLEV_EXECUTOR') == 'stock':
         executor = SingleThreadedExecutor(context=context)
     else:
-        executor = make_executor(context, logger=nodes[0].get_logger(), profile=bool(profile_dir))
+        executor = make_executor(context, logger=nodes[0].get_logger(), profile=bool(profile_dir),
+                                 intra_process=intra_process and os.environ.get('MAGLEV_INTRA_PROCESS') != '0')
     for node in nodes:
         executor.add_node(node)
     try:
