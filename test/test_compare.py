@@ -52,3 +52,12 @@ def test_table_6_1_outcomes_and_ranking(tmp_path):
     for name in ('gaps.png', 'dofs.png'):
         assert (tmp_path / name).stat().st_size > 10000
     assert set(rms['RLQ / SISO']) == {'gap_1', 'gap_2', 'gap_3', 'gap_4', 'heave', 'roll', 'pitch', 'torsion'}
+
+
+def test_a_run_whose_controller_set_does_not_fit_the_rig_is_refused_before_anything_runs(tmp_path):
+    path = tmp_path / 'mixed.yaml'
+    path.write_text('scenario: costa_sensor_offset\nruns: [{label: a, controllers: costa_rlq_rigid}, '
+                    '{label: b, controllers: mota_ball_redesign}]\n')
+    with pytest.raises(ConfigError, match=r"experiment.runs\[1\] \(mota_ball_redesign\): controllers.dofs: "
+                                          r"\['heave'\] is not a controller set of the ems_vehicle rig"):
+        load_experiment(str(path))

@@ -136,3 +136,26 @@ def test_in_process_delivery_hands_over_the_object_once_and_still_publishes_on_d
         executor.shutdown()
     finally:
         rclpy.shutdown(context=context)
+
+
+def test_an_endless_in_process_chain_still_serves_timers_and_ends_cleanly_on_shutdown():
+    """Two nodes ping-ponging in-process never leave the queue empty; timers still fire and a
+    shutdown from another thread (as rclpy's SIGTERM handler does) ends spin() without raising."""
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    ping = rclpy.create_node('ping', context=context)
+    pong = rclpy.create_node('pong', context=context)
+    to_pong = ping.create_publisher(Float64, 'ping', 10)
+    to_ping = pong.create_publisher(Float64, 'pong', 10)
+    hops = []
+    ping.create_subscription(Float64, 'pong', lambda m: (hops.append(1), to_pong.publish(m)), 10)
+    pong.create_subscription(Float64, 'ping', lambda m: to_ping.publish(m), 10)
+    ticks = []
+    ping.create_timer(0.02, lambda: ticks.append(1) or (len(ticks) == 1 and to_pong.publish(Float64())))
+    executor = lean.LeanExecutor(context, intra_process=True)
+    executor.add_node(ping)
+    executor.add_node(pong)
+    threading.Timer(0.6, lambda: rclpy.shutdown(context=context)).start()
+    executor.spin()   # returns, does not raise
+    assert len(hops) > 1000 and len(ticks) >= 10
+    assert to_pong.publish.__self__ is to_pong   # the publishers have their own publish back

@@ -133,3 +133,18 @@ def test_rise_limits_must_rise_inside_0_1(scenario_file):
     bad['reference_step']['rise_limits'] = [0.1, 1.5]
     assert _error(scenario_file('rabelo_beam_small_step', metrics=bad)).startswith(
         'metrics.reference_step.rise_limits[1]: 1.5 is outside the allowed range')
+
+
+def test_single_coil_rigs_name_their_bad_fields(private_config, scenario_file):
+    rig = private_config / 'rigs' / 'mota_ball.yaml'
+    text = rig.read_text()
+    rig.write_text(text + 'measurement:\n  control_rate_hz: 50.0\n')
+    assert _error(scenario_file('mota_ball_redesign')) == \
+        'rig.measurement.control_rate_hz: is set by the scenario and the sensor, not by the rig'
+    rig.write_text(text.replace('channel_ids: [gap_1]', 'channel_ids: []'))
+    assert _error(scenario_file('mota_ball_redesign')) == \
+        'rig.position_sensors.channel_ids: [] must name the one sensor'
+    controllers = private_config / 'controllers' / 'mota_ball_redesign.yaml'
+    rig.write_text(text)
+    controllers.write_text(controllers.read_text().replace('dofs: [heave]', 'dofs: 3'))
+    assert _error(scenario_file('mota_ball_redesign')) == 'controllers.dofs: 3 must be a list of coordinate names'

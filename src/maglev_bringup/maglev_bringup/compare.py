@@ -20,6 +20,7 @@ import json
 import math
 import os
 import sys
+import tempfile
 
 import yaml
 
@@ -70,10 +71,27 @@ def load_experiment(path):
         rms = {k: non_negative(f'{where}.seed.rms.{k}', v) for k, v in rms.items()}
         runs.append({'label': entry['label'], 'controllers': entry['controllers'],
                      'seed_stable': seed.get('stable'), 'seed_rms': rms})
+    # Every run's scenario compiles before the first one starts.
+    with open(scenario, encoding='utf-8') as stream:
+        base = yaml.safe_load(stream)
+    for i, run in enumerate(runs):
+        with tempfile.TemporaryDirectory() as tmp:
+            variant = os.path.join(tmp, 'scenario.yaml')
+            with open(variant, 'w', encoding='utf-8') as stream:
+                yaml.safe_dump(run_spec(base, run['controllers']), stream)
+            try:
+                compile_scenario(variant)
+            except ConfigError as error:
+                raise ConfigError(f'experiment.runs[{i}] ({run["controllers"]})', str(error)) from None
     return {'name': spec.get('name', os.path.splitext(os.path.basename(path))[0]),
             'description': spec.get('description', ''), 'scenario': scenario, 'runs': runs,
             'signals': signals, 'metrics': plan.metrics,
             'angles': tuple(plan.gaps) if plan.gap_unit == 'mrad' else ()}
+
+
+def run_spec(base, controllers):
+    """The scenario of one run: the experiment's base scenario with its controller set replaced."""
+    return dict(base, name=f'{base.get("name", "scenario")}_{controllers}', controllers=controllers)
 
 
 def rank(results):
@@ -131,7 +149,7 @@ def comparison_table(experiment, results):
 
 def _response(metrics, spec):
     """The run's step and disturbance metrics of the signals the scenario names."""
-    return {group: metrics['signals'][spec[group]['signal']].get(group, {})
+    return {group: metrics['signals'].get(spec[group]['signal'], {}).get(group, {})
             for group in ('reference_step', 'disturbance') if group in spec}
 
 
@@ -149,8 +167,7 @@ def command_compare(args):
     for entry in experiment['runs']:
         out = os.path.join(args.out, entry['controllers'])
         os.makedirs(out, exist_ok=True)
-        scenario = dict(base, name=f'{base.get("name", "scenario")}_{entry["controllers"]}',
-                        controllers=entry['controllers'])
+        scenario = run_spec(base, entry['controllers'])
         path = os.path.join(out, 'scenario.yaml')
         with open(path, 'w', encoding='utf-8') as stream:
             yaml.safe_dump(scenario, stream, sort_keys=False)
@@ -164,7 +181,7 @@ def command_compare(args):
             return 1
         runs.append(Run(entry['label'], plan, arrays))
         results.append(dict(entry, stable=metrics['stable'], stability=metrics['stability'],
-                            rms={s: metrics['signals'][s].get('rms_deviation') for s in experiment['signals']},
+                            rms={s: metrics['signals'].get(s, {}).get('rms_deviation') for s in experiment['signals']},
                             response=_response(metrics, experiment['metrics'])))
     ours = rank([(r['label'], r['stable'], r['rms']) for r in results])
     seeded = all(r['seed_stable'] is not None for r in results)

@@ -37,8 +37,8 @@ def step_metrics(time, signal, start_s, until_s, initial, final, rise_limits=(0.
         return {'rise_time_s': float('nan'), 'settling_time_s': float('nan'), 'overshoot_pct': float('nan')}
     t = time[window] - start_s
     normalised = (signal[window] - initial) / (final - initial)
-    if np.max(normalised) < 1.0:
-        # Never reaches the reference in the window: no 0-100 % rise time, no overshoot
+    if np.max(normalised) < rise_limits[1]:
+        # Never reaches the top of the rise band in the window: no rise time, no overshoot
         # (python-control's step_info cannot take this case).
         outside = np.nonzero(np.abs(normalised - 1.0) > 0.02)[0]
         settled = outside.size and outside[-1] + 1 < t.size

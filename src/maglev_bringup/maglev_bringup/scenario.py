@@ -133,7 +133,7 @@ def load_rig(name, _seen=()):
     merged = load_rig(rig.pop('extends'), _seen + (name,))
     for key, value in rig.items():
         merged[key] = value if key in ('name', 'description', 'kind') else \
-            dict(_section('rig', merged, key), **_section('rig', rig, key))
+            {**_section('rig', merged, key), **_section('rig', rig, key)}
     return merged
 
 
@@ -278,11 +278,18 @@ def _single_coil_stages(spec, rig, common, dof, plant_launch, sensor_launch):
     executable, parameters, section, calibration = sensor_launch
     sensor = resolve(parameters, dict(_section('rig', rig, section), ideal=common['ideal'],
                                       noise_seed=common['seed']), executable)
-    # The measurement inverts the sensor's own calibration unless the rig gives another.
+    if len(sensor['channel_ids']) != 1:
+        raise ConfigError(f'rig.{section}.channel_ids', f'{sensor["channel_ids"]} must name the one sensor')
+    # The measurement inverts the sensor's own calibration unless the rig gives another;
+    # its rate, channels and coordinate follow from the scenario and the sensor.
     lines = calibration(sensor)
-    measurement = dict({'slopes': [k for k, _ in lines], 'offsets': [c for _, c in lines]},
-                       **_section('rig', rig, 'measurement'), control_rate_hz=common['rate'],
-                       channel_ids=sensor['channel_ids'], dof_names=[dof], sensor_geometry=[1.0])
+    measurement = {'slopes': [k for k, _ in lines], 'offsets': [c for _, c in lines]}
+    own = _section('rig', rig, 'measurement')
+    for key in ('control_rate_hz', 'channel_ids', 'dof_names', 'sensor_geometry', 'input_topic'):
+        if key in own:
+            raise ConfigError(f'rig.measurement.{key}', 'is set by the scenario and the sensor, not by the rig')
+    measurement.update(own, control_rate_hz=common['rate'], channel_ids=sensor['channel_ids'], dof_names=[dof],
+                       sensor_geometry=[1.0])
     plant_executable, plant_parameters = plant_launch
     plant_values = resolve(plant_parameters, plant, 'plant_node')
     nodes = [
@@ -316,6 +323,8 @@ def _beam_stages(spec, rig, common):
     """The pivoted beam of seed 000: beam and coil, Hall sensor, position measurement (angle)."""
     def lines(hall):
         slope, offset = calibration_line(hall['calibration_angles'], hall['calibration_volts'])
+        if not abs(slope) > 1e-12:
+            raise ConfigError('rig.position_sensors.calibration_volts', 'are flat: the angle cannot be read')
         return [(1.0 / slope, -offset / slope)]
     stages = _single_coil_stages(spec, rig, common, 'pitch', ('beam_plant_node', BEAM_PLANT_PARAMETERS),
                                  ('hall_sensor_node', HALL_PARAMETERS, 'position_sensors', lines))
@@ -353,7 +362,9 @@ def compile_scenario(path):
     stages = RIG_KINDS[kind](spec, rig, {'rate': rate, 'duration': duration, 'ideal': sensors == 'ideal',
                                          'seed': seed, 'timeouts': timeouts})
 
-    controlled = list(ctrl.get('dofs', stages.dofs))
+    controlled = ctrl.get('dofs', stages.dofs)
+    if not isinstance(controlled, list) or not all(isinstance(d, str) for d in controlled):
+        raise ConfigError('controllers.dofs', f'{controlled!r} must be a list of coordinate names')
     methods = stages.allocations
     if tuple(controlled) not in methods:
         raise ConfigError('controllers.dofs', f'{controlled} is not a controller set of the {kind} rig; '

@@ -24,7 +24,10 @@ recorder, ``ros2 topic echo``).  Those subscriptions are left out of the DDS wai
 set, so they never see the DDS copy (no duplicates); the consequence, named
 here because it matters when swapping nodes: inside one container, a topic
 with an in-process publisher is served by that publisher only.  Subscribers
-must not modify a received message (the nodes of this workspace do not).
+must not modify a received message, and publishers must be called as
+``publisher.publish(msg)`` at publish time: the executor wraps that method when
+it starts, so a bound ``publish`` stored earlier would bypass in-process
+delivery (the nodes of this workspace do neither).
 
 The wait set and message take use ``rclpy.impl.implementation_singleton``,
 which rclpy's own executors use but which is not a documented API.  The
@@ -48,6 +51,7 @@ from rclpy.utilities import get_default_context
 #: rclpy versions whose internals this module was tested against (test_executor.py).
 TESTED_RCLPY = ('7.1.',)
 _WAIT_TIMEOUT_NS = 10_000_000
+_DRAIN_BUDGET = 64   # in-process messages between two polls of DDS
 _WAIT_SET_CALLS = ('clear_entities', 'add_subscription', 'wait', 'get_ready_entities')
 
 
@@ -120,10 +124,24 @@ class LeanExecutor:
     def _subscriptions(self):
         return [s for node in self._nodes for s in node.subscriptions]
 
+    def _entity_count(self):
+        """Subscriptions and publishers of the nodes: a change means rebuilding the wait set and the routes."""
+        return sum(len(list(node.subscriptions)) + len(list(node.publishers)) for node in self._nodes)
+
+    def _unroute(self):
+        """Give every wrapped publisher its own publish back."""
+        for node in self._nodes:
+            for publisher in node.publishers:
+                original = self._routed.pop(id(publisher), None)
+                if original is not None:
+                    publisher.publish = original
+        self._routed.clear()
+
     def _route(self, subscriptions):
         """Wire in-process delivery; returns the subscriptions left to the DDS wait set."""
         if not self._intra_process:
             return subscriptions
+        self._unroute()
         owner = self._owners()
         by_topic = {}
         for s in subscriptions:
@@ -134,7 +152,7 @@ class LeanExecutor:
             for publisher in node.publishers:
                 targets = by_topic.get(publisher.topic_name)
                 if targets:
-                    original = self._routed.setdefault(id(publisher), publisher.publish)
+                    original = self._routed[id(publisher)] = publisher.publish
                     publisher.publish = self._publisher(original, tuple(self._callback(s, owner) for s in targets))
                     routed.update(id(s) for s in targets)
         return [s for s in subscriptions if id(s) not in routed]
@@ -181,36 +199,41 @@ class LeanExecutor:
         """
         self._until = until or (lambda: False)
         implementation = _implementation()
-        while self._context.ok() and not self._until():
-            subscriptions = self._route(self._subscriptions())
-            count = len(self._subscriptions())
-            if not subscriptions:
-                # rcl refuses an empty wait set: serve the queue and the rest until a subscription appears.
-                self._serve_queue_only(count)
-                continue
-            if self._until():
-                return
-            with ExitStack() as stack:
-                for subscription in subscriptions:
-                    stack.enter_context(subscription.handle)
-                stack.enter_context(self._context.handle)
+        try:
+            while self._context.ok() and not self._until():
+                subscriptions = self._route(self._subscriptions())
+                count = self._entity_count()
                 try:
-                    wait_set = implementation.WaitSet(len(subscriptions), 0, 0, 0, 0, 0, self._context.handle)
-                    self._serve(wait_set, subscriptions, count)
+                    if not subscriptions:
+                        # rcl refuses an empty wait set: serve the queue and the rest until that changes.
+                        self._serve_queue_only(count)
+                        continue
+                    if self._until():
+                        return
+                    with ExitStack() as stack:
+                        for subscription in subscriptions:
+                            stack.enter_context(subscription.handle)
+                        stack.enter_context(self._context.handle)
+                        wait_set = implementation.WaitSet(len(subscriptions), 0, 0, 0, 0, 0, self._context.handle)
+                        self._serve(wait_set, subscriptions, count)
                 except implementation.RCLError:
                     if self._context.ok():
                         raise
-                    return  # shut down while waiting or taking
+                    return  # shut down (SIGINT, SIGTERM) while waiting, taking or publishing
+        finally:
+            self._unroute()
+            self._queue.clear()   # nothing is delivered once the executor has stopped
 
-    def _drain(self, deadline):
-        """Deliver queued in-process messages until the queue is empty or ``deadline``; True if empty."""
+    def _drain(self, deadline, budget=_DRAIN_BUDGET):
+        """Deliver queued in-process messages until the queue is empty, ``budget`` messages or
+        ``deadline``; True if the queue is empty (DDS input and housekeeping get their turn between)."""
         queue = self._queue
         n = 0
         while queue:
             callback, msg = queue.popleft()
             callback(msg)
             n += 1
-            if not n % 64 and time.monotonic() >= deadline:
+            if n >= budget or (not n % 16 and time.monotonic() >= deadline):
                 return not queue
         return True
 
@@ -218,8 +241,8 @@ class LeanExecutor:
         while self._context.ok() and not self._until():
             drained = self._drain(time.monotonic() + self._period)
             self._housekeeping(0.0 if not drained or self._queue else _WAIT_TIMEOUT_NS * 1e-9)
-            if len(self._subscriptions()) != count:
-                return  # a subscription was added or removed: rebuild
+            if self._entity_count() != count:
+                return  # a subscription or publisher was added or removed: rebuild
 
     def _serve(self, wait_set, subscriptions, count):
         entries = self._entries(subscriptions)
@@ -246,8 +269,8 @@ class LeanExecutor:
             if now >= next_housekeeping:
                 next_housekeeping = now + self._period
                 self._housekeeping(0.0)
-                if len(self._subscriptions()) != count or self._until():
-                    return  # done, or a subscription was added or removed: rebuild the wait set
+                if self._entity_count() != count or self._until():
+                    return  # done, or an entity was added or removed: rebuild the wait set and routes
 
     def _housekeeping(self, timeout_sec):
         """Serve timers, services and guard conditions; a shutdown meanwhile ends quietly."""

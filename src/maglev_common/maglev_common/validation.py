@@ -105,7 +105,7 @@ def known_keys(field, mapping, allowed):
     """Raise if ``mapping`` has a key outside ``allowed`` (catches typos)."""
     if not isinstance(mapping, dict):
         raise ConfigError(field, f'must be a mapping, got {type(mapping).__name__}')
-    unknown = sorted(set(mapping) - set(allowed))
+    unknown = sorted((str(k) for k in set(mapping) - set(allowed)))
     if unknown:
         prefix = f'{field}.' if field else ''
         raise ConfigError(f'{prefix}{unknown[0]}',
