@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from maglev_common.validation import ConfigError, finite, non_negative, positive
 
 from .body import BodySample
+from .single_coil import SingleCoilBody
 
 
 @dataclass
@@ -79,7 +80,7 @@ class BallParameters:
         return gap * math.sqrt(self.mass * self.gravity / self.force_constant)
 
 
-class LevitatedBall:
+class LevitatedBall(SingleCoilBody):
     """State and integration of the ball and its coil (see the module docstring).
 
     Parameters
@@ -99,12 +100,8 @@ class LevitatedBall:
         if not params.min_gap <= gap <= params.rest_gap:
             raise ConfigError('plant.initial_position', f'{gap * 1e3:.3f} mm is outside the stops '
                                                         f'[{params.min_gap * 1e3:g}, {params.rest_gap * 1e3:g}] mm')
-        self.position = [gap]
-        self.velocity = [0.0]
-        self.current = params.equilibrium_current(gap) if energised else 0.0
-        self.coil_volts = [params.resistance * self.current]
-        self.added_mass = 0.0
-        self.torques = [0.0]
+        current = params.equilibrium_current(gap) if energised else 0.0
+        super().__init__(params, gap, current, params.resistance * current, unipolar=False)
 
     def _contact(self, x, v):
         p = self.p
@@ -125,26 +122,6 @@ class LevitatedBall:
         acceleration = p.gravity - (force + self._contact(x, v) - self.torques[0]) / mass
         current_rate = (u - p.resistance * i + 2.0 * p.force_constant * v * i / (z * z)) / p.inductance
         return v, acceleration, current_rate
-
-    def advance(self, coil_volts, duration):
-        """Hold ``coil_volts`` = ``[u]`` (V) for ``duration`` seconds and integrate (RK4)."""
-        self.coil_volts = list(coil_volts)
-        u = self.coil_volts[0]
-        h = duration / self.p.substeps
-        x, v, i = self.position[0], self.velocity[0], self.current
-        for _ in range(self.p.substeps):
-            k1 = self._derivatives(x, v, i, u)
-            k2 = self._derivatives(x + 0.5 * h * k1[0], v + 0.5 * h * k1[1], i + 0.5 * h * k1[2], u)
-            k3 = self._derivatives(x + 0.5 * h * k2[0], v + 0.5 * h * k2[1], i + 0.5 * h * k2[2], u)
-            k4 = self._derivatives(x + h * k3[0], v + h * k3[1], i + h * k3[2], u)
-            x += h / 6.0 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
-            v += h / 6.0 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
-            i += h / 6.0 * (k1[2] + 2 * k2[2] + 2 * k3[2] + k4[2])
-        self.position, self.velocity, self.current = [x], [v], i
-
-    def is_finite(self):
-        """False once the state has overflowed (a diverged simulation)."""
-        return all(math.isfinite(s) for s in (self.position[0], self.velocity[0], self.current))
 
     def sample(self):
         """Measure the ball now (accelerations: the left limit under the held voltage)."""

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from maglev_common.validation import ConfigError, finite, non_negative, positive
 
 from .body import BodySample
+from .single_coil import SingleCoilBody
 
 
 @dataclass
@@ -60,7 +61,7 @@ class BeamParameters:
                          / self.force_constant)
 
 
-class PivotedBeam:
+class PivotedBeam(SingleCoilBody):
     """State and integration of the beam and its coil (see the module docstring).
 
     Parameters
@@ -76,12 +77,8 @@ class PivotedBeam:
         if not params.min_angle <= angle <= params.max_angle:
             raise ConfigError('plant.initial_position', f'{angle:g} rad is outside the stops '
                                                         f'[{params.min_angle:g}, {params.max_angle:g}] rad')
-        self.position = [angle]
-        self.velocity = [0.0]
-        self.current = params.equilibrium_current(angle)
-        self.coil_volts = [params.resistance * self.current]
-        self.added_mass = 0.0
-        self.torques = [0.0]
+        current = params.equilibrium_current(angle)
+        super().__init__(params, angle, current, params.resistance * current, unipolar=True)
 
     def _derivatives(self, theta, omega, i, u):
         p = self.p
@@ -94,26 +91,6 @@ class PivotedBeam:
         elif theta > p.max_angle:
             torque += min(-p.stop_stiffness * (theta - p.max_angle) - p.stop_damping * omega, 0.0)
         return omega, torque / p.inertia, (u - p.resistance * i) / p.inductance
-
-    def advance(self, coil_volts, duration):
-        """Hold ``coil_volts`` = ``[u]`` (V) for ``duration`` seconds and integrate (RK4)."""
-        self.coil_volts = list(coil_volts)
-        u = self.coil_volts[0]
-        h = duration / self.p.substeps
-        x, v, i = self.position[0], self.velocity[0], self.current
-        for _ in range(self.p.substeps):
-            k1 = self._derivatives(x, v, i, u)
-            k2 = self._derivatives(x + 0.5 * h * k1[0], v + 0.5 * h * k1[1], i + 0.5 * h * k1[2], u)
-            k3 = self._derivatives(x + 0.5 * h * k2[0], v + 0.5 * h * k2[1], i + 0.5 * h * k2[2], u)
-            k4 = self._derivatives(x + h * k3[0], v + h * k3[1], i + h * k3[2], u)
-            x += h / 6.0 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
-            v += h / 6.0 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
-            i = max(i + h / 6.0 * (k1[2] + 2 * k2[2] + 2 * k3[2] + k4[2]), 0.0)   # unipolar driver
-        self.position, self.velocity, self.current = [x], [v], i
-
-    def is_finite(self):
-        """False once the state has overflowed (a diverged simulation)."""
-        return all(math.isfinite(s) for s in (self.position[0], self.velocity[0], self.current))
 
     def sample(self):
         """Measure the beam now (angular acceleration: the left limit under the held voltage)."""
