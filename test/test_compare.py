@@ -61,3 +61,18 @@ def test_a_run_whose_controller_set_does_not_fit_the_rig_is_refused_before_anyth
     with pytest.raises(ConfigError, match=r"experiment.runs\[1\] \(mota_ball_redesign\): controllers.dofs: "
                                           r"\['heave'\] is not a controller set of the ems_vehicle rig"):
         load_experiment(str(path))
+
+
+def test_compare_in_the_composed_graph_leaves_runs_the_report_reads_back(tmp_path):
+    """The ball experiment through the node graph: one run directory per set with its bag,
+    and `maglev report` recomputes each run's metrics from the bag exactly."""
+    done = subprocess.run(['maglev', 'compare', 'config/experiments/mota_ball_published_vs_redesign.yaml',
+                           '--out', str(tmp_path), '--composed'], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    summary = json.loads((tmp_path / 'comparison.json').read_text())
+    assert {r['label']: r['stable'] for r in summary['runs']} == {
+        'published (printed linearisation)': False, 'redesign (exact linearisation)': True}
+    report = subprocess.run(['maglev', 'report', str(tmp_path / 'mota_ball_redesign')], capture_output=True,
+                            text=True, timeout=300)
+    assert report.returncode == 0, report.stderr
+    assert 'matches metrics.json: True' in report.stdout
