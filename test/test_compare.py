@@ -76,3 +76,9 @@ def test_compare_in_the_composed_graph_leaves_runs_the_report_reads_back(tmp_pat
                             text=True, timeout=300)
     assert report.returncode == 0, report.stderr
     assert 'matches metrics.json: True' in report.stdout
+
+
+@pytest.mark.parametrize('name', ['costa_table_6_1', 'mota_ball_published_vs_redesign', 'rabelo_beam_tunings'])
+def test_every_shipped_experiment_loads_with_all_its_runs(name):
+    experiment = load_experiment(f'config/experiments/{name}.yaml')
+    assert len(experiment['runs']) >= 2
