@@ -250,11 +250,12 @@ def _vehicle_stages(spec, rig, common):
                      allocations={tuple(dofs): method for method, dofs in ALLOCATION_DOFS.items()})
 
 
-def _single_coil_stages(spec, rig, common, dof, plant_launch, sensor_launch):
+def _single_coil_stages(spec, rig, common, dof, plant_launch, sensor_launch, limits):
     """A one-coil rig: plant, one position sensor, position measurement, one coordinate ``dof``.
 
     ``plant_launch = (executable, parameters)``; ``sensor_launch = (executable,
-    parameters, rig section, calibration(values) -> (slope, offset))``.
+    parameters, rig section, calibration(values) -> [(slope, offset)])``;
+    ``limits(plant values, sensor values) -> (gap stops, sensor range, gap unit)``.
     """
     sections = ('name', 'description', 'extends', 'kind', 'plant', sensor_launch[2], 'measurement')
     known_keys('rig', rig, sections)
@@ -300,10 +301,11 @@ def _single_coil_stages(spec, rig, common, dof, plant_launch, sensor_launch):
     ]
     start = plant_values['initial_position'][0]
     channel = sensor['channel_ids'][0]
+    stops, sensor_range, unit = limits(plant_values, sensor)
     return RigStages(nodes=nodes, dofs=[dof], gaps=[channel], sensor_geometry=[[1.0]],
-                     start={dof: start, channel: start}, initial_effort={}, gap_stops=(0.0, 0.0),
-                     gap_range=(0.0, 0.0), sensor_topics=['position_sensors/volts'],
-                     allocations={(dof,): 'direct'})
+                     start={dof: start, channel: start}, initial_effort={}, gap_stops=stops,
+                     gap_range=sensor_range, sensor_topics=['position_sensors/volts'],
+                     allocations={(dof,): 'direct'}, gap_unit=unit)
 
 
 def _ball_stages(spec, rig, common):
@@ -311,12 +313,11 @@ def _ball_stages(spec, rig, common):
     def lines(b):
         return [barrier_calibration(*c) for c in zip(b['window_low'], b['window_height'], b['dark_volts'],
                                                      b['light_volts'])]
-    stages = _single_coil_stages(spec, rig, common, 'heave', ('ball_plant_node', BALL_PLANT_PARAMETERS),
-                                 ('barrier_sensor_node', BARRIER_PARAMETERS, 'position_sensors', lines))
-    plant, barrier = stages.nodes[0].parameters, stages.nodes[1].parameters
-    stages.gap_stops = (plant['min_gap'], plant['rest_gap'])
-    stages.gap_range = (barrier['window_low'][0], barrier['window_low'][0] + barrier['window_height'][0])
-    return stages
+    def limits(plant, barrier):
+        low, height = barrier['window_low'][0], barrier['window_height'][0]
+        return (plant['min_gap'], plant['rest_gap']), (low, low + height), 'mm'
+    return _single_coil_stages(spec, rig, common, 'heave', ('ball_plant_node', BALL_PLANT_PARAMETERS),
+                               ('barrier_sensor_node', BARRIER_PARAMETERS, 'position_sensors', lines), limits)
 
 
 def _beam_stages(spec, rig, common):
@@ -326,13 +327,11 @@ def _beam_stages(spec, rig, common):
         if not abs(slope) > 1e-12:
             raise ConfigError('rig.position_sensors.calibration_volts', 'are flat: the angle cannot be read')
         return [(1.0 / slope, -offset / slope)]
-    stages = _single_coil_stages(spec, rig, common, 'pitch', ('beam_plant_node', BEAM_PLANT_PARAMETERS),
-                                 ('hall_sensor_node', HALL_PARAMETERS, 'position_sensors', lines))
-    plant, hall = stages.nodes[0].parameters, stages.nodes[1].parameters
-    stages.gap_stops = (plant['min_angle'], plant['max_angle'])
-    stages.gap_range = (hall['calibration_angles'][0], hall['calibration_angles'][-1])
-    stages.gap_unit = 'mrad'
-    return stages
+    def limits(plant, hall):
+        return ((plant['min_angle'], plant['max_angle']),
+                (hall['calibration_angles'][0], hall['calibration_angles'][-1]), 'mrad')
+    return _single_coil_stages(spec, rig, common, 'pitch', ('beam_plant_node', BEAM_PLANT_PARAMETERS),
+                               ('hall_sensor_node', HALL_PARAMETERS, 'position_sensors', lines), limits)
 
 
 #: Rig ``kind`` -> the function that builds its stages.

@@ -20,9 +20,9 @@ same sampled interface as :class:`~maglev_plant.body.MagnetSuspendedBody`.
 import math
 from dataclasses import dataclass
 
-from maglev_common.validation import ConfigError, finite, non_negative, positive
+from maglev_common.validation import ConfigError, finite, positive
 
-from .body import BodySample
+from .body import BodySample, check_stops
 from .single_coil import SingleCoilBody
 
 
@@ -67,13 +67,7 @@ class BallParameters:
         self.force_constant = positive('plant.force_constant', self.force_constant, 'N m^2/A^2')
         self.resistance = positive('plant.coil_resistance', self.resistance, 'ohm')
         self.inductance = positive('plant.coil_inductance', self.inductance, 'H')
-        self.rest_gap = positive('plant.rest_gap', self.rest_gap, 'm')
-        self.min_gap = positive('plant.min_gap', self.min_gap, 'm')
-        if self.min_gap >= self.rest_gap:
-            raise ConfigError('plant.min_gap', f'must be below plant.rest_gap ({self.rest_gap:g} m)')
-        self.contact_stiffness = positive('plant.contact_stiffness', self.contact_stiffness, 'N/m')
-        self.contact_damping = non_negative('plant.contact_damping', self.contact_damping, 'N s/m')
-        self.gravity = positive('plant.gravity', self.gravity, 'm/s^2')
+        check_stops(self)
 
     def equilibrium_current(self, gap):
         """``i0 = x0 sqrt(m g / k)`` (eq. 12): 0.7517 A at 12 mm."""

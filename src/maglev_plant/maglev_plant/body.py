@@ -107,19 +107,24 @@ class BodyParameters:
         self.damping = vector('plant.damping', self.damping or zeros, n, non_negative)
         if self.stiffness[0] or self.damping[0]:
             raise ConfigError('plant.stiffness[0]', 'heave has no restoring stiffness or damping')
-        self.rest_gap = positive('plant.rest_gap', self.rest_gap, 'm')
-        self.min_gap = positive('plant.min_gap', self.min_gap, 'm')
-        if self.min_gap >= self.rest_gap:
-            raise ConfigError('plant.min_gap', f'must be below plant.rest_gap ({self.rest_gap:g} m)')
-        self.contact_stiffness = positive('plant.contact_stiffness', self.contact_stiffness, 'N/m')
-        self.contact_damping = non_negative('plant.contact_damping', self.contact_damping, 'N s/m')
-        self.gravity = positive('plant.gravity', self.gravity, 'm/s^2')
+        check_stops(self)
         if isinstance(self.substeps, bool) or not isinstance(self.substeps, int) or self.substeps < 1:
             raise ConfigError('plant.substeps', f'{self.substeps!r} must be an integer >= 1')
         self.power_stage_gain = positive('plant.power_stage_gain', self.power_stage_gain, 'V/A')
         if self.coils is not None and len(self.coils.magnet_kv) != len(self.magnet_geometry):
             raise ConfigError('plant.coils', f'describe {len(self.coils.magnet_kv)} coils for '
                               f'{len(self.magnet_geometry)} magnets')
+
+
+def check_stops(params):
+    """Validate, in place, the stops, penalty contact and gravity shared by the gap-levitated plants."""
+    params.rest_gap = positive('plant.rest_gap', params.rest_gap, 'm')
+    params.min_gap = positive('plant.min_gap', params.min_gap, 'm')
+    if params.min_gap >= params.rest_gap:
+        raise ConfigError('plant.min_gap', f'must be below plant.rest_gap ({params.rest_gap:g} m)')
+    params.contact_stiffness = positive('plant.contact_stiffness', params.contact_stiffness, 'N/m')
+    params.contact_damping = non_negative('plant.contact_damping', params.contact_damping, 'N s/m')
+    params.gravity = positive('plant.gravity', params.gravity, 'm/s^2')
 
 
 def _matrix(field_name, rows, columns):
