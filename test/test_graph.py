@@ -17,10 +17,12 @@ def _short_offset_plan(scenario_file, rate=1000.0, duration=0.4, controllers='co
     return compile_scenario(path)
 
 
-@pytest.mark.parametrize('scenario, samples', [('mota_ball_redesign', 151), ('rabelo_beam_small_step', 1501)],
-                         ids=['ball (seed 002)', 'beam (seed 000)'])
+@pytest.mark.parametrize('scenario, samples', [('mota_ball_redesign', 151), ('rabelo_beam_small_step', 1501),
+                                               ('dasilva_plate_decoupled', 1501), ('dasilva_plate_one_point', 1501)],
+                         ids=['ball (seed 002)', 'beam (seed 000)', 'plate, decoupled (seed 003)',
+                              'plate, one point (seed 003)'])
 def test_the_other_rigs_run_in_the_same_graph(scenario_file, tmp_path, scenario, samples):
-    """Seeds 002 and 000 (their plant, sensor, position measurement and controller nodes) in the
+    """Seeds 002, 000 and 003 (their plant, sensor, position measurement and controller nodes) in the
     composed graph give the no-ROS loop's samples exactly."""
     plan = compile_scenario(scenario_file(scenario, duration_s=1.5, metrics=None))
     result = run_graph(plan, str(tmp_path), composed=True)

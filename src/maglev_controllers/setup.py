@@ -24,6 +24,7 @@ setup(
             'hinf_node = maglev_controllers.hinf_node:main',
             'state_feedback_node = maglev_controllers.state_feedback_node:main',
             'pid_node = maglev_controllers.pid_node:main',
+            'lead_node = maglev_controllers.lead_node:main',
             'allocation_node = maglev_controllers.allocation_node:main',
         ],
     },

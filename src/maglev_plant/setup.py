@@ -23,6 +23,7 @@ setup(
             'plant_node = maglev_plant.plant_node:main',
             'ball_plant_node = maglev_plant.plant_node:ball_main',
             'beam_plant_node = maglev_plant.plant_node:beam_main',
+            'plate_plant_node = maglev_plant.plant_node:plate_main',
         ],
     },
 )

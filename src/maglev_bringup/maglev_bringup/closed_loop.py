@@ -9,7 +9,7 @@ on the way).
 
 from maglev_common.timebase import sample_stamp_ns, split_ns, stamp_seconds
 from maglev_controllers.config import CONTROLLER_TYPES, build_allocation
-from maglev_plant.config import build_ball_plant, build_beam_plant, build_plant
+from maglev_plant.config import build_ball_plant, build_beam_plant, build_plant, build_plate_plant
 from maglev_sensors.config import (build_accelerometers, build_barriers, build_gap_sensors, build_hall,
                                    build_measurement, build_position_measurement)
 
@@ -32,8 +32,9 @@ class ClosedLoop:
             def measure(t, truth):
                 return measurement.update(t, gap_sensors.measure(truth.sensor_gaps, t),
                                           accelerometers.measure(truth.sensor_accelerations, t))
-        elif plan.kind == 'levitated_ball':
-            self.plant = build_ball_plant(plan.node('plant_node').parameters)
+        elif plan.kind in ('levitated_ball', 'triangular_plate'):
+            build = build_ball_plant if plan.kind == 'levitated_ball' else build_plate_plant
+            self.plant = build(plan.node('plant_node').parameters)
             barriers = build_barriers(plan.node('barrier_sensor_node').parameters)
             position = build_position_measurement(plan.node('position_measurement_node').parameters)
 

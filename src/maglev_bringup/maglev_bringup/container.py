@@ -25,6 +25,7 @@ NODE_CLASSES = {
     'maglev_plant/plant_node': 'maglev_plant.plant_node:PlantNode',
     'maglev_plant/ball_plant_node': 'maglev_plant.plant_node:BallPlantNode',
     'maglev_plant/beam_plant_node': 'maglev_plant.plant_node:BeamPlantNode',
+    'maglev_plant/plate_plant_node': 'maglev_plant.plant_node:PlatePlantNode',
     'maglev_sensors/gap_sensor_node': 'maglev_sensors.gap_sensor_node:GapSensorNode',
     'maglev_sensors/accelerometer_node': 'maglev_sensors.accelerometer_node:AccelerometerNode',
     'maglev_sensors/measurement_node': 'maglev_sensors.measurement_node:MeasurementNode',
@@ -35,6 +36,7 @@ NODE_CLASSES = {
     'maglev_controllers/hinf_node': 'maglev_controllers.hinf_node:HinfNode',
     'maglev_controllers/state_feedback_node': 'maglev_controllers.state_feedback_node:StateFeedbackNode',
     'maglev_controllers/pid_node': 'maglev_controllers.pid_node:PidNode',
+    'maglev_controllers/lead_node': 'maglev_controllers.lead_node:LeadNode',
     'maglev_controllers/allocation_node': 'maglev_controllers.allocation_node:AllocationNode',
 }
 

@@ -85,13 +85,17 @@ def nominal_signals(arrays, plan):
     From the controllers' references: a DOF set's references (0 for an
     uncontrolled DOF: the rigid set's torsion) map to the gaps by the sensor
     geometry ``S``; the SISO set's corner references map to the DOFs by
-    ``T = pinv(S)``.
+    ``T = pinv(S)``.  A gap without a controller (the seed-003 plate with one
+    point levitating, the others resting) is nominal where it is measured.
     """
     sensors = np.array(plan.sensor_geometry, dtype=float)
     reference = arrays['reference']
     controlled = list(plan.controlled)
-    if controlled == list(plan.gaps):
-        return reference @ np.linalg.pinv(sensors).T, reference
+    if set(controlled) <= set(plan.gaps):
+        gaps = np.array(arrays['measured_gaps'], dtype=float, copy=True)
+        for i, name in enumerate(controlled):
+            gaps[:, plan.gaps.index(name)] = reference[:, i]
+        return gaps @ np.linalg.pinv(sensors).T, gaps
     dofs = np.zeros((reference.shape[0], len(plan.dofs)))
     for j, name in enumerate(plan.dofs):
         if name in controlled:
@@ -104,7 +108,8 @@ def stability(arrays, nominal, plan, completed):
 
     A run is stable when it completed and reached ``duration_s`` (a diverged
     run stops early), every value is finite, and over the final
-    ``FINAL_WINDOW_S``: no magnet is at a stop, every true gap at the gap sensors
+    ``FINAL_WINDOW_S``: no magnet is at a stop (of a point set, no controlled
+    point's magnet: the others may rest on purpose), every true gap at the gap sensors
     is inside their range (``plan.gap_range``; the vehicle's Annex B
     calibration, 2.1-8.5 mm), and every measured DOF is
     within tolerance of its reference (heave 0.2 mm, angles 2 mrad).
@@ -120,7 +125,10 @@ def stability(arrays, nominal, plan, completed):
         if not np.all(np.isfinite(arrays[key])):
             return False, f'{key} is not finite'
     final = time >= time[-1] - FINAL_WINDOW_S
-    if np.any(arrays['at_stop'][final]):
+    stops = arrays['at_stop'][final]
+    if set(plan.controlled) <= set(plan.gaps):
+        stops = stops[:, [plan.gaps.index(name) for name in plan.controlled]]
+    if np.any(stops):
         return False, 'a magnet is at a mechanical stop in the final window'
     gaps = arrays['true_sensor_gaps'][final]
     if np.any(gaps < plan.gap_range[0]) or np.any(gaps > plan.gap_range[1]):

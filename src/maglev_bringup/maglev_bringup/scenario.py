@@ -19,7 +19,9 @@ from maglev_common.validation import (ConfigError, choice, finite, in_range, kno
                                       positive, vector)
 from maglev_controllers.config import ALLOCATION_DOFS, ALLOCATION_PARAMETERS, CONTROLLER_TYPES
 from maglev_plant.body import four_corner_geometry
-from maglev_plant.config import BALL_PLANT_PARAMETERS, BEAM_PLANT_PARAMETERS, PLANT_PARAMETERS
+from maglev_plant.config import (BALL_PLANT_PARAMETERS, BEAM_PLANT_PARAMETERS, PLANT_PARAMETERS, PLATE_DOFS,
+                                PLATE_PLANT_PARAMETERS, build_plate_plant)
+from maglev_plant.plate import point_geometry
 from maglev_sensors.barrier_sensor import barrier_calibration
 from maglev_sensors.config import (ACCELEROMETER_PARAMETERS, BARRIER_PARAMETERS, GAP_SENSOR_PARAMETERS,
                                    HALL_PARAMETERS, MEASUREMENT_PARAMETERS, POSITION_MEASUREMENT_PARAMETERS)
@@ -178,6 +180,7 @@ class RigStages:
     sensor_topics: list         # SensorSample topics of the sensor models
     allocations: dict           # controlled names (tuple) -> allocation method
     gap_unit: str = 'mm'        # how the gaps are shown: mm (m x 1e3) or mrad (the beam's angle)
+    allocation_defaults: dict = field(default_factory=dict)   # allocation values the rig supplies
 
 
 def _plant_common(plant, common):
@@ -334,8 +337,74 @@ def _beam_stages(spec, rig, common):
                                ('hall_sensor_node', HALL_PARAMETERS, 'position_sensors', lines), limits)
 
 
+PLATE_GAPS = GAPS[:3]
+
+
+def _plate_stages(spec, rig, common):
+    """The triangular plate of seed 003: plate and three drivers, three light barriers, position
+    measurement (point gaps and heave/roll/pitch)."""
+    known_keys('rig', rig, ('name', 'description', 'extends', 'kind', 'plant', 'position_sensors', 'measurement'))
+    for key in ('coil_kv', 'sensor_faults'):
+        if key in spec:
+            raise ConfigError(key, f'is not available on the {rig.get("kind")} rig')
+    initial = known_keys('initial', spec.get('initial', {}), PLATE_DOFS)
+    disturbances = known_keys('disturbances', spec.get('disturbances', {}), ('added_mass', 'torque'))
+    plant = _section('rig', rig, 'plant')
+    _plant_common(plant, common)
+    defaults = resolve(PLATE_PLANT_PARAMETERS, dict(plant), 'plant_node')['initial_position']
+    plant['initial_position'] = [finite(f'initial.{d}', initial.get(d, x)) for d, x in zip(PLATE_DOFS, defaults)]
+    if 'added_mass' in disturbances:
+        times, values = _steps('disturbances.added_mass', disturbances['added_mass'], 'value_kg')
+        plant.update({'added_mass.times_s': times, 'added_mass.values_kg': values})
+    torques = known_keys('disturbances.torque', disturbances.get('torque', {}), PLATE_DOFS)
+    for dof, steps in torques.items():
+        times, values = _steps(f'disturbances.torque.{dof}', steps, 'value')
+        plant.update({f'torque.{dof}.times_s': times, f'torque.{dof}.values': values})
+    plant_values = resolve(PLATE_PLANT_PARAMETERS, plant, 'plant_node')
+    barrier = resolve(BARRIER_PARAMETERS, dict(_section('rig', rig, 'position_sensors'), ideal=common['ideal'],
+                                               noise_seed=common['seed']), 'barrier_sensor_node')
+    if list(barrier['channel_ids']) != list(PLATE_GAPS):
+        raise ConfigError('rig.position_sensors.channel_ids', f'{barrier["channel_ids"]} must be {list(PLATE_GAPS)}')
+    windows = list(zip(barrier['window_low'], barrier['window_height'], barrier['dark_volts'],
+                       barrier['light_volts']))
+    if len(windows) != 3:
+        raise ConfigError('rig.position_sensors.window_low', 'needs one entry per barrier (3)')
+    lines = [barrier_calibration(*w) for w in windows]
+    sensors = point_geometry(plant_values['sensor_radius'], plant_values['sensor_angles_deg'])
+    own = _section('rig', rig, 'measurement')
+    for key in ('control_rate_hz', 'channel_ids', 'dof_names', 'sensor_geometry', 'input_topic'):
+        if key in own:
+            raise ConfigError(f'rig.measurement.{key}', 'is set by the scenario and the sensors, not by the rig')
+    measurement = dict({'slopes': [k for k, _ in lines], 'offsets': [c for _, c in lines]}, **own,
+                       control_rate_hz=common['rate'], channel_ids=list(PLATE_GAPS), dof_names=list(PLATE_DOFS),
+                       sensor_geometry=[x for row in sensors for x in row])
+    nodes = [
+        NodeLaunch('plant_node', 'maglev_plant', 'plate_plant_node', 'plant', plant_values),
+        NodeLaunch('barrier_sensor_node', 'maglev_sensors', 'barrier_sensor_node', 'position sensors', barrier),
+        NodeLaunch('position_measurement_node', 'maglev_sensors', 'position_measurement_node', 'measurement',
+                   resolve(POSITION_MEASUREMENT_PARAMETERS, measurement, 'position_measurement_node')),
+    ]
+    # Start in equilibrium: references at the initial gaps and coordinates; a point loop's
+    # bias is the command that holds its point there, the heave's the weight.
+    body = build_plate_plant(plant_values).body
+    position = plant_values['initial_position']
+    start = dict(zip(PLATE_DOFS, position))
+    start.update({gap: sum(g * q for g, q in zip(row, position)) for gap, row in zip(PLATE_GAPS, sensors)})
+    effort = dict(zip(PLATE_GAPS, body.coil_volts), heave=plant_values['mass'] * plant_values['gravity'])
+    magnets = body.p.magnet_geometry
+    return RigStages(nodes=nodes, dofs=list(PLATE_DOFS), gaps=list(PLATE_GAPS),
+                     sensor_geometry=[list(r) for r in sensors], start=start, initial_effort=effort,
+                     gap_stops=(plant_values['min_gap'], plant_values['rest_gap']),
+                     gap_range=(min(w[0] for w in windows), max(w[0] + w[1] for w in windows)),
+                     sensor_topics=['position_sensors/volts'],
+                     allocations={PLATE_GAPS: 'direct', PLATE_GAPS[:1]: 'direct', PLATE_DOFS: 'exact_inverse'},
+                     allocation_defaults={'magnet_geometry': [x for row in magnets for x in row],
+                                          'magnet_kv': list(body.p.magnet_kv), 'safe_volts': [0.0] * 3})
+
+
 #: Rig ``kind`` -> the function that builds its stages.
-RIG_KINDS = {'ems_vehicle': _vehicle_stages, 'levitated_ball': _ball_stages, 'pivoted_beam': _beam_stages}
+RIG_KINDS = {'ems_vehicle': _vehicle_stages, 'levitated_ball': _ball_stages, 'pivoted_beam': _beam_stages,
+             'triangular_plate': _plate_stages}
 
 
 def compile_scenario(path):
@@ -395,6 +464,8 @@ def compile_scenario(path):
     allocation['method'] = choice('controllers.allocation.type', allocation.pop('type', expected), (expected,))
     allocation['dofs'] = controlled
     allocation.setdefault('gap_names', list(stages.gaps))
+    for key, value in stages.allocation_defaults.items():
+        allocation.setdefault(key, value)
     nodes.append(NodeLaunch('allocation_node', 'maglev_controllers', 'allocation_node', 'allocation',
                             resolve(ALLOCATION_PARAMETERS, allocation, 'allocation_node')))
 

@@ -53,9 +53,9 @@ def effort_to_force_matrix(magnet_geometry):
 class _Allocation:
     """Shared inverse force law: forces (from the subclass) to limited coil voltages."""
 
-    def __init__(self, efforts, magnet_kv, max_volts, negative_force):
+    def __init__(self, efforts, magnet_kv, max_volts, negative_force, coils=4):
         self.efforts = efforts
-        self.magnet_kv = vector('allocation.magnet_kv', magnet_kv, 4, positive, unit='N m^2/V^2')
+        self.magnet_kv = vector('allocation.magnet_kv', magnet_kv, coils, positive, unit='N m^2/V^2')
         self.max_volts = positive('allocation.max_volts', max_volts, 'V')
         self.negative_force = choice('allocation.negative_force', negative_force, ('clamp', 'abs'))
 
@@ -75,12 +75,13 @@ class _Allocation:
 
 
 class ExactInverseAllocation(_Allocation):
-    """Non-rigid (4-DOF) allocation: the exact inverse (3.41), then the inverse force law.
+    """Exact-inverse allocation, then the inverse force law: the non-rigid vehicle (4 DOF, eq. 3.41),
+    or the seed-003 plate's decoupling ``F = T^-T [F_z, M_phi, M_theta]`` (3 points, 3 DOF).
 
     Parameters
     ----------
     magnet_geometry : sequence of sequence of float
-        ``G`` of the magnets for the controlled coordinates.
+        ``G`` of the magnets for the controlled coordinates (square).
     magnet_kv : sequence of float
         ``k_v`` the controller assumes for each magnet, N m^2/V^2 (Table C.4).
     max_volts : float
@@ -91,10 +92,10 @@ class ExactInverseAllocation(_Allocation):
 
     def __init__(self, magnet_geometry, magnet_kv, max_volts=5.0, negative_force='clamp'):
         self.matrix = effort_to_force_matrix(magnet_geometry)
-        super().__init__(len(self.matrix), magnet_kv, max_volts, negative_force)
+        super().__init__(len(self.matrix), magnet_kv, max_volts, negative_force, coils=len(self.matrix))
 
     def forces(self, efforts):
-        """Corner forces (N) for the efforts ``[Fz (N), Mx, My, Mt (N m)]``."""
+        """Corner forces (N) for the efforts ``[Fz (N), Mx, My, ... (N m)]``."""
         return [sum(m * e for m, e in zip(row, efforts)) for row in self.matrix]
 
 
@@ -138,22 +139,45 @@ class PassThroughAllocation(_Allocation):
 
 
 class DirectVoltage:
-    """One coil driven by voltage (seed 002): the effort is the coil voltage, limited to ``0..max_volts``.
+    """Efforts that are coil voltages (seeds 000, 002, 003): each limited to ``0..max_volts``, no force law.
 
-    The gap is not needed (``gaps`` is accepted for the common interface).
+    Parameters
+    ----------
+    max_volts : float
+        Command limit, V.
+    dofs : sequence of str
+        The efforts, in order.
+    coils : sequence of str
+        The coils (their gap names), in order.  With as many efforts as coils the
+        efforts drive the coils in order (the ball's ``heave`` drives ``gap_1``);
+        with fewer, every effort must be named after its coil's gap and a coil
+        without one is off, 0 V (the seed-003 plate with one point levitating,
+        the other magnets off).
     """
 
-    efforts = 1
-
-    def __init__(self, max_volts):
+    def __init__(self, max_volts, dofs=('heave',), coils=('gap_1',)):
         self.max_volts = positive('allocation.max_volts', max_volts, 'V')
+        dofs, coils = list(dofs), list(coils)
+        if len(dofs) == len(coils):
+            self._slots = list(range(len(coils)))
+        elif len(dofs) < len(coils) and all(d in coils for d in dofs) and len(set(dofs)) == len(dofs):
+            self._slots = [coils.index(d) for d in dofs]
+        else:
+            raise ConfigError('allocation.dofs', f'{dofs}: direct drives one coil per effort; with fewer efforts '
+                                                 f'than coils each must name its coil in {coils}')
+        self.efforts = len(dofs)
+        self._coils = len(coils)
 
     def volts(self, efforts, gaps=None):
-        """``[v]`` for ``efforts = [v_requested]``."""
-        if len(efforts) != 1:
-            raise ConfigError('allocation.inputs', f'expected 1 effort (the coil voltage), got {len(efforts)}')
-        v = efforts[0]
-        return [0.0 if v < 0.0 else self.max_volts if v > self.max_volts else v]
+        """Coil voltages for the efforts (the gaps are accepted for the common interface)."""
+        if len(efforts) != self.efforts:
+            raise ConfigError('allocation.inputs', f'expected {self.efforts} efforts (coil voltages), '
+                                                   f'got {len(efforts)}')
+        out = [0.0] * self._coils
+        top = self.max_volts
+        for slot, v in zip(self._slots, efforts):
+            out[slot] = 0.0 if v < 0.0 else top if v > top else v
+        return out
 
 
 def min_max_forces(fz, mx, my, lateral, longitudinal):

@@ -18,6 +18,7 @@ from maglev_plant.body import four_corner_geometry
 
 from .allocation import DirectVoltage, ExactInverseAllocation, MinMaxAllocation, PassThroughAllocation
 from .hinf import HinfController, max_phase_margin_gain
+from .lead import LeadCompensator, design_modal_lead, point_loop_poles
 from .pid import PidController, beam_linear_model, beam_transfer_function, closed_loop
 from .rlq import RlqController, design_rlq, dof_input_sign
 from .state_feedback import ObserverStateFeedback, ball_linear_model, conjugate_poles, design_state_feedback
@@ -73,15 +74,17 @@ HINF_PARAMETERS = _loop_parameters('mass or moment of inertia of the DOF: the pl
 ALLOCATION_DOFS = {'exact_inverse': DOF_COORDINATES, 'min_max': DOF_COORDINATES[:3], 'pass_through': CORNER_GAPS}
 
 ALLOCATION_PARAMETERS = [
-    P('method', 'exact_inverse', 'exact_inverse (non-rigid, 4 DOF, eq. 3.41), min_max (rigid, 3 DOF, '
-      'sec. 3.3.2), pass_through (SISO corners, sec. 3.3.4) or direct (one coil: the effort is its '
-      'voltage)', choices=tuple(ALLOCATION_DOFS) + ('direct',)),
+    P('method', 'exact_inverse', 'exact_inverse (non-rigid vehicle, 4 DOF, eq. 3.41; or any square '
+      'magnet_geometry, e.g. the seed-003 plate), min_max (rigid, 3 DOF, sec. 3.3.2), pass_through (SISO '
+      'corners, sec. 3.3.4) or direct (each effort is a coil voltage)', choices=tuple(ALLOCATION_DOFS) + ('direct',)),
     P('dofs', ['heave', 'roll', 'pitch', 'torsion'], 'efforts to combine, in this order'),
-    P('gap_names', ['gap_1', 'gap_2', 'gap_3', 'gap_4'], 'expected names on gap_state'),
+    P('gap_names', ['gap_1', 'gap_2', 'gap_3', 'gap_4'], 'expected names on gap_state, one per coil'),
     P('magnet_lateral', 0.1575, 'B used by the allocation', 'm', 1e-6, 10.0),
     P('magnet_longitudinal', 0.2565, 'L used by the allocation', 'm', 1e-6, 10.0),
-    P('magnet_kv', [6.0e-4, 7.2e-4, 6.1e-4, 7.8e-4], 'k_v assumed for each magnet (Table C.4)',
-      'N m^2/V^2', 1e-9, 1.0, length=4),
+    P('magnet_geometry', [], 'exact_inverse: G row by row (coils x dofs), gap_i = G_i q; empty: the four '
+      'corners of the vehicle from B and L', '', -100.0, 100.0),
+    P('magnet_kv', [6.0e-4, 7.2e-4, 6.1e-4, 7.8e-4], 'k_v assumed for each magnet (Table C.4), one per coil',
+      'N m^2/V^2', 1e-12, 1.0),
     P('max_volts', 5.0, 'command limit (the seed kept |v| <= 5 V)', 'V', 0.0, 1000.0),
     P('negative_force', 'clamp', 'negative force request: clamp to 0, or abs() as the seed code did',
       choices=('clamp', 'abs')),
@@ -176,22 +179,28 @@ CONTROLLER_TYPES = {'rlq': ('rlq_node', RLQ_PARAMETERS, build_rlq),
 
 def build_allocation(values):
     """The allocation object chosen by ``method`` from validated allocation_node parameters."""
-    dofs = tuple(values['dofs'])
-    expected = ALLOCATION_DOFS.get(values['method'])
-    if values['method'] == 'direct':
-        if len(dofs) != 1:
-            raise ConfigError('allocation_node.dofs', f'direct drives one coil from one effort, got {list(dofs)}')
-    elif dofs != expected:
-        raise ConfigError('allocation_node.dofs', f'{values["method"]} needs {list(expected)}, got {list(dofs)}')
-    coils = 1 if values['method'] == 'direct' else 4
-    for key in ('gap_names', 'safe_volts'):
-        if len(values[key]) != coils:
-            raise ConfigError(f'allocation_node.{key}', f'needs one entry per coil ({coils})')
-    if values['method'] == 'direct':
-        return DirectVoltage(values['max_volts'])
-    if values['method'] == 'pass_through':
+    method, dofs, coils = values['method'], tuple(values['dofs']), len(values['gap_names'])
+    if len(values['safe_volts']) != coils:
+        raise ConfigError('allocation_node.safe_volts', f'needs one entry per coil ({coils}: gap_names)')
+    if method == 'direct':
+        return DirectVoltage(values['max_volts'], dofs, values['gap_names'])
+    if len(values['magnet_kv']) != coils:
+        raise ConfigError('allocation_node.magnet_kv', f'needs one entry per coil ({coils}: gap_names)')
+    flat = values['magnet_geometry']
+    if method == 'exact_inverse' and flat:
+        if len(flat) != coils * len(dofs) or coils != len(dofs):
+            raise ConfigError('allocation_node.magnet_geometry', f'has {len(flat)} values; the exact inverse of '
+                                                                 f'{len(dofs)} efforts needs {len(dofs)} coils '
+                                                                 f'x {len(dofs)} = {len(dofs) ** 2}')
+        geometry = [flat[i * coils:(i + 1) * coils] for i in range(coils)]
+        return ExactInverseAllocation(geometry, values['magnet_kv'], values['max_volts'], values['negative_force'])
+    expected = ALLOCATION_DOFS[method]
+    if dofs != expected or coils != 4:
+        raise ConfigError('allocation_node.dofs', f'{method} needs {list(expected)} on the four-corner vehicle, '
+                                                  f'got {list(dofs)} and {coils} coils')
+    if method == 'pass_through':
         return PassThroughAllocation(values['magnet_kv'], values['max_volts'], values['negative_force'])
-    if values['method'] == 'min_max':
+    if method == 'min_max':
         return MinMaxAllocation(values['magnet_lateral'], values['magnet_longitudinal'], values['magnet_kv'],
                                 values['max_volts'], values['negative_force'])
     geometry = four_corner_geometry(values['magnet_lateral'], values['magnet_longitudinal'], dofs)
@@ -242,3 +251,38 @@ def build_pid(values):
 
 
 CONTROLLER_TYPES['pid'] = ('pid_node', PID_PARAMETERS, build_pid)
+
+
+LEAD_PARAMETERS = _loop_parameters('mass or moment of inertia of the coordinate (design: modal)') + [
+    P('design', 'explicit', 'explicit (gain, zero_rad_s, pole_rad_s as given: the seed-003 point loops) or '
+      'modal (designed on inertia, a pure inertia behind the exact-inverse allocation, for the closed-loop '
+      'poles of the seed\'s 1-DOF loop at seed_point_gain)', choices=('explicit', 'modal')),
+    P('gain', -370.0, 'K of K (s + zero)/(s + pole): effort per unit error at high frequency (explicit)',
+      'effort/m or effort/rad', -1e9, 1e9),
+    P('zero_rad_s', 49.0, 'lead zero (explicit; seed eq. 6.3: 49)', 'rad/s', 1e-6, 1e6),
+    P('pole_rad_s', 149.0, 'lead pole (explicit; seed eq. 6.3: 149)', 'rad/s', 1e-6, 1e6),
+    P('seed_point_gain', -370.0, 'K whose closed-loop poles on the seed\'s 1-DOF model (eq. 6.5) the modal '
+      'design places (-370: the ~250 ms design of sec. 6.3)', 'A/m', -1e6, -1e-9),
+    P('min_effort', -1e6, 'lowest effort (the driver command range)', 'effort', -1e9, 1e9),
+    P('max_effort', 1e6, 'highest effort', 'effort', -1e9, 1e9),
+]
+
+
+def build_lead(values):
+    """``(controller, design, reference schedule)`` from validated lead_node parameters.
+
+    ``design`` is the :class:`~maglev_controllers.lead.LeadDesign` of the modal
+    design, or ``None`` for an explicit lead.
+    """
+    design = None
+    gain, zero, pole = values['gain'], values['zero_rad_s'], values['pole_rad_s']
+    if values['design'] == 'modal':
+        design = design_modal_lead(values['inertia'], point_loop_poles(values['seed_point_gain']),
+                                   dof_input_sign(values['dof']))
+        gain, zero, pole = design.gain, design.zero, design.pole
+    controller = LeadCompensator(gain, zero, pole, values['control_rate_hz'], values['initial_effort'],
+                                 values['min_effort'], values['max_effort'])
+    return controller, design, _reference(values, 'lead_node')
+
+
+CONTROLLER_TYPES['lead'] = ('lead_node', LEAD_PARAMETERS, build_lead)

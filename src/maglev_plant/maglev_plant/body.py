@@ -16,7 +16,8 @@ Forces on the body:
 * magnet ``i``: ``F_i = k_v,i (v_i / g_i)^2`` (eq. 3.9) with ``v_i`` the
   power-stage input voltage magnitude; only attractive (``v_i < 0`` gives 0).
   With the optional coil dynamics (:mod:`maglev_plant.coil`) ``v_i`` is replaced
-  by ``k_pot i_i``, the coil current integrated behind the power stage;
+  by ``k_pot i_i``, the coil current integrated behind the power stage (the
+  seed-003 plate: ``F_i = k (i_i / g_i)^2`` with ``k = k_v k_pot^2``);
 * gravity on the body and on any added mass (which also adds inertia);
 * optional linear stiffness and damping per coordinate (torsional elasticity);
 * disturbance torques per coordinate;
@@ -34,8 +35,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from maglev_common.validation import ConfigError, non_negative, positive, vector
-
-from .coil import PoweredCoils
 
 
 @dataclass
@@ -71,8 +70,9 @@ class BodyParameters:
         RK4 steps per :meth:`MagnetSuspendedBody.advance`.
     power_stage_gain : float
         ``k_pot``, V/A (eq. C.3): the static stage's coil current is ``v / k_pot``.
-    coils : maglev_plant.coil.CoilParameters or None
-        Coil electrical dynamics; ``None``: the seed's static power stage.
+    coils : maglev_plant.coil.CoilParameters, maglev_plant.coil.DriverParameters or None
+        Coil electrical dynamics (R-L coils, or first-order current drivers);
+        ``None``: the seed's static power stage.
     """
 
     dof_names: tuple
@@ -208,7 +208,7 @@ class MagnetSuspendedBody:
         if coil_volts is None:
             coil_volts = self.equilibrium_volts()
         self.coil_volts = list(vector('plant.initial_coil_volts', coil_volts, self._m))
-        self._coils = PoweredCoils(params.coils) if params.coils is not None else None
+        self._coils = params.coils.dynamics() if params.coils is not None else None
         # Coil currents (A) with coil dynamics, starting settled; [] with the static stage.
         self.currents = self._coils.settled_currents(self.coil_volts) if self._coils else []
 

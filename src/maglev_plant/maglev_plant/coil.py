@@ -1,4 +1,14 @@
-"""Coil electrical dynamics behind a current-controlled power stage (optional; seed 001 notes sec. 3.6).
+"""Coil electrical dynamics behind a current-controlled power stage (optional).
+
+Two models, both giving :class:`~maglev_plant.body.MagnetSuspendedBody` the
+same interface (``drive_volts``, ``settled_currents``, ``current_rates``):
+
+* :class:`PoweredCoils`, the R-L coils of the seed-001 vehicle (notes sec. 3.6);
+* :class:`LaggedCurrentDrivers`, the current-controlled PWM drivers of the
+  seed-003 plate as a first-order current loop.
+
+PoweredCoils
+------------
 
 The seed models the power stage as the static gain ``v = k_pot i`` (eq. C.3) and
 gives no coil resistance or inductance.  This module adds what a real coil
@@ -60,6 +70,10 @@ class CoilParameters:
         self.leakage_inductance = non_negative('plant.leakage_inductance', self.leakage_inductance, 'H')
         self.magnet_kf = tuple(kv * self.power_stage_gain ** 2 for kv in self.magnet_kv)
 
+    def dynamics(self):
+        """The :class:`PoweredCoils` these parameters describe."""
+        return PoweredCoils(self)
+
 
 class PoweredCoils:
     """Current derivatives of the coils for given commands, gaps and gap rates.
@@ -95,3 +109,71 @@ class PoweredCoils:
             out.append(0.0 if i <= 0.0 and rate < 0.0 else rate)
         return out
 
+
+
+@dataclass
+class DriverParameters:
+    """Current-controlled drivers of seed 003 (sec. 3.4, App. C), one per magnet (SI units).
+
+    The seed's driver is a PWM current source (LM3524, 15 kHz) trimmed to
+    0-5 V -> 0-2.0 A (``i_ref = v / k_pot`` with ``k_pot = 2.5 V/A``); unipolar
+    (freewheel diode, no H-bridge).  The seed gives no bandwidth: Fig. 3.8 shows the
+    current following a 100 Hz square wave, each step settled within the 5 ms
+    half period.  The model is a first-order current loop
+    ``tau di/dt = clip(i_ref, 0, i_max) - i``; ``tau`` is an assumption
+    (config/rigs/dasilva_plate.yaml).
+
+    Attributes
+    ----------
+    magnet_kv : tuple of float
+        ``k_v`` per magnet, N m^2/V^2, so that ``F = k_v (k_pot i / g)^2 = k i^2 / g^2``
+        with ``k = k_v k_pot^2`` (eq. 5.5: k = 5.598e-5 N m^2/A^2).
+    power_stage_gain : float
+        ``k_pot``, V/A: the settled current is ``v / k_pot``.
+    time_constant : float
+        ``tau`` of the current loop, s (for an ideal driver use the plant's static stage).
+    max_current : float
+        Driver current limit, A (2.0 A by design).
+    """
+
+    magnet_kv: tuple
+    power_stage_gain: float = 2.5
+    time_constant: float = 2.0e-3
+    max_current: float = 2.0
+
+    def __post_init__(self):
+        self.magnet_kv = vector('plant.magnet_kv', self.magnet_kv, check=positive, unit='N m^2/V^2')
+        self.power_stage_gain = positive('plant.power_stage_gain', self.power_stage_gain, 'V/A')
+        self.time_constant = positive('plant.driver_time_constant', self.time_constant, 's')
+        self.max_current = positive('plant.max_current', self.max_current, 'A')
+
+    def dynamics(self):
+        """The :class:`LaggedCurrentDrivers` these parameters describe."""
+        return LaggedCurrentDrivers(self)
+
+
+class LaggedCurrentDrivers:
+    """First-order current loops of the seed-003 drivers; see :class:`DriverParameters`.
+
+    Parameters
+    ----------
+    params : DriverParameters
+    """
+
+    def __init__(self, params):
+        self.p = params
+
+    def drive_volts(self, currents):
+        """Equivalent static-stage volts ``k_pot i`` (the force law is ``k_v (k_pot i / g)^2``)."""
+        k = self.p.power_stage_gain
+        return [k * i for i in currents]
+
+    def settled_currents(self, volts):
+        """Currents the drivers hold for ``volts``: ``clip(v / k_pot, 0, i_max)``, A."""
+        k, top = self.p.power_stage_gain, self.p.max_current
+        return [min(max(v, 0.0) / k, top) for v in volts]
+
+    def current_rates(self, currents, volts, gaps=None, gap_rates=None, floor=None):
+        """``di/dt`` (A/s) of each driver (the gaps do not enter: the loop regulates the current)."""
+        tau = self.p.time_constant
+        return [(reference - i) / tau for reference, i in zip(self.settled_currents(volts), currents)]

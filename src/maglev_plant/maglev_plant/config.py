@@ -1,8 +1,10 @@
 """Parameters of the plant nodes and how they build a :class:`~maglev_plant.plant.Plant`.
 
 ``plant_node`` (the EMS body; defaults: the seed-001 vehicle, da Costa 2004, see
-``../shared/reference/001_notes.md`` sec. 1.2 and 5) and ``ball_plant_node``
-(the levitated ball of seed 002) share the lockstep parameters.
+``../shared/reference/001_notes.md`` sec. 1.2 and 5), ``ball_plant_node`` (the
+levitated ball of seed 002), ``beam_plant_node`` (the pivoted beam of seed 000)
+and ``plate_plant_node`` (the triangular plate of seed 003, the same body model
+as the vehicle with three magnets) share the lockstep parameters.
 """
 
 import math
@@ -14,7 +16,8 @@ from maglev_common.validation import ConfigError
 from .ball import BallParameters, LevitatedBall
 from .beam import BeamParameters, PivotedBeam
 from .body import BodyParameters, MagnetSuspendedBody, four_corner_geometry
-from .coil import CoilParameters
+from .plate import lamina_inertia, point_geometry
+from .coil import CoilParameters, DriverParameters
 from .plant import Plant
 
 DOFS = ('heave', 'roll', 'pitch', 'torsion')
@@ -100,6 +103,11 @@ def build_plant(values):
                             resistance=values['coil_resistance'], supply_volts=values['supply_volts'],
                             current_loop_gain=values['current_loop_gain'],
                             leakage_inductance=values['leakage_inductance']))
+    return _body_plant(values, params, dofs)
+
+
+def _body_plant(values, params, dofs):
+    """The :class:`Plant` of a :class:`MagnetSuspendedBody` whose initial gaps are inside the stops."""
     body = MagnetSuspendedBody(params, position=values['initial_position'])
     for i, gap in enumerate(body.sample().magnet_gaps):
         if not params.min_gap <= gap <= params.rest_gap + 1e-9:
@@ -196,3 +204,66 @@ def build_beam_plant(values):
         max_angle=values['max_angle'], singular_angle=values['singular_angle'], substeps=_substeps(values))
     body = PivotedBeam(params, values['initial_position'][0])
     return Plant(body, values['control_rate_hz'], *_disturbances(values, params.mass, ('pitch',)))
+
+
+PLATE_DOFS = ('heave', 'roll', 'pitch')
+
+PLATE_PLANT_PARAMETERS = LOCKSTEP_PARAMETERS + [
+    P('mass', 0.075, 'plate mass; not in the seed: three times the 25 g its 1-DOF model gives a point', 'kg',
+      0.0, 100.0),
+    P('plate_side', 0.3, 'side a of the equilateral plate; roll and pitch inertia M a^2 / 24 (thin lamina)',
+      'm', 0.0, 10.0),
+    P('magnet_radius', 0.15, 'centroid to each magnet ("near each vertex"; the vertices are at 0.173 m)',
+      'm', 0.0, 10.0),
+    P('magnet_angles_deg', [90.0, 210.0, 330.0], 'angle of each magnet from the x axis (toward y)', 'deg',
+      -360.0, 360.0, length=3),
+    P('sensor_radius', 0.15, 'centroid to each light barrier\'s shutter (colocated with its magnet)', 'm',
+      0.0, 10.0),
+    P('sensor_angles_deg', [90.0, 210.0, 330.0], 'angle of each barrier from the x axis', 'deg', -360.0,
+      360.0, length=3),
+    P('force_constant', 5.598e-5, 'k of F = k (i / g)^2 per magnet (eq. 5.5: 1.782 pi 1e-5)', 'N m^2/A^2',
+      0.0, 1.0),
+    P('driver_gain', 0.4, 'driver transconductance: 0-5 V -> 0-2.0 A (sec. 3.4)', 'A/V', 1e-6, 1e3),
+    P('max_current', 2.0, 'driver current limit', 'A', 1e-6, 1e3),
+    P('driver_model', 'lagged', 'lagged (first-order current loop of time constant driver_time_constant_s) '
+      'or ideal (the current follows the command at once, as the seed\'s design model)',
+      choices=('lagged', 'ideal')),
+    P('driver_time_constant_s', 2.0e-3, 'current-loop time constant (lagged; not in the seed: an assumption, '
+      'the slowest that settles each step of Fig. 3.8\'s 100 Hz square wave)', 's', 1e-7, 1.0),
+    P('rest_gap', 0.02, 'gap with the plate on its supports (the seed\'s nominal 2 cm): upper stop', 'm',
+      0.0, 1.0),
+    P('min_gap', 0.01, 'gap at which the plate would touch a magnet (not in the seed)', 'm', 0.0, 1.0),
+    P('contact_stiffness', 2.0e4, 'penalty stiffness of a stop, per point', 'N/m', 0.0, 1e12),
+    P('contact_damping', 20.0, 'penalty damping of a stop, per point', 'N s/m', 0.0, 1e9),
+    P('gravity', 9.81, 'gravitational acceleration (seed 003 value)', 'm/s^2', 0.0, 100.0),
+    P('integration_step_s', 2.5e-4, 'longest RK4 step', 's', 1e-7, 0.1),
+    P('initial_position', [0.0185, 0.0, 0.0], 'initial [z, phi, theta] (seed equilibrium x0 = 18.5 mm)',
+      'm, rad', -1.0, 1.0, length=3),
+    P('added_mass.times_s', [], 'instants of the added-mass steps', 's', 0.0, 1e6),
+    P('added_mass.values_kg', [], 'added mass from each instant on (at the centroid)', 'kg', -100.0, 100.0),
+] + [p for dof in PLATE_DOFS for p in (
+    P(f'torque.{dof}.times_s', [], f'instants of the {dof} disturbance steps', 's', 0.0, 1e6),
+    P(f'torque.{dof}.values', [], f'{dof} disturbance from each instant on (heave: N down +)', 'N or N m',
+      -1e3, 1e3))]
+
+
+def build_plate_plant(values):
+    """A :class:`Plant` of the seed-003 triangular plate from validated plate_plant_node values.
+
+    The plate is a :class:`MagnetSuspendedBody` with coordinates heave, roll, pitch
+    and three point magnets (:mod:`maglev_plant.plate`); ``F_i = k (i_i / g_i)^2``
+    with the driver current ``i_i`` (``k_v = k driver_gain^2`` on the command volts).
+    """
+    k_pot = 1.0 / values['driver_gain']
+    magnet_kv = (values['force_constant'] / k_pot ** 2,) * 3
+    params = BodyParameters(
+        dof_names=PLATE_DOFS, mass=values['mass'], inertias=lamina_inertia(values['mass'], values['plate_side']),
+        magnet_geometry=point_geometry(values['magnet_radius'], values['magnet_angles_deg']),
+        sensor_geometry=point_geometry(values['sensor_radius'], values['sensor_angles_deg']),
+        magnet_kv=magnet_kv, rest_gap=values['rest_gap'], min_gap=values['min_gap'],
+        contact_stiffness=values['contact_stiffness'], contact_damping=values['contact_damping'],
+        gravity=values['gravity'], substeps=_substeps(values), power_stage_gain=k_pot,
+        coils=None if values['driver_model'] == 'ideal'
+        else DriverParameters(magnet_kv=magnet_kv, power_stage_gain=k_pot,
+                              time_constant=values['driver_time_constant_s'], max_current=values['max_current']))
+    return _body_plant(values, params, PLATE_DOFS)

@@ -29,8 +29,8 @@ from maglev_common.node import (CLOCK_QOS, SAMPLE_QOS, StageDiagnostics, StopNod
                                 declare_parameters, run_node, wall_time)
 from maglev_common.timebase import sample_stamp_ns
 
-from .config import (BALL_PLANT_PARAMETERS, BEAM_PLANT_PARAMETERS, PLANT_PARAMETERS, build_ball_plant,
-                     build_beam_plant, build_plant)
+from .config import (BALL_PLANT_PARAMETERS, BEAM_PLANT_PARAMETERS, PLANT_PARAMETERS, PLATE_PLANT_PARAMETERS,
+                     build_ball_plant, build_beam_plant, build_plant, build_plate_plant)
 
 EXIT_COMMAND_TIMEOUT = 3
 EXIT_DIVERGED = 4
@@ -173,6 +173,13 @@ class BeamPlantNode(PlantNode):
         super().__init__('beam_plant_node', BEAM_PLANT_PARAMETERS, build_beam_plant, **node_options)
 
 
+class PlatePlantNode(PlantNode):
+    """The triangular plate of seed 003 (:mod:`maglev_plant.plate`) in the same lockstep wrapper."""
+
+    def __init__(self, **node_options):
+        super().__init__('plate_plant_node', PLATE_PLANT_PARAMETERS, build_plate_plant, **node_options)
+
+
 def main(args=None):
     """Console script ``plant_node``."""
     return run_node(PlantNode, args)
@@ -186,6 +193,11 @@ def beam_main(args=None):
 def ball_main(args=None):
     """Console script ``ball_plant_node``."""
     return run_node(BallPlantNode, args)
+
+
+def plate_main(args=None):
+    """Console script ``plate_plant_node``."""
+    return run_node(PlatePlantNode, args)
 
 
 if __name__ == '__main__':
