@@ -1,6 +1,7 @@
 """maglev compare: the Table 6.1 experiment under the four seed-001 controller sets."""
 
 import json
+import os
 import subprocess
 
 import pytest
@@ -78,7 +79,7 @@ def test_compare_in_the_composed_graph_leaves_runs_the_report_reads_back(tmp_pat
     assert 'matches metrics.json: True' in report.stdout
 
 
-@pytest.mark.parametrize('name', ['costa_table_6_1', 'mota_ball_published_vs_redesign', 'rabelo_beam_tunings'])
+@pytest.mark.parametrize('name', sorted(os.path.splitext(f)[0] for f in os.listdir('config/experiments')))
 def test_every_shipped_experiment_loads_with_all_its_runs(name):
     experiment = load_experiment(f'config/experiments/{name}.yaml')
     assert len(experiment['runs']) >= 2

@@ -108,7 +108,7 @@ def test_controller_type_and_the_set_shape_are_checked(private_config):
     text = controllers.read_text()
     controllers.write_text(text.replace('heave: {type: hinf', 'heave: {type: lqg'))
     assert _error('config/scenarios/costa_sensor_offset_hinf.yaml') == \
-        "controllers.controllers.heave.type: 'lqg' is not one of 'rlq', 'hinf', 'state_feedback', 'pid'"
+        "controllers.controllers.heave.type: 'lqg' is not one of 'rlq', 'hinf', 'state_feedback', 'pid', 'lead'"
     controllers.write_text(text.replace('dofs: [heave, roll, pitch]', 'dofs: [heave, roll]'))
     assert _error('config/scenarios/costa_sensor_offset_hinf.yaml').startswith(
         "controllers.dofs: ['heave', 'roll'] is not a controller set of the ems_vehicle rig")
@@ -148,3 +148,14 @@ def test_single_coil_rigs_name_their_bad_fields(private_config, scenario_file):
     rig.write_text(text)
     controllers.write_text(controllers.read_text().replace('dofs: [heave]', 'dofs: 3'))
     assert _error(scenario_file('mota_ball_redesign')) == 'controllers.dofs: 3 must be a list of coordinate names'
+
+
+def test_the_plate_rig_refuses_what_it_does_not_have(scenario_file):
+    assert _error(scenario_file('dasilva_plate_decoupled', sensor_faults={'gap_1': []})) == \
+        'sensor_faults: is not available on the triangular_plate rig'
+    assert _error(scenario_file('dasilva_plate_decoupled', initial={'torsion': 0.01})).startswith(
+        'initial.torsion: unknown key')
+    assert _error(scenario_file('dasilva_plate_decoupled', controllers='costa_rlq_nonrigid')).startswith(
+        "controllers.dofs: ['heave', 'roll', 'pitch', 'torsion'] is not a controller set of the triangular_plate rig")
+    assert _error(scenario_file('dasilva_plate_one_point', initial={'heave': 0.0205, 'roll': -0.00666})).startswith(
+        'plant_node.initial_position: puts magnet 2 at a gap of')
