@@ -238,11 +238,17 @@ class LeanExecutor:
         return True
 
     def _serve_queue_only(self, count):
+        """No DDS subscription to wait on (every one is served in-process): drain the queue, and serve
+        the rest every housekeeping period, or whenever the queue is empty (then blocking in it)."""
+        next_housekeeping = 0.0
         while self._context.ok() and not self._until():
-            drained = self._drain(time.monotonic() + self._period)
-            self._housekeeping(0.0 if not drained or self._queue else _WAIT_TIMEOUT_NS * 1e-9)
-            if self._entity_count() != count:
-                return  # a subscription or publisher was added or removed: rebuild
+            now = time.monotonic()
+            if now >= next_housekeeping or not self._queue:
+                next_housekeeping = now + self._period
+                self._housekeeping(0.0 if self._queue else _WAIT_TIMEOUT_NS * 1e-9)
+                if self._entity_count() != count:
+                    return  # a subscription or publisher was added or removed: rebuild
+            self._drain(next_housekeeping)
 
     def _serve(self, wait_set, subscriptions, count):
         entries = self._entries(subscriptions)
