@@ -7,6 +7,8 @@ must match sample for sample (messages carry float64, so nothing is rounded
 on the way).
 """
 
+from dataclasses import dataclass
+
 from maglev_common.timebase import sample_stamp_ns, split_ns, stamp_seconds
 from maglev_controllers.config import CONTROLLER_TYPES, build_allocation
 from maglev_plant.config import build_ball_plant, build_beam_plant, build_plant, build_plate_plant
@@ -16,6 +18,52 @@ from maglev_sensors.config import (build_accelerometers, build_barriers, build_g
 from .record import RunRecord
 
 
+@dataclass
+class SensorStage:
+    """One sensor-model node as a plain object: the topic it publishes and how it measures."""
+
+    topic: str            # SensorSample topic, relative (e.g. gap_sensors/volts)
+    channel_ids: list
+    measure: object       # measure(t, truth) -> volts, one per channel
+
+
+@dataclass
+class RigModels:
+    """The plant, the sensor stages and the measurement of a plan, built as its nodes build them."""
+
+    plant: object
+    sensors: list         # SensorStage, in the order the measurement takes them
+    process: object       # process(t, [volts of each sensor stage]) -> measurement state
+
+
+def rig_models(plan):
+    """:class:`RigModels` of a :class:`~maglev_bringup.scenario.GraphPlan` (every rig kind)."""
+    params = {n.name: n.parameters for n in plan.nodes}
+    if plan.kind == 'ems_vehicle':
+        gaps = build_gap_sensors(params['gap_sensor_node'])
+        accels = build_accelerometers(params['accelerometer_node'])
+        measurement = build_measurement(params['measurement_node'])
+        return RigModels(
+            plant=build_plant(params['plant_node']),
+            sensors=[SensorStage('gap_sensors/volts', list(params['gap_sensor_node']['channel_ids']),
+                                 lambda t, truth: gaps.measure(truth.sensor_gaps, t)),
+                     SensorStage('accelerometers/volts', list(params['accelerometer_node']['channel_ids']),
+                                 lambda t, truth: accels.measure(truth.sensor_accelerations, t))],
+            process=lambda t, volts: measurement.update(t, *volts))
+    position = build_position_measurement(params['position_measurement_node'])
+    if plan.kind == 'pivoted_beam':
+        hall = build_hall(params['hall_sensor_node'])
+        plant = build_beam_plant(params['plant_node'])
+        stage = SensorStage('position_sensors/volts', list(params['hall_sensor_node']['channel_ids']),
+                            lambda t, truth: hall.measure(truth.sensor_gaps, t, truth.coil_currents))
+    else:
+        barriers = build_barriers(params['barrier_sensor_node'])
+        plant = (build_ball_plant if plan.kind == 'levitated_ball' else build_plate_plant)(params['plant_node'])
+        stage = SensorStage('position_sensors/volts', list(params['barrier_sensor_node']['channel_ids']),
+                            lambda t, truth: barriers.measure(truth.sensor_gaps, t))
+    return RigModels(plant=plant, sensors=[stage], process=lambda t, volts: position.update(volts[0]))
+
+
 class ClosedLoop:
     """Every stage of a :class:`~maglev_bringup.scenario.GraphPlan`, as plain objects."""
 
@@ -23,30 +71,12 @@ class ClosedLoop:
         self.plan = plan
         self.dofs = list(plan.dofs)
         self.gap_names = list(plan.gaps)
-        if plan.kind == 'ems_vehicle':
-            self.plant = build_plant(plan.node('plant_node').parameters)
-            gap_sensors = build_gap_sensors(plan.node('gap_sensor_node').parameters)
-            accelerometers = build_accelerometers(plan.node('accelerometer_node').parameters)
-            measurement = build_measurement(plan.node('measurement_node').parameters)
+        models = rig_models(plan)
+        self.plant = models.plant
+        sensors, process = models.sensors, models.process
 
-            def measure(t, truth):
-                return measurement.update(t, gap_sensors.measure(truth.sensor_gaps, t),
-                                          accelerometers.measure(truth.sensor_accelerations, t))
-        elif plan.kind in ('levitated_ball', 'triangular_plate'):
-            build = build_ball_plant if plan.kind == 'levitated_ball' else build_plate_plant
-            self.plant = build(plan.node('plant_node').parameters)
-            barriers = build_barriers(plan.node('barrier_sensor_node').parameters)
-            position = build_position_measurement(plan.node('position_measurement_node').parameters)
-
-            def measure(t, truth):
-                return position.update(barriers.measure(truth.sensor_gaps, t))
-        else:
-            self.plant = build_beam_plant(plan.node('plant_node').parameters)
-            hall = build_hall(plan.node('hall_sensor_node').parameters)
-            position = build_position_measurement(plan.node('position_measurement_node').parameters)
-
-            def measure(t, truth):
-                return position.update(hall.measure(truth.sensor_gaps, t, truth.coil_currents))
+        def measure(t, truth):
+            return process(t, [stage.measure(t, truth) for stage in sensors])
         self._measure = measure
         factories = {executable: build for executable, _, build in CONTROLLER_TYPES.values()}
         self.controllers = [(n.dof, factories[n.executable](n.parameters)) for n in plan.controller_nodes()]

@@ -38,6 +38,7 @@ NODE_CLASSES = {
     'maglev_controllers/pid_node': 'maglev_controllers.pid_node:PidNode',
     'maglev_controllers/lead_node': 'maglev_controllers.lead_node:LeadNode',
     'maglev_controllers/allocation_node': 'maglev_controllers.allocation_node:AllocationNode',
+    'maglev_hardware/serial_driver_node': 'maglev_hardware.serial_driver_node:SerialDriverNode',
 }
 
 

@@ -27,7 +27,9 @@ with an in-process publisher is served by that publisher only.  Subscribers
 must not modify a received message, and publishers must be called as
 ``publisher.publish(msg)`` at publish time: the executor wraps that method when
 it starts, so a bound ``publish`` stored earlier would bypass in-process
-delivery (the nodes of this workspace do neither).
+delivery (the nodes of this workspace do neither).  A node that publishes from
+a thread of its own (``publishes_from_threads = True``: the serial driver's
+reader) keeps its publishers on DDS, since the FIFO belongs to the loop's thread.
 
 The wait set and message take use ``rclpy.impl.implementation_singleton``,
 which rclpy's own executors use but which is not a documented API.  The
@@ -149,6 +151,8 @@ class LeanExecutor:
                 by_topic.setdefault(s.topic_name, []).append(s)
         routed = set()
         for node in self._nodes:
+            if getattr(node, 'publishes_from_threads', False):
+                continue    # its messages come from another thread: they stay on DDS
             for publisher in node.publishers:
                 targets = by_topic.get(publisher.topic_name)
                 if targets:

@@ -1,0 +1,86 @@
+"""A rig behind a DAQ, as plain objects: the firmware side of the protocol, with the plant inside.
+
+:class:`EmulatedDevice` is what the emulator (``device_emulator``) runs on the
+other end of a pseudo-terminal: each tick it measures the plan's plant with the
+plan's sensor models (the same objects as the simulated graph) and converts the
+sensor volts to A/D codes; a D/A command for that tick takes effect when it
+arrives (zero-order hold from the arrival on: the plant is integrated with the
+previous command up to that instant and with the new one after it); a command
+that misses its period is late and the previous one is held.  Like real
+firmware it has its own watchdog: without a command for ``watchdog_ticks`` ticks
+the coils go to 0 V.
+"""
+
+from maglev_bringup.closed_loop import rig_models
+
+from .protocol import VERSION, Converter, DeviceInfo
+
+#: Converters of the emulated DAQ: 16-bit A/D over +-10 V (every rig's sensors fit);
+#: 16-bit D/A from 0 V to the allocation's command limit.
+ADC_RANGE = (-10.0, 10.0)
+ADC_BITS = 16
+DAC_BITS = 16
+
+
+class EmulatedDevice:
+    """The plant and sensors of a :class:`~maglev_bringup.scenario.GraphPlan` behind A/D and D/A codes.
+
+    Parameters
+    ----------
+    plan : GraphPlan
+    watchdog_ticks : int
+        Ticks without a command after which the device switches its coils off.
+    """
+
+    def __init__(self, plan, watchdog_ticks=50):
+        models = rig_models(plan)
+        self.plant = models.plant
+        self.sensors = models.sensors
+        self.channel_ids = [c for stage in self.sensors for c in stage.channel_ids]
+        self.coils = len(self.plant.body.coil_volts)
+        max_volts = plan.node('allocation_node').parameters['max_volts']
+        self.info = DeviceInfo(VERSION, len(self.channel_ids), self.coils, ADC_BITS, DAC_BITS, plan.control_rate_hz,
+                               ADC_RANGE, (0.0, max_volts))
+        self.adc = Converter(*ADC_RANGE, ADC_BITS, signed=True)
+        self.dac = Converter(0.0, max_volts, DAC_BITS, signed=False)
+        self.watchdog_ticks = watchdog_ticks
+        self.tick = 0
+        self.truth = None
+        self._since_command = 0
+        self._pending = None
+        self.held = list(self.plant.body.coil_volts)
+
+    def sample(self):
+        """A/D codes of every channel at the current tick (and keeps the plant's truth of it)."""
+        self.truth = self.plant.sample(self.tick)
+        t = self.plant.time(self.tick)
+        volts = [v for stage in self.sensors for v in stage.measure(t, self.truth)]
+        return [self.adc.to_code(v) for v in volts]
+
+    def command(self, codes, fraction=0.0):
+        """The D/A command of the current tick, arrived ``fraction`` (0..1) of a period after its sample."""
+        self._pending = ([self.dac.to_volts(c) for c in codes], min(max(fraction, 0.0), 1.0))
+        self._since_command = 0
+
+    def advance(self):
+        """Integrate to the next tick: the held command until the new one arrived, then the new one
+        (the whole period on the held one if none came; 0 V once the watchdog has expired)."""
+        body, period = self.plant.body, self.plant.period
+        pending, self._pending = self._pending, None
+        self._since_command += 1
+        if pending is not None:
+            volts, fraction = pending
+            if fraction > 0.0:
+                body.advance(self.held, fraction * period)
+            self.held = volts
+            body.advance(self.held, (1.0 - fraction) * period)
+        else:
+            if self._since_command > self.watchdog_ticks:
+                self.held = [0.0] * self.coils
+            body.advance(self.held, period)
+        self.tick += 1
+
+    @property
+    def watchdog_expired(self):
+        """True while the coils are off for want of commands."""
+        return self._since_command > self.watchdog_ticks

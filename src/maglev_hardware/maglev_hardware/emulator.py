@@ -1,0 +1,178 @@
+"""device_emulator: a maglev DAQ on a pseudo-terminal, with the plant and sensor models inside.
+
+Hardware-in-the-loop without hardware: the emulator opens a pseudo-terminal,
+links its device end to ``--link`` (give that path to ``serial_driver_node`` as
+``port``), and speaks the protocol of :mod:`maglev_hardware.protocol` there on
+the wall clock: after START, every control period it sends one SAMPLES frame
+of the scenario's sensors and holds the latest COMMAND (zero-order hold).
+It counts, per sample, whether the command of that sample arrived before the
+next sample was due (``late`` otherwise) and its latency from the SAMPLES
+frame, and writes them with the plant's true state to ``--out`` (JSON) when
+it stops (STOP, SIGINT/SIGTERM or ``--duration``).
+
+Faults for tests: ``--corrupt-every N`` flips a byte in every Nth SAMPLES
+frame, ``--drop-every N`` does not send every Nth, ``--silent-after S`` stops
+sending after S seconds of streaming (the port stays open), ``--disconnect-after S``
+closes the port.
+
+    device_emulator --scenario config/scenarios/costa_sensor_offset.yaml --link /tmp/maglev_daq
+"""
+
+import argparse
+import json
+import os
+import select
+import signal
+import sys
+import time
+import tty
+
+from maglev_bringup.scenario import compile_scenario
+from maglev_common.validation import ConfigError
+
+from . import protocol as p
+from .device import EmulatedDevice
+
+
+class Emulator:
+    """The wall-clock loop of :class:`EmulatedDevice` on a file descriptor (the pty's master side)."""
+
+    def __init__(self, device, fd, faults=None):
+        self.device = device
+        self.fd = fd
+        self.faults = {'corrupt_every': 0, 'drop_every': 0, 'silent_after': None, 'disconnect_after': None}
+        self.faults.update({k: v for k, v in (faults or {}).items() if v is not None})
+        self.decoder = p.FrameDecoder()
+        self.period = 1.0 / device.info.rate_hz
+        self.streaming = False
+        self.seq = 0
+        self.log = {'late': [], 'latency_s': [], 'true_gaps': [], 'time_s': []}
+        self._sent_at = {}
+        self._answered = set()
+        self._stop = False
+
+    def _send(self, kind, payload=b''):
+        frame = bytearray(p.encode(kind, self.seq, payload))
+        self.seq += 1
+        if kind == p.SAMPLES:
+            n = self.device.tick + 1
+            if self.faults['drop_every'] and n % self.faults['drop_every'] == 0:
+                return
+            if self.faults['corrupt_every'] and n % self.faults['corrupt_every'] == 0:
+                frame[len(frame) // 2] ^= 0x40
+        os.write(self.fd, bytes(frame))
+
+    def _on_frame(self, frame, now):
+        if frame.kind == p.HELLO:
+            self._send(p.INFO, p.info_payload(self.device.info))
+        elif frame.kind == p.START:
+            self.streaming, self._start = True, now
+        elif frame.kind == p.STOP:
+            self.streaming = False
+            self.device.command([0] * self.device.coils)
+            self._stop = True
+        elif frame.kind == p.COMMAND and self.streaming:
+            tick, codes = p.parse_command(frame.payload)
+            if len(codes) == self.device.coils and tick == self.device.tick and tick not in self._answered \
+                    and tick in self._sent_at:
+                self._answered.add(tick)
+                latency = now - self._sent_at.pop(tick)
+                self.device.command(codes, latency / self.period)
+                self.log['latency_s'].append(latency)
+
+    def _read(self, timeout):
+        ready, _, _ = select.select([self.fd], [], [], max(timeout, 0.0))
+        if not ready:
+            return
+        try:
+            data = os.read(self.fd, 4096)
+        except OSError:
+            time.sleep(0.01)    # no driver on the other end yet (or it closed): nothing to read
+            return
+        now = time.monotonic()
+        for frame in self.decoder.feed(data):
+            self._on_frame(frame, now)
+
+    def run(self, duration=None):
+        """Serve until STOP, a signal, ``duration`` seconds of streaming or the disconnect fault."""
+        next_tick = None
+        while not self._stop:
+            now = time.monotonic()
+            if not self.streaming:
+                next_tick = None
+                self._read(0.05)
+                continue
+            elapsed = now - self._start
+            if duration is not None and elapsed >= duration:
+                break
+            if self.faults['disconnect_after'] is not None and elapsed >= self.faults['disconnect_after']:
+                break
+            if next_tick is None:
+                next_tick = now
+            if now >= next_tick:
+                self._tick(now, elapsed)
+                next_tick += self.period
+                if next_tick < now - 10 * self.period:
+                    next_tick = now     # far behind (the machine stalled): do not burst
+            self._read(next_tick - time.monotonic())
+
+    def _tick(self, now, elapsed):
+        device = self.device
+        if self.log['time_s']:
+            self.log['late'].append(device.tick not in self._answered)
+            self._sent_at.pop(device.tick, None)      # an answer from now on is too late
+            device.advance()
+        codes = device.sample()
+        self.log['true_gaps'].append(list(device.truth.sensor_gaps))
+        self.log['time_s'].append(device.plant.time(device.tick))
+        if self.faults['silent_after'] is None or elapsed < self.faults['silent_after']:
+            self._sent_at[device.tick] = now
+            self._send(p.SAMPLES, p.samples_payload(device.tick, codes))
+
+
+def main(argv=None):
+    """Console script ``device_emulator``."""
+    parser = argparse.ArgumentParser(prog='device_emulator', description=__doc__.split('\n\n')[0])
+    parser.add_argument('--scenario', required=True, help='scenario whose rig (plant, sensors) the device carries')
+    parser.add_argument('--link', required=True, help='path to create as a link to the device end of the pty')
+    parser.add_argument('--out', help='JSON file for the per-sample timing and the true gaps')
+    parser.add_argument('--duration', type=float, help='stop after this many seconds of streaming')
+    parser.add_argument('--watchdog-ticks', type=int, default=50, help='ticks without a command before coils off')
+    for name in ('corrupt-every', 'drop-every'):
+        parser.add_argument(f'--{name}', type=int, default=0)
+    for name in ('silent-after', 'disconnect-after'):
+        parser.add_argument(f'--{name}', type=float)
+    args = parser.parse_args(argv)
+    try:
+        device = EmulatedDevice(compile_scenario(args.scenario), args.watchdog_ticks)
+    except ConfigError as error:
+        print(f'device_emulator: invalid scenario {args.scenario}: {error}', file=sys.stderr)
+        return 2
+    master, slave = os.openpty()
+    tty.setraw(slave)
+    if os.path.lexists(args.link):
+        os.unlink(args.link)
+    emulator = Emulator(device, master, {k: getattr(args, k) for k in
+                                         ('corrupt_every', 'drop_every', 'silent_after', 'disconnect_after')})
+    os.symlink(os.ttyname(slave), args.link)
+
+    def stop(signum, frame):
+        emulator._stop = True
+    signal.signal(signal.SIGTERM, stop)
+    signal.signal(signal.SIGINT, stop)
+    print(f'device_emulator: {device.info.channels} channels, {device.coils} coils at '
+          f'{device.info.rate_hz:g} Hz on {args.link} -> {os.ttyname(slave)}', flush=True)
+    try:
+        emulator.run(args.duration)
+    finally:
+        os.close(master)
+        os.close(slave)
+        os.unlink(args.link)
+        if args.out:
+            with open(args.out, 'w', encoding='utf-8') as stream:
+                json.dump(dict(emulator.log, link=vars(emulator.decoder.stats)), stream)
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

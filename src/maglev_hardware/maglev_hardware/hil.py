@@ -1,0 +1,205 @@
+"""Hardware in the loop without hardware: a scenario's graph with the plant and sensors behind a serial DAQ.
+
+:func:`run_hil` starts ``device_emulator`` (the scenario's plant and sensor
+models on a pseudo-terminal), then the graph with ``serial_driver_node`` in
+place of the plant and sensor-model nodes, and the scenario's own measurement,
+controller and allocation nodes unchanged (one process each, or all in one
+container).  The runner is the lifecycle manager: once the graph is
+discovered it configures and activates the driver; after ``duration`` seconds
+of wall-clock streaming it asks the driver to deactivate (it lands and switches
+the coils off), then stops everything.  A lab with a real device does the
+same with ``port`` pointing at it.
+
+Result: the emulator's log (per-sample command latency and lateness, the true
+gaps), the driver's diagnostics, exit codes.
+"""
+
+import json
+import os
+import subprocess
+import time
+from dataclasses import dataclass, field
+
+import rclpy
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
+from lifecycle_msgs.msg import Transition
+from lifecycle_msgs.srv import ChangeState
+from maglev_bringup.graph import NAMESPACE, _die_with_parent, _stop, executable_path, write_params_file
+from maglev_bringup.scenario import compile_scenario
+from maglev_msgs.msg import SensorSample
+
+from maglev_common.executor import make_executor, spin_until
+
+DRIVER = 'serial_driver_node'
+DISCOVERY_TIMEOUT_S = 60.0
+SETTLE_S = 1.0
+SIMULATED_STAGES = ('plant', 'gap sensors', 'accelerometers', 'position sensor', 'position sensors')
+
+
+@dataclass
+class HilResult:
+    """Outcome of :func:`run_hil`."""
+
+    log: dict                       # the emulator's JSON log
+    diagnostics: list = field(default_factory=list)   # (level, message, values) of the driver, in order
+    exit_codes: dict = field(default_factory=dict)
+    failure: str = ''
+
+
+def driver_parameters(plan, port):
+    """serial_driver_node values for the plan's rig: its channels, topics, coils and rate."""
+    sensors = [n for n in plan.nodes if n.stage in SIMULATED_STAGES and n.stage != 'plant']
+    channels, topics = [], []
+    for node, topic in zip(sensors, plan.sensor_topics):
+        channels += list(node.parameters['channel_ids'])
+        topics += [topic] * len(node.parameters['channel_ids'])
+    allocation = plan.node('allocation_node').parameters
+    coils = len(allocation['safe_volts'])
+    return {'port': port, 'control_rate_hz': plan.control_rate_hz, 'channel_ids': channels,
+            'channel_topics': topics, 'coils': coils, 'safe_volts': list(allocation['safe_volts']),
+            'landing_volts': [0.0] * coils}
+
+
+def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domain_id=None):
+    """Run ``scenario`` (path) through the emulated device for ``duration`` s of wall clock (default: its own).
+
+    ``faults``: emulator options, e.g. ``{'drop_every': 50}`` (see :mod:`maglev_hardware.emulator`).
+    """
+    plan = compile_scenario(scenario)
+    duration = plan.duration_s if duration is None else duration
+    os.makedirs(os.path.join(out_dir, 'params'), exist_ok=True)
+    os.makedirs(os.path.join(out_dir, 'logs'), exist_ok=True)
+    link, log_path = os.path.join(out_dir, 'daq'), os.path.join(out_dir, 'device.json')
+    env = dict(os.environ)
+    if domain_id is not None:
+        env['ROS_DOMAIN_ID'] = str(domain_id)
+    launches = [(DRIVER, 'maglev_hardware', DRIVER, driver_parameters(plan, link))]
+    launches += [(n.name, n.package, n.executable, n.parameters) for n in plan.nodes
+                 if n.stage not in SIMULATED_STAGES]
+    commands, container = {}, [executable_path('maglev_bringup', 'container'), '--namespace', NAMESPACE]
+    for name, package, executable, parameters in launches:
+        params = os.path.join(out_dir, 'params', f'{name}.yaml')
+        write_params_file(params, name, dict(parameters))
+        commands[name] = [executable_path(package, executable), '--ros-args', '-r', f'__node:={name}',
+                          '-r', f'__ns:={NAMESPACE}', '--params-file', params, '-p', 'use_sim_time:=true']
+        container += ['--node', f'{package}/{executable}:{name}:{params}']
+    if composed:
+        commands = {'container': container}
+    emulator_args = [executable_path('maglev_hardware', 'device_emulator'), '--scenario', scenario, '--link', link,
+                     '--out', log_path]
+    for key, value in (faults or {}).items():
+        emulator_args += [f'--{key.replace("_", "-")}', str(value)]
+
+    processes, logs, result = {}, [], HilResult(log={})
+
+    def start(name, args):
+        log = open(os.path.join(out_dir, 'logs', f'{name}.log'), 'w', encoding='utf-8')
+        logs.append(log)
+        processes[name] = subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, env=env,
+                                           start_new_session=True, preexec_fn=_die_with_parent)
+
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(env.get('ROS_DOMAIN_ID', '0') or 0))
+    node = rclpy.create_node('maglev_hil', namespace=NAMESPACE, context=context)
+    executor = make_executor(context, logger=node.get_logger())
+    executor.add_node(node)
+    streaming = []
+
+    def on_diagnostics(msg):
+        for status in msg.status:
+            if status.name.endswith(DRIVER):
+                result.diagnostics.append((status.level, status.message, {kv.key: kv.value for kv in status.values}))
+    node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 100)
+    node.create_subscription(SensorSample, plan.sensor_topics[0], lambda msg: streaming.append(time.monotonic())
+                             if not streaming else None, 10)
+    if os.path.lexists(link):
+        os.unlink(link)         # a stale link of an earlier run
+    try:
+        start('device_emulator', emulator_args)
+        deadline = time.monotonic() + 10.0
+        while not os.path.lexists(link) and time.monotonic() < deadline:
+            time.sleep(0.02)
+        for name, args in commands.items():
+            start(name, args)
+        # As a lifecycle manager would: once the graph is up, configure and activate the driver.
+        deadline = time.monotonic() + DISCOVERY_TIMEOUT_S
+        spin_until(executor, lambda: _graph_up(node, plan) or time.monotonic() > deadline or _exited(processes))
+        settle = time.monotonic() + SETTLE_S
+        spin_until(executor, lambda: time.monotonic() > settle)
+        for transition in (Transition.TRANSITION_CONFIGURE, Transition.TRANSITION_ACTIVATE):
+            if not _transition(node, executor, transition):
+                result.failure = f'the driver refused transition {transition} (see logs/{DRIVER}.log)'
+                break
+        if not result.failure:
+            deadline = time.monotonic() + 10.0
+            spin_until(executor, lambda: bool(streaming) or time.monotonic() > deadline or _exited(processes))
+            if not streaming:
+                result.failure = 'the driver never streamed (see logs/)'
+        if not result.failure:
+            end = streaming[0] + duration
+            spin_until(executor, lambda: time.monotonic() > end or _exited(processes))
+            if not _transition(node, executor, Transition.TRANSITION_DEACTIVATE):
+                result.failure = 'the driver did not deactivate'
+        end = time.monotonic() + 0.5
+        spin_until(executor, lambda: time.monotonic() > end)
+    finally:
+        _stop(processes)
+        for name, process in processes.items():
+            result.exit_codes[name] = process.returncode
+        for log in logs:
+            log.close()
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+    if os.path.exists(log_path):
+        with open(log_path, encoding='utf-8') as stream:
+            result.log = json.load(stream)
+    elif not result.failure:
+        result.failure = 'the emulator wrote no log'
+    return result
+
+
+def _exited(processes):
+    return any(p.poll() is not None for name, p in processes.items() if name != 'device_emulator')
+
+
+def _graph_up(node, plan):
+    """True once the driver's lifecycle service, the measurement and the allocation are discovered."""
+    return (node.count_subscribers(f'{NAMESPACE}/{plan.sensor_topics[0]}') >= 2        # measurement + runner
+            and node.count_publishers(f'{NAMESPACE}/coil_command') >= 1
+            and node.count_subscribers(f'{NAMESPACE}/coil_command') >= 1)
+
+
+def _transition(node, executor, transition, timeout=20.0):
+    """Ask the driver for a lifecycle transition; True once it answered success."""
+    client = node.create_client(ChangeState, f'{NAMESPACE}/{DRIVER}/change_state')
+    deadline = time.monotonic() + timeout
+    spin_until(executor, lambda: client.service_is_ready() or time.monotonic() > deadline)
+    if not client.service_is_ready():
+        return False
+    future = client.call_async(ChangeState.Request(transition=Transition(id=transition)))
+    spin_until(executor, lambda: future.done() or time.monotonic() > deadline)
+    ok = future.done() and future.result() is not None and future.result().success
+    node.destroy_client(client)
+    return ok
+
+
+def closed_loop_window(log):
+    """``(first, last)`` tick indices of the emulator log between the first and the last answered
+    command: the part of the run with the loop closed (not start-up, not the landing)."""
+    answered = np.flatnonzero(~np.asarray(log.get('late', []), dtype=bool))
+    return (int(answered[0]) + 1, int(answered[-1]) + 1) if answered.size else (0, 0)
+
+
+def summary(log):
+    """Late-command rate and latency percentiles (s) of an emulator log, over the closed-loop window."""
+    first, last = closed_loop_window(log)
+    late = np.asarray(log.get('late', []), dtype=bool)[first - 1:last] if last else np.zeros(0, bool)
+    latency = np.asarray(log.get('latency_s', []), dtype=float)
+    out = {'closed_loop_samples': int(late.size), 'late_commands': int(late.sum()),
+           'late_rate': float(late.mean()) if late.size else float('nan')}
+    for name, q in (('p50', 50), ('p99', 99)):
+        out[f'latency_{name}_s'] = float(np.percentile(latency, q)) if latency.size else float('nan')
+    out['latency_max_s'] = float(latency.max()) if latency.size else float('nan')
+    return out

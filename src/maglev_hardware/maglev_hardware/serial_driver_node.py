@@ -1,0 +1,296 @@
+"""serial_driver_node: a maglev DAQ on a serial port in place of the plant and sensor-model nodes.
+
+A lifecycle node (rclpy.lifecycle; contract: docs/hardware.md):
+
+* **configure** opens ``port`` (pyserial) and sends HELLO; the device's INFO
+  must report the configured channels, coils and rate, else the transition
+  fails with the mismatch named.
+* **activate** sends START: from then on each SAMPLES frame of tick ``k`` is
+  published as ``maglev_msgs/SensorSample`` (sample ``k``, stamp ``k / rate`` on
+  the device's clock, also published on ``/clock``), one message per topic of
+  ``channel_topics``; each ``coil_command`` for the current tick goes back as a
+  COMMAND frame.
+* **watchdog**: no command for ``command_timeout_periods`` periods (armed by
+  the first command: until the graph answers, the device keeps its start-up
+  state, e.g. coils off with the vehicle on its pads), a device
+  that stops sending for ``device_timeout_periods``, or a disconnect latch the
+  safe state (``safe_volts`` sent every period while the device still listens),
+  reported on /diagnostics at ERROR; corrupted bytes and lost frames are counted
+  there (WARN).  Nothing raises out of the node.
+* **deactivate** lands: a ramp from the last command to ``landing_volts`` over
+  ``landing_ramp_s``, held ``landing_hold_s`` (seed 001 held its coils at a
+  landing level while the pads went under the car), then coils off and STOP.
+* **cleanup** and **shutdown** switch the coils off, send STOP, close the port.
+"""
+
+import threading
+import time
+
+import serial
+from diagnostic_msgs.msg import DiagnosticStatus
+from maglev_msgs.msg import CoilCommand, SensorSample
+from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
+from rclpy.time import Time
+from rosgraph_msgs.msg import Clock as ClockMsg
+
+from maglev_common.node import CLOCK_QOS, SAMPLE_QOS, StageDiagnostics, declare_parameters, run_node
+from maglev_common.timebase import sample_stamp_ns
+from maglev_common.validation import ConfigError
+
+from . import protocol as p
+from .config import DRIVER_PARAMETERS, check_driver
+
+
+class SerialDriverNode(LifecycleNode):
+    """Lifecycle driver of a DAQ speaking :mod:`maglev_hardware.protocol`."""
+
+    #: The samples are published by the serial reader thread, not from a callback: in a
+    #: container the lean executor leaves this node's publishers on DDS (maglev_common.executor).
+    publishes_from_threads = True
+
+    def __init__(self, **node_options):
+        super().__init__('serial_driver_node', **node_options)
+        self.values = declare_parameters(self, DRIVER_PARAMETERS)
+        self._topics = check_driver(self.values)
+        self._rate = self.values['control_rate_hz']
+        self._period = 1.0 / self._rate
+        self._sample_pubs = {t: self.create_publisher(SensorSample, t, SAMPLE_QOS) for t in self._topics}
+        self._clock_pub = self.create_publisher(ClockMsg, '/clock', CLOCK_QOS)
+        self.create_subscription(CoilCommand, 'coil_command', self._on_command, SAMPLE_QOS)
+        self.diagnostics = StageDiagnostics(self, hardware_id=self.values['port'])
+        self._lock = threading.Lock()     # the serial port's writes and the link state
+        self._serial = None
+        self._reader = None
+        self._active = False
+        self._safe_reason = None
+        self._seq = 0
+        self._tick = None                 # latest tick received
+        self._last_volts = list(self.values['safe_volts'])
+        self._counts = dict(samples=0, commands=0, stale_commands=0)
+        if self.values['autostart']:
+            if self.trigger_configure() == TransitionCallbackReturn.SUCCESS:
+                self.trigger_activate()
+
+    # -- lifecycle ------------------------------------------------------------------
+    def on_configure(self, state):
+        """Open the port and check the device's INFO against the parameters."""
+        try:
+            self._serial = serial.serial_for_url(self.values['port'], baudrate=self.values['baud_rate'],
+                                                 timeout=0.01, write_timeout=0.5)
+            self._decoder = p.FrameDecoder()
+            self._write(p.HELLO)
+            info = self._await(p.INFO, self.values['configure_timeout_s'])
+            if info is None:
+                raise ConfigError('serial_driver_node.port', f'{self.values["port"]}: no INFO answer to HELLO '
+                                                            f'within {self.values["configure_timeout_s"]:g} s')
+            self.info = p.parse_info(info.payload)
+            self._check(self.info)
+        except (ConfigError, serial.SerialException, OSError) as error:
+            self._fail(f'configure failed: {error}')
+            self._close()
+            return TransitionCallbackReturn.FAILURE
+        self.adc = p.Converter(*self.info.adc_range, self.info.adc_bits, signed=True)
+        self.dac = p.Converter(*self.info.dac_range, self.info.dac_bits, signed=False)
+        self.diagnostics.set(DiagnosticStatus.OK, 'configured', channels=self.info.channels, coils=self.info.coils)
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state):
+        """Start streaming and the reader thread."""
+        self._safe_reason, self._tick = None, None
+        self._active = True
+        self._last_sample_at = self._last_command_at = time.monotonic()
+        try:
+            self._write(p.START)
+        except (serial.SerialException, OSError) as error:
+            self._active = False
+            self._fail(f'activate failed: {error}')
+            return TransitionCallbackReturn.FAILURE
+        self._reader = threading.Thread(target=self._read_loop, name='serial_reader', daemon=True)
+        self._reader.start()
+        self.diagnostics.set(DiagnosticStatus.OK, 'streaming')
+        return super().on_activate(state)
+
+    def on_deactivate(self, state):
+        """Land (ramp to landing_volts, hold), switch off, STOP."""
+        self._active = False
+        if self._link_up():
+            start, target = list(self._last_volts), list(self.values['landing_volts'])
+            ramp, hold = self.values['landing_ramp_s'], self.values['landing_hold_s']
+            begin = time.monotonic()
+            while self._link_up() and time.monotonic() - begin < ramp + hold:
+                x = min(1.0, (time.monotonic() - begin) / ramp) if ramp > 0 else 1.0
+                self._send_command([a + (b - a) * x for a, b in zip(start, target)])
+                time.sleep(self._period)
+            self._switch_off()
+        self._join_reader()
+        self.diagnostics.set(DiagnosticStatus.OK, 'landed, coils off')
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state):
+        """Coils off, STOP, close the port."""
+        self._switch_off()
+        self._close()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state):
+        """Coils off, STOP, close the port (from any state)."""
+        self._active = False
+        self._switch_off()
+        self._join_reader()
+        self._close()
+        return TransitionCallbackReturn.SUCCESS
+
+    # -- the link -------------------------------------------------------------------
+    def _check(self, info):
+        expected = (len(self.values['channel_ids']), self.values['coils'])
+        if info.version != p.VERSION:
+            raise ConfigError('device.version', f'{info.version}, this driver speaks version {p.VERSION}')
+        if (info.channels, info.coils) != expected:
+            raise ConfigError('device.info', f'the device has {info.channels} channels and {info.coils} coils, '
+                                             f'the parameters expect {expected[0]} and {expected[1]}')
+        if abs(info.rate_hz - self._rate) > 1e-3:
+            raise ConfigError('device.info', f'the device streams at {info.rate_hz:g} Hz, control_rate_hz is '
+                                             f'{self._rate:g}')
+
+    def _write(self, kind, payload=b''):
+        with self._lock:
+            if self._serial is None:
+                raise serial.SerialException('port closed')
+            self._serial.write(p.encode(kind, self._seq, payload))
+            self._seq += 1
+
+    def _await(self, kind, timeout):
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            for frame in self._decoder.feed(self._serial.read(256)):
+                if frame.kind == kind:
+                    return frame
+        return None
+
+    def _link_up(self):
+        return self._serial is not None and self._safe_reason not in ('device disconnected',)
+
+    def _send_command(self, volts):
+        tick = self._tick if self._tick is not None else 0
+        try:
+            self._write(p.COMMAND, p.command_payload(tick, [self.dac.to_code(v) for v in volts]))
+        except (serial.SerialException, OSError):
+            self._enter_safe('device disconnected')
+
+    def _switch_off(self):
+        if self._link_up():
+            self._send_command([0.0] * self.values['coils'])
+            try:
+                self._write(p.STOP)
+            except (serial.SerialException, OSError):
+                pass
+
+    def _join_reader(self):
+        if self._reader is not None and self._reader is not threading.current_thread():
+            self._reader.join(timeout=1.0)
+        self._reader = None
+
+    def _close(self):
+        with self._lock:
+            if self._serial is not None:
+                try:
+                    self._serial.close()
+                except (serial.SerialException, OSError):
+                    pass
+            self._serial = None
+
+    # -- streaming ------------------------------------------------------------------
+    def _read_loop(self):
+        """Reader thread: frames to messages; the watchdogs."""
+        commands_limit = self.values['command_timeout_periods'] * self._period
+        device_limit = self.values['device_timeout_periods'] * self._period
+        while self._active:
+            try:
+                data = self._serial.read(self._serial.in_waiting or 1)
+            except (serial.SerialException, OSError, TypeError, AttributeError):
+                self._enter_safe('device disconnected')
+                return
+            before = vars(self._decoder.stats).copy()
+            for frame in self._decoder.feed(data):
+                if frame.kind == p.SAMPLES:
+                    self._on_samples(frame)
+            self._report_link(before)
+            now = time.monotonic()
+            if self._safe_reason is None:
+                if now - self._last_sample_at > device_limit:
+                    self._enter_safe(f'device stopped answering: no sample for {device_limit * 1e3:.0f} ms')
+                elif self._counts['commands'] and now - self._last_command_at > commands_limit:
+                    self._enter_safe(f'no coil command for {commands_limit * 1e3:.0f} ms')
+
+    def _on_samples(self, frame):
+        try:
+            tick, codes = p.parse_samples(frame.payload)
+        except ConfigError as error:
+            self.diagnostics.set(DiagnosticStatus.WARN, f'bad SAMPLES frame: {error}')
+            return
+        if len(codes) != len(self.values['channel_ids']):
+            self.diagnostics.set(DiagnosticStatus.WARN, f'SAMPLES with {len(codes)} channels dropped')
+            return
+        self._tick, self._last_sample_at = tick, time.monotonic()
+        self._counts['samples'] += 1
+        if self._counts['samples'] % 100 == 0:
+            self.diagnostics.values.update({k: str(v) for k, v in self._counts.items()})
+        stamp = Time(nanoseconds=sample_stamp_ns(tick, self._rate)).to_msg()
+        if self.values['publish_clock']:
+            self._clock_pub.publish(ClockMsg(clock=stamp))
+        volts = [self.adc.to_volts(c) for c in codes]
+        for topic, publisher in self._sample_pubs.items():
+            channels = [(c, v) for c, v, t in zip(self.values['channel_ids'], volts, self.values['channel_topics'])
+                        if t == topic]
+            msg = SensorSample(sample=tick, channel_ids=[c for c, _ in channels], volts=[v for _, v in channels])
+            msg.header.stamp, msg.header.frame_id = stamp, self.values['frame_id']
+            publisher.publish(msg)
+        if self._safe_reason is not None:
+            self._send_command(self.values['safe_volts'])
+
+    def _on_command(self, msg):
+        if not self._active or self._tick is None:
+            return
+        if msg.sample != self._tick:
+            self._counts['stale_commands'] += 1
+            return
+        self._last_command_at = time.monotonic()
+        if self._safe_reason is not None:
+            return      # latched: the safe command goes with every sample until deactivate
+        volts = list(msg.volts)
+        if len(volts) != self.values['coils']:
+            self._enter_safe(f'coil_command with {len(volts)} volts for {self.values["coils"]} coils')
+            return
+        self._last_volts = volts if not msg.safe_state else list(self.values['safe_volts'])
+        self._counts['commands'] += 1
+        self._send_command(self._last_volts)
+
+    def _enter_safe(self, reason):
+        if self._safe_reason is not None:
+            return
+        self._safe_reason = reason
+        self.get_logger().error(f'safe state: {reason}')
+        self.diagnostics.set(DiagnosticStatus.ERROR, f'safe state: {reason}', safe_state='true',
+                             last_sample=self._tick if self._tick is not None else -1, **self._counts)
+        if reason != 'device disconnected':
+            self._send_command(self.values['safe_volts'])
+
+    def _report_link(self, before):
+        stats = vars(self._decoder.stats)
+        if any(stats[k] != before[k] for k in ('crc_errors', 'lost_frames', 'skipped_bytes')):
+            level = DiagnosticStatus.ERROR if self._safe_reason else DiagnosticStatus.WARN
+            self.diagnostics.set(level, self._safe_reason or 'link errors (corrupted or lost frames)',
+                                 **{k: stats[k] for k in ('frames', 'crc_errors', 'lost_frames', 'skipped_bytes')})
+
+    def _fail(self, message):
+        self.get_logger().error(message)
+        self.diagnostics.set(DiagnosticStatus.ERROR, message)
+
+
+def main(args=None):
+    """Console script ``serial_driver_node``."""
+    return run_node(SerialDriverNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
