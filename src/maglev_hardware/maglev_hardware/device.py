@@ -32,7 +32,7 @@ class EmulatedDevice:
         Ticks without a command after which the device switches its coils off.
     """
 
-    def __init__(self, plan, watchdog_ticks=50):
+    def __init__(self, plan, watchdog_ticks=20):
         models = rig_models(plan)
         self.plant = models.plant
         self.sensors = models.sensors

@@ -8,7 +8,8 @@ of the scenario's sensors and holds the latest COMMAND (zero-order hold).
 It counts, per sample, whether the command of that sample arrived before the
 next sample was due (``late`` otherwise) and its latency from the SAMPLES
 frame, and writes them with the plant's true state to ``--out`` (JSON) when
-it stops (STOP, SIGINT/SIGTERM or ``--duration``).
+it stops (STOP, SIGINT/SIGTERM, ``--duration``, or the plant's state
+overflowing: ``diverged_at_s``).
 
 Faults for tests: ``--corrupt-every N`` flips a byte in every Nth SAMPLES
 frame, ``--drop-every N`` does not send every Nth, ``--silent-after S`` stops
@@ -122,6 +123,12 @@ class Emulator:
             self.log['late'].append(device.tick not in self._answered)
             self._sent_at.pop(device.tick, None)      # an answer from now on is too late
             device.advance()
+            if not device.plant.body.is_finite():
+                # The rig itself failed (e.g. the ball stuck to the coil after commands stopped):
+                # a broken device, not an emulator error.
+                self.log['diverged_at_s'] = device.plant.time(device.tick)
+                self._stop = True
+                return
         codes = device.sample()
         self.log['true_gaps'].append(list(device.truth.sensor_gaps))
         self.log['time_s'].append(device.plant.time(device.tick))
@@ -137,7 +144,7 @@ def main(argv=None):
     parser.add_argument('--link', required=True, help='path to create as a link to the device end of the pty')
     parser.add_argument('--out', help='JSON file for the per-sample timing and the true gaps')
     parser.add_argument('--duration', type=float, help='stop after this many seconds of streaming')
-    parser.add_argument('--watchdog-ticks', type=int, default=50, help='ticks without a command before coils off')
+    parser.add_argument('--watchdog-ticks', type=int, default=20, help='ticks without a command before coils off')
     for name in ('corrupt-every', 'drop-every'):
         parser.add_argument(f'--{name}', type=int, default=0)
     for name in ('silent-after', 'disconnect-after'):

@@ -1,0 +1,160 @@
+"""The hardware boundary: protocol, emulated device, lifecycle serial driver, the graph through them."""
+
+import os
+import subprocess
+import time
+
+import numpy as np
+import pytest
+import rclpy
+from lifecycle_msgs.msg import State
+from rclpy.lifecycle import TransitionCallbackReturn
+from rclpy.parameter import Parameter
+
+from maglev_bringup.closed_loop import ClosedLoop, rig_models
+from maglev_bringup.graph import executable_path
+from maglev_bringup.scenario import compile_scenario
+from maglev_hardware import protocol as p
+from maglev_hardware.device import EmulatedDevice
+from maglev_hardware.hil import closed_loop_window, run_hil, summary
+from maglev_hardware.serial_driver_node import SerialDriverNode
+
+BALL = 'config/scenarios/mota_ball_redesign.yaml'
+VEHICLE = 'config/scenarios/costa_realtime.yaml'
+
+
+def test_frames_round_trip_and_damage_is_counted_not_fatal():
+    frames = [p.encode(p.SAMPLES, seq, p.samples_payload(seq, [seq, -seq, 4095])) for seq in range(5)]
+    stream = frames[0] + b'\x00\x13garbage' + frames[1]
+    bad = bytearray(frames[2])
+    bad[9] ^= 0xFF                                            # corrupted payload: CRC fails
+    stream += bytes(bad) + frames[4]                          # frame 3 lost
+    decoder = p.FrameDecoder()
+    out = []
+    for i in range(0, len(stream), 5):                        # delivered in arbitrary pieces
+        out += decoder.feed(stream[i:i + 5])
+    assert [f.seq for f in out] == [0, 1, 4]
+    assert p.parse_samples(out[2].payload) == (4, (4, -4, 4095))
+    assert decoder.stats.crc_errors == 1 and decoder.stats.lost_frames == 2 and decoder.stats.skipped_bytes >= 9
+    info = p.DeviceInfo(p.VERSION, 8, 4, 16, 16, 1000.0, (-10.0, 10.0), (0.0, 5.0))
+    assert p.parse_info(p.info_payload(info)) == info
+
+
+def test_converters_quantise_and_clip():
+    adc = p.Converter(-5.0, 5.0, 13, signed=True)             # seed 003's MultiQ-3 A/D
+    assert adc.to_code(-5.0) == -4096 and adc.to_code(5.0) == 4095 and adc.to_code(99.0) == 4095
+    assert abs(adc.to_volts(adc.to_code(1.234)) - 1.234) <= adc.lsb / 2
+    dac = p.Converter(0.0, 5.0, 12, signed=False)
+    assert dac.to_code(-1.0) == 0 and dac.to_code(5.0) == 4095
+
+
+def _device_loop(plan, fraction):
+    """The device path in lockstep: codes -> volts -> the plan's measurement, controllers, allocation ->
+    D/A codes arriving ``fraction`` of a period after each sample."""
+    loop, process, device = ClosedLoop(plan), rig_models(plan).process, EmulatedDevice(plan)
+    sizes = [len(stage.channel_ids) for stage in device.sensors]
+    gaps = []
+    for k in range(round(plan.duration_s * plan.control_rate_hz)):
+        volts = [device.adc.to_volts(c) for c in device.sample()]
+        split = [volts[sum(sizes[:i]):sum(sizes[:i + 1])] for i in range(len(sizes))]
+        t = k / plan.control_rate_hz
+        state = process(t, split)
+        names = loop.dofs + loop.gap_names
+        positions = dict(zip(names, list(state.dof_position) + list(state.gap_position)))
+        rates = dict(zip(names, list(state.dof_velocity) + list(state.gap_velocity)))
+        efforts = [c.step(s.value_at(t), positions[d], rates[d]) for d, (c, _, s) in loop.controllers]
+        device.command([device.dac.to_code(v) for v in loop.allocation.volts(efforts, state.gap_position)], fraction)
+        device.advance()
+        gaps.append(device.truth.sensor_gaps)
+    return np.array(gaps)
+
+
+def test_the_device_path_levitates_the_vehicle_and_a_half_period_of_latency_does_not():
+    """Codes, converters and the arrival-time hold are right (the vehicle levitates with prompt commands);
+    the seed-001 loop at 125 Hz does not survive commands that arrive half a period late (docs/hardware.md)."""
+    plan = compile_scenario(VEHICLE)
+    plan.control_rate_hz = 125.0
+    for node in plan.nodes:
+        if 'control_rate_hz' in node.parameters:
+            node.parameters['control_rate_hz'] = 125.0
+    prompt = _device_loop(plan, 0.0)
+    assert np.all((prompt > 4.0e-3) & (prompt < 6.5e-3))
+    assert np.allclose(prompt[-1], 5.5e-3, atol=0.4e-3)
+    assert np.min(_device_loop(plan, 0.5)) < 0.5e-3           # lost: on the rail
+
+
+@pytest.fixture
+def hil(tmp_path):
+    def run(scenario=BALL, duration=3.5, **faults):
+        return run_hil(scenario, str(tmp_path / 'hil'), duration=duration, composed=True, faults=faults or None)
+    return run
+
+
+def _messages(result):
+    return [message for _, message, _ in result.diagnostics]
+
+
+def test_the_ball_levitates_through_the_emulated_device(hil):
+    result = hil()
+    assert not result.failure, result.failure
+    assert all(code in (0, None) for code in result.exit_codes.values()), result.exit_codes
+    first, last = closed_loop_window(result.log)
+    gaps = np.array(result.log['true_gaps'])[first:last]
+    assert last - first > 300                                              # 3.5 s at 100 Hz, loop closed
+    assert np.all((gaps > 10.0e-3) & (gaps < 14.0e-3))                     # levitating through 12 -> 13 -> 11 mm
+    assert gaps[-1, 0] == pytest.approx(11e-3, abs=0.5e-3)
+    stats = summary(result.log)
+    assert stats['late_rate'] < 0.05 and stats['latency_p99_s'] < 0.01
+    assert 'landed, coils off' in _messages(result)
+
+
+@pytest.mark.parametrize('faults, reported', [
+    ({'corrupt_every': 7}, 'crc_errors'),
+    ({'drop_every': 9}, 'lost_frames'),
+], ids=['corrupted bytes', 'dropped frames'])
+def test_link_damage_is_counted_on_diagnostics(hil, faults, reported):
+    result = hil(**faults)
+    assert not result.failure, result.failure
+    counts = [int(values[reported]) for _, _, values in result.diagnostics if reported in values]
+    assert counts and max(counts) > 5
+    assert 'link errors (corrupted or lost frames)' in _messages(result)
+    assert all(code in (0, None) for code in result.exit_codes.values()), result.exit_codes
+
+
+@pytest.mark.parametrize('faults, reason', [
+    ({'silent_after': 1.0}, 'safe state: device stopped answering'),
+    ({'disconnect_after': 1.0}, 'safe state: device disconnected'),
+], ids=['device stops answering', 'device disconnects'])
+def test_a_lost_device_ends_in_the_safe_state_without_a_crash(hil, faults, reason):
+    result = hil(**faults)
+    errors = [(level, message) for level, message, _ in result.diagnostics if message.startswith(reason)]
+    assert errors and errors[0][0] == b'\x02'                               # ERROR
+    assert all(code in (0, None) for code in result.exit_codes.values()), result.exit_codes
+
+
+def test_the_driver_refuses_a_device_that_does_not_match(tmp_path):
+    """configure checks the device's INFO against the parameters and fails naming the mismatch."""
+    link = str(tmp_path / 'daq')
+    emulator = subprocess.Popen([executable_path('maglev_hardware', 'device_emulator'), '--scenario', BALL,
+                                 '--link', link], stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    try:
+        deadline = time.monotonic() + 20.0
+        while not os.path.lexists(link) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        rclpy.init()
+        try:
+            overrides = [Parameter('port', value=link), Parameter('control_rate_hz', value=100.0),
+                         Parameter('channel_ids', value=['gap_1', 'gap_2']),
+                         Parameter('channel_topics', value=['position_sensors/volts'] * 2),
+                         Parameter('coils', value=1), Parameter('safe_volts', value=[0.0]),
+                         Parameter('landing_volts', value=[0.0])]
+            node = SerialDriverNode(parameter_overrides=overrides)
+            assert node.trigger_configure() == TransitionCallbackReturn.FAILURE
+            assert 'the device has 1 channels and 1 coils, the parameters expect 2 and 1' in node.diagnostics.message
+            assert node._state_machine.current_state[0] == State.PRIMARY_STATE_UNCONFIGURED
+            node.destroy_node()
+        finally:
+            rclpy.shutdown()
+    finally:
+        emulator.terminate()
+        emulator.wait(timeout=10)
