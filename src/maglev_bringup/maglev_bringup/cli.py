@@ -139,7 +139,14 @@ def run_mode(args):
 def command_run(args):
     """``maglev run``."""
     try:
-        _, _, _, failure = run_scenario(args.scenario, args.out, run_mode(args), not args.no_bag, args.domain_id)
+        if args.realtime:
+            if args.no_ros:
+                raise ConfigError('--realtime', 'runs the graph on the wall clock; it cannot be --no-ros')
+            from maglev_hardware.hil import run_realtime   # the hardware package carries the device path
+            failure = run_realtime(args.scenario, args.out, args.composed, not args.no_bag, args.domain_id)['failure']
+        else:
+            _, _, _, failure = run_scenario(args.scenario, args.out, run_mode(args), not args.no_bag,
+                                            args.domain_id)
     except ConfigError as error:
         print(f'maglev run: invalid scenario {args.scenario}: {error}', file=sys.stderr)
         return 2
@@ -182,6 +189,9 @@ def build_parser():
     run = sub.add_parser('run', help='run a scenario and write metrics.json')
     run.add_argument('scenario', help='scenario YAML, e.g. config/scenarios/costa_heave_step.yaml')
     run.add_argument('--out', required=True, help='output directory')
+    run.add_argument('--realtime', action='store_true',
+                     help='on the wall clock: the plant and sensor models run in the device emulator behind '
+                          'serial_driver_node, holding the last command; writes the loop timing')
     _run_options(run)
     run.set_defaults(func=command_run)
     compare = sub.add_parser('compare', help='one experiment under several controller sets (Table 6.1)')

@@ -25,7 +25,9 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState
-from maglev_bringup.graph import NAMESPACE, _die_with_parent, _stop, executable_path, write_params_file
+from maglev_bringup.bag import BagWriter
+from maglev_bringup.graph import (NAMESPACE, GraphMonitor, _die_with_parent, _stop, executable_path,
+                                  write_params_file)
 from maglev_bringup.scenario import compile_scenario
 from maglev_msgs.msg import SensorSample
 
@@ -61,8 +63,10 @@ def driver_parameters(plan, port):
             'landing_volts': [0.0] * coils}
 
 
-def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domain_id=None):
+def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domain_id=None, bag_path=None):
     """Run ``scenario`` (path) through the emulated device for ``duration`` s of wall clock (default: its own).
+
+    With ``bag_path`` every topic of the graph is recorded there (rosbag2, MCAP), as ``maglev run`` does.
 
     ``faults``: emulator options, e.g. ``{'drop_every': 50}`` (see :mod:`maglev_hardware.emulator`).
     """
@@ -104,6 +108,8 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
     node = rclpy.create_node('maglev_hil', namespace=NAMESPACE, context=context)
     executor = make_executor(context, logger=node.get_logger())
     executor.add_node(node)
+    bag = BagWriter(bag_path) if bag_path else None
+    GraphMonitor(node, plan, bag)
     streaming = []
 
     def on_diagnostics(msg):
@@ -149,6 +155,8 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
             result.exit_codes[name] = process.returncode
         for log in logs:
             log.close()
+        if bag is not None:
+            bag.close()
         executor.shutdown()
         node.destroy_node()
         rclpy.shutdown(context=context)
@@ -203,3 +211,69 @@ def summary(log):
         out[f'latency_{name}_s'] = float(np.percentile(latency, q)) if latency.size else float('nan')
     out['latency_max_s'] = float(latency.max()) if latency.size else float('nan')
     return out
+
+
+def realtime_stability(plan, log):
+    """``(stable, reason)`` of a wall-clock run from the emulator's truth, over the closed-loop window:
+    no divergence, and over its last half second every true gap inside the sensors' range and off the stops."""
+    if 'diverged_at_s' in log:
+        return False, f'the plant diverged at t = {log["diverged_at_s"]:.3f} s'
+    first, last = closed_loop_window(log)
+    if last - first < 2:
+        return False, 'the loop never closed (no command answered in time)'
+    gaps = np.asarray(log['true_gaps'], dtype=float)[first:last]
+    final = gaps[-max(1, round(0.5 * plan.control_rate_hz)):]
+    low, high = plan.gap_range
+    if np.any(final < low) or np.any(final > high):
+        return False, 'a gap is outside the sensor range at the end of the closed-loop window'
+    return True, 'levitating at the end of the closed-loop window, gaps in range'
+
+
+def run_realtime(scenario, out, composed=False, bag=True, domain_id=None):
+    """``maglev run --realtime``: the scenario on the wall clock through the emulated device.
+
+    Writes ``metrics.json`` (stability from the emulator's truth, the loop timing:
+    late-command count and rate, sensor-to-command latency p50/p99/max), ``latency.png``
+    (histogram), ``device.json`` (the emulator's per-sample log), ``bag/``; returns the
+    metrics.
+    """
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    plan = compile_scenario(scenario)
+    mode = 'realtime, composed' if composed else 'realtime'
+    print(f'maglev run: {plan.scenario} ({plan.rig}, {plan.controller}), {plan.duration_s:g} s at '
+          f'{plan.control_rate_hz:g} Hz on the wall clock through the emulated device ({mode})')
+    bag_path = os.path.join(out, 'bag') if bag else None
+    if bag_path and os.path.exists(bag_path):
+        import shutil
+        shutil.rmtree(bag_path)
+    result = run_hil(scenario, out, composed=composed, domain_id=domain_id, bag_path=bag_path)
+    stable, reason = realtime_stability(plan, result.log)
+    timing = summary(result.log)
+    metrics = {'rig': plan.rig, 'controller': plan.controller, 'scenario': plan.scenario, 'mode': mode,
+               'control_rate_hz': plan.control_rate_hz, 'stable': stable, 'stability': reason,
+               'timing': timing, 'failure': result.failure, 'node_exit_codes': result.exit_codes,
+               'link': result.log.get('link', {})}
+    with open(os.path.join(out, 'metrics.json'), 'w', encoding='utf-8') as stream:
+        json.dump(metrics, stream, indent=2, default=lambda v: None)
+    latency = np.asarray(result.log.get('latency_s', []), dtype=float) * 1e3
+    figure, axes = plt.subplots(figsize=(6, 3.5))
+    if latency.size:
+        axes.hist(latency, bins=50)
+        axes.axvline(1e3 / plan.control_rate_hz, color='k', linestyle='--', label='one period')
+        axes.legend()
+    axes.set_xlabel('sensor-to-command latency [ms]')
+    axes.set_ylabel('samples')
+    axes.set_title(f'{plan.scenario}, {plan.control_rate_hz:g} Hz, {mode}: late {timing["late_rate"]:.1%}')
+    figure.tight_layout()
+    figure.savefig(os.path.join(out, 'latency.png'), dpi=100)
+    plt.close(figure)
+    print(f"stable: {stable} ({reason}); {timing['closed_loop_samples']} closed-loop samples, "
+          f"{timing['late_commands']} late ({timing['late_rate']:.1%}); latency p50 "
+          f"{timing['latency_p50_s'] * 1e3:.2f} ms, p99 {timing['latency_p99_s'] * 1e3:.2f} ms, "
+          f"max {timing['latency_max_s'] * 1e3:.2f} ms")
+    if result.failure:
+        print(f'maglev run: FAILED: {result.failure} (logs in {os.path.join(out, "logs")})')
+    return metrics
