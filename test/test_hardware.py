@@ -158,3 +158,20 @@ def test_the_driver_refuses_a_device_that_does_not_match(tmp_path):
     finally:
         emulator.terminate()
         emulator.wait(timeout=10)
+
+
+def test_maglev_run_realtime_writes_the_loop_timing(tmp_path):
+    out = tmp_path / 'rt'
+    done = subprocess.run(['maglev', 'run', BALL, '--out', str(out), '--realtime', '--composed', '--no-bag'],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stdout + done.stderr
+    import json
+    metrics = json.loads((out / 'metrics.json').read_text())
+    assert metrics['stable'], metrics['stability']
+    timing = metrics['timing']
+    assert timing['samples'] > 600 and timing['late_rate'] < 0.05
+    assert 0.0 < timing['latency_p50_s'] <= timing['latency_p99_s'] <= timing['latency_max_s'] < 0.05
+    assert (out / 'latency.png').exists() and (out / 'device.json').exists()
+    bad = subprocess.run(['maglev', 'run', BALL, '--out', str(out), '--realtime', '--no-ros'],
+                         capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and '--realtime: runs the graph on the wall clock' in bad.stderr

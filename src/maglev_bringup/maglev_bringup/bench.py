@@ -122,17 +122,18 @@ def machine():
 BEGIN, END = '<!-- maglev bench: begin -->', '<!-- maglev bench: end -->'
 
 
-def write_section(path, section):
-    """Replace the generated part of ``path`` (between the markers), keeping the rest."""
+def write_section(path, section, begin=BEGIN, end=END):
+    """Replace the generated part of ``path`` between the markers ``begin`` and ``end``, keeping the
+    rest (the part is appended if the file has no such markers)."""
     text = ''
     if os.path.exists(path):
         with open(path, encoding='utf-8') as f:
             text = f.read()
-    block = f'{BEGIN}\n{section}{END}'
-    if BEGIN in text and END in text:
-        text = text[:text.index(BEGIN)] + block + text[text.index(END) + len(END):]
+    block = f'{begin}\n{section}{end}'
+    if begin in text and end in text:
+        text = text[:text.index(begin)] + block + text[text.index(end) + len(end):]
     else:
-        text = '# Benchmarks\n\n' + block + '\n'
+        text = (text.rstrip('\n') + '\n\n' if text else '# Benchmarks\n\n') + block + '\n'
     with open(path, 'w', encoding='utf-8') as f:
         f.write(text)
 

@@ -6,8 +6,8 @@ links its device end to ``--link`` (give that path to ``serial_driver_node`` as
 the wall clock: after START, every control period it sends one SAMPLES frame
 of the scenario's sensors and holds the latest COMMAND (zero-order hold).
 It counts, per sample, whether the command of that sample arrived before the
-next sample was due (``late`` otherwise) and its latency from the SAMPLES
-frame, and writes them with the plant's true state to ``--out`` (JSON) when
+next sample was due (``late`` otherwise: the device holds the previous one),
+and the latency of every command from its SAMPLES frame (late ones included), and writes them with the plant's true state to ``--out`` (JSON) when
 it stops (STOP, SIGINT/SIGTERM, ``--duration``, or the plant's state
 overflowing: ``diverged_at_s``).
 
@@ -74,12 +74,13 @@ class Emulator:
             self._stop = True
         elif frame.kind == p.COMMAND and self.streaming:
             tick, codes = p.parse_command(frame.payload)
-            if len(codes) == self.device.coils and tick == self.device.tick and tick not in self._answered \
-                    and tick in self._sent_at:
+            if len(codes) != self.device.coils or tick not in self._sent_at:
+                return
+            latency = now - self._sent_at.pop(tick)
+            self.log['latency_s'].append(latency)
+            if tick == self.device.tick:        # in time: applied from now on
                 self._answered.add(tick)
-                latency = now - self._sent_at.pop(tick)
                 self.device.command(codes, latency / self.period)
-                self.log['latency_s'].append(latency)
 
     def _read(self, timeout):
         ready, _, _ = select.select([self.fd], [], [], max(timeout, 0.0))
@@ -121,7 +122,7 @@ class Emulator:
         device = self.device
         if self.log['time_s']:
             self.log['late'].append(device.tick not in self._answered)
-            self._sent_at.pop(device.tick, None)      # an answer from now on is too late
+            self._sent_at.pop(device.tick - 1000, None)   # a late answer still counts its latency
             device.advance()
             if not device.plant.body.is_finite():
                 # The rig itself failed (e.g. the ball stuck to the coil after commands stopped):

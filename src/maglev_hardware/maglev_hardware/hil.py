@@ -201,11 +201,13 @@ def closed_loop_window(log):
 
 
 def summary(log):
-    """Late-command rate and latency percentiles (s) of an emulator log, over the closed-loop window."""
+    """Late-command rate over the closed-loop window (every sample if fewer than 10 commands were ever
+    in time) and the latency percentiles (s) of every command that arrived, late ones included."""
     first, last = closed_loop_window(log)
-    late = np.asarray(log.get('late', []), dtype=bool)[first - 1:last] if last else np.zeros(0, bool)
+    late = np.asarray(log.get('late', []), dtype=bool)
+    late = late[first - 1:last] if (~late).sum() >= 10 else late
     latency = np.asarray(log.get('latency_s', []), dtype=float)
-    out = {'closed_loop_samples': int(late.size), 'late_commands': int(late.sum()),
+    out = {'samples': int(late.size), 'late_commands': int(late.sum()),
            'late_rate': float(late.mean()) if late.size else float('nan')}
     for name, q in (('p50', 50), ('p99', 99)):
         out[f'latency_{name}_s'] = float(np.percentile(latency, q)) if latency.size else float('nan')
@@ -270,7 +272,7 @@ def run_realtime(scenario, out, composed=False, bag=True, domain_id=None):
     figure.tight_layout()
     figure.savefig(os.path.join(out, 'latency.png'), dpi=100)
     plt.close(figure)
-    print(f"stable: {stable} ({reason}); {timing['closed_loop_samples']} closed-loop samples, "
+    print(f"stable: {stable} ({reason}); {timing['samples']} closed-loop samples, "
           f"{timing['late_commands']} late ({timing['late_rate']:.1%}); latency p50 "
           f"{timing['latency_p50_s'] * 1e3:.2f} ms, p99 {timing['latency_p99_s'] * 1e3:.2f} ms, "
           f"max {timing['latency_max_s'] * 1e3:.2f} ms")
