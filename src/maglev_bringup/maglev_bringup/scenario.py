@@ -192,6 +192,17 @@ def _plant_common(plant, common):
         plant['command_timeout_s'] = timeouts['command_s']
 
 
+def _plant_disturbances(plant, disturbances, dofs):
+    """The added-mass steps and the torque steps per coordinate of ``dofs`` into the plant's values."""
+    if 'added_mass' in disturbances:
+        times, values = _steps('disturbances.added_mass', disturbances['added_mass'], 'value_kg')
+        plant.update({'added_mass.times_s': times, 'added_mass.values_kg': values})
+    torques = known_keys('disturbances.torque', disturbances.get('torque', {}), dofs)
+    for dof, steps in torques.items():
+        times, values = _steps(f'disturbances.torque.{dof}', steps, 'value')
+        plant.update({f'torque.{dof}.times_s': times, f'torque.{dof}.values': values})
+
+
 def _vehicle_stages(spec, rig, common):
     """The EMS vehicle of seed 001: body, gap sensors, accelerometers, measurement (sec. 2-3)."""
     known_keys('rig', rig, ('name', 'description', 'extends', 'kind', 'plant', 'gap_sensors', 'accelerometers',
@@ -203,13 +214,7 @@ def _vehicle_stages(spec, rig, common):
     plant = _section('rig', rig, 'plant')
     _plant_common(plant, common)
     plant.update(initial_position=position, dof_names=list(DOFS))
-    if 'added_mass' in disturbances:
-        times, values = _steps('disturbances.added_mass', disturbances['added_mass'], 'value_kg')
-        plant.update({'added_mass.times_s': times, 'added_mass.values_kg': values})
-    torques = known_keys('disturbances.torque', disturbances.get('torque', {}), DOFS)
-    for dof, steps in torques.items():
-        times, values = _steps(f'disturbances.torque.{dof}', steps, 'value')
-        plant.update({f'torque.{dof}.times_s': times, f'torque.{dof}.values': values})
+    _plant_disturbances(plant, disturbances, DOFS)
     if 'coil_kv' in spec:
         # The plant's true magnet constants; the allocation keeps the controller set's.
         plant['magnet_kv'] = list(vector('coil_kv', spec['coil_kv'], 4, positive, unit='N m^2/V^2'))
@@ -269,13 +274,7 @@ def _single_coil_stages(spec, rig, common, dof, plant_launch, sensor_launch, lim
     _plant_common(plant, common)
     if dof in initial:
         plant['initial_position'] = [finite(f'initial.{dof}', initial[dof])]
-    if 'added_mass' in disturbances:
-        times, values = _steps('disturbances.added_mass', disturbances['added_mass'], 'value_kg')
-        plant.update({'added_mass.times_s': times, 'added_mass.values_kg': values})
-    torques = known_keys('disturbances.torque', disturbances.get('torque', {}), (dof,))
-    if dof in torques:
-        times, values = _steps(f'disturbances.torque.{dof}', torques[dof], 'value')
-        plant.update({f'torque.{dof}.times_s': times, f'torque.{dof}.values': values})
+    _plant_disturbances(plant, disturbances, (dof,))
     for key in ('coil_kv', 'sensor_faults'):
         if key in spec:
             raise ConfigError(key, f'is not available on the {rig.get("kind")} rig')
@@ -353,13 +352,7 @@ def _plate_stages(spec, rig, common):
     _plant_common(plant, common)
     defaults = resolve(PLATE_PLANT_PARAMETERS, dict(plant), 'plant_node')['initial_position']
     plant['initial_position'] = [finite(f'initial.{d}', initial.get(d, x)) for d, x in zip(PLATE_DOFS, defaults)]
-    if 'added_mass' in disturbances:
-        times, values = _steps('disturbances.added_mass', disturbances['added_mass'], 'value_kg')
-        plant.update({'added_mass.times_s': times, 'added_mass.values_kg': values})
-    torques = known_keys('disturbances.torque', disturbances.get('torque', {}), PLATE_DOFS)
-    for dof, steps in torques.items():
-        times, values = _steps(f'disturbances.torque.{dof}', steps, 'value')
-        plant.update({f'torque.{dof}.times_s': times, f'torque.{dof}.values': values})
+    _plant_disturbances(plant, disturbances, PLATE_DOFS)
     plant_values = resolve(PLATE_PLANT_PARAMETERS, plant, 'plant_node')
     barrier = resolve(BARRIER_PARAMETERS, dict(_section('rig', rig, 'position_sensors'), ideal=common['ideal'],
                                                noise_seed=common['seed']), 'barrier_sensor_node')

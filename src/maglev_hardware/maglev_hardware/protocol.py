@@ -101,22 +101,23 @@ def command_payload(tick, codes):
     return struct.pack(f'<I{len(codes)}H', tick & 0xFFFFFFFF, *codes)
 
 
+def _parse_ticked(payload, code, frame):
+    """``(tick, codes)`` of a payload of a u32 tick and 16-bit codes (struct ``code``: h or H)."""
+    n = (len(payload) - 4) // 2
+    if n < 0 or len(payload) != 4 + 2 * n:
+        raise ConfigError(f'device.{frame.lower()}', f'{frame} payload of {len(payload)} bytes is not 4 + 2 n')
+    values = struct.unpack(f'<I{n}{code}', payload)
+    return values[0], values[1:]
+
+
 def parse_samples(payload):
     """``(tick, codes)`` of a SAMPLES payload."""
-    n = (len(payload) - 4) // 2
-    if len(payload) != 4 + 2 * n:
-        raise ConfigError('device.samples', f'SAMPLES payload of {len(payload)} bytes is not 4 + 2 n')
-    values = struct.unpack(f'<I{n}h', payload)
-    return values[0], values[1:]
+    return _parse_ticked(payload, 'h', 'SAMPLES')
 
 
 def parse_command(payload):
     """``(tick, codes)`` of a COMMAND payload."""
-    n = (len(payload) - 4) // 2
-    if len(payload) != 4 + 2 * n:
-        raise ConfigError('device.command', f'COMMAND payload of {len(payload)} bytes is not 4 + 2 n')
-    values = struct.unpack(f'<I{n}H', payload)
-    return values[0], values[1:]
+    return _parse_ticked(payload, 'H', 'COMMAND')
 
 
 class Converter:

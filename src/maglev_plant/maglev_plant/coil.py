@@ -75,13 +75,10 @@ class CoilParameters:
         return PoweredCoils(self)
 
 
-class PoweredCoils:
-    """Current derivatives of the coils for given commands, gaps and gap rates.
+class _CurrentStage:
+    """What both coil models share: the static gain ``k_pot`` between command volts and current."""
 
-    Parameters
-    ----------
-    params : CoilParameters
-    """
+    max_current = float('inf')
 
     def __init__(self, params):
         self.p = params
@@ -92,9 +89,18 @@ class PoweredCoils:
         return [k * i for i in currents]
 
     def settled_currents(self, volts):
-        """Currents the static stage would hold for ``volts``, A."""
-        k = self.p.power_stage_gain
-        return [max(v, 0.0) / k for v in volts]
+        """Currents the stage holds for ``volts`` once settled: ``clip(v / k_pot, 0, i_max)``, A."""
+        k, top = self.p.power_stage_gain, self.max_current
+        return [min(max(v, 0.0) / k, top) for v in volts]
+
+
+class PoweredCoils(_CurrentStage):
+    """Current derivatives of the coils for given commands, gaps and gap rates.
+
+    Parameters
+    ----------
+    params : CoilParameters
+    """
 
     def current_rates(self, currents, volts, gaps, gap_rates, floor):
         """``di/dt`` (A/s) of each coil; gaps below ``floor`` (m) are taken as ``floor``."""
@@ -152,7 +158,7 @@ class DriverParameters:
         return LaggedCurrentDrivers(self)
 
 
-class LaggedCurrentDrivers:
+class LaggedCurrentDrivers(_CurrentStage):
     """First-order current loops of the seed-003 drivers; see :class:`DriverParameters`.
 
     Parameters
@@ -161,17 +167,8 @@ class LaggedCurrentDrivers:
     """
 
     def __init__(self, params):
-        self.p = params
-
-    def drive_volts(self, currents):
-        """Equivalent static-stage volts ``k_pot i`` (the force law is ``k_v (k_pot i / g)^2``)."""
-        k = self.p.power_stage_gain
-        return [k * i for i in currents]
-
-    def settled_currents(self, volts):
-        """Currents the drivers hold for ``volts``: ``clip(v / k_pot, 0, i_max)``, A."""
-        k, top = self.p.power_stage_gain, self.p.max_current
-        return [min(max(v, 0.0) / k, top) for v in volts]
+        super().__init__(params)
+        self.max_current = params.max_current
 
     def current_rates(self, currents, volts, gaps=None, gap_rates=None, floor=None):
         """``di/dt`` (A/s) of each driver (the gaps do not enter: the loop regulates the current)."""
