@@ -39,7 +39,8 @@ def measure(duration):
                 yaml.safe_dump(spec, stream)
             for composed in (True, False):
                 result = run_hil(path, os.path.join(tmp, f'{rate:g}_{composed}'), composed=composed)
-                rows.append((rate, 'composed' if composed else 'one process per node', summary(result.log)))
+                mode = 'composed' if composed else 'one process per node'
+                rows.append((rate, mode, summary(result.log, result.landing_s)))
                 print(rows[-1], flush=True)
     return rows
 

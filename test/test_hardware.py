@@ -98,12 +98,12 @@ def test_the_ball_levitates_through_the_emulated_device(hil):
     result = hil()
     assert not result.failure, result.failure
     assert all(code in (0, None) for code in result.exit_codes.values()), result.exit_codes
-    first, last = closed_loop_window(result.log)
+    first, last = closed_loop_window(result.log, result.landing_s)
     gaps = np.array(result.log['true_gaps'])[first:last]
     assert last - first > 300                                              # 3.5 s at 100 Hz, loop closed
     assert np.all((gaps > 10.0e-3) & (gaps < 14.0e-3))                     # levitating through 12 -> 13 -> 11 mm
     assert gaps[-1, 0] == pytest.approx(11e-3, abs=0.5e-3)
-    stats = summary(result.log)
+    stats = summary(result.log, result.landing_s)
     assert stats['late_rate'] < 0.05 and stats['latency_p99_s'] < 0.01
     assert 'landed, coils off' in _messages(result)
 

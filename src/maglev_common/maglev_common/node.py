@@ -18,6 +18,7 @@ noise seeds, never on timing.
 import json
 import os
 import sys
+import threading
 import time
 
 import rclpy
@@ -129,7 +130,8 @@ class StageDiagnostics:
     """Publishes one DiagnosticStatus for the node on /diagnostics, once per second.
 
     The timer runs on the steady (wall) clock, so a stalled simulation clock
-    still produces diagnostics that say which stage stopped.
+    still produces diagnostics that say which stage stopped.  Safe to update from
+    a thread of the node's own (the serial driver's reader).
     """
 
     def __init__(self, node, hardware_id='simulation'):
@@ -141,6 +143,7 @@ class StageDiagnostics:
         self.message = 'waiting for the first sample'
         self.values = {'last_sample': '-1'}
         self.rejected = 0
+        self._lock = threading.RLock()
         self._timer = node.create_timer(DIAGNOSTICS_PERIOD_S, self.publish,
                                         clock=Clock(clock_type=ClockType.STEADY_TIME))
 
@@ -150,25 +153,33 @@ class StageDiagnostics:
         A change to a worse level is published at once, so that a short-lived
         error is seen even if the stage recovers before the next heartbeat.
         """
-        worse = level > self.level
-        self.level, self.message = level, message
-        self.values.update({k: str(v) for k, v in values.items()})
-        if worse:
-            self.publish()
+        with self._lock:
+            worse = level > self.level
+            self.level, self.message = level, message
+            self.values.update({k: str(v) for k, v in values.items()})
+            if worse:
+                self.publish()
+
+    def update(self, **values):
+        """Add or change key/values without touching the level and message."""
+        with self._lock:
+            self.values.update({k: str(v) for k, v in values.items()})
 
     def reject(self, logger, sample, reason, last_sample):
         """Report an input sample that was refused (logged, counted, ERROR at once)."""
-        self.rejected += 1
         logger.error(f'sample {sample} rejected: {reason}')
-        self.level, self.message = DiagnosticStatus.ERROR, reason
-        self.values.update(last_sample=str(last_sample), rejected_samples=str(self.rejected))
-        self.publish()
+        with self._lock:
+            self.rejected += 1
+            self.level, self.message = DiagnosticStatus.ERROR, reason
+            self.values.update(last_sample=str(last_sample), rejected_samples=str(self.rejected))
+            self.publish()
 
     def publish(self):
         """Publish the current status now."""
-        status = DiagnosticStatus(level=self.level, name=self._name, message=self.message,
-                                  hardware_id=self._hardware_id,
-                                  values=[KeyValue(key=k, value=v) for k, v in self.values.items()])
+        with self._lock:
+            status = DiagnosticStatus(level=self.level, name=self._name, message=self.message,
+                                      hardware_id=self._hardware_id,
+                                      values=[KeyValue(key=k, value=v) for k, v in self.values.items()])
         array = DiagnosticArray(status=[status])
         array.header.stamp = self._node.get_clock().now().to_msg()
         self._publisher.publish(array)

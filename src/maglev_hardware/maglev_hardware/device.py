@@ -15,9 +15,9 @@ from maglev_bringup.closed_loop import rig_models
 
 from .protocol import VERSION, Converter, DeviceInfo
 
-#: Converters of the emulated DAQ: 16-bit A/D over +-10 V (every rig's sensors fit);
-#: 16-bit D/A from 0 V to the allocation's command limit.
-ADC_RANGE = (-10.0, 10.0)
+#: Converters of the emulated DAQ: 16-bit A/D over +-20 V (every rig's sensor outputs fit, the
+#: vehicle's ideal gap sensors reach ~12.4 V at 8.5 mm); 16-bit D/A from 0 V to the allocation's limit.
+ADC_RANGE = (-20.0, 20.0)
 ADC_BITS = 16
 DAC_BITS = 16
 

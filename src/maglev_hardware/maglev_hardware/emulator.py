@@ -9,7 +9,7 @@ It counts, per sample, whether the command of that sample arrived before the
 next sample was due (``late`` otherwise: the device holds the previous one),
 and the latency of every command from its SAMPLES frame (late ones included), and writes them with the plant's true state to ``--out`` (JSON) when
 it stops (STOP, SIGINT/SIGTERM, ``--duration``, or the plant's state
-overflowing: ``diverged_at_s``).
+overflowing: ``diverged_at_s``); it serves one session, START to STOP.
 
 Faults for tests: ``--corrupt-every N`` flips a byte in every Nth SAMPLES
 frame, ``--drop-every N`` does not send every Nth, ``--silent-after S`` stops
@@ -47,7 +47,7 @@ class Emulator:
         self.period = 1.0 / device.info.rate_hz
         self.streaming = False
         self.seq = 0
-        self.log = {'late': [], 'latency_s': [], 'true_gaps': [], 'time_s': []}
+        self.log = {'late': [], 'latency_s': [], 'true_gaps': [], 'time_s': [], 'wall_s': []}
         self._sent_at = {}
         self._answered = set()
         self._stop = False
@@ -61,7 +61,13 @@ class Emulator:
                 return
             if self.faults['corrupt_every'] and n % self.faults['corrupt_every'] == 0:
                 frame[len(frame) // 2] ^= 0x40
-        os.write(self.fd, bytes(frame))
+        try:
+            written = os.write(self.fd, bytes(frame))
+        except (BlockingIOError, OSError):
+            written = 0
+        if written < len(frame):
+            # The host does not read: like a UART FIFO the device overruns rather than stall its clock.
+            self.log['overruns'] = self.log.get('overruns', 0) + 1
 
     def _on_frame(self, frame, now):
         if frame.kind == p.HELLO:
@@ -133,6 +139,7 @@ class Emulator:
         codes = device.sample()
         self.log['true_gaps'].append(list(device.truth.sensor_gaps))
         self.log['time_s'].append(device.plant.time(device.tick))
+        self.log['wall_s'].append(now)          # CLOCK_MONOTONIC: comparable with the runner's
         if self.faults['silent_after'] is None or elapsed < self.faults['silent_after']:
             self._sent_at[device.tick] = now
             self._send(p.SAMPLES, p.samples_payload(device.tick, codes))
@@ -158,6 +165,7 @@ def main(argv=None):
         return 2
     master, slave = os.openpty()
     tty.setraw(slave)
+    os.set_blocking(master, False)
     if os.path.lexists(args.link):
         os.unlink(args.link)
     emulator = Emulator(device, master, {k: getattr(args, k) for k in

@@ -44,6 +44,7 @@ class HilResult:
     """Outcome of :func:`run_hil`."""
 
     log: dict                       # the emulator's JSON log
+    landing_s: float = None         # time.monotonic() at which the driver was asked to deactivate
     diagnostics: list = field(default_factory=list)   # (level, message, values) of the driver, in order
     exit_codes: dict = field(default_factory=dict)
     failure: str = ''
@@ -145,6 +146,7 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
         if not result.failure:
             end = streaming[0] + duration
             spin_until(executor, lambda: time.monotonic() > end or _exited(processes))
+            result.landing_s = time.monotonic()
             if not _transition(node, executor, Transition.TRANSITION_DEACTIVATE):
                 result.failure = 'the driver did not deactivate'
         end = time.monotonic() + 0.5
@@ -193,17 +195,21 @@ def _transition(node, executor, transition, timeout=20.0):
     return ok
 
 
-def closed_loop_window(log):
-    """``(first, last)`` tick indices of the emulator log between the first and the last answered
-    command: the part of the run with the loop closed (not start-up, not the landing)."""
-    answered = np.flatnonzero(~np.asarray(log.get('late', []), dtype=bool))
+def closed_loop_window(log, landing_s=None):
+    """``(first, last)`` tick indices of the emulator log between the first and the last command in
+    time before ``landing_s`` (the deactivate request, monotonic clock): the part of the run with the
+    graph's loop closed (not start-up, not the landing)."""
+    late = np.asarray(log.get('late', []), dtype=bool)
+    if landing_s is not None and log.get('wall_s'):
+        late = late[:int(np.searchsorted(np.asarray(log['wall_s'][1:]), landing_s))]
+    answered = np.flatnonzero(~late)
     return (int(answered[0]) + 1, int(answered[-1]) + 1) if answered.size else (0, 0)
 
 
-def summary(log):
+def summary(log, landing_s=None):
     """Late-command rate over the closed-loop window (every sample if fewer than 10 commands were ever
     in time) and the latency percentiles (s) of every command that arrived, late ones included."""
-    first, last = closed_loop_window(log)
+    first, last = closed_loop_window(log, landing_s)
     late = np.asarray(log.get('late', []), dtype=bool)
     late = late[first - 1:last] if (~late).sum() >= 10 else late
     latency = np.asarray(log.get('latency_s', []), dtype=float)
@@ -215,12 +221,12 @@ def summary(log):
     return out
 
 
-def realtime_stability(plan, log):
+def realtime_stability(plan, log, landing_s=None):
     """``(stable, reason)`` of a wall-clock run from the emulator's truth, over the closed-loop window:
     no divergence, and over its last half second every true gap inside the sensors' range and off the stops."""
     if 'diverged_at_s' in log:
         return False, f'the plant diverged at t = {log["diverged_at_s"]:.3f} s'
-    first, last = closed_loop_window(log)
+    first, last = closed_loop_window(log, landing_s)
     if last - first < 2:
         return False, 'the loop never closed (no command answered in time)'
     gaps = np.asarray(log['true_gaps'], dtype=float)[first:last]
@@ -252,8 +258,8 @@ def run_realtime(scenario, out, composed=False, bag=True, domain_id=None):
         import shutil
         shutil.rmtree(bag_path)
     result = run_hil(scenario, out, composed=composed, domain_id=domain_id, bag_path=bag_path)
-    stable, reason = realtime_stability(plan, result.log)
-    timing = summary(result.log)
+    stable, reason = realtime_stability(plan, result.log, result.landing_s)
+    timing = summary(result.log, result.landing_s)
     metrics = {'rig': plan.rig, 'controller': plan.controller, 'scenario': plan.scenario, 'mode': mode,
                'control_rate_hz': plan.control_rate_hz, 'stable': stable, 'stability': reason,
                'timing': timing, 'failure': result.failure, 'node_exit_codes': result.exit_codes,

@@ -75,7 +75,10 @@ def encode(kind, seq, payload=b''):
 
 
 def info_payload(info):
-    """INFO payload of a :class:`DeviceInfo`."""
+    """INFO payload of a :class:`DeviceInfo` (ranges within +-32.767 V: they travel as i16 mV)."""
+    for name, (low, high) in (('adc_range', info.adc_range), ('dac_range', info.dac_range)):
+        if not -32.767 <= low < high <= 32.767:
+            raise ConfigError(f'device.{name}', f'[{low:g}, {high:g}] V must rise within +-32.767 V')
     return _INFO.pack(info.version, info.channels, info.coils, info.adc_bits, info.dac_bits,
                       round(info.rate_hz * 1000.0), round(info.adc_range[0] * 1000.0),
                       round(info.adc_range[1] * 1000.0), round(info.dac_range[0] * 1000.0),
@@ -167,8 +170,9 @@ class FrameDecoder:
     """Bytes in, :class:`Frame` s out; resynchronises on the sync word after any damage.
 
     A frame with a bad CRC is dropped (``crc_errors``); bytes that do not start a
-    frame are skipped (``skipped_bytes``); a jump in the sender's ``seq`` counts
-    the frames lost in between (``lost_frames``).
+    frame are skipped (``skipped_bytes``); a forward jump in the sender's ``seq``
+    counts the frames lost in between (``lost_frames``).  A corrupted length byte
+    holds the frames behind it until that many bytes (at most 262) have come.
     """
 
     def __init__(self):
@@ -204,8 +208,9 @@ class FrameDecoder:
                 del buffer[:2]          # not a frame after all: look for the next sync word
                 continue
             del buffer[:end]
-            if self._next_seq is not None and seq != self._next_seq:
-                self.stats.lost_frames += (seq - self._next_seq) & 0xFFFF
+            gap = (seq - self._next_seq) & 0xFFFF if self._next_seq is not None else 0
+            if 0 < gap < 0x8000:
+                self.stats.lost_frames += gap   # a backwards jump is a repeat or a restarted sender
             self._next_seq = (seq + 1) & 0xFFFF
             self.stats.frames += 1
             frames.append(Frame(kind, seq, body[_HEADER.size:]))

@@ -23,6 +23,7 @@ A lifecycle node (rclpy.lifecycle; contract: docs/hardware.md):
 * **cleanup** and **shutdown** switch the coils off, send STOP, close the port.
 """
 
+import math
 import threading
 import time
 
@@ -61,7 +62,9 @@ class SerialDriverNode(LifecycleNode):
         self._lock = threading.Lock()     # the serial port's writes and the link state
         self._serial = None
         self._reader = None
-        self._active = False
+        self._streaming = False           # the reader thread runs (active, and while landing)
+        self._accepting = False           # coil commands are taken (active only)
+        self._landing = None              # (start time, start volts) while deactivating
         self._safe_reason = None
         self._seq = 0
         self._tick = None                 # latest tick received
@@ -85,44 +88,47 @@ class SerialDriverNode(LifecycleNode):
                                                             f'within {self.values["configure_timeout_s"]:g} s')
             self.info = p.parse_info(info.payload)
             self._check(self.info)
-        except (ConfigError, serial.SerialException, OSError) as error:
+            self.adc = p.Converter(*self.info.adc_range, self.info.adc_bits, signed=True)
+            self.dac = p.Converter(*self.info.dac_range, self.info.dac_bits, signed=False)
+        except (ConfigError, serial.SerialException, OSError, ValueError) as error:
             self._fail(f'configure failed: {error}')
             self._close()
             return TransitionCallbackReturn.FAILURE
-        self.adc = p.Converter(*self.info.adc_range, self.info.adc_bits, signed=True)
-        self.dac = p.Converter(*self.info.dac_range, self.info.dac_bits, signed=False)
         self.diagnostics.set(DiagnosticStatus.OK, 'configured', channels=self.info.channels, coils=self.info.coils)
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state):
         """Start streaming and the reader thread."""
-        self._safe_reason, self._tick = None, None
-        self._active = True
+        self._safe_reason, self._tick, self._landing = None, None, None
+        self._counts = dict(samples=0, commands=0, stale_commands=0)
         self._last_sample_at = self._last_command_at = time.monotonic()
         try:
             self._write(p.START)
         except (serial.SerialException, OSError) as error:
-            self._active = False
             self._fail(f'activate failed: {error}')
             return TransitionCallbackReturn.FAILURE
+        self._streaming = self._accepting = True
         self._reader = threading.Thread(target=self._read_loop, name='serial_reader', daemon=True)
         self._reader.start()
         self.diagnostics.set(DiagnosticStatus.OK, 'streaming')
         return super().on_activate(state)
 
     def on_deactivate(self, state):
-        """Land (ramp to landing_volts, hold), switch off, STOP."""
-        self._active = False
+        """Land: from the last command (the safe command if latched) ramp to landing_volts, hold, then
+        coils off and STOP.  The reader keeps running meanwhile and sends the landing command with every
+        sample, so each answers its own tick."""
+        self._accepting = False
         if self._link_up():
-            start, target = list(self._last_volts), list(self.values['landing_volts'])
-            ramp, hold = self.values['landing_ramp_s'], self.values['landing_hold_s']
-            begin = time.monotonic()
-            while self._link_up() and time.monotonic() - begin < ramp + hold:
-                x = min(1.0, (time.monotonic() - begin) / ramp) if ramp > 0 else 1.0
-                self._send_command([a + (b - a) * x for a, b in zip(start, target)])
+            start = list(self.values['safe_volts'] if self._safe_reason else self._last_volts)
+            self._landing = (time.monotonic(), start)
+            end = time.monotonic() + self.values['landing_ramp_s'] + self.values['landing_hold_s']
+            while self._link_up() and self._reader is not None and self._reader.is_alive() \
+                    and time.monotonic() < end:
                 time.sleep(self._period)
-            self._switch_off()
+        self._streaming = False
         self._join_reader()
+        self._landing = None
+        self._switch_off()
         self.diagnostics.set(DiagnosticStatus.OK, 'landed, coils off')
         return super().on_deactivate(state)
 
@@ -134,11 +140,25 @@ class SerialDriverNode(LifecycleNode):
 
     def on_shutdown(self, state):
         """Coils off, STOP, close the port (from any state)."""
-        self._active = False
-        self._switch_off()
-        self._join_reader()
-        self._close()
+        self._release()
         return TransitionCallbackReturn.SUCCESS
+
+    def on_error(self, state):
+        """A transition raised: coils off, close the port, back to unconfigured."""
+        self._release()
+        return TransitionCallbackReturn.SUCCESS
+
+    def destroy_node(self):
+        """Also on SIGINT, when no shutdown transition runs: coils off, STOP, close the port."""
+        self._release()
+        super().destroy_node()
+
+    def _release(self):
+        """Stop streaming, coils off, STOP, close; reports nothing (the context may be shut down)."""
+        self._accepting = self._streaming = False
+        self._join_reader()
+        self._switch_off(report=False)
+        self._close()
 
     # -- the link -------------------------------------------------------------------
     def _check(self, info):
@@ -168,18 +188,18 @@ class SerialDriverNode(LifecycleNode):
         return None
 
     def _link_up(self):
-        return self._serial is not None and self._safe_reason not in ('device disconnected',)
+        return self._serial is not None and self._safe_reason != 'device disconnected'
 
-    def _send_command(self, volts):
-        tick = self._tick if self._tick is not None else 0
+    def _send_command(self, volts, tick, report=True):
         try:
             self._write(p.COMMAND, p.command_payload(tick, [self.dac.to_code(v) for v in volts]))
         except (serial.SerialException, OSError):
-            self._enter_safe('device disconnected')
+            if report:
+                self._enter_safe('device disconnected')
 
-    def _switch_off(self):
+    def _switch_off(self, report=True):
         if self._link_up():
-            self._send_command([0.0] * self.values['coils'])
+            self._send_command([0.0] * self.values['coils'], self._tick or 0, report)
             try:
                 self._write(p.STOP)
             except (serial.SerialException, OSError):
@@ -204,7 +224,7 @@ class SerialDriverNode(LifecycleNode):
         """Reader thread: frames to messages; the watchdogs."""
         commands_limit = self.values['command_timeout_periods'] * self._period
         device_limit = self.values['device_timeout_periods'] * self._period
-        while self._active:
+        while self._streaming:
             try:
                 data = self._serial.read(self._serial.in_waiting or 1)
             except (serial.SerialException, OSError, TypeError, AttributeError):
@@ -216,7 +236,7 @@ class SerialDriverNode(LifecycleNode):
                     self._on_samples(frame)
             self._report_link(before)
             now = time.monotonic()
-            if self._safe_reason is None:
+            if self._safe_reason is None and self._landing is None:
                 if now - self._last_sample_at > device_limit:
                     self._enter_safe(f'device stopped answering: no sample for {device_limit * 1e3:.0f} ms')
                 elif self._counts['commands'] and now - self._last_command_at > commands_limit:
@@ -234,7 +254,7 @@ class SerialDriverNode(LifecycleNode):
         self._tick, self._last_sample_at = tick, time.monotonic()
         self._counts['samples'] += 1
         if self._counts['samples'] % 100 == 0:
-            self.diagnostics.values.update({k: str(v) for k, v in self._counts.items()})
+            self.diagnostics.update(**self._counts)
         stamp = Time(nanoseconds=sample_stamp_ns(tick, self._rate)).to_msg()
         if self.values['publish_clock']:
             self._clock_pub.publish(ClockMsg(clock=stamp))
@@ -245,25 +265,32 @@ class SerialDriverNode(LifecycleNode):
             msg = SensorSample(sample=tick, channel_ids=[c for c, _ in channels], volts=[v for _, v in channels])
             msg.header.stamp, msg.header.frame_id = stamp, self.values['frame_id']
             publisher.publish(msg)
-        if self._safe_reason is not None:
-            self._send_command(self.values['safe_volts'])
+        if self._landing is not None:
+            begin, start = self._landing
+            ramp = self.values['landing_ramp_s']
+            x = min(1.0, (time.monotonic() - begin) / ramp) if ramp > 0 else 1.0
+            self._send_command([a + (b - a) * x for a, b in zip(start, self.values['landing_volts'])], tick)
+        elif self._safe_reason is not None:
+            self._send_command(self.values['safe_volts'], tick)
 
     def _on_command(self, msg):
-        if not self._active or self._tick is None:
+        tick = self._tick
+        if not self._accepting or tick is None:
             return
-        if msg.sample != self._tick:
+        if msg.sample != tick:
             self._counts['stale_commands'] += 1
             return
         self._last_command_at = time.monotonic()
         if self._safe_reason is not None:
             return      # latched: the safe command goes with every sample until deactivate
         volts = list(msg.volts)
-        if len(volts) != self.values['coils']:
-            self._enter_safe(f'coil_command with {len(volts)} volts for {self.values["coils"]} coils')
+        if len(volts) != self.values['coils'] or not all(map(math.isfinite, volts)):
+            self._enter_safe(f'coil_command for sample {msg.sample} must be {self.values["coils"]} finite volts, '
+                             f'got {volts}')
             return
         self._last_volts = volts if not msg.safe_state else list(self.values['safe_volts'])
         self._counts['commands'] += 1
-        self._send_command(self._last_volts)
+        self._send_command(self._last_volts, tick)
 
     def _enter_safe(self, reason):
         if self._safe_reason is not None:
@@ -273,7 +300,7 @@ class SerialDriverNode(LifecycleNode):
         self.diagnostics.set(DiagnosticStatus.ERROR, f'safe state: {reason}', safe_state='true',
                              last_sample=self._tick if self._tick is not None else -1, **self._counts)
         if reason != 'device disconnected':
-            self._send_command(self.values['safe_volts'])
+            self._send_command(self.values['safe_volts'], self._tick or 0)
 
     def _report_link(self, before):
         stats = vars(self._decoder.stats)

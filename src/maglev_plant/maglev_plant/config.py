@@ -225,8 +225,9 @@ PLATE_PLANT_PARAMETERS = LOCKSTEP_PARAMETERS + [
       0.0, 1.0),
     P('driver_gain', 0.4, 'driver transconductance: 0-5 V -> 0-2.0 A (sec. 3.4)', 'A/V', 1e-6, 1e3),
     P('max_current', 2.0, 'driver current limit', 'A', 1e-6, 1e3),
-    P('driver_model', 'lagged', 'lagged (first-order current loop of time constant driver_time_constant_s) '
-      'or ideal (the current follows the command at once, as the seed\'s design model)',
+    P('driver_model', 'lagged', 'lagged (first-order current loop of time constant driver_time_constant_s, '
+      'limited to max_current) or ideal (the current follows the command at once, as the seed\'s design '
+      'model; limited only by the command range)',
       choices=('lagged', 'ideal')),
     P('driver_time_constant_s', 2.0e-3, 'current-loop time constant (lagged; not in the seed: an assumption, '
       'the slowest that settles each step of Fig. 3.8\'s 100 Hz square wave)', 's', 1e-7, 1.0),
