@@ -80,7 +80,3 @@ class EmulatedDevice:
             body.advance(self.held, period)
         self.tick += 1
 
-    @property
-    def watchdog_expired(self):
-        """True while the coils are off for want of commands."""
-        return self._since_command > self.watchdog_ticks

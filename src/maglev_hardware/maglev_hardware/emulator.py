@@ -49,7 +49,7 @@ class Emulator:
         self.seq = 0
         self.log = {'late': [], 'latency_s': [], 'true_gaps': [], 'time_s': [], 'wall_s': []}
         self._sent_at = {}
-        self._answered = set()
+        self._answered = None         # the last tick whose command came in time
         self._stop = False
 
     def _send(self, kind, payload=b''):
@@ -85,7 +85,7 @@ class Emulator:
             latency = now - self._sent_at.pop(tick)
             self.log['latency_s'].append(latency)
             if tick == self.device.tick:        # in time: applied from now on
-                self._answered.add(tick)
+                self._answered = tick
                 self.device.command(codes, latency / self.period)
 
     def _read(self, timeout):
@@ -127,7 +127,7 @@ class Emulator:
     def _tick(self, now, elapsed):
         device = self.device
         if self.log['time_s']:
-            self.log['late'].append(device.tick not in self._answered)
+            self.log['late'].append(device.tick != self._answered)
             self._sent_at.pop(device.tick - 1000, None)   # a late answer still counts its latency
             device.advance()
             if not device.plant.body.is_finite():

@@ -55,7 +55,12 @@ class SerialDriverNode(LifecycleNode):
         self._topics = check_driver(self.values)
         self._rate = self.values['control_rate_hz']
         self._period = 1.0 / self._rate
-        self._sample_pubs = {t: self.create_publisher(SensorSample, t, SAMPLE_QOS) for t in self._topics}
+        # Per topic: its publisher, its channel ids and their places in a SAMPLES frame.
+        self._outputs = []
+        for topic in self._topics:
+            places = [i for i, t in enumerate(self.values['channel_topics']) if t == topic]
+            self._outputs.append((self.create_publisher(SensorSample, topic, SAMPLE_QOS),
+                                  [self.values['channel_ids'][i] for i in places], places))
         self._clock_pub = self.create_publisher(ClockMsg, '/clock', CLOCK_QOS)
         self.create_subscription(CoilCommand, 'coil_command', self._on_command, SAMPLE_QOS)
         self.diagnostics = StageDiagnostics(self, hardware_id=self.values['port'])
@@ -259,10 +264,8 @@ class SerialDriverNode(LifecycleNode):
         if self.values['publish_clock']:
             self._clock_pub.publish(ClockMsg(clock=stamp))
         volts = [self.adc.to_volts(c) for c in codes]
-        for topic, publisher in self._sample_pubs.items():
-            channels = [(c, v) for c, v, t in zip(self.values['channel_ids'], volts, self.values['channel_topics'])
-                        if t == topic]
-            msg = SensorSample(sample=tick, channel_ids=[c for c, _ in channels], volts=[v for _, v in channels])
+        for publisher, channel_ids, places in self._outputs:
+            msg = SensorSample(sample=tick, channel_ids=channel_ids, volts=[volts[i] for i in places])
             msg.header.stamp, msg.header.frame_id = stamp, self.values['frame_id']
             publisher.publish(msg)
         if self._landing is not None:
