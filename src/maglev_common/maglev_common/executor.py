@@ -19,12 +19,18 @@ In-process delivery (``intra_process=True``, the composed container): a message
 published by one of the executor's nodes on a topic that another of its nodes
 subscribes is handed to that subscription's callback as the same Python
 object, through a FIFO served by the loop, without serialisation or a DDS
-round trip; it is still published on DDS for every other process (monitor,
-recorder, ``ros2 topic echo``).  Those subscriptions are left out of the DDS wait
-set, so they never see the DDS copy (no duplicates); the consequence, named
-here because it matters when swapping nodes: inside one container, a topic
-with an in-process publisher is served by that publisher only.  Subscribers
-must not modify a received message, and publishers must be called as
+round trip (as rclcpp's intra-process communication).  It is published on DDS
+too whenever a reader outside the executor is matched (monitor, recorder,
+``ros2 topic echo``), and not otherwise.  The subscriptions served in-process
+are taken over for the nodes' lifetime: their DDS readers are destroyed (Fast
+DDS would otherwise deliver every DDS copy to them, ~11 us per reader and
+message, only for it to be dropped), and a routed publisher's
+``get_subscription_count`` counts them with the DDS readers.  Consequences,
+named here because they matter when swapping nodes: inside one container, a
+topic with an in-process publisher is served by that publisher only, and
+graph introspection (``ros2 node info``) does not list those subscriptions;
+if the in-process publisher goes, the subscription is re-created on DDS.
+Subscribers must not modify a received message, and publishers must be called as
 ``publisher.publish(msg)`` at publish time: the executor wraps that method when
 it starts, so a bound ``publish`` stored earlier would bypass in-process
 delivery (the nodes of this workspace do neither).  A node that publishes from
@@ -44,6 +50,7 @@ import warnings
 import xml.etree.ElementTree as ElementTree
 from collections import deque
 from contextlib import ExitStack
+from dataclasses import dataclass
 
 from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -93,6 +100,19 @@ class _Housekeeping(SingleThreadedExecutor):
         return not isinstance(entity, Subscription) and super().can_execute(entity)
 
 
+@dataclass
+class _Absorbed:
+    """A subscription served in-process (its DDS reader destroyed), with what re-creates it."""
+
+    node: object
+    topic: str
+    msg_type: type
+    qos: object
+    callback_group: object
+    node_callback: object
+    callback: object   # node_callback, timed when profiling
+
+
 class LeanExecutor:
     """Waits on subscriptions only; serves every other entity through a stock executor.
 
@@ -116,7 +136,8 @@ class LeanExecutor:
         self._period = housekeeping_period_s
         self._intra_process = intra_process
         self._queue = deque()
-        self._routed = {}   # id(publisher) -> its original publish
+        self._routed = {}   # id(publisher) -> publisher, while its publish is wrapped
+        self._absorbed = []  # _Absorbed subscriptions, served in-process for the nodes' lifetime
 
     def add_node(self, node):
         """Serve ``node``; returns True as rclpy's executors do."""
@@ -131,12 +152,9 @@ class LeanExecutor:
         return sum(len(list(node.subscriptions)) + len(list(node.publishers)) for node in self._nodes)
 
     def _unroute(self):
-        """Give every wrapped publisher its own publish back."""
-        for node in self._nodes:
-            for publisher in node.publishers:
-                original = self._routed.pop(id(publisher), None)
-                if original is not None:
-                    publisher.publish = original
+        """Give every wrapped publisher its own ``publish`` and ``get_subscription_count`` back."""
+        for publisher in self._routed.values():
+            del publisher.publish, publisher.get_subscription_count
         self._routed.clear()
 
     def _route(self, subscriptions):
@@ -144,43 +162,66 @@ class LeanExecutor:
         if not self._intra_process:
             return subscriptions
         self._unroute()
-        owner = self._owners()
-        by_topic = {}
-        for s in subscriptions:
-            if s._callback_type is Subscription.CallbackType.MessageOnly and not s.raw:
-                by_topic.setdefault(s.topic_name, []).append(s)
-        routed = set()
+        publishers = {}
         for node in self._nodes:
-            if getattr(node, 'publishes_from_threads', False):
-                continue    # its messages come from another thread: they stay on DDS
-            for publisher in node.publishers:
-                targets = by_topic.get(publisher.topic_name)
-                if targets:
-                    original = self._routed[id(publisher)] = publisher.publish
-                    publisher.publish = self._publisher(original, tuple(self._callback(s, owner) for s in targets))
-                    routed.update(id(s) for s in targets)
-        return [s for s in subscriptions if id(s) not in routed]
+            if not getattr(node, 'publishes_from_threads', False):   # those messages stay on DDS
+                for publisher in node.publishers:
+                    publishers.setdefault(publisher.topic_name, []).append(publisher)
+        for s in subscriptions:
+            if (s.topic_name in publishers and s._callback_type is Subscription.CallbackType.MessageOnly
+                    and not s.raw):
+                self._absorb(s)
+        for entry in [e for e in self._absorbed if e.topic not in publishers]:
+            self._restore(entry)   # its in-process publisher has gone: back to DDS
+        targets = {}
+        for entry in self._absorbed:
+            targets.setdefault(entry.topic, []).append(entry.callback)
+        for topic, callbacks in targets.items():
+            for publisher in publishers[topic]:
+                self._routed[id(publisher)] = publisher
+                publisher.publish, publisher.get_subscription_count = self._publisher(publisher, tuple(callbacks))
+        return self._subscriptions()
 
-    def _publisher(self, original, targets):
+    def _absorb(self, subscription):
+        """Take over a subscription served in-process: its DDS reader is destroyed, since every
+        message published to it in DDS would otherwise be delivered to it (and never taken)."""
+        node = next(n for n in self._nodes if subscription in n.subscriptions)
+        key = f'{node.get_fully_qualified_name()} <- {subscription.topic_name}'
+        self._absorbed.append(_Absorbed(node, subscription.topic_name, subscription.msg_type,
+                                        subscription.qos_profile, subscription.callback_group,
+                                        subscription.callback, self._callback(key, subscription.callback)))
+        node.destroy_subscription(subscription)
+
+    def _restore(self, entry):
+        entry.node.create_subscription(entry.msg_type, entry.topic, entry.node_callback, entry.qos,
+                                       callback_group=entry.callback_group)
+        self._absorbed.remove(entry)
+
+    def _publisher(self, publisher, targets):
+        """``publish`` and ``get_subscription_count`` of a publisher with in-process readers: the
+        message is queued for each of them and published on DDS only if a reader there is matched."""
         queue = self._queue
+        dds_publish, dds_count = publisher.publish, publisher.get_subscription_count
 
         def publish(msg):
             for callback in targets:
                 queue.append((callback, msg))
-            original(msg)
-        return publish
+            if dds_count():
+                dds_publish(msg)
+
+        def get_subscription_count():
+            return dds_count() + len(targets)
+        return publish, get_subscription_count
 
     def _owners(self):
         return {id(s): node.get_fully_qualified_name() for node in self._nodes for s in node.subscriptions}
 
-    def _callback(self, subscription, owner):
-        if self.profile is None:
-            return subscription.callback
-        return self._timed(f'{owner[id(subscription)]} <- {subscription.topic_name}', subscription.callback)
+    def _callback(self, key, callback):
+        return callback if self.profile is None else self._timed(key, callback)
 
     def _entries(self, subscriptions):
         owner = self._owners()
-        return [(s.handle, s.handle.pointer, s.msg_type, s.raw, self._callback(s, owner),
+        return [(s.handle, s.handle.pointer, s.msg_type, s.raw, self._callback(f'{owner[id(s)]} <- {s.topic_name}', s.callback),
                  s._callback_type is Subscription.CallbackType.MessageOnly) for s in subscriptions]
 
     def _timed(self, key, callback):
