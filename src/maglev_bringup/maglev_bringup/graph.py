@@ -74,7 +74,8 @@ def write_params_file(path, node_name, parameters):
 class GraphMonitor:
     """Subscribes raw to the graph's topics, records them to a bag, and fills a :class:`RunRecord`.
 
-    Every message is written to ``bag`` (if given) exactly as received; the ones
+    With a ``bag`` every topic of the graph is taken and written to it exactly as
+    received, else only the topics of the record and /diagnostics; the ones
     the metrics need are also deserialised into the record by sample
     (:class:`~maglev_bringup.record.RecordBuilder`, which the report also uses on bags).
     """
@@ -88,9 +89,13 @@ class GraphMonitor:
         self._clock = node.get_clock()
         types = {f'{NAMESPACE}/truth': PlantTruth, f'{NAMESPACE}/dof_state': DofState,
                  f'{NAMESPACE}/gap_state': DofState, f'{NAMESPACE}/coil_command': CoilCommand,
-                 '/clock': Clock, '/diagnostics': DiagnosticArray}
+                 '/diagnostics': DiagnosticArray}
         types.update({f'{NAMESPACE}/{dof}/effort': DofEffort for dof in plan.controlled})
-        types.update({f'{NAMESPACE}/{topic}': SensorSample for topic in plan.sensor_topics})
+        if bag is not None:
+            # Only the bag needs these: a topic nobody outside a container reads is not published
+            # on DDS at all (maglev_common.executor), so without a bag they cost nothing.
+            types['/clock'] = Clock
+            types.update({f'{NAMESPACE}/{topic}': SensorSample for topic in plan.sensor_topics})
         handlers = dict(self.builder.handlers, **{'/diagnostics': self._on_diagnostics,
                                                   f'{NAMESPACE}/truth': self._on_truth})
         for topic, msg_type in types.items():

@@ -10,10 +10,13 @@ callbacks per sample that bookkeeping, not DDS, is the cost
 :class:`LeanExecutor` waits on the subscriptions only, takes each ready
 message and calls the callback directly.  Everything else (timers, parameter
 services, guard conditions, clients) is served by a stock
-``SingleThreadedExecutor`` holding the same nodes, polled without blocking at
-least every ``housekeeping_period_s``: timers keep their period to within
-that, ``ros2 param set`` keeps working, and shutdown (SIGINT, SIGTERM,
-``rclpy.shutdown``) ends :meth:`spin` within one wait timeout.
+``SingleThreadedExecutor`` holding the same nodes, polled without blocking
+whenever a timer of the nodes is due and at least every
+``housekeeping_period_s`` (services and guard conditions answer within that:
+``ros2 param set`` keeps working), and shutdown (SIGINT, SIGTERM,
+``rclpy.shutdown``) ends :meth:`spin` within one wait timeout.  One such poll
+costs about a millisecond with a dozen nodes (the stock executor rebuilds its
+wait set over every entity), which is why it is not done on every message.
 
 In-process delivery (``intra_process=True``, the composed container): a message
 published by one of the executor's nodes on a topic that another of its nodes
@@ -33,9 +36,10 @@ if the in-process publisher goes, the subscription is re-created on DDS.
 Subscribers must not modify a received message, and publishers must be called as
 ``publisher.publish(msg)`` at publish time: the executor wraps that method when
 it starts, so a bound ``publish`` stored earlier would bypass in-process
-delivery (the nodes of this workspace do neither).  A node that publishes from
-a thread of its own (``publishes_from_threads = True``: the serial driver's
-reader) keeps its publishers on DDS, since the FIFO belongs to the loop's thread.
+delivery (the nodes of this workspace do neither).  A message published from
+another thread (the serial driver's reader) is queued the same way and wakes
+the loop through a guard condition of the executor's own, which is in the
+loop's wait set with the DDS subscriptions.
 
 The wait set and message take use ``rclpy.impl.implementation_singleton``,
 which rclpy's own executors use but which is not a documented API.  The
@@ -45,6 +49,7 @@ missing, :func:`make_executor` warns and returns the stock executor.
 """
 
 import os
+import threading
 import time
 import warnings
 import xml.etree.ElementTree as ElementTree
@@ -54,6 +59,7 @@ from dataclasses import dataclass
 
 from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.guard_condition import GuardCondition
 from rclpy.subscription import Subscription
 from rclpy.utilities import get_default_context
 
@@ -61,7 +67,7 @@ from rclpy.utilities import get_default_context
 TESTED_RCLPY = ('7.1.',)
 _WAIT_TIMEOUT_NS = 10_000_000
 _DRAIN_BUDGET = 64   # in-process messages between two polls of DDS
-_WAIT_SET_CALLS = ('clear_entities', 'add_subscription', 'wait', 'get_ready_entities')
+_WAIT_SET_CALLS = ('clear_entities', 'add_subscription', 'add_guard_condition', 'wait', 'get_ready_entities')
 
 
 def _implementation():
@@ -127,7 +133,7 @@ class LeanExecutor:
         Deliver messages between this executor's nodes in-process (module docstring).
     """
 
-    def __init__(self, context=None, housekeeping_period_s=0.01, profile=False, intra_process=False):
+    def __init__(self, context=None, housekeeping_period_s=0.05, profile=False, intra_process=False):
         self._context = context or get_default_context()
         #: ``{"<node> <- <topic>": [calls, seconds]}`` when profiling, else None.
         self.profile = {} if profile else None
@@ -138,6 +144,8 @@ class LeanExecutor:
         self._queue = deque()
         self._routed = {}   # id(publisher) -> publisher, while its publish is wrapped
         self._absorbed = []  # _Absorbed subscriptions, served in-process for the nodes' lifetime
+        self._wake = GuardCondition(None, None, context=self._context)
+        self._loop_thread = None
 
     def add_node(self, node):
         """Serve ``node``; returns True as rclpy's executors do."""
@@ -164,9 +172,8 @@ class LeanExecutor:
         self._unroute()
         publishers = {}
         for node in self._nodes:
-            if not getattr(node, 'publishes_from_threads', False):   # those messages stay on DDS
-                for publisher in node.publishers:
-                    publishers.setdefault(publisher.topic_name, []).append(publisher)
+            for publisher in node.publishers:
+                publishers.setdefault(publisher.topic_name, []).append(publisher)
         for s in subscriptions:
             if (s.topic_name in publishers and s._callback_type is Subscription.CallbackType.MessageOnly
                     and not s.raw):
@@ -200,12 +207,14 @@ class LeanExecutor:
     def _publisher(self, publisher, targets):
         """``publish`` and ``get_subscription_count`` of a publisher with in-process readers: the
         message is queued for each of them and published on DDS only if a reader there is matched."""
-        queue = self._queue
+        queue, wake = self._queue, self._wake
         dds_publish, dds_count = publisher.publish, publisher.get_subscription_count
 
         def publish(msg):
             for callback in targets:
                 queue.append((callback, msg))
+            if threading.get_ident() != self._loop_thread:
+                wake.trigger()    # from another thread (the serial driver's reader): wake the loop
             if dds_count():
                 dds_publish(msg)
 
@@ -243,23 +252,19 @@ class LeanExecutor:
         Exceptions raised by callbacks propagate.
         """
         self._until = until or (lambda: False)
+        self._loop_thread = threading.get_ident()
         implementation = _implementation()
         try:
             while self._context.ok() and not self._until():
                 subscriptions = self._route(self._subscriptions())
                 count = self._entity_count()
                 try:
-                    if not subscriptions:
-                        # rcl refuses an empty wait set: serve the queue and the rest until that changes.
-                        self._serve_queue_only(count)
-                        continue
-                    if self._until():
-                        return
                     with ExitStack() as stack:
                         for subscription in subscriptions:
                             stack.enter_context(subscription.handle)
+                        stack.enter_context(self._wake.handle)
                         stack.enter_context(self._context.handle)
-                        wait_set = implementation.WaitSet(len(subscriptions), 0, 0, 0, 0, 0, self._context.handle)
+                        wait_set = implementation.WaitSet(len(subscriptions), 1, 0, 0, 0, 0, self._context.handle)
                         self._serve(wait_set, subscriptions, count)
                 except implementation.RCLError:
                     if self._context.ok():
@@ -282,21 +287,11 @@ class LeanExecutor:
                 return not queue
         return True
 
-    def _serve_queue_only(self, count):
-        """No DDS subscription to wait on (every one is served in-process): drain the queue, and serve
-        the rest every housekeeping period, or whenever the queue is empty (then blocking in it)."""
-        next_housekeeping = 0.0
-        while self._context.ok() and not self._until():
-            now = time.monotonic()
-            if now >= next_housekeeping or not self._queue:
-                next_housekeeping = now + self._period
-                self._housekeeping(0.0 if self._queue else _WAIT_TIMEOUT_NS * 1e-9)
-                if self._entity_count() != count:
-                    return  # a subscription or publisher was added or removed: rebuild
-            self._drain(next_housekeeping)
-
     def _serve(self, wait_set, subscriptions, count):
+        """The loop over one wait set: the subscriptions on DDS and the executor's wake-up guard
+        condition (triggered by in-process messages from other threads), so it is never empty."""
         entries = self._entries(subscriptions)
+        wake = self._wake.handle
         next_housekeeping = 0.0
         context = self._context
         while context.ok():
@@ -305,8 +300,10 @@ class LeanExecutor:
             wait_set.clear_entities()
             for entry in entries:
                 wait_set.add_subscription(entry[0])
-            wait_set.wait(_WAIT_TIMEOUT_NS if drained and not self._queue else 0)
-            ready = wait_set.get_ready_entities('subscription')
+            wait_set.add_guard_condition(wake)
+            timeout = min(_WAIT_TIMEOUT_NS, max(0, int((next_housekeeping - time.monotonic()) * 1e9)))
+            wait_set.wait(timeout if drained and not self._queue else 0)
+            ready = wait_set.get_ready_entities('subscription') if entries else ()
             if ready:
                 for handle, pointer, msg_type, raw, callback, message_only in entries:
                     if pointer in ready:
@@ -318,10 +315,21 @@ class LeanExecutor:
                                 callback(*taken)
             now = time.monotonic()
             if now >= next_housekeeping:
-                next_housekeeping = now + self._period
                 self._housekeeping(0.0)
                 if self._entity_count() != count or self._until():
                     return  # done, or an entity was added or removed: rebuild the wait set and routes
+                next_housekeeping = self._next_housekeeping(time.monotonic())
+
+    def _next_housekeeping(self, now):
+        """When to serve timers and services next: at the earliest timer's next call, at the latest
+        one housekeeping period from now."""
+        wait = self._period
+        for node in self._nodes:
+            for timer in node.timers:
+                left = timer.time_until_next_call()
+                if left is not None and left * 1e-9 < wait:
+                    wait = max(left * 1e-9, 0.0)
+        return now + wait
 
     def _housekeeping(self, timeout_sec):
         """Serve timers, services and guard conditions; a shutdown meanwhile ends quietly."""
@@ -333,6 +341,7 @@ class LeanExecutor:
 
     def shutdown(self, timeout_sec=None):
         """Shut the stock part down (nodes are left to their owner)."""
+        self._wake.destroy()
         return self._stock.shutdown(timeout_sec)
 
 

@@ -48,6 +48,7 @@ CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                        reliability=ReliabilityPolicy.RELIABLE)
 
 DIAGNOSTICS_PERIOD_S = 1.0
+SWITCH_INTERVAL_S = 0.25e-3
 
 _TYPES = {
     'bool': Parameter.Type.BOOL,
@@ -252,7 +253,13 @@ def spin_nodes(nodes, context=None, intra_process=False):
     ``MAGLEV_PROFILE_DIR=<dir>`` times every subscription callback and writes
     ``<dir>/callbacks-<pid>.json`` (``{"<node> <- <topic>": [calls, seconds]}``)
     at shutdown.
+
+    The interpreter's thread switch interval is set to :data:`SWITCH_INTERVAL_S`: a
+    node's own thread (the serial driver's reader) waiting for the GIL while the
+    loop computes would otherwise wait up to Python's default 5 ms, a whole
+    control period at 200 Hz.
     """
+    sys.setswitchinterval(SWITCH_INTERVAL_S)
     profile_dir = os.environ.get('MAGLEV_PROFILE_DIR')
     if os.environ.get('MAGLEV_EXECUTOR') == 'stock':
         executor = SingleThreadedExecutor(context=context)

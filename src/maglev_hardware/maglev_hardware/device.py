@@ -5,7 +5,8 @@ other end of a pseudo-terminal: each tick it measures the plan's plant with the
 plan's sensor models (the same objects as the simulated graph) and converts the
 sensor volts to A/D codes; a D/A command for that tick takes effect when it
 arrives (zero-order hold from the arrival on: the plant is integrated with the
-previous command up to that instant and with the new one after it); a command
+previous command up to that instant and with the new one after it, at once, so
+that the next sample is ready on time); a command
 that misses its period is late and the previous one is held.  Like real
 firmware it has its own watchdog: without a command for ``watchdog_ticks`` ticks
 the coils go to 0 V.
@@ -47,7 +48,7 @@ class EmulatedDevice:
         self.tick = 0
         self.truth = None
         self._since_command = 0
-        self._pending = None
+        self._advanced = False
         self.held = list(self.plant.body.coil_volts)
 
     def sample(self):
@@ -58,25 +59,32 @@ class EmulatedDevice:
         return [self.adc.to_code(v) for v in volts]
 
     def command(self, codes, fraction=0.0):
-        """The D/A command of the current tick, arrived ``fraction`` (0..1) of a period after its sample."""
-        self._pending = ([self.dac.to_volts(c) for c in codes], min(max(fraction, 0.0), 1.0))
+        """Apply the D/A command of the current tick, arrived ``fraction`` (0..1) of a period after its
+        sample: the plant is integrated at once to the next tick, with the held command up to the
+        arrival and the new one after it, so that the next tick's sample is ready when it is due
+        (the device's own delay stays that of its sensor models, as on a DAQ)."""
+        volts = [self.dac.to_volts(c) for c in codes]
+        fraction = min(max(fraction, 0.0), 1.0)
+        body, period = self.plant.body, self.plant.period
+        if fraction > 0.0:
+            body.advance(self.held, fraction * period)
+        self.held = volts
+        body.advance(self.held, (1.0 - fraction) * period)
+        self._advanced = True
         self._since_command = 0
 
+    def switch_off(self):
+        """Coils to 0 V from now on (STOP)."""
+        self.held = [0.0] * self.coils
+
     def advance(self):
-        """Integrate to the next tick: the held command until the new one arrived, then the new one
-        (the whole period on the held one if none came; 0 V once the watchdog has expired)."""
-        body, period = self.plant.body, self.plant.period
-        pending, self._pending = self._pending, None
-        self._since_command += 1
-        if pending is not None:
-            volts, fraction = pending
-            if fraction > 0.0:
-                body.advance(self.held, fraction * period)
-            self.held = volts
-            body.advance(self.held, (1.0 - fraction) * period)
-        else:
+        """Go to the next tick: the plant is already there if a command came in time (:meth:`command`),
+        else it is integrated over the whole period on the held command (0 V once the watchdog has
+        expired)."""
+        if not self._advanced:
+            self._since_command += 1
             if self._since_command > self.watchdog_ticks:
                 self.held = [0.0] * self.coils
-            body.advance(self.held, period)
+            self.plant.body.advance(self.held, self.plant.period)
+        self._advanced = False
         self.tick += 1
-

@@ -76,7 +76,7 @@ class Emulator:
             self.streaming, self._start = True, now
         elif frame.kind == p.STOP:
             self.streaming = False
-            self.device.command([0] * self.device.coils)
+            self.device.switch_off()
             self._stop = True
         elif frame.kind == p.COMMAND and self.streaming:
             tick, codes = p.parse_command(frame.payload)

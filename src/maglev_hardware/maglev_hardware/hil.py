@@ -26,8 +26,8 @@ from diagnostic_msgs.msg import DiagnosticArray
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState
 from maglev_bringup.bag import BagWriter
-from maglev_bringup.graph import (NAMESPACE, GraphMonitor, _die_with_parent, _stop, executable_path,
-                                  write_params_file)
+from maglev_bringup.graph import (NAMESPACE, GraphMonitor, _die_with_parent, _stage_topic, _stop,
+                                  executable_path, write_params_file)
 from maglev_bringup.scenario import compile_scenario
 from maglev_msgs.msg import SensorSample
 
@@ -109,8 +109,10 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
     node = rclpy.create_node('maglev_hil', namespace=NAMESPACE, context=context)
     executor = make_executor(context, logger=node.get_logger())
     executor.add_node(node)
-    bag = BagWriter(bag_path) if bag_path else None
-    GraphMonitor(node, plan, bag)
+    bag = None
+    if bag_path:
+        bag = BagWriter(bag_path)
+        GraphMonitor(node, plan, bag)
     streaming = []
 
     def on_diagnostics(msg):
@@ -118,8 +120,12 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
             if status.name.endswith(DRIVER):
                 result.diagnostics.append((status.level, status.message, {kv.key: kv.value for kv in status.values}))
     node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 100)
-    node.create_subscription(SensorSample, plan.sensor_topics[0], lambda msg: streaming.append(time.monotonic())
-                             if not streaming else None, 10)
+
+    def on_first_sample(msg):
+        # The start of streaming, then no more: a reader outside the graph's container costs it a DDS publish.
+        streaming.append(time.monotonic())
+        node.destroy_subscription(first_sample)
+    first_sample = node.create_subscription(SensorSample, plan.sensor_topics[0], on_first_sample, 10)
     if os.path.lexists(link):
         os.unlink(link)         # a stale link of an earlier run
     try:
@@ -175,10 +181,11 @@ def _exited(processes):
 
 
 def _graph_up(node, plan):
-    """True once the driver's lifecycle service, the measurement and the allocation are discovered."""
-    return (node.count_subscribers(f'{NAMESPACE}/{plan.sensor_topics[0]}') >= 2        # measurement + runner
-            and node.count_publishers(f'{NAMESPACE}/coil_command') >= 1
-            and node.count_subscribers(f'{NAMESPACE}/coil_command') >= 1)
+    """True once the driver and every stage of the graph publish their output topics (publishers,
+    not subscriptions: inside a container the subscriptions served in-process have no DDS reader)."""
+    topics = [f'{NAMESPACE}/{plan.sensor_topics[0]}']
+    topics += [_stage_topic(n) for n in plan.nodes if n.stage not in SIMULATED_STAGES]
+    return all(node.count_publishers(topic) >= 1 for topic in topics)
 
 
 def _transition(node, executor, transition, timeout=20.0):

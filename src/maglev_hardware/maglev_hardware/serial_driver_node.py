@@ -45,10 +45,6 @@ from .config import DRIVER_PARAMETERS, check_driver
 class SerialDriverNode(LifecycleNode):
     """Lifecycle driver of a DAQ speaking :mod:`maglev_hardware.protocol`."""
 
-    #: The samples are published by the serial reader thread, not from a callback: in a
-    #: container the lean executor leaves this node's publishers on DDS (maglev_common.executor).
-    publishes_from_threads = True
-
     def __init__(self, **node_options):
         super().__init__('serial_driver_node', **node_options)
         self.values = declare_parameters(self, DRIVER_PARAMETERS)
