@@ -78,10 +78,14 @@ def test_messages_timers_parameters_and_shutdown(spinning):
         ping.publish(Float64(data=21.0))
         _spin_until(stock, lambda: bool(received), 0.2)
     assert received and received[0] == 42.0
-    # Timers keep firing (served by the housekeeping poll).
+    # Timers keep firing, when due, not only at the housekeeping period (50 ms).
     assert _spin_until(stock, lambda: len(ticks) >= 5, 5.0)
     periods = [b - a for a, b in zip(ticks, ticks[1:])]
     assert max(periods) < 0.05 + 0.05
+    fast = []
+    echo.create_timer(0.02, lambda: fast.append(1))
+    time.sleep(1.0)
+    assert len(fast) >= 35            # 50 at 20 ms; 20 if it were served every 50 ms only
     # Parameter services answer.
     service = client.create_client(SetParameters, '/echo/set_parameters')
     assert _spin_until(stock, service.service_is_ready)
@@ -159,3 +163,89 @@ def test_an_endless_in_process_chain_still_serves_timers_and_ends_cleanly_on_shu
     executor.spin()   # returns, does not raise
     assert len(hops) > 1000 and len(ticks) >= 10
     assert to_pong.publish.__self__ is to_pong   # the publishers have their own publish back
+
+
+def _pair(context):
+    sender = rclpy.create_node('sender', context=context)
+    receiver = rclpy.create_node('receiver', context=context)
+    executor = lean.LeanExecutor(context, intra_process=True)
+    executor.add_node(sender)
+    executor.add_node(receiver)
+    return sender, receiver, executor
+
+
+def test_an_in_process_subscription_has_no_dds_reader_until_its_publisher_goes():
+    """The subscription served in-process loses its DDS reader (it would be handed every DDS copy);
+    the publisher still counts it; once the in-process publisher is destroyed the subscription is
+    back on DDS and hears another process (here: another context)."""
+    context, outside = rclpy.Context(), rclpy.Context()
+    rclpy.init(context=context)
+    rclpy.init(context=outside)
+    try:
+        sender, receiver, executor = _pair(context)
+        publisher = sender.create_publisher(Float64, 'x', 10)
+        got = []
+        receiver.create_subscription(Float64, 'x', got.append, 10)
+        other = rclpy.create_node('other', context=outside)
+        remote = other.create_publisher(Float64, 'x', 10)
+
+        def dds_readers():
+            return other.count_subscribers('/x')
+        assert _wait(lambda: dds_readers() == 1)
+        counts = []
+        _one_pass(executor, lambda: counts.append(publisher.get_subscription_count()))  # routes, takes it over
+        assert counts and set(counts) == {1}         # while spinning, the publisher counts its in-process reader
+        assert _wait(lambda: dds_readers() == 0) and not list(receiver.subscriptions)
+        assert remote.get_subscription_count() == 0
+        sender.destroy_publisher(publisher)
+        _one_pass(executor)
+        assert len(list(receiver.subscriptions)) == 1 and _wait(lambda: dds_readers() == 1)
+        deadline = time.monotonic() + 5.0
+        executor.spin(until=lambda: bool(got) or (remote.publish(Float64(data=7.0)) or time.monotonic() > deadline))
+        assert got and got[0].data == 7.0
+        executor.shutdown()
+    finally:
+        rclpy.shutdown(context=context)
+        rclpy.shutdown(context=outside)
+
+
+def test_a_message_published_from_another_thread_is_delivered_in_the_loop():
+    """A node's own thread (the serial driver's reader) publishes: the subscriber in the same
+    executor gets the object itself, in the loop's thread, woken by the executor's guard condition."""
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        sender, receiver, executor = _pair(context)
+        publisher = sender.create_publisher(Float64, 'x', 10)
+        got, threads = [], set()
+        receiver.create_subscription(Float64, 'x', lambda m: (got.append(m), threads.add(threading.get_ident())), 10)
+        sent = [Float64(data=float(i)) for i in range(5)]
+
+        def produce():
+            time.sleep(0.3)
+            for msg in sent:
+                publisher.publish(msg)
+                time.sleep(0.01)
+        producer = threading.Thread(target=produce)
+        producer.start()
+        deadline = time.monotonic() + 5.0
+        executor.spin(until=lambda: len(got) == 5 or time.monotonic() > deadline)
+        producer.join()
+        assert len(got) == 5 and all(a is b for a, b in zip(got, sent))
+        assert threads == {threading.get_ident()}
+        executor.shutdown()
+    finally:
+        rclpy.shutdown(context=context)
+
+
+def _one_pass(executor, during=lambda: None):
+    """Spin until the first housekeeping (the wait set and the routes are built), calling ``during`` then."""
+    calls = []
+    executor.spin(until=lambda: calls.append(1) or (len(calls) > 1 and (during() or True)))
+
+
+def _wait(condition, timeout=5.0):
+    deadline = time.monotonic() + timeout
+    while not condition() and time.monotonic() < deadline:
+        time.sleep(0.02)
+    return condition()

@@ -109,6 +109,21 @@ def test_the_ball_levitates_through_the_emulated_device(hil):
     assert 'landed, coils off' in _messages(result)
 
 
+def test_the_vehicle_levitates_through_the_emulated_device(hil):
+    """Seed 001's vehicle at 250 Hz on the wall clock, composed: driver + emulated DAQ + measurement + the
+    four RLQ loops + allocation hold it through a heave step 5 -> 5.5 mm, then land it."""
+    result = hil(VEHICLE, duration=4.0)
+    assert not result.failure, result.failure
+    assert all(code in (0, None) for code in result.exit_codes.values()), result.exit_codes
+    first, last = closed_loop_window(result.log, result.landing_s)
+    gaps = np.array(result.log['true_gaps'])[first:last]
+    assert last - first > 800                                              # 4 s at 250 Hz, loop closed
+    assert np.all((gaps > 4.0e-3) & (gaps < 6.5e-3))                       # off the pads (7.5 mm) and the rail
+    assert np.allclose(gaps[-1], 5.5e-3, atol=0.4e-3)
+    assert 'landed, coils off' in _messages(result)
+    assert np.array(result.log['true_gaps'])[-1] == pytest.approx([7.5e-3] * 4, abs=0.2e-3)   # on its pads
+
+
 @pytest.mark.parametrize('faults, reported', [
     ({'corrupt_every': 7}, 'crc_errors'),
     ({'drop_every': 9}, 'lost_frames'),
@@ -173,6 +188,13 @@ def test_maglev_run_realtime_writes_the_loop_timing(tmp_path):
     assert timing['samples'] > 600 and 0.0 <= timing['late_rate'] <= 1.0
     assert 0.0 < timing['latency_p50_s'] <= timing['latency_p99_s'] <= timing['latency_max_s']
     assert (out / 'latency.png').exists() and (out / 'device.json').exists()
+    first, last = metrics['closed_loop_window']
+    assert last - first + 1 == timing['samples']
+    report = subprocess.run(['maglev', 'report', str(out)], capture_output=True, text=True, timeout=120)
+    assert report.returncode == 0, report.stdout + report.stderr
+    text = (out / 'report' / 'report.md').read_text()
+    assert '![latency.png](latency.png)' in text and f"| {timing['samples']} | {timing['late_commands']} |" in text
+    assert (out / 'report' / 'latency.png').stat().st_size > 0 and (out / 'report' / 'true_gaps.png').exists()
     bad = subprocess.run(['maglev', 'run', BALL, '--out', str(out), '--realtime', '--no-ros'],
                          capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and '--realtime: runs the graph on the wall clock' in bad.stderr

@@ -6,7 +6,9 @@ only the bag and the scenario: it rebuilds the per-sample record
 (:class:`~maglev_bringup.record.RecordBuilder`), recomputes the metrics with
 the same functions as the run (:mod:`maglev_bringup.metrics`), says whether
 they match metrics.json, draws the figures (runs overlaid, scenario events
-marked) and writes ``report.md`` with a table next to the seed's figures.
+marked) and writes ``report.md`` with a table next to the seed's figures.  A
+wall-clock run (``maglev run --realtime``) has no plant truth in its bag: its
+report is the loop timing and the device's truth (:mod:`.realtime_report`).
 
 Coil currents are the plant's (with the seed's static power stage, ``v / k_pot``,
 k_pot = 1.68 V/A, eq. C.3; with coil dynamics, the integrated currents).
@@ -25,6 +27,7 @@ import numpy as np  # noqa: E402
 
 from .bag import read_messages  # noqa: E402
 from .metrics import compute_metrics, nominal_signals  # noqa: E402
+from .realtime_report import is_realtime_run, write_realtime_report  # noqa: E402
 from .record import RecordBuilder  # noqa: E402
 from .scenario import compile_scenario  # noqa: E402
 
@@ -240,6 +243,13 @@ def write_report(runs, out_dir):
 
 def command_report(args):
     """``maglev report``."""
+    if is_realtime_run(args.run):
+        if args.compare:
+            raise SystemExit('maglev report: a wall-clock (--realtime) run is reported alone, without --compare')
+        report, metrics = write_realtime_report(args.run, args.out or os.path.join(args.run, 'report'))
+        print(f'  {args.run}: stable {metrics["stable"]}, late {metrics["timing"]["late_rate"]:.1%}')
+        print(f'wrote {report}')
+        return 0
     paths = [args.run] + list(args.compare or [])
     runs = []
     for i, path in enumerate(paths):

@@ -132,7 +132,8 @@ class StageDiagnostics:
 
     The timer runs on the steady (wall) clock, so a stalled simulation clock
     still produces diagnostics that say which stage stopped.  Safe to update from
-    a thread of the node's own (the serial driver's reader).
+    a thread of the node's own (the serial driver's reader).  :attr:`values` holds
+    the key/values as given (numbers, strings); they become strings when published.
     """
 
     def __init__(self, node, hardware_id='simulation'):
@@ -157,14 +158,14 @@ class StageDiagnostics:
         with self._lock:
             worse = level > self.level
             self.level, self.message = level, message
-            self.values.update({k: str(v) for k, v in values.items()})
+            self.values.update(values)    # turned into strings when published, not on every sample
             if worse:
                 self.publish()
 
     def update(self, **values):
         """Add or change key/values without touching the level and message."""
         with self._lock:
-            self.values.update({k: str(v) for k, v in values.items()})
+            self.values.update(values)
 
     def reject(self, logger, sample, reason, last_sample):
         """Report an input sample that was refused (logged, counted, ERROR at once)."""
@@ -172,7 +173,7 @@ class StageDiagnostics:
         with self._lock:
             self.rejected += 1
             self.level, self.message = DiagnosticStatus.ERROR, reason
-            self.values.update(last_sample=str(last_sample), rejected_samples=str(self.rejected))
+            self.values.update(last_sample=last_sample, rejected_samples=self.rejected)
             self.publish()
 
     def publish(self):
@@ -180,7 +181,7 @@ class StageDiagnostics:
         with self._lock:
             status = DiagnosticStatus(level=self.level, name=self._name, message=self.message,
                                       hardware_id=self._hardware_id,
-                                      values=[KeyValue(key=k, value=v) for k, v in self.values.items()])
+                                      values=[KeyValue(key=k, value=str(v)) for k, v in self.values.items()])
         array = DiagnosticArray(status=[status])
         array.header.stamp = self._node.get_clock().now().to_msg()
         self._publisher.publish(array)

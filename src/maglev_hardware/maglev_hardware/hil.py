@@ -16,6 +16,7 @@ gaps), the driver's diagnostics, exit codes.
 
 import json
 import os
+import shutil
 import subprocess
 import time
 from dataclasses import dataclass, field
@@ -28,6 +29,7 @@ from lifecycle_msgs.srv import ChangeState
 from maglev_bringup.bag import BagWriter
 from maglev_bringup.graph import (NAMESPACE, GraphMonitor, _die_with_parent, _stage_topic, _stop,
                                   executable_path, write_params_file)
+from maglev_bringup.realtime_report import latency_figure
 from maglev_bringup.scenario import compile_scenario
 from maglev_msgs.msg import SensorSample
 
@@ -247,44 +249,35 @@ def realtime_stability(plan, log, landing_s=None):
 def run_realtime(scenario, out, composed=False, bag=True, domain_id=None):
     """``maglev run --realtime``: the scenario on the wall clock through the emulated device.
 
-    Writes ``metrics.json`` (stability from the emulator's truth, the loop timing:
-    late-command count and rate, sensor-to-command latency p50/p99/max), ``latency.png``
-    (histogram), ``device.json`` (the emulator's per-sample log), ``bag/``; returns the
-    metrics.
+    Writes ``scenario.yaml`` (the scenario as run), ``metrics.json`` (stability from the emulator's
+    truth, the loop timing: late-command count and rate, sensor-to-command latency p50/p99/max, the
+    closed-loop window), ``latency.png`` (histogram), ``device.json`` (the emulator's per-sample
+    log), ``bag/``; returns the metrics.  ``maglev report <out>`` draws them again
+    (:mod:`maglev_bringup.realtime_report`).
     """
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
-
     plan = compile_scenario(scenario)
     mode = 'realtime, composed' if composed else 'realtime'
     print(f'maglev run: {plan.scenario} ({plan.rig}, {plan.controller}), {plan.duration_s:g} s at '
           f'{plan.control_rate_hz:g} Hz on the wall clock through the emulated device ({mode})')
+    os.makedirs(out, exist_ok=True)
+    if os.path.abspath(scenario) != os.path.abspath(os.path.join(out, 'scenario.yaml')):
+        shutil.copyfile(scenario, os.path.join(out, 'scenario.yaml'))
     bag_path = os.path.join(out, 'bag') if bag else None
     if bag_path and os.path.exists(bag_path):
-        import shutil
-        shutil.rmtree(bag_path)
+        shutil.rmtree(bag_path)     # the output directory belongs to this run
     result = run_hil(scenario, out, composed=composed, domain_id=domain_id, bag_path=bag_path)
     stable, reason = realtime_stability(plan, result.log, result.landing_s)
     timing = summary(result.log, result.landing_s)
     metrics = {'rig': plan.rig, 'controller': plan.controller, 'scenario': plan.scenario, 'mode': mode,
                'control_rate_hz': plan.control_rate_hz, 'stable': stable, 'stability': reason,
-               'timing': timing, 'failure': result.failure, 'node_exit_codes': result.exit_codes,
+               'timing': timing, 'closed_loop_window': closed_loop_window(result.log, result.landing_s),
+               'failure': result.failure, 'node_exit_codes': result.exit_codes,
                'link': result.log.get('link', {})}
     with open(os.path.join(out, 'metrics.json'), 'w', encoding='utf-8') as stream:
         json.dump(metrics, stream, indent=2, default=lambda v: None)
-    latency = np.asarray(result.log.get('latency_s', []), dtype=float) * 1e3
-    figure, axes = plt.subplots(figsize=(6, 3.5))
-    if latency.size:
-        axes.hist(latency, bins=50)
-        axes.axvline(1e3 / plan.control_rate_hz, color='k', linestyle='--', label='one period')
-        axes.legend()
-    axes.set_xlabel('sensor-to-command latency [ms]')
-    axes.set_ylabel('samples')
-    axes.set_title(f'{plan.scenario}, {plan.control_rate_hz:g} Hz, {mode}: late {timing["late_rate"]:.1%}')
-    figure.tight_layout()
-    figure.savefig(os.path.join(out, 'latency.png'), dpi=100)
-    plt.close(figure)
+    latency_figure(result.log.get('latency_s', []), plan.control_rate_hz,
+                   f'{plan.scenario}, {plan.control_rate_hz:g} Hz, {mode}: late {timing["late_rate"]:.1%}',
+                   os.path.join(out, 'latency.png'))
     print(f"stable: {stable} ({reason}); {timing['samples']} closed-loop samples, "
           f"{timing['late_commands']} late ({timing['late_rate']:.1%}); latency p50 "
           f"{timing['latency_p50_s'] * 1e3:.2f} ms, p99 {timing['latency_p99_s'] * 1e3:.2f} ms, "
