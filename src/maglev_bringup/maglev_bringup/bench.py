@@ -3,8 +3,9 @@
 Runs ``costa_sensor_offset`` at 1 kHz and 5 kHz, first as the no-ROS closed
 loop (the same Python models in one loop: the floor), then as the node graph
 composed in one process and with one process per node, and prints samples per second, the real-time factor
-and the ratio to the floor, then the cost of every callback in a composed run.  The graph figures time the lockstep loop only,
-from the first sample to the plant's exit (process start-up excluded).
+and the ratio to the floor, then the cost of every callback in a composed run.  The graph figures time the
+lockstep loop only, from the arrival of the first truth sample at the runner to that of the last (process
+start-up and shut-down excluded): ``samples - 1`` control periods.
 """
 
 import datetime
@@ -38,7 +39,8 @@ def _plan(rate, duration):
 
 
 def measure(rates=(1000.0, 5000.0), duration=1.0, out_dir=None):
-    """Rows of ``(mode, rate, samples, loop seconds, samples/s, real-time factor)``."""
+    """Rows of ``(mode, rate, samples, loop seconds, samples/s, real-time factor)``; a graph row counts
+    the ``samples - 1`` periods between its first and last truth sample."""
     rows = []
     for rate in rates:
         plan = _plan(rate, duration)
@@ -52,7 +54,7 @@ def measure(rates=(1000.0, 5000.0), duration=1.0, out_dir=None):
                 result = run_graph(plan, tmp, composed=composed)
             if not result.completed:
                 raise RuntimeError(f'{mode} at {rate:g} Hz failed: {result.failure}')
-            rows.append((mode, rate, len(result.record.complete_samples()), result.loop_wall_time_s))
+            rows.append((mode, rate, len(result.record.complete_samples()) - 1, result.loop_wall_time_s))
     return [(mode, rate, n, wall, n / wall, n / rate / wall) for mode, rate, n, wall in rows]
 
 
@@ -78,7 +80,7 @@ def callback_costs(rate=1000.0, duration=1.0, out_dir=None):
                     entry = totals.setdefault(key, [0, 0.0])
                     entry[0] += calls
                     entry[1] += seconds
-    samples = max(len(result.record.complete_samples()), 1)
+    samples = max(len(result.record.complete_samples()) - 1, 1)
     rows = [(key, calls, 1e6 * seconds / max(calls, 1), 1e6 * seconds / samples)
             for key, (calls, seconds) in totals.items()]
     rows.sort(key=lambda row: -row[3])

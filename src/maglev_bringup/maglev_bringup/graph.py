@@ -45,7 +45,7 @@ class GraphResult:
     completed: bool
     failure: str
     wall_time_s: float
-    loop_wall_time_s: float
+    loop_wall_time_s: float   # from the first truth sample's arrival to the last's (samples - 1 periods)
     node_exit_codes: dict
 
 
@@ -84,7 +84,7 @@ class GraphMonitor:
         self.builder = RecordBuilder(plan.dofs, plan.gaps, plan.controlled, NAMESPACE)
         self.record = self.builder.record
         self.heartbeats = {}
-        self.first_truth_wall = None
+        self.first_truth_wall = self.last_truth_wall = None   # time.monotonic() of their arrival
         self._bag = bag
         self._clock = node.get_clock()
         types = {f'{NAMESPACE}/truth': PlantTruth, f'{NAMESPACE}/dof_state': DofState,
@@ -120,8 +120,9 @@ class GraphMonitor:
         return on_raw
 
     def _on_truth(self, msg):
+        self.last_truth_wall = time.monotonic()
         if self.first_truth_wall is None:
-            self.first_truth_wall = time.monotonic()
+            self.first_truth_wall = self.last_truth_wall
         self.builder.on_truth(msg)
 
     def _on_diagnostics(self, msg):
@@ -235,7 +236,7 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
     processes, logs = {}, []
     exit_codes = {}
     failure = ''
-    start = loop_end = time.monotonic()
+    start = time.monotonic()
     try:
         node = rclpy.create_node('maglev_run', namespace=NAMESPACE, context=context)
         executor = make_executor(context, logger=node.get_logger())
@@ -282,7 +283,6 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
             name, code = next(iter(exit_codes.items()))
             failure = f'{plan.node(name).stage} ({name}) exited with status {code}'
         plant_code = plant.wait() if plant is not None and not failure else None
-        loop_end = time.monotonic()
         # Collect what is still in flight and the last heartbeats.
         _spin_for(executor, 1.5 if plant_code else 0.5)
         if plant_code == EXIT_COMMAND_TIMEOUT:
@@ -307,7 +307,7 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
         if node is not None:
             node.destroy_node()
         rclpy.shutdown(context=context)
-    loop_wall = (loop_end - monitor.first_truth_wall) if monitor.first_truth_wall else 0.0
+    loop_wall = (monitor.last_truth_wall - monitor.first_truth_wall) if monitor.first_truth_wall else 0.0
     return GraphResult(record=monitor.record, completed=not failure, failure=failure,
                        wall_time_s=wall, loop_wall_time_s=loop_wall, node_exit_codes=exit_codes)
 

@@ -7,16 +7,16 @@ callback in a task.  In a lockstep control loop with about a dozen message
 callbacks per sample that bookkeeping, not DDS, is the cost
 (``shared/notes/rclpy-speed.md``).
 
-:class:`LeanExecutor` waits on the subscriptions only, takes each ready
-message and calls the callback directly.  Everything else (timers, parameter
-services, guard conditions, clients) is served by a stock
-``SingleThreadedExecutor`` holding the same nodes, polled without blocking
-whenever a timer of the nodes is due and at least every
-``housekeeping_period_s`` (services and guard conditions answer within that:
-``ros2 param set`` keeps working), and shutdown (SIGINT, SIGTERM,
+:class:`LeanExecutor` waits on the subscriptions and timers only, takes each
+ready message and calls the callbacks directly.  Everything else (parameter
+services, guard conditions, clients, event handlers, timers with coroutine
+callbacks) is served by a stock ``SingleThreadedExecutor`` holding the same
+nodes, polled without blocking at least every ``housekeeping_period_s``
+(``ros2 param set`` answers within that), and shutdown (SIGINT, SIGTERM,
 ``rclpy.shutdown``) ends :meth:`spin` within one wait timeout.  One such poll
 costs about a millisecond with a dozen nodes (the stock executor rebuilds its
-wait set over every entity), which is why it is not done on every message.
+wait set over every entity), which is why it is not done on every message or
+timer.
 
 In-process delivery (``intra_process=True``, the composed container): a message
 published by one of the executor's nodes on a topic that another of its nodes
@@ -48,6 +48,7 @@ tested with (:data:`TESTED_RCLPY`); on any other version, or if a call is
 missing, :func:`make_executor` warns and returns the stock executor.
 """
 
+import inspect
 import os
 import threading
 import time
@@ -61,13 +62,15 @@ from ament_index_python.packages import PackageNotFoundError, get_package_share_
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.guard_condition import GuardCondition
 from rclpy.subscription import Subscription
+from rclpy.timer import Timer
 from rclpy.utilities import get_default_context
 
 #: rclpy versions whose internals this module was tested against (test_executor.py).
 TESTED_RCLPY = ('7.1.',)
 _WAIT_TIMEOUT_NS = 10_000_000
 _DRAIN_BUDGET = 64   # in-process messages between two polls of DDS
-_WAIT_SET_CALLS = ('clear_entities', 'add_subscription', 'add_guard_condition', 'wait', 'get_ready_entities')
+_WAIT_SET_CALLS = ('clear_entities', 'add_subscription', 'add_guard_condition', 'add_timer', 'wait',
+                   'get_ready_entities')
 
 
 def _implementation():
@@ -96,14 +99,21 @@ def lean_support():
     missing = [name for name in _WAIT_SET_CALLS if not hasattr(wait_set_type, name)]
     if missing:
         return f'rclpy WaitSet lacks {", ".join(missing)}'
+    if not hasattr(_implementation().Timer, 'call_timer'):
+        return 'rclpy Timer lacks call_timer'
     return ''
 
 
+def _lean_timer(timer):
+    """True for a timer the lean loop calls itself (a plain function: a coroutine needs the stock executor)."""
+    return isinstance(timer, Timer) and not inspect.iscoroutinefunction(timer.callback)
+
+
 class _Housekeeping(SingleThreadedExecutor):
-    """The stock executor for everything but subscriptions (the lean loop owns those)."""
+    """The stock executor for everything but subscriptions and timers (the lean loop owns those)."""
 
     def can_execute(self, entity):
-        return not isinstance(entity, Subscription) and super().can_execute(entity)
+        return not isinstance(entity, Subscription) and not _lean_timer(entity) and super().can_execute(entity)
 
 
 @dataclass
@@ -120,13 +130,13 @@ class _Absorbed:
 
 
 class LeanExecutor:
-    """Waits on subscriptions only; serves every other entity through a stock executor.
+    """Waits on subscriptions and timers; serves every other entity through a stock executor.
 
     Parameters
     ----------
     context : rclpy.context.Context, optional
     housekeeping_period_s : float
-        Longest wall time between two polls of timers and services.
+        Longest wall time between two polls of services and guard conditions.
     profile : bool
         Time every subscription callback (see :attr:`profile`).
     intra_process : bool
@@ -155,9 +165,14 @@ class LeanExecutor:
     def _subscriptions(self):
         return [s for node in self._nodes for s in node.subscriptions]
 
+    def _timers(self):
+        return [t for node in self._nodes for t in node.timers if _lean_timer(t)]
+
     def _entity_count(self):
-        """Subscriptions and publishers of the nodes: a change means rebuilding the wait set and the routes."""
-        return sum(len(list(node.subscriptions)) + len(list(node.publishers)) for node in self._nodes)
+        """Subscriptions, publishers and timers of the nodes: a change means rebuilding the wait set and
+        the routes."""
+        return sum(len(list(node.subscriptions)) + len(list(node.publishers)) + len(list(node.timers))
+                   for node in self._nodes)
 
     def _unroute(self):
         """Give every wrapped publisher its own ``publish`` and ``get_subscription_count`` back."""
@@ -257,15 +272,17 @@ class LeanExecutor:
         try:
             while self._context.ok() and not self._until():
                 subscriptions = self._route(self._subscriptions())
+                timers = self._timers()
                 count = self._entity_count()
                 try:
                     with ExitStack() as stack:
-                        for subscription in subscriptions:
-                            stack.enter_context(subscription.handle)
+                        for entity in subscriptions + timers:
+                            stack.enter_context(entity.handle)
                         stack.enter_context(self._wake.handle)
                         stack.enter_context(self._context.handle)
-                        wait_set = implementation.WaitSet(len(subscriptions), 1, 0, 0, 0, 0, self._context.handle)
-                        self._serve(wait_set, subscriptions, count)
+                        wait_set = implementation.WaitSet(len(subscriptions), 1, len(timers), 0, 0, 0,
+                                                          self._context.handle)
+                        self._serve(wait_set, subscriptions, timers, count)
                 except implementation.RCLError:
                     if self._context.ok():
                         raise
@@ -287,10 +304,11 @@ class LeanExecutor:
                 return not queue
         return True
 
-    def _serve(self, wait_set, subscriptions, count):
-        """The loop over one wait set: the subscriptions on DDS and the executor's wake-up guard
-        condition (triggered by in-process messages from other threads), so it is never empty."""
+    def _serve(self, wait_set, subscriptions, timers, count):
+        """The loop over one wait set: the subscriptions on DDS, the timers and the executor's wake-up
+        guard condition (triggered by in-process messages from other threads), so it is never empty."""
         entries = self._entries(subscriptions)
+        timer_entries = [(t.handle, t.handle.pointer, t.callback) for t in timers]
         wake = self._wake.handle
         next_housekeeping = 0.0
         context = self._context
@@ -300,9 +318,18 @@ class LeanExecutor:
             wait_set.clear_entities()
             for entry in entries:
                 wait_set.add_subscription(entry[0])
+            for handle, _, _ in timer_entries:
+                wait_set.add_timer(handle)
             wait_set.add_guard_condition(wake)
             timeout = min(_WAIT_TIMEOUT_NS, max(0, int((next_housekeeping - time.monotonic()) * 1e9)))
             wait_set.wait(timeout if drained and not self._queue else 0)
+            if timer_entries:
+                ready = wait_set.get_ready_entities('timer')
+                if ready:
+                    for handle, pointer, callback in timer_entries:
+                        if pointer in ready:
+                            handle.call_timer()
+                            callback()
             ready = wait_set.get_ready_entities('subscription') if entries else ()
             if ready:
                 for handle, pointer, msg_type, raw, callback, message_only in entries:
@@ -318,18 +345,7 @@ class LeanExecutor:
                 self._housekeeping(0.0)
                 if self._entity_count() != count or self._until():
                     return  # done, or an entity was added or removed: rebuild the wait set and routes
-                next_housekeeping = self._next_housekeeping(time.monotonic())
-
-    def _next_housekeeping(self, now):
-        """When to serve timers and services next: at the earliest timer's next call, at the latest
-        one housekeeping period from now."""
-        wait = self._period
-        for node in self._nodes:
-            for timer in node.timers:
-                left = timer.time_until_next_call()
-                if left is not None and left * 1e-9 < wait:
-                    wait = max(left * 1e-9, 0.0)
-        return now + wait
+                next_housekeeping = time.monotonic() + self._period
 
     def _housekeeping(self, timeout_sec):
         """Serve timers, services and guard conditions; a shutdown meanwhile ends quietly."""
