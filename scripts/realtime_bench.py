@@ -2,8 +2,9 @@
 
 Runs ``config/scenarios/costa_realtime.yaml`` (the seed-001 vehicle) through the device
 emulator and ``serial_driver_node`` (``maglev_hardware.hil``, what ``maglev run --realtime``
-does) at 200 Hz, 1 kHz and 5 kHz, composed and one process per node, for a few seconds each,
-and prints one markdown row per case; ``--write BENCHMARKS.md`` replaces its section there.
+does) at 200 Hz, 250 Hz (its own rate), 1 kHz and 5 kHz, composed and one process per node, for a
+few seconds each, without a bag, and prints one markdown row per case (with whether the vehicle was
+levitating at the end of the closed-loop window); ``--write BENCHMARKS.md`` replaces its section there.
 A late command is one that did not reach the device before the next sample was due (the device
 held the previous one); counted from the first to the last command in time (the loop closed).  The
 latency is that of every command that arrived, late ones included.  About 2 minutes::
@@ -19,15 +20,16 @@ import tempfile
 import yaml
 
 from maglev_bringup.bench import machine, write_section
-from maglev_hardware.hil import run_hil, summary
+from maglev_bringup.scenario import compile_scenario
+from maglev_hardware.hil import realtime_stability, run_hil, summary
 
 SCENARIO = 'config/scenarios/costa_realtime.yaml'
-RATES_HZ = (200.0, 1000.0, 5000.0)
+RATES_HZ = (200.0, 250.0, 1000.0, 5000.0)   # 250 Hz: the scenario's own rate
 BEGIN, END = '<!-- realtime bench: begin -->', '<!-- realtime bench: end -->'
 
 
 def measure(duration):
-    """``[(rate, mode, timing summary)]``."""
+    """``[(rate, mode, timing summary, levitating)]``."""
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for rate in RATES_HZ:
@@ -40,18 +42,19 @@ def measure(duration):
             for composed in (True, False):
                 result = run_hil(path, os.path.join(tmp, f'{rate:g}_{composed}'), composed=composed)
                 mode = 'composed' if composed else 'one process per node'
-                rows.append((rate, mode, summary(result.log, result.landing_s)))
+                stable, _ = realtime_stability(compile_scenario(path), result.log, result.landing_s)
+                rows.append((rate, mode, summary(result.log, result.landing_s), stable))
                 print(rows[-1], flush=True)
     return rows
 
 
 def table(rows):
-    lines = ['| rate | mode | samples | late commands | late rate | latency p50 [ms] | p99 [ms] | max [ms] |',
-             '|---|---|---|---|---|---|---|---|']
-    for rate, mode, s in rows:
+    lines = ['| rate | mode | samples | late commands | late rate | latency p50 [ms] | p99 [ms] | max [ms] '
+             '| levitating |', '|---|---|---|---|---|---|---|---|---|']
+    for rate, mode, s, stable in rows:
         lines.append(f'| {rate / 1000:g} kHz | {mode} | {s["samples"]} | {s["late_commands"]} | '
                      f'{s["late_rate"]:.1%} | {s["latency_p50_s"] * 1e3:.2f} | {s["latency_p99_s"] * 1e3:.2f} | '
-                     f'{s["latency_max_s"] * 1e3:.2f} |')
+                     f'{s["latency_max_s"] * 1e3:.2f} | {"yes" if stable else "no"} |')
     return '\n'.join(lines)
 
 
