@@ -162,7 +162,8 @@ def test_an_endless_in_process_chain_still_serves_timers_and_ends_cleanly_on_shu
     threading.Timer(0.6, lambda: rclpy.shutdown(context=context)).start()
     executor.spin()   # returns, does not raise
     assert len(hops) > 1000 and len(ticks) >= 10
-    assert to_pong.publish.__self__ is to_pong   # the publishers have their own publish back
+    executor.shutdown()
+    assert to_pong.publish.__self__ is to_pong   # after shutdown the publishers have their own publish back
 
 
 def _pair(context):
@@ -176,8 +177,9 @@ def _pair(context):
 
 def test_an_in_process_subscription_has_no_dds_reader_until_its_publisher_goes():
     """The subscription served in-process loses its DDS reader (it would be handed every DDS copy);
-    the publisher still counts it; once the in-process publisher is destroyed the subscription is
-    back on DDS and hears another process (here: another context)."""
+    the publisher still counts it, and what it publishes between two spins is delivered at the next;
+    once the in-process publisher is destroyed the subscription is back on DDS and hears another
+    process (here: another context)."""
     context, outside = rclpy.Context(), rclpy.Context()
     rclpy.init(context=context)
     rclpy.init(context=outside)
@@ -197,6 +199,11 @@ def test_an_in_process_subscription_has_no_dds_reader_until_its_publisher_goes()
         assert counts and set(counts) == {1}         # while spinning, the publisher counts its in-process reader
         assert _wait(lambda: dds_readers() == 0) and not list(receiver.subscriptions)
         assert remote.get_subscription_count() == 0
+        between = Float64(data=3.0)
+        publisher.publish(between)                   # between two spins: queued for the next
+        _one_pass(executor)
+        assert len(got) == 1 and got[0] is between
+        got.clear()
         sender.destroy_publisher(publisher)
         _one_pass(executor)
         assert len(list(receiver.subscriptions)) == 1 and _wait(lambda: dds_readers() == 1)

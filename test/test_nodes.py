@@ -86,7 +86,7 @@ def test_allocation_waits_for_every_effort_then_falls_back_to_the_safe_command(r
     efforts = {d: node.create_publisher(DofEffort, f'{d}/effort', SAMPLE_QOS)
                for d in ('heave', 'roll', 'pitch', 'torsion')}
     gaps = node.create_publisher(DofState, 'gap_state', SAMPLE_QOS)
-    _wait_matched(spin_until, list(efforts.values()) + [gaps], [commands])
+    _wait_matched(spin_until, list(efforts.values()) + [gaps], [commands, diagnostics])
     # Sample 0 complete: one command, the exact inverse of a pure heave effort.
 
     def sample_0():
@@ -117,7 +117,7 @@ def test_rlq_node_rejects_a_nan_state_and_names_it(ros):
     efforts = _collect(node, DofEffort, 'roll/effort')
     diagnostics = _collect(node, DiagnosticArray, '/diagnostics', 10)
     states = node.create_publisher(DofState, 'dof_state', SAMPLE_QOS)
-    _wait_matched(spin_until, [states], [efforts])
+    _wait_matched(spin_until, [states], [efforts, diagnostics])
     names = ['heave', 'roll', 'pitch', 'torsion']
 
     def samples():
@@ -132,12 +132,18 @@ def test_rlq_node_rejects_a_nan_state_and_names_it(ros):
 
 
 def _set(node, spin_until, target, name, value):
+    """Set a parameter through the node's service; the request is sent again if no answer comes in
+    2 s (just after discovery DDS can drop the response of a server that has not matched the
+    client's reader yet, although service_is_ready() is already true)."""
     client = node.create_client(SetParameters, f'{target}/set_parameters')
     assert spin_until(client.service_is_ready)
-    future = client.call_async(SetParameters.Request(parameters=[ParameterMsg(
-        name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value))]))
-    assert spin_until(future.done)
-    return future.result().results[0]
+    request = SetParameters.Request(parameters=[ParameterMsg(
+        name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value))])
+    for _ in range(5):
+        future = client.call_async(request)
+        if spin_until(future.done, timeout=2.0):
+            return future.result().results[0]
+    raise AssertionError(f'{target}/set_parameters never answered')
 
 
 def test_parameters_are_validated_on_change(ros):

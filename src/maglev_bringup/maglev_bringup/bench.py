@@ -52,8 +52,8 @@ def measure(rates=(1000.0, 5000.0), duration=1.0, out_dir=None):
                                ('graph, one process per node', False)):
             with tempfile.TemporaryDirectory(dir=out_dir) as tmp:
                 result = run_graph(plan, tmp, composed=composed)
-            if not result.completed:
-                raise RuntimeError(f'{mode} at {rate:g} Hz failed: {result.failure}')
+            if not result.completed or result.loop_wall_time_s <= 0.0:
+                raise RuntimeError(f'{mode} at {rate:g} Hz failed: {result.failure or "fewer than two samples"}')
             rows.append((mode, rate, len(result.record.complete_samples()) - 1, result.loop_wall_time_s))
     return [(mode, rate, n, wall, n / wall, n / rate / wall) for mode, rate, n, wall in rows]
 

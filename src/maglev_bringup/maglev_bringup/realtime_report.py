@@ -35,18 +35,14 @@ def latency_figure(latency_s, rate_hz, title, path):
         axes.hist(latency_ms, bins=50)
         axes.axvline(1e3 / rate_hz, color='k', linestyle='--', label='one period')
         axes.legend()
-    axes.set_xlabel('sensor-to-command latency [ms]')
-    axes.set_ylabel('samples')
     axes.set_title(title, fontsize=9)
-    figure.tight_layout()
-    figure.savefig(path, dpi=100)
-    plt.close(figure)
+    _save(figure, axes, 'sensor-to-command latency [ms]', 'samples', path)
 
 
 def gaps_figure(log, window, path):
     """The device's true sensor gaps (mm) over device time, the closed-loop window shaded."""
-    time_s = np.asarray(log['time_s'], dtype=float)
-    gaps_mm = np.asarray(log['true_gaps'], dtype=float) * 1e3
+    time_s = np.asarray(log.get('time_s', []), dtype=float)
+    gaps_mm = np.asarray(log.get('true_gaps', []), dtype=float) * 1e3
     figure, axes = plt.subplots(figsize=(10, 3.5))
     if time_s.size:
         axes.plot(time_s, gaps_mm, linewidth=1.0)
@@ -54,11 +50,15 @@ def gaps_figure(log, window, path):
         if last > first:
             axes.axvspan(time_s[first], time_s[min(last, time_s.size) - 1], color='0.9', label='loop closed')
             axes.legend(fontsize=7)
-    axes.set_xlabel('device time [s]')
-    axes.set_ylabel('true gap [mm]')
     axes.grid(True, alpha=0.3)
+    _save(figure, axes, 'device time [s]', 'true gap [mm]', path)
+
+
+def _save(figure, axes, xlabel, ylabel, path):
+    axes.set_xlabel(xlabel)
+    axes.set_ylabel(ylabel)
     figure.tight_layout()
-    figure.savefig(path, dpi=90)
+    figure.savefig(path, dpi=100)
     plt.close(figure)
 
 
@@ -80,7 +80,7 @@ def write_realtime_report(run_dir, out_dir):
 
     def ms(key):
         value = timing.get(key)
-        return 'n/a' if value is None else f'{value * 1e3:.2f}'
+        return 'n/a' if value is None or value != value else f'{value * 1e3:.2f}'
     lines = [f'# Report: {os.path.basename(os.path.normpath(run_dir))} (wall clock)', '',
              f'- scenario `{metrics["scenario"]}`, rig `{metrics["rig"]}`, controllers `{metrics["controller"]}`, '
              f'{rate:g} Hz, {metrics["mode"]}, through the emulated device',

@@ -32,7 +32,13 @@ message, only for it to be dropped), and a routed publisher's
 named here because they matter when swapping nodes: inside one container, a
 topic with an in-process publisher is served by that publisher only, and
 graph introspection (``ros2 node info``) does not list those subscriptions;
-if the in-process publisher goes, the subscription is re-created on DDS.
+if the in-process publisher goes, the subscription is re-created on DDS; a node
+cannot destroy a subscription the executor has taken over (its callback stays
+served).  The publishers keep their wrappers between spins (what is published
+meanwhile is queued for the next spin) until :meth:`LeanExecutor.shutdown`;
+what a node publishes before the first spin, while its subscribers still have
+DDS readers, is lost with those readers.  "Outside the executor" includes a raw
+subscription of one of its nodes (the runner's recorder is one).
 Subscribers must not modify a received message, and publishers must be called as
 ``publisher.publish(msg)`` at publish time: the executor wraps that method when
 it starts, so a bound ``publish`` stored earlier would bypass in-process
@@ -59,7 +65,8 @@ from contextlib import ExitStack
 from dataclasses import dataclass
 
 from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import (ConditionReachedException, ExternalShutdownException, ShutdownException,
+                             SingleThreadedExecutor, TimeoutException)
 from rclpy.guard_condition import GuardCondition
 from rclpy.subscription import Subscription
 from rclpy.timer import Timer
@@ -69,6 +76,7 @@ from rclpy.utilities import get_default_context
 TESTED_RCLPY = ('7.1.',)
 _WAIT_TIMEOUT_NS = 10_000_000
 _DRAIN_BUDGET = 64   # in-process messages between two polls of DDS
+_HOUSEKEEPING_BUDGET = 16   # callbacks (service requests, guard conditions) served per housekeeping poll
 _WAIT_SET_CALLS = ('clear_entities', 'add_subscription', 'add_guard_condition', 'add_timer', 'wait',
                    'get_ready_entities')
 
@@ -99,8 +107,9 @@ def lean_support():
     missing = [name for name in _WAIT_SET_CALLS if not hasattr(wait_set_type, name)]
     if missing:
         return f'rclpy WaitSet lacks {", ".join(missing)}'
-    if not hasattr(_implementation().Timer, 'call_timer'):
-        return 'rclpy Timer lacks call_timer'
+    missing = [name for name in ('call_timer', 'is_timer_ready') if not hasattr(_implementation().Timer, name)]
+    if missing:
+        return f'rclpy Timer lacks {", ".join(missing)}'
     return ''
 
 
@@ -110,7 +119,8 @@ def _lean_timer(timer):
 
 
 class _Housekeeping(SingleThreadedExecutor):
-    """The stock executor for everything but subscriptions and timers (the lean loop owns those)."""
+    """The stock executor for everything but subscriptions and plain-function timers (the lean loop
+    owns those)."""
 
     def can_execute(self, entity):
         return not isinstance(entity, Subscription) and not _lean_timer(entity) and super().can_execute(entity)
@@ -152,10 +162,11 @@ class LeanExecutor:
         self._period = housekeeping_period_s
         self._intra_process = intra_process
         self._queue = deque()
-        self._routed = {}   # id(publisher) -> publisher, while its publish is wrapped
+        self._routed = {}   # id(publisher) -> (publisher, its own publish, its own get_subscription_count)
         self._absorbed = []  # _Absorbed subscriptions, served in-process for the nodes' lifetime
         self._wake = GuardCondition(None, None, context=self._context)
         self._loop_thread = None
+        self._stopped = False
 
     def add_node(self, node):
         """Serve ``node``; returns True as rclpy's executors do."""
@@ -168,23 +179,23 @@ class LeanExecutor:
     def _timers(self):
         return [t for node in self._nodes for t in node.timers if _lean_timer(t)]
 
-    def _entity_count(self):
-        """Subscriptions, publishers and timers of the nodes: a change means rebuilding the wait set and
-        the routes."""
-        return sum(len(list(node.subscriptions)) + len(list(node.publishers)) + len(list(node.timers))
-                   for node in self._nodes)
+    def _entities(self):
+        """Identities of the nodes' subscriptions, publishers and timers: a change means rebuilding the
+        wait set and the routes."""
+        return tuple(id(e) for node in self._nodes
+                     for e in (*node.subscriptions, *node.publishers, *node.timers))
 
-    def _unroute(self):
-        """Give every wrapped publisher its own ``publish`` and ``get_subscription_count`` back."""
-        for publisher in self._routed.values():
+    def _unroute(self, keep=()):
+        """Give every wrapped publisher not in ``keep`` (ids) its own ``publish`` and
+        ``get_subscription_count`` back."""
+        for key in [k for k in self._routed if k not in keep]:
+            publisher, _, _ = self._routed.pop(key)
             del publisher.publish, publisher.get_subscription_count
-        self._routed.clear()
 
     def _route(self, subscriptions):
         """Wire in-process delivery; returns the subscriptions left to the DDS wait set."""
         if not self._intra_process:
             return subscriptions
-        self._unroute()
         publishers = {}
         for node in self._nodes:
             for publisher in node.publishers:
@@ -198,10 +209,14 @@ class LeanExecutor:
         targets = {}
         for entry in self._absorbed:
             targets.setdefault(entry.topic, []).append(entry.callback)
+        routed = {id(p) for topic in targets for p in publishers[topic]}
+        self._unroute(keep=routed)
         for topic, callbacks in targets.items():
             for publisher in publishers[topic]:
-                self._routed[id(publisher)] = publisher
-                publisher.publish, publisher.get_subscription_count = self._publisher(publisher, tuple(callbacks))
+                # The wrappers stay between spins: what is published meanwhile waits in the queue.
+                own = self._routed.get(id(publisher), (publisher, publisher.publish, publisher.get_subscription_count))
+                self._routed[id(publisher)] = own
+                publisher.publish, publisher.get_subscription_count = self._publisher(own[1], own[2], tuple(callbacks))
         return self._subscriptions()
 
     def _absorb(self, subscription):
@@ -219,11 +234,10 @@ class LeanExecutor:
                                        callback_group=entry.callback_group)
         self._absorbed.remove(entry)
 
-    def _publisher(self, publisher, targets):
+    def _publisher(self, dds_publish, dds_count, targets):
         """``publish`` and ``get_subscription_count`` of a publisher with in-process readers: the
         message is queued for each of them and published on DDS only if a reader there is matched."""
         queue, wake = self._queue, self._wake
-        dds_publish, dds_count = publisher.publish, publisher.get_subscription_count
 
         def publish(msg):
             for callback in targets:
@@ -270,10 +284,10 @@ class LeanExecutor:
         self._loop_thread = threading.get_ident()
         implementation = _implementation()
         try:
-            while self._context.ok() and not self._until():
+            while self._context.ok() and not self._stopped and not self._until():
                 subscriptions = self._route(self._subscriptions())
                 timers = self._timers()
-                count = self._entity_count()
+                entities = self._entities()
                 try:
                     with ExitStack() as stack:
                         for entity in subscriptions + timers:
@@ -282,14 +296,13 @@ class LeanExecutor:
                         stack.enter_context(self._context.handle)
                         wait_set = implementation.WaitSet(len(subscriptions), 1, len(timers), 0, 0, 0,
                                                           self._context.handle)
-                        self._serve(wait_set, subscriptions, timers, count)
+                        self._serve(wait_set, subscriptions, timers, entities)
                 except implementation.RCLError:
                     if self._context.ok():
                         raise
                     return  # shut down (SIGINT, SIGTERM) while waiting, taking or publishing
         finally:
-            self._unroute()
-            self._queue.clear()   # nothing is delivered once the executor has stopped
+            self._loop_thread = None
 
     def _drain(self, deadline, budget=_DRAIN_BUDGET):
         """Deliver queued in-process messages until the queue is empty, ``budget`` messages or
@@ -304,7 +317,7 @@ class LeanExecutor:
                 return not queue
         return True
 
-    def _serve(self, wait_set, subscriptions, timers, count):
+    def _serve(self, wait_set, subscriptions, timers, entities):
         """The loop over one wait set: the subscriptions on DDS, the timers and the executor's wake-up
         guard condition (triggered by in-process messages from other threads), so it is never empty."""
         entries = self._entries(subscriptions)
@@ -312,7 +325,7 @@ class LeanExecutor:
         wake = self._wake.handle
         next_housekeeping = 0.0
         context = self._context
-        while context.ok():
+        while context.ok() and not self._stopped:
             # In-process messages first; while any are left, poll DDS without blocking.
             drained = self._drain(next_housekeeping)
             wait_set.clear_entities()
@@ -327,7 +340,7 @@ class LeanExecutor:
                 ready = wait_set.get_ready_entities('timer')
                 if ready:
                     for handle, pointer, callback in timer_entries:
-                        if pointer in ready:
+                        if pointer in ready and handle.is_timer_ready():   # (an earlier callback may cancel it)
                             handle.call_timer()
                             callback()
             ready = wait_set.get_ready_entities('subscription') if entries else ()
@@ -342,22 +355,38 @@ class LeanExecutor:
                                 callback(*taken)
             now = time.monotonic()
             if now >= next_housekeeping:
-                self._housekeeping(0.0)
-                if self._entity_count() != count or self._until():
+                self._housekeeping()
+                if self._entities() != entities or self._until():
                     return  # done, or an entity was added or removed: rebuild the wait set and routes
                 next_housekeeping = time.monotonic() + self._period
 
-    def _housekeeping(self, timeout_sec):
-        """Serve timers, services and guard conditions; a shutdown meanwhile ends quietly."""
+    def _housekeeping(self):
+        """Serve what is ready among the services, guard conditions and the rest of the stock
+        executor's entities (up to ``_HOUSEKEEPING_BUDGET`` callbacks, without waiting); a shutdown
+        meanwhile ends quietly.  This is ``SingleThreadedExecutor.spin_once(0)`` in a loop."""
         try:
-            self._stock.spin_once(timeout_sec=timeout_sec)
+            for _ in range(_HOUSEKEEPING_BUDGET):
+                try:
+                    handler, _, _ = self._stock.wait_for_ready_callbacks(0.0)
+                except (TimeoutException, ShutdownException, ConditionReachedException):
+                    return
+                handler()
+                if handler.exception() is not None:
+                    raise handler.exception()
         except (ExternalShutdownException, _implementation().RCLError):
             if self._context.ok():
                 raise
 
     def shutdown(self, timeout_sec=None):
-        """Shut the stock part down (nodes are left to their owner)."""
-        self._wake.destroy()
+        """Stop :meth:`spin` (from any thread), give the publishers their own ``publish`` back, drop
+        what is still queued, and shut the stock part down (nodes are left to their owner)."""
+        if not self._stopped:
+            self._stopped = True
+            if self._loop_thread is not None:
+                self._wake.trigger()    # spinning in another thread: end its wait now
+            self._wake.destroy()        # (once the loop no longer holds it)
+            self._unroute()
+            self._queue.clear()
         return self._stock.shutdown(timeout_sec)
 
 

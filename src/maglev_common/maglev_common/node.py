@@ -260,6 +260,7 @@ def spin_nodes(nodes, context=None, intra_process=False):
     loop computes would otherwise wait up to Python's default 5 ms, a whole
     control period at 200 Hz.
     """
+    switch_interval = sys.getswitchinterval()
     sys.setswitchinterval(SWITCH_INTERVAL_S)
     profile_dir = os.environ.get('MAGLEV_PROFILE_DIR')
     if os.environ.get('MAGLEV_EXECUTOR') == 'stock':
@@ -272,6 +273,7 @@ def spin_nodes(nodes, context=None, intra_process=False):
     try:
         executor.spin()
     finally:
+        sys.setswitchinterval(switch_interval)
         executor.shutdown()
         if profile_dir and getattr(executor, 'profile', None):
             path = os.path.join(profile_dir, f'callbacks-{os.getpid()}.json')

@@ -83,7 +83,7 @@ class EmulatedDevice:
         expired)."""
         if not self._advanced:
             self._since_command += 1
-            if self._since_command > self.watchdog_ticks:
+            if self._since_command >= self.watchdog_ticks:   # that many ticks in a row without a command
                 self.held = [0.0] * self.coils
             self.plant.body.advance(self.held, self.plant.period)
         self._advanced = False
