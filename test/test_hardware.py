@@ -176,6 +176,43 @@ def test_the_driver_refuses_a_device_that_does_not_match(tmp_path):
         emulator.wait(timeout=10)
 
 
+def test_the_driver_streams_again_after_deactivate_and_activate(tmp_path):
+    """Lifecycle cycling against the emulated device: configure, activate (samples stream), deactivate
+    (lands, STOP), activate again (a second session streams from where the device's clock is), cleanup."""
+    link = str(tmp_path / 'daq')
+    emulator = subprocess.Popen([executable_path('maglev_hardware', 'device_emulator'), '--scenario', BALL,
+                                 '--link', link], stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    try:
+        deadline = time.monotonic() + 20.0
+        while not os.path.lexists(link) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        rclpy.init()
+        try:
+            overrides = [Parameter('port', value=link), Parameter('control_rate_hz', value=100.0),
+                         Parameter('channel_ids', value=['gap_1']), Parameter('channel_topics', value=['position_sensors/volts']),
+                         Parameter('coils', value=1), Parameter('safe_volts', value=[0.0]),
+                         Parameter('landing_volts', value=[0.0]), Parameter('landing_ramp_s', value=0.1),
+                         Parameter('landing_hold_s', value=0.1)]
+            node = SerialDriverNode(parameter_overrides=overrides)
+            assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS
+            ticks = []
+            for _ in range(2):
+                assert node.trigger_activate() == TransitionCallbackReturn.SUCCESS
+                time.sleep(0.5)
+                assert node._counts['samples'] > 20 and node._safe_reason is None
+                ticks.append(node._tick)
+                assert node.trigger_deactivate() == TransitionCallbackReturn.SUCCESS
+                time.sleep(0.3)
+            assert ticks[1] > ticks[0] + 50        # the device's clock ran on between the sessions
+            assert node.trigger_cleanup() == TransitionCallbackReturn.SUCCESS
+            node.destroy_node()
+        finally:
+            rclpy.shutdown()
+    finally:
+        emulator.terminate()
+        emulator.wait(timeout=10)
+
+
 def test_maglev_run_realtime_writes_the_loop_timing(tmp_path):
     out = tmp_path / 'rt'
     done = subprocess.run(['maglev', 'run', BALL, '--out', str(out), '--realtime', '--composed', '--no-bag'],

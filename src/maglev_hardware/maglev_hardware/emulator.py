@@ -7,9 +7,12 @@ the wall clock: after START, every control period it sends one SAMPLES frame
 of the scenario's sensors and holds the latest COMMAND (zero-order hold).
 It counts, per sample, whether the command of that sample arrived before the
 next sample was due (``late`` otherwise: the device holds the previous one),
-and the latency of every command from its SAMPLES frame (late ones included), and writes them with the plant's true state to ``--out`` (JSON) when
-it stops (STOP, SIGINT/SIGTERM, ``--duration``, or the plant's state
-overflowing: ``diverged_at_s``); it serves one session, START to STOP.
+and the latency of every command from its SAMPLES frame (late ones included), and writes them
+with the plant's true state to ``--out`` (JSON) when it stops (SIGINT/SIGTERM, ``--duration``,
+or the plant's state overflowing: ``diverged_at_s``).  Like a DAQ on a rig, its clock and its
+plant run from the first START on: STOP switches the coils off and stops the stream, and the
+plant goes on under 0 V (the vehicle settles on its pads) until the next START (a driver's
+deactivate then activate); the ticks between are logged as late (no command was due).
 
 Faults for tests: ``--corrupt-every N`` flips a byte in every Nth SAMPLES
 frame, ``--drop-every N`` does not send every Nth, ``--silent-after S`` stops
@@ -50,6 +53,7 @@ class Emulator:
         self.log = {'late': [], 'latency_s': [], 'true_gaps': [], 'time_s': [], 'wall_s': []}
         self._sent_at = {}
         self._answered = None         # the last tick whose command came in time
+        self._start = None            # time.monotonic() of the first START: the device's clock runs from it
         self._stop = False
 
     def _send(self, kind, payload=b''):
@@ -73,11 +77,12 @@ class Emulator:
         if frame.kind == p.HELLO:
             self._send(p.INFO, p.info_payload(self.device.info))
         elif frame.kind == p.START:
-            self.streaming, self._start = True, now
+            self.streaming = True
+            if self._start is None:
+                self._start = now
         elif frame.kind == p.STOP:
             self.streaming = False
             self.device.switch_off()
-            self._stop = True
         elif frame.kind == p.COMMAND and self.streaming:
             tick, codes = p.parse_command(frame.payload)
             if len(codes) != self.device.coils or tick not in self._sent_at:
@@ -106,9 +111,8 @@ class Emulator:
         next_tick = None
         while not self._stop:
             now = time.monotonic()
-            if not self.streaming:
-                next_tick = None
-                self._read(0.05)
+            if self._start is None:
+                self._read(0.05)    # before the first START nothing runs
                 continue
             elapsed = now - self._start
             if duration is not None and elapsed >= duration:
@@ -140,7 +144,7 @@ class Emulator:
         self.log['true_gaps'].append(list(device.truth.sensor_gaps))
         self.log['time_s'].append(device.plant.time(device.tick))
         self.log['wall_s'].append(now)          # CLOCK_MONOTONIC: comparable with the runner's
-        if self.faults['silent_after'] is None or elapsed < self.faults['silent_after']:
+        if self.streaming and (self.faults['silent_after'] is None or elapsed < self.faults['silent_after']):
             self._sent_at[device.tick] = now
             self._send(p.SAMPLES, p.samples_payload(device.tick, codes))
 
@@ -151,7 +155,7 @@ def main(argv=None):
     parser.add_argument('--scenario', required=True, help='scenario whose rig (plant, sensors) the device carries')
     parser.add_argument('--link', required=True, help='path to create as a link to the device end of the pty')
     parser.add_argument('--out', help='JSON file for the per-sample timing and the true gaps')
-    parser.add_argument('--duration', type=float, help='stop after this many seconds of streaming')
+    parser.add_argument('--duration', type=float, help='stop this many seconds after the first START')
     parser.add_argument('--watchdog-ticks', type=int, default=20, help='ticks without a command before coils off')
     for name in ('corrupt-every', 'drop-every'):
         parser.add_argument(f'--{name}', type=int, default=0)
