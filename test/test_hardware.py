@@ -148,8 +148,10 @@ def test_a_lost_device_ends_in_the_safe_state_without_a_crash(hil, faults, reaso
     assert all(code in (0, None) for code in result.exit_codes.values()), result.exit_codes
 
 
-def test_the_driver_refuses_a_device_that_does_not_match(tmp_path):
-    """configure checks the device's INFO against the parameters and fails naming the mismatch."""
+@pytest.fixture
+def ball_device(tmp_path):
+    """The ball's device emulator on a pty, and rclpy initialised for an in-process driver node:
+    yields the driver's parameter overrides for it (port, rate, channels, coils)."""
     link = str(tmp_path / 'daq')
     emulator = subprocess.Popen([executable_path('maglev_hardware', 'device_emulator'), '--scenario', BALL,
                                  '--link', link], stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
@@ -159,16 +161,10 @@ def test_the_driver_refuses_a_device_that_does_not_match(tmp_path):
             time.sleep(0.05)
         rclpy.init()
         try:
-            overrides = [Parameter('port', value=link), Parameter('control_rate_hz', value=100.0),
-                         Parameter('channel_ids', value=['gap_1', 'gap_2']),
-                         Parameter('channel_topics', value=['position_sensors/volts'] * 2),
-                         Parameter('coils', value=1), Parameter('safe_volts', value=[0.0]),
-                         Parameter('landing_volts', value=[0.0])]
-            node = SerialDriverNode(parameter_overrides=overrides)
-            assert node.trigger_configure() == TransitionCallbackReturn.FAILURE
-            assert 'the device has 1 channels and 1 coils, the parameters expect 2 and 1' in node.diagnostics.message
-            assert node._state_machine.current_state[0] == State.PRIMARY_STATE_UNCONFIGURED
-            node.destroy_node()
+            yield [Parameter('port', value=link), Parameter('control_rate_hz', value=100.0),
+                   Parameter('channel_ids', value=['gap_1']), Parameter('channel_topics', value=['position_sensors/volts']),
+                   Parameter('coils', value=1), Parameter('safe_volts', value=[0.0]),
+                   Parameter('landing_volts', value=[0.0])]
         finally:
             rclpy.shutdown()
     finally:
@@ -176,41 +172,37 @@ def test_the_driver_refuses_a_device_that_does_not_match(tmp_path):
         emulator.wait(timeout=10)
 
 
-def test_the_driver_streams_again_after_deactivate_and_activate(tmp_path):
+def _with(overrides, **values):
+    replaced = {name: Parameter(name, value=value) for name, value in values.items()}
+    return [replaced.pop(p.name, p) for p in overrides] + list(replaced.values())
+
+
+def test_the_driver_refuses_a_device_that_does_not_match(ball_device):
+    """configure checks the device's INFO against the parameters and fails naming the mismatch."""
+    node = SerialDriverNode(parameter_overrides=_with(ball_device, channel_ids=['gap_1', 'gap_2'],
+                                                      channel_topics=['position_sensors/volts'] * 2))
+    assert node.trigger_configure() == TransitionCallbackReturn.FAILURE
+    assert 'the device has 1 channels and 1 coils, the parameters expect 2 and 1' in node.diagnostics.message
+    assert node._state_machine.current_state[0] == State.PRIMARY_STATE_UNCONFIGURED
+    node.destroy_node()
+
+
+def test_the_driver_streams_again_after_deactivate_and_activate(ball_device):
     """Lifecycle cycling against the emulated device: configure, activate (samples stream), deactivate
     (lands, STOP), activate again (a second session streams from where the device's clock is), cleanup."""
-    link = str(tmp_path / 'daq')
-    emulator = subprocess.Popen([executable_path('maglev_hardware', 'device_emulator'), '--scenario', BALL,
-                                 '--link', link], stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
-    try:
-        deadline = time.monotonic() + 20.0
-        while not os.path.lexists(link) and time.monotonic() < deadline:
-            time.sleep(0.05)
-        rclpy.init()
-        try:
-            overrides = [Parameter('port', value=link), Parameter('control_rate_hz', value=100.0),
-                         Parameter('channel_ids', value=['gap_1']), Parameter('channel_topics', value=['position_sensors/volts']),
-                         Parameter('coils', value=1), Parameter('safe_volts', value=[0.0]),
-                         Parameter('landing_volts', value=[0.0]), Parameter('landing_ramp_s', value=0.1),
-                         Parameter('landing_hold_s', value=0.1)]
-            node = SerialDriverNode(parameter_overrides=overrides)
-            assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS
-            ticks = []
-            for _ in range(2):
-                assert node.trigger_activate() == TransitionCallbackReturn.SUCCESS
-                time.sleep(0.5)
-                assert node._counts['samples'] > 20 and node._safe_reason is None
-                ticks.append(node._tick)
-                assert node.trigger_deactivate() == TransitionCallbackReturn.SUCCESS
-                time.sleep(0.3)
-            assert ticks[1] > ticks[0] + 50        # the device's clock ran on between the sessions
-            assert node.trigger_cleanup() == TransitionCallbackReturn.SUCCESS
-            node.destroy_node()
-        finally:
-            rclpy.shutdown()
-    finally:
-        emulator.terminate()
-        emulator.wait(timeout=10)
+    node = SerialDriverNode(parameter_overrides=_with(ball_device, landing_ramp_s=0.1, landing_hold_s=0.1))
+    assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS
+    ticks = []
+    for _ in range(2):
+        assert node.trigger_activate() == TransitionCallbackReturn.SUCCESS
+        time.sleep(0.5)
+        assert node._counts['samples'] > 20 and node._safe_reason is None
+        ticks.append(node._tick)
+        assert node.trigger_deactivate() == TransitionCallbackReturn.SUCCESS
+        time.sleep(0.3)
+    assert ticks[1] > ticks[0] + 50        # the device's clock ran on between the sessions
+    assert node.trigger_cleanup() == TransitionCallbackReturn.SUCCESS
+    node.destroy_node()
 
 
 def test_maglev_run_realtime_writes_the_loop_timing(tmp_path):
