@@ -11,6 +11,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/DofEffort.msg"
   "msg/CoilCommand.msg"
   "msg/PlantTruth.msg"
+  "msg/RecordProgress.msg"
   DEPENDENCIES std_msgs
 )
 

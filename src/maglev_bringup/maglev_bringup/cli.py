@@ -101,8 +101,10 @@ def run_scenario(scenario, out, mode='graph', bag=True, domain_id=None):
     start = time.monotonic()
     if mode == 'no-ros':
         from .closed_loop import ClosedLoop
-        record = ClosedLoop(plan).run(progress=progress)
-        completed, failure, exit_codes = True, '', {}
+        loop = ClosedLoop(plan)
+        record = loop.run(progress=progress)
+        failure, exit_codes, messages = loop.failure, {}, {}
+        completed = not failure
         wall = time.monotonic() - start
     else:
         from .graph import run_graph
@@ -112,14 +114,14 @@ def run_scenario(scenario, out, mode='graph', bag=True, domain_id=None):
         result = run_graph(plan, out, progress=progress, domain_id=domain_id,
                            composed=mode == 'composed', bag_path=bag_path)
         record, completed, failure = result.record, result.completed, result.failure
-        wall, exit_codes = result.wall_time_s, result.node_exit_codes
+        wall, exit_codes, messages = result.wall_time_s, result.node_exit_codes, result.messages
     arrays = record.arrays()
     metrics = compute_metrics(arrays, plan, completed)
     sim_time = float(arrays['time'][-1]) if arrays['time'].size else 0.0
     metrics = {'rig': plan.rig, 'controller': plan.controller, 'scenario': plan.scenario,
                'mode': mode, 'control_rate_hz': plan.control_rate_hz, 'sim_time_s': sim_time,
                'wall_time_s': wall, 'real_time_factor': sim_time / wall if wall > 0 else 0.0,
-               'completed': completed, 'failure': failure, 'node_exit_codes': exit_codes,
+               'completed': completed, 'failure': failure, 'node_exit_codes': exit_codes, 'messages': messages,
                'machine': f'{platform.node()} {platform.machine()} {os.cpu_count()} cores', **metrics}
     with open(os.path.join(out, 'metrics.json'), 'w', encoding='utf-8') as stream:
         json.dump(_json_safe(metrics), stream, indent=2, allow_nan=False)

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from maglev_common.timebase import sample_stamp_ns, split_ns, stamp_seconds
 from maglev_controllers.config import CONTROLLER_TYPES, build_allocation
 from maglev_plant.config import build_ball_plant, build_beam_plant, build_plant, build_plate_plant
+from maglev_plant.plant import UnphysicalState
 from maglev_sensors.config import (build_accelerometers, build_barriers, build_gap_sensors, build_hall,
                                    build_measurement, build_position_measurement)
 
@@ -81,9 +82,15 @@ class ClosedLoop:
         factories = {executable: build for executable, _, build in CONTROLLER_TYPES.values()}
         self.controllers = [(n.dof, factories[n.executable](n.parameters)) for n in plan.controller_nodes()]
         self.allocation = build_allocation(plan.node('allocation_node').parameters)
+        self.failure = ''   # why the last run failed ('' if it did not)
 
     def run(self, record=None, progress=None):
-        """Run to the plan's duration; returns the filled :class:`RunRecord`."""
+        """Run to the plan's duration; returns the filled :class:`RunRecord`.
+
+        A diverged (non-finite) state ends the record early, a result; a state that
+        leaves the physical range ends it with :attr:`failure` set.
+        """
+        self.failure = ''
         record = record or RunRecord(self.dofs, self.gap_names, list(self.plan.controlled))
         rate = self.plan.control_rate_hz
         last = round(self.plan.duration_s * rate)
@@ -111,7 +118,11 @@ class ClosedLoop:
                                   ('effort', efforts), ('coil_volts', volts)):
                 record.add(k, column, value)
             if k < last:
-                self.plant.advance(volts)
+                try:
+                    self.plant.advance(volts)
+                except UnphysicalState as error:
+                    self.failure = f'the plant left the physical range at sample {k + 1}: {error}'
+                    break
                 if not self.plant.body.is_finite():
                     break
             if progress is not None:

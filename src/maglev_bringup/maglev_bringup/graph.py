@@ -3,9 +3,11 @@
 :func:`run_graph` writes one ROS params file per node, starts every node
 executable with ``--ros-args --params-file`` in namespace ``/maglev`` with
 ``use_sim_time``, records the graph's topics in a monitor node of its own,
-waits for the plant to finish, and stops everything with SIGINT (then
-SIGTERM, then SIGKILL).  If the lockstep stalls, the stage that went silent is
-named from the nodes' /diagnostics heartbeats and from which processes died.
+waits for the plant to finish and for every sample on every recorded topic,
+stops everything with SIGINT (then SIGTERM, then SIGKILL), and audits the
+record against what each node says it published.  If the lockstep stalls, the
+stage that went silent is named from the nodes' /diagnostics heartbeats and
+from which processes died.
 """
 
 import ctypes
@@ -20,14 +22,16 @@ import rclpy
 import yaml
 from ament_index_python.packages import PackageNotFoundError, get_package_prefix
 from diagnostic_msgs.msg import DiagnosticArray
-from maglev_msgs.msg import CoilCommand, DofEffort, DofState, PlantTruth, SensorSample
+from maglev_msgs.msg import CoilCommand, DofEffort, DofState, PlantTruth, RecordProgress, SensorSample
+from rclpy.clock import Clock as RosClock, ClockType
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 
 from maglev_common.executor import make_executor, spin_until
 from maglev_common.node import SAMPLE_QOS
-from maglev_plant.plant_node import EXIT_COMMAND_TIMEOUT, EXIT_DIVERGED
+from maglev_plant.plant_node import EXIT_COMMAND_TIMEOUT, EXIT_DIVERGED, EXIT_RECORDER_TIMEOUT, EXIT_UNPHYSICAL
 
+from .accounting import TopicLedger, audit, cdr_sample, clock_sample, sample_period
 from .bag import BagWriter
 from .record import RecordBuilder, RunRecord
 from .scenario import NodeLaunch
@@ -35,6 +39,14 @@ from .scenario import NodeLaunch
 NAMESPACE = '/maglev'
 STOP_GRACE_S = 5.0
 PR_SET_PDEATHSIG = 1
+#: Samples the plant may run ahead of the monitor (below the publishers' history depth of 1000).
+RECORD_WINDOW = 250
+#: The monitor says how far it is at least every this many samples, and every PROGRESS_REPEAT_S.
+PROGRESS_STEP = 16
+PROGRESS_REPEAT_S = 0.1
+#: Wall time allowed, after the plant finished, for the last samples and for the nodes' final counts.
+CONTENT_TIMEOUT_S = 10.0
+FINALS_TIMEOUT_S = 5.0
 
 
 @dataclass
@@ -47,6 +59,7 @@ class GraphResult:
     wall_time_s: float
     loop_wall_time_s: float   # from the first truth sample's arrival to the last's (samples - 1 periods)
     node_exit_codes: dict
+    messages: dict = None     # {topic: {published, republished, recorded, repeats_dropped}}
 
 
 def executable_path(package, executable):
@@ -72,52 +85,94 @@ def write_params_file(path, node_name, parameters):
 
 
 class GraphMonitor:
-    """Subscribes raw to the graph's topics, records them to a bag, and fills a :class:`RunRecord`.
+    """Subscribes raw to the graph's topics, records them to a bag, fills a :class:`RunRecord`, and
+    accounts for every sample (:mod:`maglev_bringup.accounting`).
 
     With a ``bag`` every topic of the graph is taken and written to it exactly as
     received, else only the topics of the record and /diagnostics; the ones
     the metrics need are also deserialised into the record by sample
     (:class:`~maglev_bringup.record.RecordBuilder`, which the report also uses on bags).
+    A repeat of a sample already held (the lockstep's re-sends) is counted and dropped,
+    so the bag holds each sample of each topic once.
+
+    With ``flow_control`` the monitor publishes ``record_progress``
+    (maglev_msgs/RecordProgress): how far it holds every sample topic, which the plant's
+    ``record_window`` waits for, so that the monitor never falls behind by more than
+    the publishers' history holds.  Heartbeats (/diagnostics) are kept per node, with
+    the counts each node reports of what it published.
     """
 
-    def __init__(self, node, plan, bag=None):
+    def __init__(self, node, plan, bag=None, flow_control=True):
         self.builder = RecordBuilder(plan.dofs, plan.gaps, plan.controlled, NAMESPACE)
         self.record = self.builder.record
-        self.heartbeats = {}
+        self.heartbeats = {}    # node name -> (level, message, last sample)
+        self.statuses = {}      # node name -> latest key/values
+        self.finals = set()     # nodes whose final status arrived
         self.first_truth_wall = self.last_truth_wall = None   # time.monotonic() of their arrival
         self._bag = bag
         self._clock = node.get_clock()
+        rate = plan.control_rate_hz
         types = {f'{NAMESPACE}/truth': PlantTruth, f'{NAMESPACE}/dof_state': DofState,
-                 f'{NAMESPACE}/gap_state': DofState, f'{NAMESPACE}/coil_command': CoilCommand,
-                 '/diagnostics': DiagnosticArray}
+                 f'{NAMESPACE}/gap_state': DofState, f'{NAMESPACE}/coil_command': CoilCommand}
         types.update({f'{NAMESPACE}/{dof}/effort': DofEffort for dof in plan.controlled})
         if bag is not None:
             # Only the bag needs these: a topic nobody outside a container reads is not published
             # on DDS at all (maglev_common.executor), so without a bag they cost nothing.
             types['/clock'] = Clock
             types.update({f'{NAMESPACE}/{topic}': SensorSample for topic in plan.sensor_topics})
-        handlers = dict(self.builder.handlers, **{'/diagnostics': self._on_diagnostics,
-                                                  f'{NAMESPACE}/truth': self._on_truth})
+        clock_every = sample_period(plan.nodes[0].parameters.get('clock_period_s', 1.0 / rate), rate)
+        self.ledgers = {topic: TopicLedger(topic, clock_every if topic == '/clock' else 1) for topic in types}
+        handlers = dict(self.builder.handlers, **{f'{NAMESPACE}/truth': self._on_truth})
         for topic, msg_type in types.items():
             if bag is not None:
                 bag.add_topic(topic, _type_name(msg_type))
-            node.create_subscription(msg_type, topic, self._raw_callback(topic, msg_type, handlers.get(topic)),
+            number = (lambda data: clock_sample(data, rate)) if topic == '/clock' else cdr_sample
+            node.create_subscription(msg_type, topic, self._raw_callback(topic, msg_type, handlers.get(topic), number),
                                      SAMPLE_QOS, raw=True)
+        if bag is not None:
+            bag.add_topic('/diagnostics', _type_name(DiagnosticArray))
+        node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics_raw, SAMPLE_QOS, raw=True)
+        self.complete_through = -1
+        self._progress = None
+        self._published_progress = -2
+        self._last = round(plan.duration_s * rate)
+        if flow_control:
+            self._progress = node.create_publisher(RecordProgress, 'record_progress', 10)
+            # Re-said now and then: the plant may match after a progress message went out.
+            node.create_timer(PROGRESS_REPEAT_S, self._publish_progress,
+                              clock=RosClock(clock_type=ClockType.STEADY_TIME))
 
     @property
     def last_truth(self):
         """Highest truth sample received."""
         return self.builder.last_truth
 
-    def _raw_callback(self, topic, msg_type, handler):
-        bag, clock = self._bag, self._clock
+    def _raw_callback(self, topic, msg_type, handler, number):
+        bag, clock, ledger = self._bag, self._clock, self.ledgers[topic]
 
         def on_raw(data):
+            if not ledger.add(number(data)):
+                return    # a repeat (the plant re-sent a sample): held already
             if bag is not None:
                 bag.write(topic, clock.now().nanoseconds, data)
             if handler is not None:
                 handler(deserialize_message(data, msg_type))
+            if ledger.complete_through > self.complete_through:
+                self._advance()
         return on_raw
+
+    def _advance(self):
+        self.complete_through = min(ledger.complete_through for ledger in self.ledgers.values())
+        if self._progress is not None and (self.complete_through >= self._published_progress + PROGRESS_STEP
+                                           or self.complete_through >= self._last
+                                           or self._published_progress < 0 <= self.complete_through):
+            self._publish_progress()
+
+    def _publish_progress(self):
+        msg = RecordProgress(complete_through=self.complete_through)
+        msg.header.stamp = self._clock.now().to_msg()
+        self._progress.publish(msg)
+        self._published_progress = self.complete_through
 
     def _on_truth(self, msg):
         self.last_truth_wall = time.monotonic()
@@ -125,11 +180,31 @@ class GraphMonitor:
             self.first_truth_wall = self.last_truth_wall
         self.builder.on_truth(msg)
 
-    def _on_diagnostics(self, msg):
-        for status in msg.status:
+    def _on_diagnostics_raw(self, data):
+        if self._bag is not None:
+            self._bag.write('/diagnostics', self._clock.now().nanoseconds, data)
+        for status in deserialize_message(data, DiagnosticArray).status:
             values = {kv.key: kv.value for kv in status.values}
-            self.heartbeats[status.name.rsplit('/', 1)[-1]] = (status.level, status.message,
-                                                               int(values.get('last_sample', -1)))
+            name = status.name.rsplit('/', 1)[-1]
+            self.heartbeats[name] = (status.level, status.message, int(values.get('last_sample', -1)))
+            self.statuses[name] = values
+            if values.get('final') == 'true':
+                self.finals.add(name)
+
+    def published(self):
+        """``{topic: (published, republished)}`` summed over the nodes' latest counts."""
+        totals = {}
+        for values in self.statuses.values():
+            for key, value in values.items():
+                kind, _, topic = key.partition(' ')
+                if kind in ('published', 'republished') and topic:
+                    sent, resent = totals.get(topic, (0, 0))
+                    totals[topic] = (sent + int(value), resent) if kind == 'published' else (sent, resent + int(value))
+        return totals
+
+    def behind(self, last):
+        """The recorded topics that do not yet hold every sample through ``last``."""
+        return [ledger for ledger in self.ledgers.values() if ledger.complete_through < last]
 
 
 STAGE_TOPICS = {'gap_sensor_node': 'gap_sensors/volts', 'accelerometer_node': 'accelerometers/volts',
@@ -138,7 +213,6 @@ STAGE_TOPICS = {'gap_sensor_node': 'gap_sensors/volts', 'accelerometer_node': 'a
                 'measurement_node': 'gap_state', 'allocation_node': 'coil_command'}
 DISCOVERY_TIMEOUT_S = 60.0
 MATCH_SETTLE_S = 0.5
-COMPOSED_SETTLE_S = 1.0  # composed: let the monitor match every topic before sample 0
 
 
 def _stage_topic(launch):
@@ -205,6 +279,12 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
     process on one lean executor (still one rclpy Node each).  With ``bag_path``
     every topic of the graph is recorded there as a rosbag2 MCAP bag.
 
+    The run ends on content: once the plant has finished, the runner reads until it
+    holds the plant's last sample on every recorded topic (else the run fails naming
+    the topics and the missing samples), stops the other nodes (each publishes its
+    final counts and flushes), and audits the record against those counts
+    (:func:`~maglev_bringup.accounting.audit`): a shortfall, duplicate or gap is a failure.
+
     ``domain_id`` (default: ``ROS_DOMAIN_ID`` of the environment, else 0) is the
     DDS domain of the whole graph: two runs at once need different domains, or
     their nodes would hear each other.
@@ -215,12 +295,13 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
     os.makedirs(logs_dir, exist_ok=True)
     commands = {}
     container_args = [executable_path('maglev_bringup', 'container'), '--namespace', NAMESPACE]
+    plant_name = plan.nodes[0].name
     for launch in plan.nodes:
         params_file = os.path.join(params_dir, f'{launch.name}.yaml')
         parameters = dict(launch.parameters)
-        if launch.name == 'plant_node':
+        if launch is plan.nodes[0]:
             parameters['wait_for_subscribers'] = len(plan.sensor_topics) + 1   # sensor models + the monitor
-            parameters['start_settle_s'] = COMPOSED_SETTLE_S if composed else 0.0
+            parameters['record_window'] = RECORD_WINDOW
         write_params_file(params_file, launch.name, parameters)
         commands[launch.name] = [executable_path(launch.package, launch.executable), '--ros-args',
                                  '-r', f'__node:={launch.name}', '-r', f'__ns:={NAMESPACE}',
@@ -232,10 +313,11 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
         env['ROS_DOMAIN_ID'] = str(domain_id)
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=int(env.get('ROS_DOMAIN_ID', '0') or 0))
-    node = executor = bag = None
+    node = executor = bag = monitor = None
     processes, logs = {}, []
     exit_codes = {}
     failure = ''
+    messages = {}
     start = time.monotonic()
     try:
         node = rclpy.create_node('maglev_run', namespace=NAMESPACE, context=context)
@@ -252,21 +334,22 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
                                                       preexec_fn=_die_with_parent)
 
         if composed:
-            # One process for all nodes; the plant starts sample 0 once its truth
-            # readers are matched and the rest has had COMPOSED_SETTLE_S to match.
+            # One process for all nodes; the plant starts sample 0 once its truth readers are
+            # matched, and goes past it once the monitor holds it on every topic.
             commands['container'] = container_args
             launch_node(NodeLaunch('container', 'maglev_bringup', 'container', 'container', {}))
             plant = processes['container']
         else:
             # Stages first; the plant, which starts the clock and the lockstep, once
-            # every stage's output topic is discovered, so the monitor misses nothing.
+            # every stage's output topic is discovered.
             for launch in plan.nodes[1:]:
                 launch_node(launch)
             failure = _wait_for_stages(plan, node, executor, processes, exit_codes)
             if not failure:
                 launch_node(plan.nodes[0])
-            plant = processes.get('plant_node')
+            plant = processes.get(plant_name)
         last = round(plan.duration_s * plan.control_rate_hz)
+
         def finished():
             if plant is None or plant.poll() is not None:
                 return True
@@ -283,18 +366,32 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
             name, code = next(iter(exit_codes.items()))
             failure = f'{plan.node(name).stage} ({name}) exited with status {code}'
         plant_code = plant.wait() if plant is not None and not failure else None
-        # Collect what is still in flight and the last heartbeats.
-        _spin_for(executor, 1.5 if plant_code else 0.5)
+        plant_status = 'container (all nodes)' if composed else f'plant ({plant_name})'
         if plant_code == EXIT_COMMAND_TIMEOUT:
+            _wait_for_finals(executor, monitor, [plant_name])
             failure = 'lockstep stalled at sample %d: %s' % (
                 monitor.last_truth, _silent_stage(plan, monitor, exit_codes, monitor.last_truth))
-        elif plant_code == EXIT_DIVERGED:
-            pass  # a result: the record ends early and the metrics say unstable
-        elif plant_code not in (0, None):
-            who = 'container (all nodes)' if composed else 'plant (plant_node)'
-            failure = f'{who} exited with status {plant_code}'
+        elif plant_code in (EXIT_UNPHYSICAL, EXIT_RECORDER_TIMEOUT):
+            _wait_for_finals(executor, monitor, [plant_name])
+            failure = f'{plant_status} exited with status {plant_code}: {monitor.heartbeats.get(plant_name, ("", "?"))[1]}'
+        elif plant_code not in (0, EXIT_DIVERGED, None):   # diverged: a result, the record ends early
+            failure = f'{plant_status} exited with status {plant_code}'
+        if plant_code in (0, EXIT_DIVERGED):
+            _wait_for_finals(executor, monitor, [plant_name])
+            final_sample = monitor.heartbeats.get(plant_name, (0, '', monitor.last_truth))[2]
+            failure = _read_to(executor, monitor, final_sample)
+            if progress is not None:
+                progress(monitor.last_truth, last)
+            _stop(processes, executor)
+            _wait_for_finals(executor, monitor, [n.name for n in plan.nodes])
+            messages, problems = audit(monitor.ledgers.values(), final_sample, monitor.published())
+            missing_counts = [n.name for n in plan.nodes if n.name not in monitor.finals]
+            if missing_counts:
+                problems.append(f'no final counts from {", ".join(missing_counts)}')
+            if problems and not failure:
+                failure = 'incomplete record: ' + '; '.join(problems)
     finally:
-        _stop(processes)
+        _stop(processes, executor)
         wall = time.monotonic() - start
         if bag is not None:
             bag.close()
@@ -307,9 +404,29 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
         if node is not None:
             node.destroy_node()
         rclpy.shutdown(context=context)
-    loop_wall = (monitor.last_truth_wall - monitor.first_truth_wall) if monitor.first_truth_wall else 0.0
-    return GraphResult(record=monitor.record, completed=not failure, failure=failure,
-                       wall_time_s=wall, loop_wall_time_s=loop_wall, node_exit_codes=exit_codes)
+    loop_wall = (monitor.last_truth_wall - monitor.first_truth_wall) if monitor and monitor.first_truth_wall else 0.0
+    return GraphResult(record=monitor.record if monitor else None, completed=not failure, failure=failure,
+                       wall_time_s=wall, loop_wall_time_s=loop_wall, node_exit_codes=exit_codes,
+                       messages=messages)
+
+
+def _read_to(executor, monitor, last, timeout_s=CONTENT_TIMEOUT_S):
+    """Spin until the monitor holds every sample through ``last`` on every recorded topic; '' or the
+    failure naming what is still missing after ``timeout_s``."""
+    deadline = time.monotonic() + timeout_s
+    spin_until(executor, lambda: not monitor.behind(last) or time.monotonic() > deadline)
+    behind = monitor.behind(last)
+    if not behind:
+        return ''
+    return 'incomplete record: ' + '; '.join(
+        f'{ledger.topic}: samples {", ".join(f"{a}-{b}" for a, b in ledger.missing(last)[:4])} not received '
+        f'within {timeout_s:g} s of the end' for ledger in behind)
+
+
+def _wait_for_finals(executor, monitor, names, timeout_s=FINALS_TIMEOUT_S):
+    """Spin until the final status of every node in ``names`` has arrived (or ``timeout_s``)."""
+    deadline = time.monotonic() + timeout_s
+    spin_until(executor, lambda: set(names) <= monitor.finals or time.monotonic() > deadline)
 
 
 def _die_with_parent():
@@ -317,8 +434,9 @@ def _die_with_parent():
     ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
 
 
-def _stop(processes):
-    """SIGINT every running node, then SIGTERM, then SIGKILL after the grace time."""
+def _stop(processes, executor=None):
+    """SIGINT every running node, then SIGTERM, then SIGKILL after the grace time; meanwhile
+    ``executor`` is spun, so the nodes' final statuses and flushed messages are taken."""
     for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
         running = [p for p in processes.values() if p.poll() is None]
         if not running:
@@ -329,6 +447,8 @@ def _stop(processes):
             except ProcessLookupError:
                 pass
         deadline = time.monotonic() + STOP_GRACE_S
+        if executor is not None and executor.context.ok():
+            spin_until(executor, lambda: all(p.poll() is not None for p in running) or time.monotonic() > deadline)
         for process in running:
             try:
                 process.wait(timeout=max(0.0, deadline - time.monotonic()))

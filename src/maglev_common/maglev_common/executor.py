@@ -167,6 +167,12 @@ class LeanExecutor:
         self._wake = GuardCondition(None, None, context=self._context)
         self._loop_thread = None
         self._stopped = False
+        self._stop_requested = False
+
+    @property
+    def context(self):
+        """The context whose shutdown ends :meth:`spin` (as rclpy's executors)."""
+        return self._context
 
     def add_node(self, node):
         """Serve ``node``; returns True as rclpy's executors do."""
@@ -284,7 +290,7 @@ class LeanExecutor:
         self._loop_thread = threading.get_ident()
         implementation = _implementation()
         try:
-            while self._context.ok() and not self._stopped and not self._until():
+            while self._context.ok() and not self._stopped and not self._stop_requested and not self._until():
                 subscriptions = self._route(self._subscriptions())
                 timers = self._timers()
                 entities = self._entities()
@@ -325,7 +331,7 @@ class LeanExecutor:
         wake = self._wake.handle
         next_housekeeping = 0.0
         context = self._context
-        while context.ok() and not self._stopped:
+        while context.ok() and not self._stopped and not self._stop_requested:
             # In-process messages first; while any are left, poll DDS without blocking.
             drained = self._drain(next_housekeeping)
             wait_set.clear_entities()
@@ -376,6 +382,13 @@ class LeanExecutor:
         except (ExternalShutdownException, _implementation().RCLError):
             if self._context.ok():
                 raise
+
+    def stop(self):
+        """End :meth:`spin` within one wait (safe from a signal handler or another thread); the nodes,
+        routes and context stay usable, so that the nodes can still publish (their final status)."""
+        self._stop_requested = True
+        if not self._stopped:
+            self._wake.trigger()
 
     def shutdown(self, timeout_sec=None):
         """Stop :meth:`spin` (from any thread), give the publishers their own ``publish`` back, drop

@@ -12,11 +12,24 @@ re-sends sample ``k`` now and then (start-up, or a message lost by a node that
 was not yet matched).  Each stage therefore computes a sample exactly once and,
 when it sees a sample again, re-publishes its cached output instead of
 stepping its filters twice (:class:`SampleCache`).  Results depend only on the
-noise seeds, never on timing.
+noise seeds, never on timing.  A recorder can hold the loop back
+(``maglev_msgs/RecordProgress``, see ``maglev_plant.plant_node``), so that it
+never falls so far behind that a publisher's history overwrites a sample it has
+not received.
+
+Message accounting
+------------------
+Every node counts what it publishes per topic: ``published <topic>`` (first
+publications of a sample) and ``republished <topic>`` (answers to repeats) are
+key/values of its /diagnostics status.  On shutdown (SIGINT, SIGTERM, or the
+plant's end) a node publishes one last status with ``final: true`` and waits
+until every reader has acknowledged what it published, so that a recorder can
+compare what it holds with what was sent.
 """
 
 import json
 import os
+import signal
 import sys
 import threading
 import time
@@ -28,7 +41,9 @@ from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.exceptions import InvalidParameterTypeException, ParameterUninitializedException
 from rclpy.parameter import Parameter
+from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 
 from .executor import make_executor
 from .parameters import resolve
@@ -43,9 +58,13 @@ SAMPLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                         durability=DurabilityPolicy.VOLATILE)
 
 #: /clock from the plant.  Reliable publishers also match the best-effort
-#: subscription that rclpy's time source makes.
-CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+#: subscription that rclpy's time source makes; the depth is that of the samples,
+#: so that a recorder of /clock is held back by the same flow control.
+CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                        reliability=ReliabilityPolicy.RELIABLE)
+
+#: Longest wall time a node waits at shutdown for its readers to acknowledge what it published.
+FLUSH_TIMEOUT_S = 5.0
 
 DIAGNOSTICS_PERIOD_S = 1.0
 SWITCH_INTERVAL_S = 0.25e-3
@@ -176,6 +195,19 @@ class StageDiagnostics:
             self.values.update(last_sample=last_sample, rejected_samples=self.rejected)
             self.publish()
 
+    def count(self, topic, repeat=False):
+        """Count one publication on ``topic`` (a first publication, or with ``repeat`` an answer to a
+        repeated sample); the counts are the ``published <topic>`` / ``republished <topic>`` values."""
+        key = f'{"republished" if repeat else "published"} {topic}'
+        with self._lock:
+            self.values[key] = self.values.get(key, 0) + 1
+
+    def publish_final(self):
+        """Publish the last status of the node's life (``final: true``, with the final counts)."""
+        with self._lock:
+            self.values['final'] = 'true'
+        self.publish()
+
     def publish(self):
         """Publish the current status now."""
         with self._lock:
@@ -188,26 +220,37 @@ class StageDiagnostics:
 
 
 class SampleCache:
-    """Remembers the last sample a stage published, to answer repeats (see module docstring)."""
+    """Publishes a stage's outputs of a sample and answers repeats of it (see module docstring).
 
-    def __init__(self):
+    Parameters
+    ----------
+    diagnostics : StageDiagnostics
+        Where the publications are counted (message accounting).
+    """
+
+    def __init__(self, diagnostics):
         self.sample = -1
         self.messages = ()
+        self._diagnostics = diagnostics
 
     def repeat(self, sample):
         """True if ``sample`` was already computed (an old or repeated sample)."""
         return sample <= self.sample
 
-    def store(self, sample, *messages):
-        """Record the outputs of ``sample`` (publisher, message) pairs."""
+    def publish(self, sample, *messages):
+        """Publish the outputs of ``sample``, ``(publisher, message)`` pairs, and keep them for repeats."""
         self.sample = sample
         self.messages = messages
+        for publisher, message in messages:
+            publisher.publish(message)
+            self._diagnostics.count(publisher.topic_name)
 
     def republish(self, sample):
         """Send the cached outputs again if they are for ``sample``."""
         if sample == self.sample:
             for publisher, message in self.messages:
                 publisher.publish(message)
+                self._diagnostics.count(publisher.topic_name, repeat=True)
 
 
 def run_node(node_factory, args=None):
@@ -225,20 +268,33 @@ def run_nodes(node_factories, args=None, intra_process=False):
     ``intra_process``: deliver messages between these nodes in-process (see
     :mod:`maglev_common.executor`; ``MAGLEV_INTRA_PROCESS=0`` turns it off).  The exit status is the first non-zero ``exit_status`` of a node (the
     plant's verdict), 2 for invalid parameters, else 0.
+
+    SIGINT and SIGTERM end the spin, not the context: each node then publishes its
+    final status (:meth:`StageDiagnostics.publish_final`) and every publisher is
+    flushed (:func:`flush_publishers`) before the nodes are destroyed, so that
+    nothing a node published dies with its process.
     """
-    rclpy.init(args=args)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     nodes = []
     status = 0
+    stop = _StopOnSignal()
     try:
         for factory in node_factories:
             nodes.append(factory())
-        spin_nodes(nodes, intra_process=intra_process)
+        spin_nodes(nodes, intra_process=intra_process, stop=stop)
     except ConfigError as error:
         print(f'invalid parameter {error}', file=sys.stderr)
         status = 2
     except (StopNode, KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        stop.restore()
+        if rclpy.ok():
+            for node in nodes:
+                diagnostics = getattr(node, 'diagnostics', None)
+                if diagnostics is not None:
+                    diagnostics.publish_final()
+            flush_publishers(nodes)
         for node in nodes:
             status = status or getattr(node, 'exit_status', 0)
             node.destroy_node()
@@ -247,13 +303,49 @@ def run_nodes(node_factories, args=None, intra_process=False):
     return status
 
 
-def spin_nodes(nodes, context=None, intra_process=False):
+def flush_publishers(nodes, timeout_s=FLUSH_TIMEOUT_S):
+    """Wait (up to ``timeout_s`` in all) until every reliable reader matched to a publisher of
+    ``nodes`` has acknowledged everything published; the topics still unacknowledged are logged."""
+    deadline = wall_time() + timeout_s
+    for node in nodes:
+        for publisher in list(node.publishers):
+            left = max(0.0, deadline - wall_time())
+            try:
+                acked = publisher.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
+            except Exception:   # noqa: BLE001 - a publisher whose context is already gone
+                continue
+            if not acked:
+                print(f'[{node.get_name()}] {publisher.topic_name}: not every reader acknowledged '
+                      f'within {timeout_s:g} s', file=sys.stderr, flush=True)
+
+
+class _StopOnSignal:
+    """SIGINT / SIGTERM handler that ends the spin of :func:`spin_nodes` (not the context)."""
+
+    def __init__(self):
+        self.executor = None
+        self._previous = {sig: signal.signal(sig, self._handle) for sig in (signal.SIGINT, signal.SIGTERM)}
+
+    def _handle(self, signum, frame):
+        stop = getattr(self.executor, 'stop', None)
+        if stop is None:
+            raise StopNode()   # the stock executor: leave its spin from here
+        stop()
+
+    def restore(self):
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+
+
+def spin_nodes(nodes, context=None, intra_process=False, stop=None):
     """Spin ``nodes`` on one lean executor (:mod:`maglev_common.executor`) until shutdown.
 
     ``MAGLEV_EXECUTOR=stock`` selects rclpy's SingleThreadedExecutor instead;
     ``MAGLEV_PROFILE_DIR=<dir>`` times every subscription callback and writes
     ``<dir>/callbacks-<pid>.json`` (``{"<node> <- <topic>": [calls, seconds]}``)
     at shutdown.
+
+    ``stop`` (from :func:`run_nodes`) gets the executor, to end the spin on a signal.
 
     The interpreter's thread switch interval is set to :data:`SWITCH_INTERVAL_S`: a
     node's own thread (the serial driver's reader) waiting for the GIL while the
@@ -270,6 +362,8 @@ def spin_nodes(nodes, context=None, intra_process=False):
                                  intra_process=intra_process and os.environ.get('MAGLEV_INTRA_PROCESS') != '0')
     for node in nodes:
         executor.add_node(node)
+    if stop is not None:
+        stop.executor = executor
     try:
         executor.spin()
     finally:

@@ -37,13 +37,13 @@ class AllocationNode(Node):
         self._dofs = list(self.values['dofs'])
         self._gap_names = list(self.values['gap_names'])
         self._inputs = SampleAssembler(self._dofs + [_GAPS])
-        self._cache = SampleCache()
         self._publisher = self.create_publisher(CoilCommand, 'coil_command', SAMPLE_QOS)
         for dof in self._dofs:
             self.create_subscription(DofEffort, f'{dof}/effort',
                                      lambda msg, dof=dof: self._on_effort(dof, msg), SAMPLE_QOS)
         self.create_subscription(DofState, _GAPS, self._on_gaps, SAMPLE_QOS)
         self.diagnostics = StageDiagnostics(self)
+        self._cache = SampleCache(self.diagnostics)
         self.create_timer(0.05, self._check_inputs, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _on_effort(self, dof, msg):
@@ -81,8 +81,7 @@ class AllocationNode(Node):
 
     def _command(self, header, sample, volts, safe_state=False):
         out = CoilCommand(header=header, sample=sample, volts=volts, safe_state=safe_state)
-        self._publisher.publish(out)
-        self._cache.store(sample, (self._publisher, out))
+        self._cache.publish(sample, (self._publisher, out))
 
     def _reject(self, sample, reason):
         self.diagnostics.reject(self.get_logger(), sample, reason, self._cache.sample)

@@ -44,8 +44,8 @@ class DofControllerNode(Node):
         self.dof = self.values['dof']
         self._reference_override = None
         self._index = None
-        self._cache = SampleCache()
         self.diagnostics = StageDiagnostics(self)
+        self._cache = SampleCache(self.diagnostics)
         self.describe(design)
         self._publisher = self.create_publisher(DofEffort, f'{self.dof}/effort', SAMPLE_QOS)
         self.create_subscription(DofState, state_topic(self.dof), self._on_state, SAMPLE_QOS)
@@ -83,8 +83,7 @@ class DofControllerNode(Node):
         out = DofEffort(header=msg.header, sample=msg.sample, dof=self.dof,
                         effort=self.controller.step(reference, position, rate), reference=reference,
                         error=reference - position)
-        self._publisher.publish(out)
-        self._cache.store(msg.sample, (self._publisher, out))
+        self._cache.publish(msg.sample, (self._publisher, out))
         self.diagnostics.set(DiagnosticStatus.OK, 'running', last_sample=msg.sample)
 
     def _reject(self, sample, reason):

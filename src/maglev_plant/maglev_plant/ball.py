@@ -117,6 +117,10 @@ class LevitatedBall(SingleCoilBody):
         current_rate = (u - p.resistance * i + 2.0 * p.force_constant * v * i / (z * z)) / p.inductance
         return v, acceleration, current_rate
 
+    def stops(self):
+        """``(min_gap, rest_gap)``, m."""
+        return self.p.min_gap, self.p.rest_gap
+
     def sample(self):
         """Measure the ball now (accelerations: the left limit under the held voltage)."""
         p = self.p

@@ -92,6 +92,10 @@ class PivotedBeam(SingleCoilBody):
             torque += min(-p.stop_stiffness * (theta - p.max_angle) - p.stop_damping * omega, 0.0)
         return omega, torque / p.inertia, (u - p.resistance * i) / p.inductance
 
+    def stops(self):
+        """``(min_angle, max_angle)``, rad."""
+        return self.p.min_angle, self.p.max_angle
+
     def sample(self):
         """Measure the beam now (angular acceleration: the left limit under the held voltage)."""
         p = self.p

@@ -15,6 +15,12 @@ Forces on the body:
 
 * magnet ``i``: ``F_i = k_v,i (v_i / g_i)^2`` (eq. 3.9) with ``v_i`` the
   power-stage input voltage magnitude; only attractive (``v_i < 0`` gives 0).
+  The seed's magnets are iron-core: with ``pole_face_area`` set, the air-gap flux
+  density ``B = sqrt(mu_0 F / A)`` of that force (``F = B^2 A / mu_0``, a U core
+  with two pole faces of area ``A`` each) saturates smoothly above a knee at 0.8
+  of ``saturation_flux_density`` (:func:`saturated_force`), so the force near the
+  rail stays finite as in iron, instead of growing as ``1 / g^2`` past any stop.
+  Below the knee (every operating point of the seed) the force is eq. 3.9 exactly.
   With the optional coil dynamics (:mod:`maglev_plant.coil`) ``v_i`` is replaced
   by ``k_pot i_i``, the coil current integrated behind the power stage (the
   seed-003 plate: ``F_i = k (i_i / g_i)^2`` with ``k = k_v k_pot^2``);
@@ -23,7 +29,10 @@ Forces on the body:
 * disturbance torques per coordinate;
 * mechanical stops at every magnet: the rest gap (the body sits on its pads on
   the track, gap cannot open past it) and a minimum gap (pole faces on the
-  rail), as stiff penalty springs with damping.
+  rail), as stiff penalty springs with damping.  With the saturated force the
+  rail stop's penetration is at most ``F_sat / contact_stiffness`` (0.14 mm on
+  the vehicle), and :meth:`MagnetSuspendedBody.physical_violation` names a state
+  outside the physical range (a gap below zero) should the integration ever leave it.
 
 The model is integrated with fixed-step classical Runge-Kutta (RK4) under a
 zero-order hold on the coil voltages (state: coordinates, rates and, with coil
@@ -35,6 +44,24 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from maglev_common.validation import ConfigError, non_negative, positive, vector
+
+MU_0 = 4e-7 * np.pi   # H/m, permeability of air (seed 001, Annex C)
+SATURATION_KNEE = 0.8  # the flux density follows the linear law up to this fraction of saturation
+
+
+def saturated_force(force, knee_force, saturation_flux, area):
+    """Attractive force ``force`` (N, of the linear law) with the iron saturated above ``knee_force``.
+
+    In flux density: ``B = B_lin`` up to the knee ``B_k``, above it
+    ``B_k + (B_s - B_k) tanh((B_lin - B_k) / (B_s - B_k))``, continuous with its
+    slope at the knee and tending to ``B_s``; the force is ``B^2 A / mu_0``.
+    """
+    if force <= knee_force:
+        return force
+    knee = SATURATION_KNEE * saturation_flux
+    span = saturation_flux - knee
+    flux = knee + span * np.tanh(((force * MU_0 / area) ** 0.5 - knee) / span)
+    return float(flux * flux * area / MU_0)
 
 
 @dataclass
@@ -73,6 +100,11 @@ class BodyParameters:
     coils : maglev_plant.coil.CoilParameters, maglev_plant.coil.DriverParameters or None
         Coil electrical dynamics (R-L coils, or first-order current drivers);
         ``None``: the seed's static power stage.
+    pole_face_area : float or None
+        Area ``A`` of each of a magnet's two pole faces, m^2 (seed 001: a c =
+        0.03 x 0.064 m, Annex C); ``None``: no iron saturation.
+    saturation_flux_density : float
+        Flux density at which the iron saturates, T.
     """
 
     dof_names: tuple
@@ -91,6 +123,8 @@ class BodyParameters:
     substeps: int = field(default=4)
     power_stage_gain: float = 1.68
     coils: object = None
+    pole_face_area: float = None
+    saturation_flux_density: float = 1.5
 
     def __post_init__(self):
         n = len(self.dof_names)
@@ -111,6 +145,9 @@ class BodyParameters:
         if isinstance(self.substeps, bool) or not isinstance(self.substeps, int) or self.substeps < 1:
             raise ConfigError('plant.substeps', f'{self.substeps!r} must be an integer >= 1')
         self.power_stage_gain = positive('plant.power_stage_gain', self.power_stage_gain, 'V/A')
+        if self.pole_face_area is not None:
+            self.pole_face_area = positive('plant.pole_face_area', self.pole_face_area, 'm^2')
+        self.saturation_flux_density = positive('plant.saturation_flux_density', self.saturation_flux_density, 'T')
         if self.coils is not None and len(self.coils.magnet_kv) != len(self.magnet_geometry):
             raise ConfigError('plant.coils', f'describe {len(self.coils.magnet_kv)} coils for '
                               f'{len(self.magnet_geometry)} magnets')
@@ -209,6 +246,10 @@ class MagnetSuspendedBody:
             coil_volts = self.equilibrium_volts()
         self.coil_volts = list(vector('plant.initial_coil_volts', coil_volts, self._m))
         self._coils = params.coils.dynamics() if params.coils is not None else None
+        area = params.pole_face_area
+        # The force at the saturation knee (inf: no saturation).
+        self._knee_force = float('inf') if area is None else \
+            (SATURATION_KNEE * params.saturation_flux_density) ** 2 * area / MU_0
         # Coil currents (A) with coil dynamics, starting settled; [] with the static stage.
         self.currents = self._coils.settled_currents(self.coil_volts) if self._coils else []
 
@@ -236,6 +277,7 @@ class MagnetSuspendedBody:
         p = self.p
         rest, low = p.rest_gap, p.min_gap
         k_c, c_c, floor = p.contact_stiffness, p.contact_damping, 0.1 * p.min_gap
+        knee = self._knee_force
         magnet, total = [], []
         for row, kv, v in zip(p.magnet_geometry, p.magnet_kv, volts):
             gap = gap_rate = 0.0
@@ -243,6 +285,8 @@ class MagnetSuspendedBody:
                 gap += r * x
                 gap_rate += r * xd
             f = kv * (v / (gap if gap > floor else floor)) ** 2 if v > 0.0 else 0.0
+            if f > knee:
+                f = saturated_force(f, knee, p.saturation_flux_density, p.pole_face_area)
             contact = 0.0
             if gap > rest:
                 contact = k_c * (gap - rest) + c_c * gap_rate
@@ -306,6 +350,17 @@ class MagnetSuspendedBody:
     def is_finite(self):
         """False once the state has overflowed (a diverged simulation)."""
         return all(np.isfinite(self.position)) and all(np.isfinite(self.velocity))
+
+    def physical_violation(self):
+        """``''``, or what puts the state outside the physical range: a magnet gap below zero (through
+        the rail) or wider than the rest gap by the whole stop-to-stop travel (through the pads)."""
+        p = self.p
+        high = 2.0 * p.rest_gap - p.min_gap
+        for i, gap in enumerate(self._rows_dot(p.magnet_geometry, self.position)):
+            if not 0.0 <= gap <= high:
+                return (f'magnet {i + 1} gap {gap * 1e3:.3f} mm is outside the physical range '
+                        f'[0, {high * 1e3:g}] mm (through the {"rail" if gap < 0.0 else "pads"})')
+        return ''
 
     def sample(self):
         """Measure the body now, with the coil voltages currently held.

@@ -30,8 +30,9 @@ LOCKSTEP_PARAMETERS = [
       's', 0.01, 3600.0),
     P('wait_for_subscribers', 0, 'matched subscribers of truth required before sample 0 is published',
       '', 0, 1000),
-    P('start_settle_s', 0.0, 'wall time to wait after the readers are matched, before sample 0', 's',
-      0.0, 60.0),
+    P('record_window', 0, 'samples the plant may run ahead of the recorder (record_progress); 0: no '
+      'recorder to wait for.  With a recorder, sample 0 is re-sent until it holds it on every topic, and '
+      'the run ends once it holds the last sample', '', 0, 900),
     P('clock_period_s', 1e-3, 'simulated time between /clock messages (at most one per sample)', 's',
       0.0, 10.0),
     P('resend_period_s', 0.25, 'wall time after which an unanswered sample is sent again', 's', 0.001, 60.0),
@@ -59,6 +60,11 @@ PLANT_PARAMETERS = LOCKSTEP_PARAMETERS + [
     P('contact_stiffness', 2.5e7, 'penalty stiffness of a stop, per magnet', 'N/m', 0.0, 1e12),
     P('contact_damping', 5.0e4, 'penalty damping of a stop, per magnet', 'N s/m', 0.0, 1e9),
     P('gravity', 9.807, 'gravitational acceleration (seed value)', 'm/s^2', 0.0, 100.0),
+    P('pole_face_area', 1.92e-3, 'area of each of a magnet\'s two pole faces, a c = 0.03 x 0.064 m (Annex C); '
+      'the iron saturates above 0.8 saturation_flux_density (F = B^2 A / mu_0); 0: no saturation', 'm^2',
+      0.0, 1.0),
+    P('saturation_flux_density', 1.5, 'flux density at which the magnets\' iron saturates (not in the seed: '
+      'a typical value for mild steel)', 'T', 0.1, 5.0),
     P('integration_step_s', 2.5e-4, 'longest RK4 step: ceil(period / step) steps per control period (4 at '
       '1 kHz, 1 at 5 kHz; the fastest mode, a stop contact, is ~1000 rad/s)', 's', 1e-7, 0.1),
     P('coil_model', 'static', 'power stage and coils: static (the seed: v = k_pot i at once) or rl (coil '
@@ -98,6 +104,8 @@ def build_plant(values):
         damping=tuple(values['damping']), rest_gap=values['rest_gap'], min_gap=values['min_gap'],
         contact_stiffness=values['contact_stiffness'], contact_damping=values['contact_damping'],
         gravity=values['gravity'], substeps=_substeps(values), power_stage_gain=values['power_stage_gain'],
+        pole_face_area=values['pole_face_area'] or None,
+        saturation_flux_density=values['saturation_flux_density'],
         coils=None if values['coil_model'] == 'static'
         else CoilParameters(magnet_kv=tuple(values['magnet_kv']), power_stage_gain=values['power_stage_gain'],
                             resistance=values['coil_resistance'], supply_volts=values['supply_volts'],

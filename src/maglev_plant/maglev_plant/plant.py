@@ -9,6 +9,11 @@ from maglev_common.schedule import StepSchedule
 from maglev_common.validation import ConfigError, positive
 
 
+class UnphysicalState(RuntimeError):
+    """The integrated state left the physical range (e.g. a gap below zero): a failure of the model,
+    never a result."""
+
+
 class Plant:
     """Sampled plant: a :class:`~maglev_plant.body.MagnetSuspendedBody` and its disturbances.
 
@@ -55,5 +60,20 @@ class Plant:
         return measured
 
     def advance(self, coil_volts):
-        """Hold ``coil_volts`` (V) from the current sample to the next."""
+        """Hold ``coil_volts`` (V) from the current sample to the next.
+
+        Raises
+        ------
+        UnphysicalState
+            The state left the physical range (a diverged, non-finite state is not
+            checked here: see ``body.is_finite``).
+        """
         self.body.advance(coil_volts, self.period)
+        self.check_physical()
+
+    def check_physical(self):
+        """Raise :class:`UnphysicalState` if the body's state is finite but outside the physical range."""
+        if self.body.is_finite():
+            violation = self.body.physical_violation()
+            if violation:
+                raise UnphysicalState(violation)

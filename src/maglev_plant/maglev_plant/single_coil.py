@@ -60,3 +60,18 @@ class SingleCoilBody:
     def is_finite(self):
         """False once the state has overflowed (a diverged simulation)."""
         return all(math.isfinite(s) for s in (self.position[0], self.velocity[0], self.current))
+
+    def stops(self):
+        """``(low, high)`` mechanical stops of the coordinate."""
+        raise NotImplementedError
+
+    def physical_violation(self):
+        """``''``, or why the coordinate is outside the physical range: past a stop by the whole
+        stop-to-stop travel (a gap below zero for a gap coordinate)."""
+        low, high = self.stops()
+        travel = high - low
+        bottom = max(0.0, low - travel) if low > 0.0 else low - travel
+        x = self.position[0]
+        if not bottom <= x <= high + travel:
+            return f'the coordinate {x:.6g} is outside the physical range [{bottom:g}, {high + travel:g}]'
+        return ''

@@ -42,13 +42,13 @@ class MeasurementNode(Node):
         self._dof_names = list(self.values['dof_names'])
         self._gap_names = list(self.values['gap_channel_ids'])
         self._inputs = SampleAssembler(_INPUTS)
-        self._cache = SampleCache()
         self._dof_pub = self.create_publisher(DofState, 'dof_state', SAMPLE_QOS)
         self._gap_pub = self.create_publisher(DofState, 'gap_state', SAMPLE_QOS)
         for topic in _INPUTS:
             self.create_subscription(SensorSample, topic,
                                      lambda msg, topic=topic: self._on_sample(topic, msg), SAMPLE_QOS)
         self.diagnostics = StageDiagnostics(self)
+        self._cache = SampleCache(self.diagnostics)
         self.create_timer(0.1, self._check_inputs, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _on_sample(self, topic, msg):
@@ -74,9 +74,7 @@ class MeasurementNode(Node):
                        position=state.dof_position, velocity=state.dof_velocity)
         corners = DofState(header=gaps.header, sample=msg.sample, names=self._gap_names,
                            position=state.gap_position, velocity=state.gap_velocity)
-        self._dof_pub.publish(dof)
-        self._gap_pub.publish(corners)
-        self._cache.store(msg.sample, (self._dof_pub, dof), (self._gap_pub, corners))
+        self._cache.publish(msg.sample, (self._dof_pub, dof), (self._gap_pub, corners))
         message = 'averaging accelerometer reference' if state.calibrating else 'running'
         self.diagnostics.set(DiagnosticStatus.OK, message, last_sample=msg.sample)
 

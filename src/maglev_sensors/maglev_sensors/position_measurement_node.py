@@ -27,11 +27,11 @@ class PositionMeasurementNode(Node):
         self._channels = list(self.values['channel_ids'])
         self._dof_names = list(self.values['dof_names'])
         self._topic = self.values['input_topic']
-        self._cache = SampleCache()
         self._dof_pub = self.create_publisher(DofState, 'dof_state', SAMPLE_QOS)
         self._gap_pub = self.create_publisher(DofState, 'gap_state', SAMPLE_QOS)
         self.create_subscription(SensorSample, self._topic, self._on_sample, SAMPLE_QOS)
         self.diagnostics = StageDiagnostics(self)
+        self._cache = SampleCache(self.diagnostics)
 
     def _on_sample(self, msg):
         if self._cache.repeat(msg.sample):
@@ -48,9 +48,7 @@ class PositionMeasurementNode(Node):
                        position=state.dof_position, velocity=state.dof_velocity)
         gaps = DofState(header=msg.header, sample=msg.sample, names=self._channels,
                         position=state.gap_position, velocity=state.gap_velocity)
-        self._dof_pub.publish(dof)
-        self._gap_pub.publish(gaps)
-        self._cache.store(msg.sample, (self._dof_pub, dof), (self._gap_pub, gaps))
+        self._cache.publish(msg.sample, (self._dof_pub, dof), (self._gap_pub, gaps))
         self.diagnostics.set(DiagnosticStatus.OK, 'running', last_sample=msg.sample)
 
 

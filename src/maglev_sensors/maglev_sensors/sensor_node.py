@@ -40,10 +40,10 @@ class SensorModelNode(Node):
         self._channel_ids = list(values['channel_ids'])
         self._field = truth_field
         self._extra = extra_field
-        self._cache = SampleCache()
         self._publisher = self.create_publisher(SensorSample, topic, SAMPLE_QOS)
         self.create_subscription(PlantTruth, 'truth', self._on_truth, SAMPLE_QOS)
         self.diagnostics = StageDiagnostics(self)
+        self._cache = SampleCache(self.diagnostics)
 
     def _on_truth(self, truth):
         if self._cache.repeat(truth.sample):
@@ -58,6 +58,5 @@ class SensorModelNode(Node):
             return
         out = SensorSample(header=truth.header, sample=truth.sample,
                            channel_ids=self._channel_ids, volts=volts)
-        self._publisher.publish(out)
-        self._cache.store(truth.sample, (self._publisher, out))
+        self._cache.publish(truth.sample, (self._publisher, out))
         self.diagnostics.set(DiagnosticStatus.OK, 'running', last_sample=truth.sample)

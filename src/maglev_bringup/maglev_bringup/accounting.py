@@ -1,0 +1,158 @@
+"""Message accounting: which samples of each topic a recorder holds, against what the nodes published.
+
+A lockstep run publishes every sample topic once per control sample (``/clock``
+once every ``clock_every`` samples), numbered by the message's ``sample`` field
+(``/clock`` by its stamp).  A :class:`TopicLedger` keeps the sample numbers a
+recorder received on one topic, tells how far they are contiguous (the flow
+control of ``maglev_msgs/RecordProgress``) and which repeats it dropped; :func:`audit`
+compares the ledgers with the end of the run and with the nodes' own counts
+(``published <topic>`` on /diagnostics, :mod:`maglev_common.node`) and names every
+shortfall, duplicate and gap.  A record is complete, or the run is a failure.
+
+The sample number is read from the serialised message without deserialising it:
+every sample message of this workspace starts with a ``std_msgs/Header`` followed by
+``uint64 sample`` (:func:`cdr_sample`).
+"""
+
+import struct
+
+_ENDIAN = {b'\x00\x00': '>', b'\x00\x01': '<', b'\x00\x02': '>', b'\x00\x03': '<'}
+
+
+def _endian(data):
+    try:
+        return _ENDIAN[bytes(data[:2])]
+    except KeyError:
+        raise ValueError(f'not a CDR message (encapsulation {bytes(data[:2])!r})') from None
+
+
+def cdr_sample(data):
+    """``sample`` of a serialised message ``std_msgs/Header header; uint64 sample; ...``."""
+    order = _endian(data)
+    (length,) = struct.unpack_from(order + 'I', data, 12)    # frame_id, after stamp (sec, nanosec)
+    offset = 16 + length
+    offset += -(offset - 4) % 8                              # uint64 alignment from the CDR body start
+    return struct.unpack_from(order + 'Q', data, offset)[0]
+
+
+def cdr_clock_ns(data):
+    """Time in ns of a serialised ``rosgraph_msgs/Clock``."""
+    sec, nanosec = struct.unpack_from(_endian(data) + 'iI', data, 4)
+    return sec * 1_000_000_000 + nanosec
+
+
+def clock_sample(data, rate_hz):
+    """Control sample of a serialised /clock message at ``rate_hz`` (the inverse of the plant's stamps)."""
+    return round(cdr_clock_ns(data) * rate_hz / 1e9)
+
+
+class TopicLedger:
+    """The sample numbers held of one topic.
+
+    Parameters
+    ----------
+    topic : str
+    every : int
+        The topic carries samples ``0, every, 2 every, ...`` (1: every sample).
+    """
+
+    def __init__(self, topic, every=1):
+        self.topic = topic
+        self.every = every
+        self.samples = set()
+        self.repeats = 0
+        self._next = 0
+
+    def add(self, sample):
+        """Hold ``sample``; False if it was already held (a repeat, to drop)."""
+        if sample in self.samples:
+            self.repeats += 1
+            return False
+        self.samples.add(sample)
+        while self._next in self.samples:
+            self._next += self.every
+        return True
+
+    @property
+    def complete_through(self):
+        """Highest control sample ``k`` such that every sample of this topic up to ``k`` is held (-1: none)."""
+        return self._next - 1
+
+    def missing(self, last):
+        """Ranges ``(first, last)`` of the samples up to ``last`` not held."""
+        expected = range(0, last + 1, self.every)
+        ranges, start, previous = [], None, None
+        for k in expected:
+            if k in self.samples:
+                if start is not None:
+                    ranges.append((start, previous))
+                    start = None
+            elif start is None:
+                start = k
+            previous = k
+        if start is not None:
+            ranges.append((start, previous))
+        return ranges
+
+    def unexpected(self, last):
+        """Samples held that the run should not have (past ``last``, or off the topic's period)."""
+        return sorted(k for k in self.samples if k > last or k % self.every)
+
+
+def _ranges_text(ranges, limit=4):
+    parts = [f'{a}' if a == b else f'{a}-{b}' for a, b in ranges[:limit]]
+    if len(ranges) > limit:
+        parts.append(f'... ({len(ranges)} ranges)')
+    return ', '.join(parts)
+
+
+def audit(ledgers, last, published=None, continuity=True):
+    """``(messages, problems)`` of a run whose last sample is ``last``.
+
+    Parameters
+    ----------
+    ledgers : iterable of TopicLedger
+    last : int
+        The run's last control sample (-1: none).
+    published : dict, optional
+        ``{topic: (published, republished)}`` summed over the nodes' final counts;
+        a topic missing from it (a node that never reported) is a problem.
+    continuity : bool
+        Every sample ``0..last`` is expected (lockstep); without it (the wall clock,
+        whose ticks a device may skip) only the counts are compared.
+
+    Returns
+    -------
+    messages : dict
+        ``{topic: {'published', 'republished', 'recorded', 'repeats_dropped'}}`` (None where unknown).
+    problems : list of str
+        Each names the topic and what is wrong; empty for a complete record.
+    """
+    messages, problems = {}, []
+    for ledger in ledgers:
+        topic = ledger.topic
+        sent, resent = (published or {}).get(topic, (None, None))
+        messages[topic] = {'published': sent, 'republished': resent, 'recorded': len(ledger.samples),
+                           'repeats_dropped': ledger.repeats}
+        if continuity:
+            gaps = ledger.missing(last)
+            if gaps:
+                problems.append(f'{topic}: samples {_ranges_text(gaps)} missing')
+            extra = ledger.unexpected(last)
+            if extra:
+                problems.append(f'{topic}: samples {_ranges_text([(k, k) for k in extra])} unexpected '
+                                f'(the run ends at sample {last})')
+        if published is not None:
+            if sent is None:
+                problems.append(f'{topic}: no publisher reported its count')
+            elif sent > len(ledger.samples):
+                what = 'duplicate publications' if continuity and not ledger.missing(last) else 'not recorded'
+                problems.append(f'{topic}: {sent} published, {len(ledger.samples)} recorded ({what})')
+            elif sent < len(ledger.samples):
+                problems.append(f'{topic}: {sent} published but {len(ledger.samples)} recorded')
+    return messages, problems
+
+
+def sample_period(every_s, rate_hz):
+    """Samples between two messages of a topic published every ``every_s`` of simulated time (>= 1)."""
+    return max(1, round(every_s * rate_hz))
