@@ -37,3 +37,19 @@ def private_config(tmp_path, monkeypatch):
     shutil.copytree(os.path.join(REPO, 'config'), config)
     monkeypatch.setenv('MAGLEV_CONFIG_DIR', str(config))
     return config
+
+
+@pytest.fixture
+def busy_machine():
+    """As many busy-loop processes as the machine has cores, for the duration of a test: the graph
+    must give the same results, with nothing lost, on a machine that is busy."""
+    import subprocess
+    import sys
+    hogs = [subprocess.Popen([sys.executable, '-c', 'while True: pass']) for _ in range(os.cpu_count() or 1)]
+    try:
+        yield len(hogs)
+    finally:
+        for hog in hogs:
+            hog.kill()
+        for hog in hogs:
+            hog.wait()

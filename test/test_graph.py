@@ -170,3 +170,21 @@ def test_shipped_scenarios_leave_a_bag_metrics_and_a_matching_report(tmp_path, s
     assert 'metrics recomputed from the bag match metrics.json: **yes**' in text
     assert ('seed 001 sec. 5.8 (heave)' if scenario == 'costa_heave_step' else 'Table 6.1') in text
     assert all((out / 'report' / f).exists() for f in ('gaps.png', 'dofs.png', 'velocities.png', 'coils.png'))
+
+
+@pytest.mark.parametrize('composed', [True, False], ids=['composed', 'one process per node'])
+def test_a_busy_machine_loses_nothing_and_changes_nothing(scenario_file, tmp_path, busy_machine, composed):
+    """With a busy-loop process per core beside it, a lockstep run with a bag is still complete (every
+    sample of every topic recorded, as many as were published) and bit-identical to the no-ROS loop."""
+    plan = _short_offset_plan(scenario_file, duration=0.6)
+    result = run_graph(plan, str(tmp_path), composed=composed, bag_path=str(tmp_path / 'bag'))
+    assert result.completed, result.failure
+    for topic, counts in result.messages.items():
+        assert counts['recorded'] == counts['published'] == 601, (topic, counts)
+    graph, reference = result.record.arrays(), ClosedLoop(plan).run().arrays()
+    assert graph['sample'].size == reference['sample'].size == 601
+    for column in ('true_position', 'measured_position', 'measured_velocity', 'effort', 'coil_volts'):
+        assert np.array_equal(graph[column], reference[column]), column
+    from maglev_bringup.bag import read_messages
+    truth = [message.sample for topic, _, _, message in read_messages(str(tmp_path / 'bag'), ['/maglev/truth'])]
+    assert truth == list(range(601))

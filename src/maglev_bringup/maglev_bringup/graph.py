@@ -99,10 +99,13 @@ class GraphMonitor:
     (maglev_msgs/RecordProgress): how far it holds every sample topic, which the plant's
     ``record_window`` waits for, so that the monitor never falls behind by more than
     the publishers' history holds.  Heartbeats (/diagnostics) are kept per node, with
-    the counts each node reports of what it published.
+    the counts each node reports of what it published, and when each was last heard.
+
+    ``hardware``: the graph of a driver (no truth topic, no lockstep to hold back:
+    no flow control), whose sample topics are subscribed only to fill the ``bag``.
     """
 
-    def __init__(self, node, plan, bag=None, flow_control=True):
+    def __init__(self, node, plan, bag=None, flow_control=True, hardware=False):
         self.builder = RecordBuilder(plan.dofs, plan.gaps, plan.controlled, NAMESPACE)
         self.record = self.builder.record
         self.heartbeats = {}    # node name -> (level, message, last sample)
@@ -112,9 +115,13 @@ class GraphMonitor:
         self._bag = bag
         self._clock = node.get_clock()
         rate = plan.control_rate_hz
-        types = {f'{NAMESPACE}/truth': PlantTruth, f'{NAMESPACE}/dof_state': DofState,
-                 f'{NAMESPACE}/gap_state': DofState, f'{NAMESPACE}/coil_command': CoilCommand}
-        types.update({f'{NAMESPACE}/{dof}/effort': DofEffort for dof in plan.controlled})
+        self.heard = {}         # node name -> time.monotonic() of its latest status
+        types = {} if hardware and bag is None else {
+            f'{NAMESPACE}/dof_state': DofState, f'{NAMESPACE}/gap_state': DofState,
+            f'{NAMESPACE}/coil_command': CoilCommand,
+            **{f'{NAMESPACE}/{dof}/effort': DofEffort for dof in plan.controlled}}
+        if not hardware:
+            types[f'{NAMESPACE}/truth'] = PlantTruth
         if bag is not None:
             # Only the bag needs these: a topic nobody outside a container reads is not published
             # on DDS at all (maglev_common.executor), so without a bag they cost nothing.
@@ -136,7 +143,7 @@ class GraphMonitor:
         self._progress = None
         self._published_progress = -2
         self._last = round(plan.duration_s * rate)
-        if flow_control:
+        if flow_control and not hardware:
             self._progress = node.create_publisher(RecordProgress, 'record_progress', 10)
             # Re-said now and then: the plant may match after a progress message went out.
             node.create_timer(PROGRESS_REPEAT_S, self._publish_progress,
@@ -188,6 +195,7 @@ class GraphMonitor:
             name = status.name.rsplit('/', 1)[-1]
             self.heartbeats[name] = (status.level, status.message, int(values.get('last_sample', -1)))
             self.statuses[name] = values
+            self.heard[name] = time.monotonic()
             if values.get('final') == 'true':
                 self.finals.add(name)
 

@@ -8,8 +8,9 @@ of the scenario's sensors and holds the latest COMMAND (zero-order hold).
 It counts, per sample, whether the command of that sample arrived before the
 next sample was due (``late`` otherwise: the device holds the previous one),
 and the latency of every command from its SAMPLES frame (late ones included), and writes them
-with the plant's true state to ``--out`` (JSON) when it stops (SIGINT/SIGTERM, ``--duration``,
-or the plant's state overflowing: ``diverged_at_s``).  Like a DAQ on a rig, its clock and its
+with the plant's true state (``true_gaps`` at the sensors, ``true_position`` of every coordinate,
+``at_stop`` of every magnet) to ``--out`` (JSON) when it stops (SIGINT/SIGTERM, ``--duration``,
+the plant's state overflowing: ``diverged_at_s``, or leaving the physical range: ``unphysical``).  Like a DAQ on a rig, its clock and its
 plant run from the first START on: STOP switches the coils off and stops the stream, and the
 plant goes on under 0 V (the vehicle settles on its pads) until the next START (a driver's
 deactivate then activate); the ticks between are logged as late (no command was due).
@@ -50,7 +51,8 @@ class Emulator:
         self.period = 1.0 / device.info.rate_hz
         self.streaming = False
         self.seq = 0
-        self.log = {'late': [], 'latency_s': [], 'true_gaps': [], 'time_s': [], 'wall_s': []}
+        self.log = {'late': [], 'latency_s': [], 'true_gaps': [], 'true_position': [], 'at_stop': [],
+                    'time_s': [], 'wall_s': []}
         self._sent_at = {}
         self._answered = None         # the last tick whose command came in time
         self._start = None            # time.monotonic() of the first START: the device's clock runs from it
@@ -140,8 +142,16 @@ class Emulator:
                 self.log['diverged_at_s'] = device.plant.time(device.tick)
                 self._stop = True
                 return
+            violation = device.plant.body.physical_violation()
+            if violation:
+                # The model left the physical range: never a result (the run fails on it).
+                self.log['unphysical'] = {'at_s': device.plant.time(device.tick), 'reason': violation}
+                self._stop = True
+                return
         codes = device.sample()
         self.log['true_gaps'].append(list(device.truth.sensor_gaps))
+        self.log['true_position'].append(list(device.truth.position))
+        self.log['at_stop'].append([bool(x) for x in device.truth.at_stop])
         self.log['time_s'].append(device.plant.time(device.tick))
         self.log['wall_s'].append(now)          # CLOCK_MONOTONIC: comparable with the runner's
         if self.streaming and (self.faults['silent_after'] is None or elapsed < self.faults['silent_after']):

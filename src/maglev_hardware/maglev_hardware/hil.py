@@ -27,8 +27,11 @@ from diagnostic_msgs.msg import DiagnosticArray
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState
 from maglev_bringup.bag import BagWriter
-from maglev_bringup.graph import (NAMESPACE, GraphMonitor, _die_with_parent, _stage_topic, _stop,
+from maglev_bringup.accounting import audit
+from maglev_bringup.closed_loop import ClosedLoop
+from maglev_bringup.graph import (FINALS_TIMEOUT_S, NAMESPACE, GraphMonitor, _die_with_parent, _stage_topic, _stop,
                                   executable_path, write_params_file)
+from maglev_bringup.metrics import ANGLE_TOLERANCE_RAD, FINAL_WINDOW_S, HEAVE_TOLERANCE_M, nominal_signals
 from maglev_bringup.realtime_report import latency_figure
 from maglev_bringup.scenario import compile_scenario
 from maglev_msgs.msg import SensorSample
@@ -38,6 +41,7 @@ from maglev_common.executor import make_executor, spin_until
 DRIVER = 'serial_driver_node'
 DISCOVERY_TIMEOUT_S = 60.0
 SETTLE_S = 1.0
+SILENT_S = 3.0   # a node without /diagnostics this long (they come every second) has gone silent
 SIMULATED_STAGES = ('plant', 'gap sensors', 'accelerometers', 'position sensor', 'position sensors')
 
 
@@ -50,6 +54,8 @@ class HilResult:
     diagnostics: list = field(default_factory=list)   # (level, message, values) of the driver, in order
     exit_codes: dict = field(default_factory=dict)
     failure: str = ''
+    safe_states: list = field(default_factory=list)   # '<node>: <message>' of safe states while the loop ran
+    messages: dict = field(default_factory=dict)      # {topic: {published, recorded, ...}} with a bag
 
 
 def driver_parameters(plan, port):
@@ -69,7 +75,11 @@ def driver_parameters(plan, port):
 def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domain_id=None, bag_path=None):
     """Run ``scenario`` (path) through the emulated device for ``duration`` s of wall clock (default: its own).
 
-    With ``bag_path`` every topic of the graph is recorded there (rosbag2, MCAP), as ``maglev run`` does.
+    With ``bag_path`` every topic of the graph is recorded there (rosbag2, MCAP), as ``maglev run`` does,
+    and accounted for: what each node says it published must all be in the bag.
+
+    A node that exits or goes silent (no /diagnostics for :data:`SILENT_S`) while the loop runs is a
+    failure naming it; the driver is then still asked to land.
 
     ``faults``: emulator options, e.g. ``{'drop_every': 50}`` (see :mod:`maglev_hardware.emulator`).
     """
@@ -84,6 +94,7 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
     launches = [(DRIVER, 'maglev_hardware', DRIVER, driver_parameters(plan, link))]
     launches += [(n.name, n.package, n.executable, n.parameters) for n in plan.nodes
                  if n.stage not in SIMULATED_STAGES]
+    node_names = [name for name, _, _, _ in launches]
     commands, container = {}, [executable_path('maglev_bringup', 'container'), '--namespace', NAMESPACE]
     for name, package, executable, parameters in launches:
         params = os.path.join(out_dir, 'params', f'{name}.yaml')
@@ -111,16 +122,18 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
     node = rclpy.create_node('maglev_hil', namespace=NAMESPACE, context=context)
     executor = make_executor(context, logger=node.get_logger())
     executor.add_node(node)
-    bag = None
-    if bag_path:
-        bag = BagWriter(bag_path)
-        GraphMonitor(node, plan, bag)
+    bag = BagWriter(bag_path) if bag_path else None
+    monitor = GraphMonitor(node, plan, bag, hardware=True)
     streaming = []
 
     def on_diagnostics(msg):
         for status in msg.status:
-            if status.name.endswith(DRIVER):
+            name = status.name.rsplit('/', 1)[-1]
+            if name == DRIVER:
                 result.diagnostics.append((status.level, status.message, {kv.key: kv.value for kv in status.values}))
+            if result.landing_s is None and streaming and ('safe state' in status.message
+                                                           or 'safe command sent' in status.message):
+                result.safe_states.append(f'{name}: {status.message}')
     node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 100)
 
     def on_first_sample(msg):
@@ -128,6 +141,18 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
         streaming.append(time.monotonic())
         node.destroy_subscription(first_sample)
     first_sample = node.create_subscription(SensorSample, plan.sensor_topics[0], on_first_sample, 10)
+
+    def trouble():
+        """'' while every node runs and reports, else what went wrong (naming the node)."""
+        for name, process in processes.items():
+            if name != 'device_emulator' and process.poll() is not None:
+                return f'{name} exited with status {process.returncode} while the loop ran'
+        now = time.monotonic()
+        silent = [name for name in node_names if now - monitor.heard.get(name, streaming[0]) > SILENT_S]
+        if silent:
+            return f'{", ".join(silent)} went silent: no /diagnostics for {SILENT_S:g} s while the loop ran'
+        return ''
+
     if os.path.lexists(link):
         os.unlink(link)         # a stale link of an earlier run
     try:
@@ -153,14 +178,25 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
                 result.failure = 'the driver never streamed (see logs/)'
         if not result.failure:
             end = streaming[0] + duration
-            spin_until(executor, lambda: time.monotonic() > end or _exited(processes))
+            spin_until(executor, lambda: time.monotonic() > end or bool(trouble()))
+            result.failure = trouble()
             result.landing_s = time.monotonic()
-            if not _transition(node, executor, Transition.TRANSITION_DEACTIVATE):
+            if not _transition(node, executor, Transition.TRANSITION_DEACTIVATE) and not result.failure:
                 result.failure = 'the driver did not deactivate'
         end = time.monotonic() + 0.5
         spin_until(executor, lambda: time.monotonic() > end)
+        if bag is not None and streaming:
+            _stop(processes, executor)
+            deadline = time.monotonic() + FINALS_TIMEOUT_S
+            spin_until(executor, lambda: set(node_names) <= monitor.finals or time.monotonic() > deadline)
+            result.messages, problems = audit(monitor.ledgers.values(), -1, monitor.published(), continuity=False)
+            missing = [name for name in node_names if name not in monitor.finals]
+            if missing:
+                problems.append(f'no final counts from {", ".join(missing)}')
+            if problems and not result.failure:
+                result.failure = 'incomplete record: ' + '; '.join(problems)
     finally:
-        _stop(processes)
+        _stop(processes, executor)
         for name, process in processes.items():
             result.exit_codes[name] = process.returncode
         for log in logs:
@@ -230,20 +266,57 @@ def summary(log, landing_s=None):
     return out
 
 
-def realtime_stability(plan, log, landing_s=None):
-    """``(stable, reason)`` of a wall-clock run from the emulator's truth, over the closed-loop window:
-    no divergence, and over its last half second every true gap inside the sensors' range and off the stops."""
+def realtime_stability(plan, log, landing_s=None, safe_states=()):
+    """``(stable, reason)`` of a wall-clock run, from the emulator's truth over the whole closed-loop window.
+
+    Stable means: the plant neither diverged nor left the physical range; it lifted off (every
+    controlled magnet off its stops) and after lift-off never touched a stop (rail or pads) and kept
+    every true gap inside the sensors' range; over the window's last :data:`FINAL_WINDOW_S` every
+    coordinate is within tolerance of its reference (heave 0.2 mm, angles 2 mrad: the step response
+    settled); and no node fell back to a safe state (``safe_states``: the driver's latch, the
+    allocation's safe command) while the loop ran.
+    """
+    if 'unphysical' in log:
+        return False, f'the plant left the physical range at t = {log["unphysical"]["at_s"]:.3f} s: ' \
+                      f'{log["unphysical"]["reason"]}'
     if 'diverged_at_s' in log:
         return False, f'the plant diverged at t = {log["diverged_at_s"]:.3f} s'
+    if safe_states:
+        return False, f'a safe state while the loop ran ({safe_states[0]})'
     first, last = closed_loop_window(log, landing_s)
     if last - first < 2:
         return False, 'the loop never closed (no command answered in time)'
-    gaps = np.asarray(log['true_gaps'], dtype=float)[first:last]
-    final = gaps[-max(1, round(0.5 * plan.control_rate_hz)):]
+    time_s = np.asarray(log['time_s'], dtype=float)[first:last]
+    stops = np.asarray(log['at_stop'], dtype=bool)[first:last]
+    if set(plan.controlled) <= set(plan.gaps):
+        stops = stops[:, [plan.gaps.index(name) for name in plan.controlled]]   # points left to rest may
+    free = ~stops.any(axis=1)
+    if not free.any():
+        return False, 'never lifted off: a magnet stayed on a stop through the closed-loop window'
+    lift = int(np.argmax(free))
+    touched = np.flatnonzero(stops[lift:].any(axis=1))
+    if touched.size:
+        i = lift + int(touched[0])
+        magnets = [str(j + 1) for j in np.flatnonzero(stops[i])]
+        return False, f'magnet {", ".join(magnets)} touched a stop at t = {time_s[i]:.3f} s, after lift-off'
+    sensor_gaps = np.asarray(log['true_gaps'], dtype=float)[first:last]
+    gaps = sensor_gaps[lift:]
     low, high = plan.gap_range
-    if np.any(final < low) or np.any(final > high):
-        return False, 'a gap is outside the sensor range at the end of the closed-loop window'
-    return True, 'levitating at the end of the closed-loop window, gaps in range'
+    outside = np.flatnonzero(((gaps < low) | (gaps > high)).any(axis=1))
+    if outside.size:
+        return False, f'a true gap left the sensor range at t = {time_s[lift + int(outside[0])]:.3f} s'
+    position = np.asarray(log['true_position'], dtype=float)[first:last]
+    schedules = [schedule for _, (_, _, schedule) in ClosedLoop(plan).controllers]
+    reference = np.array([[s.value_at(t) for s in schedules] for t in time_s])
+    nominal, _ = nominal_signals({'reference': reference, 'measured_gaps': sensor_gaps}, plan)
+    final = time_s >= time_s[-1] - FINAL_WINDOW_S
+    errors = np.abs(position[final] - nominal[final]).max(axis=0)
+    for name, error in zip(plan.dofs, errors):
+        tolerance = HEAVE_TOLERANCE_M if name == 'heave' else ANGLE_TOLERANCE_RAD
+        if error > tolerance:
+            return False, f'true {name} is {error:.3g} from its reference at the end (tolerance {tolerance:g})'
+    return True, ('levitating over the whole closed-loop window: off the stops after lift-off, gaps in range, '
+                  'within tolerance of the reference at the end, no safe state')
 
 
 def run_realtime(scenario, out, composed=False, bag=True, domain_id=None):
@@ -266,12 +339,14 @@ def run_realtime(scenario, out, composed=False, bag=True, domain_id=None):
     if bag_path and os.path.exists(bag_path):
         shutil.rmtree(bag_path)     # the output directory belongs to this run
     result = run_hil(scenario, out, composed=composed, domain_id=domain_id, bag_path=bag_path)
-    stable, reason = realtime_stability(plan, result.log, result.landing_s)
+    stable, reason = realtime_stability(plan, result.log, result.landing_s, result.safe_states)
+    stable = stable and not result.failure
+    failure = result.failure or ('' if stable else f'not levitating: {reason}')
     timing = summary(result.log, result.landing_s)
     metrics = {'rig': plan.rig, 'controller': plan.controller, 'scenario': plan.scenario, 'mode': mode,
                'control_rate_hz': plan.control_rate_hz, 'stable': stable, 'stability': reason,
                'timing': timing, 'closed_loop_window': closed_loop_window(result.log, result.landing_s),
-               'failure': result.failure, 'node_exit_codes': result.exit_codes,
+               'failure': failure, 'node_exit_codes': result.exit_codes, 'messages': result.messages,
                'link': result.log.get('link', {})}
     with open(os.path.join(out, 'metrics.json'), 'w', encoding='utf-8') as stream:
         json.dump(metrics, stream, indent=2, default=lambda v: None)
@@ -282,6 +357,6 @@ def run_realtime(scenario, out, composed=False, bag=True, domain_id=None):
           f"{timing['late_commands']} late ({timing['late_rate']:.1%}); latency p50 "
           f"{timing['latency_p50_s'] * 1e3:.2f} ms, p99 {timing['latency_p99_s'] * 1e3:.2f} ms, "
           f"max {timing['latency_max_s'] * 1e3:.2f} ms")
-    if result.failure:
-        print(f'maglev run: FAILED: {result.failure} (logs in {os.path.join(out, "logs")})')
+    if failure:
+        print(f'maglev run: FAILED: {failure} (logs in {os.path.join(out, "logs")})')
     return metrics
