@@ -92,3 +92,41 @@ def test_coil_settles_at_the_seeds_static_gain_and_lags_with_its_current_loop():
 def test_coil_parameters_are_checked():
     with pytest.raises(ConfigError, match='plant.coil_resistance'):
         CoilParameters(magnet_kv=(7.22e-4,), resistance=0.0)
+
+
+@pytest.mark.parametrize('rate', [125.0, 250.0, 1000.0, 5000.0])
+def test_full_voltage_pulls_the_magnets_onto_the_rail_and_not_through_it(rate):
+    """The iron-core force saturates, so the rail stop holds a magnet at full command at every step
+    size the lockstep and the emulated device use: no gap below zero, the magnets resting at the rail."""
+    plant = _plant(initial_position=[5e-3, 0.0, 0.0, 0.0], control_rate_hz=rate)
+    lowest = np.inf
+    for _ in range(round(0.3 * rate)):
+        plant.advance([5.0, 5.0, 5.0, 5.0])
+        lowest = min(lowest, min(plant.sample(0).magnet_gaps))
+    sample = plant.sample(0)
+    assert all(sample.at_stop)
+    assert 0.1e-3 < lowest and max(sample.magnet_gaps) < 0.5e-3        # on the rail stop (0.5 mm), not past it
+    np.testing.assert_allclose(sample.magnet_forces, 1.5 ** 2 * 1.92e-3 / (4e-7 * np.pi), rtol=1e-3)  # B_s^2 A / mu_0
+
+
+def test_without_saturation_the_integration_leaves_the_physical_range_and_says_so():
+    """The 1/z^2 law alone pulls a magnet through the rail's penalty contact: the plant refuses the state."""
+    from maglev_plant.plant import UnphysicalState
+    plant = _plant(initial_position=[5e-3, 0.0, 0.0, 0.0], control_rate_hz=250.0, pole_face_area=0.0)
+    with pytest.raises(UnphysicalState, match=r'magnet \d gap -?[\d.]+ mm is outside the physical range '
+                                              r'\[0, 14.5\] mm \(through the rail\)'):
+        for _ in range(100):
+            plant.advance([5.0, 5.0, 5.0, 5.0])
+
+
+def test_the_force_law_is_the_seeds_below_the_knee_and_saturates_above():
+    from maglev_plant.body import MU_0, saturated_force
+    area, b_sat = 1.92e-3, 1.5
+    knee = (0.8 * b_sat) ** 2 * area / MU_0
+    assert saturated_force(720.0, knee, b_sat, area) == 720.0          # 5 V at 5 mm, k_v 7.2e-4: unchanged
+    above = [saturated_force(f, knee, b_sat, area) for f in (knee * 1.0001, 2 * knee, 10 * knee, 1e9)]
+    assert above[0] == pytest.approx(knee * 1.0001, rel=1e-6)             # continuous, slope 1 at the knee
+    assert above == sorted(above) and above[-1] == pytest.approx(b_sat ** 2 * area / MU_0, rel=1e-9)
+    plant = _plant(initial_position=[5e-3, 0.0, 0.0, 0.0])
+    assert plant.body._corner_forces([5e-3, 0, 0, 0], [0] * 4, [5.0] * 4)[0] == \
+        pytest.approx([kv * (5.0 / 5e-3) ** 2 for kv in (6.0e-4, 7.2e-4, 6.1e-4, 7.8e-4)], rel=1e-15)

@@ -5,7 +5,8 @@ A run directory written by ``maglev run`` holds ``bag/`` (every topic),
 only the bag and the scenario: it rebuilds the per-sample record
 (:class:`~maglev_bringup.record.RecordBuilder`), recomputes the metrics with
 the same functions as the run (:mod:`maglev_bringup.metrics`), says whether
-they match metrics.json, draws the figures (runs overlaid, scenario events
+they match metrics.json and whether the bag holds every sample of every topic
+once (:func:`record_problems`; exit status 1 if not), draws the figures (runs overlaid, scenario events
 marked) and writes ``report.md`` with a table next to the seed's figures.  A
 wall-clock run (``maglev run --realtime``) has no plant truth in its bag: its
 report is the loop timing and the device's truth (:mod:`.realtime_report`).
@@ -25,6 +26,7 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402  (backend first)
 import numpy as np  # noqa: E402
 
+from .accounting import TopicLedger, audit, sample_period  # noqa: E402
 from .bag import read_messages  # noqa: E402
 from .metrics import compute_metrics, nominal_signals  # noqa: E402
 from .realtime_report import is_realtime_run, write_realtime_report  # noqa: E402
@@ -73,13 +75,25 @@ class Run:
                                     f'(pass --scenario)')
         plan = compile_scenario(scenario)
         builder = RecordBuilder(plan.dofs, plan.gaps, plan.controlled)
-        for topic, _, _, message in read_messages(bag, topics=set(builder.handlers), progress=progress):
+        rate = plan.control_rate_hz
+        clock_every = sample_period(plan.nodes[0].parameters.get('clock_period_s', 1.0 / rate), rate)
+        ledgers = {topic: TopicLedger(topic, clock_every if topic == '/clock' else 1)
+                   for topic in [*builder.handlers, '/clock', *(f'/maglev/{t}' for t in plan.sensor_topics)]}
+        for topic, _, _, message in read_messages(bag, topics=set(ledgers), progress=progress):
+            if topic == '/clock':
+                ledgers[topic].add(round((message.clock.sec * 1_000_000_000 + message.clock.nanosec) * rate / 1e9))
+                continue
+            ledgers[topic].add(message.sample)
             builder.handlers[topic](message)
         saved = None
         if os.path.exists(os.path.join(path, 'metrics.json')):
             with open(os.path.join(path, 'metrics.json'), encoding='utf-8') as stream:
                 saved = json.load(stream)
-        return cls(os.path.basename(os.path.normpath(path)), plan, builder.record.arrays(), saved)
+        run = cls(os.path.basename(os.path.normpath(path)), plan, builder.record.arrays(), saved)
+        run.problems = record_problems(ledgers, saved)
+        return run
+
+    problems = ()   # what is missing from the bag, from :func:`record_problems`
 
     def matches_saved(self, rel=1e-9):
         """True if the recomputed signal metrics equal those in metrics.json."""
@@ -97,6 +111,25 @@ class Run:
                     label = f'{node.name}: {key[:-len(".times_s")]}'
                     events += [(t, label) for t in value]
         return sorted(set(events))
+
+
+def record_problems(ledgers, saved=None):
+    """Sample continuity of a bag's topics (:func:`~maglev_bringup.accounting.audit`): every topic of
+    ``ledgers`` with a message must hold samples 0 to the last sample any topic holds, each once;
+    with the run's metrics.json (``saved``) its published counts must match too.  A topic the bag
+    does not have at all (a bag recorded without the sensor topics) is not checked."""
+    present = [ledger for ledger in ledgers.values() if ledger.samples]
+    if not present:
+        return ['the bag holds no sample topic']
+    last = max(max(ledger.samples) for ledger in present)
+    published = None
+    if saved and saved.get('messages'):
+        published = {topic: (entry['published'], entry.get('republished'))
+                     for topic, entry in saved['messages'].items() if entry.get('published') is not None}
+    _, problems = audit(present, last, published)
+    problems += [f'{ledger.topic}: {ledger.repeats} repeated samples in the bag' for ledger in present
+                 if ledger.repeats]
+    return problems
 
 
 def _finite(value):
@@ -219,6 +252,7 @@ def write_report(runs, out_dir):
                   f'- scenario `{run.plan.scenario}`, rig `{run.plan.rig}`, controllers `{run.plan.controller}`, '
                   f'{run.plan.control_rate_hz:g} Hz, {m["samples"]} samples from the bag',
                   f'- stable: **{m["stable"]}** ({m["stability"]})',
+                  f'- record: {"**incomplete**: " + "; ".join(run.problems) if run.problems else "complete (every sample of every topic, once)"}',
                   f'- metrics recomputed from the bag match metrics.json: '
                   f'**{"yes" if run.matches_saved() else "no" if run.saved else "no metrics.json"}**',
                   f'- events: {", ".join(f"{t:g} s {label}" for t, label in run.events()) or "none"}', '',
@@ -263,8 +297,10 @@ def command_report(args):
     for run in runs:
         print(f'  {run.label}: stable {run.metrics["stable"]}, {run.metrics["samples"]} samples, '
               f'matches metrics.json: {run.matches_saved()}')
+        for problem in run.problems:
+            print(f'  {run.label}: incomplete record: {problem}', file=sys.stderr)
     print(f'wrote {report}')
-    return 0 if all(r.saved is None or r.matches_saved() for r in runs) else 1
+    return 0 if all((r.saved is None or r.matches_saved()) and not r.problems for r in runs) else 1
 
 
 def record_arrays_equal(a, b):

@@ -30,8 +30,9 @@ Forces on the body:
 * mechanical stops at every magnet: the rest gap (the body sits on its pads on
   the track, gap cannot open past it) and a minimum gap (pole faces on the
   rail), as stiff penalty springs with damping.  With the saturated force the
-  rail stop's penetration is at most ``F_sat / contact_stiffness`` (0.14 mm on
-  the vehicle), and :meth:`MagnetSuspendedBody.physical_violation` names a state
+  rail stop's penetration is at most ``F_sat / contact_stiffness`` (0.03 mm on
+  the vehicle; an impact at the fastest speed full command gives from the pads, ~1.4 m/s,
+  stays below 0.3 mm with the vehicle's critically damped contact), and :meth:`MagnetSuspendedBody.physical_violation` names a state
   outside the physical range (a gap below zero) should the integration ever leave it.
 
 The model is integrated with fixed-step classical Runge-Kutta (RK4) under a
@@ -117,8 +118,8 @@ class BodyParameters:
     damping: tuple = None
     rest_gap: float = 7.5e-3
     min_gap: float = 0.5e-3
-    contact_stiffness: float = 2.5e7
-    contact_damping: float = 5.0e4
+    contact_stiffness: float = 1.0e8
+    contact_damping: float = 1.0e5
     gravity: float = 9.807
     substeps: int = field(default=4)
     power_stage_gain: float = 1.68

@@ -57,8 +57,10 @@ PLANT_PARAMETERS = LOCKSTEP_PARAMETERS + [
     P('rest_gap', 7.5e-3, 'gap with the vehicle on its pads: upper mechanical stop', 'm', 0.0, 0.1),
     P('min_gap', 0.5e-3, 'gap with a magnet on the rail: lower mechanical stop (not in the seed)', 'm',
       0.0, 0.1),
-    P('contact_stiffness', 2.5e7, 'penalty stiffness of a stop, per magnet', 'N/m', 0.0, 1e12),
-    P('contact_damping', 5.0e4, 'penalty damping of a stop, per magnet', 'N s/m', 0.0, 1e9),
+    P('contact_stiffness', 1.0e8, 'penalty stiffness of a stop, per magnet (a magnet hitting the rail at full '
+      'command, ~1.4 m/s, compresses it by < 0.3 mm: it never passes the rail)', 'N/m', 0.0, 1e12),
+    P('contact_damping', 1.0e5, 'penalty damping of a stop, per magnet (about critical for a corner\'s 24-37 kg)',
+      'N s/m', 0.0, 1e9),
     P('gravity', 9.807, 'gravitational acceleration (seed value)', 'm/s^2', 0.0, 100.0),
     P('pole_face_area', 1.92e-3, 'area of each of a magnet\'s two pole faces, a c = 0.03 x 0.064 m (Annex C); '
       'the iron saturates above 0.8 saturation_flux_density (F = B^2 A / mu_0); 0: no saturation', 'm^2',
@@ -66,7 +68,7 @@ PLANT_PARAMETERS = LOCKSTEP_PARAMETERS + [
     P('saturation_flux_density', 1.5, 'flux density at which the magnets\' iron saturates (not in the seed: '
       'a typical value for mild steel)', 'T', 0.1, 5.0),
     P('integration_step_s', 2.5e-4, 'longest RK4 step: ceil(period / step) steps per control period (4 at '
-      '1 kHz, 1 at 5 kHz; the fastest mode, a stop contact, is ~1000 rad/s)', 's', 1e-7, 0.1),
+      '1 kHz, 1 at 5 kHz; the fastest mode, a stop contact, is ~2000 rad/s)', 's', 1e-7, 0.1),
     P('coil_model', 'static', 'power stage and coils: static (the seed: v = k_pot i at once) or rl (coil '
       'R-L dynamics behind a current-loop power stage, maglev_plant.coil)', choices=('static', 'rl')),
     P('power_stage_gain', 1.68, 'k_pot of eq. C.3: settled coil current = command / k_pot', 'V/A', 1e-6, 1e3),
