@@ -83,7 +83,7 @@ def test_a_supply_without_headroom_cannot_lift_the_vehicle(private_config, scena
     rig = private_config / 'rigs' / 'costa_vehicle_coils.yaml'
     rig.write_text(rig.read_text().replace('supply_volts: 55.0', 'supply_volts: 25.0'))
     metrics = _metrics(scenario_file('costa_heave_step_coils', control_rate_hz=1000.0, duration_s=3.0))
-    assert not metrics['stable'] and metrics['stability'] == 'a magnet is at a mechanical stop in the final window'
+    assert not metrics['stable'] and metrics['stability'] == 'never lifted off: a magnet stayed on or near a stop through the run'
 
 
 def test_sensor_offset_with_sensor_models_is_rejected():
@@ -105,7 +105,7 @@ def test_a_run_that_loses_levitation_is_reported_not_crashed(scenario_file):
                          metrics={'disturbance': {'signal': 'heave', 'time_s': 0.5}})
     metrics = _metrics(path)
     assert metrics['stable'] is False
-    assert metrics['stability'] == 'a magnet is at a mechanical stop in the final window'
+    assert metrics['stability'] == 'magnet 1, 3 touched a stop at t = 0.529 s, after lift-off'
     assert metrics['signals']['heave']['final_true'] == pytest.approx(7.5e-3, abs=0.1e-3)
 
 
@@ -116,7 +116,7 @@ def test_rigid_rlq_lets_the_uncontrolled_torsion_drift_as_in_fig_6_1():
     metrics = compute_metrics(arrays, rigid)
     xi = arrays['true_position'][:, 3]
     t = arrays['time']
-    assert not metrics['stable']
+    assert not metrics['stable'] and metrics['stability'].startswith('magnet 4 touched a stop at t = 2.0')
     assert abs(xi[-1]) > 2e-3 and abs(xi[-1]) > 3 * abs(xi[t <= 2.0][-1])   # growing torsion
     nonrigid = compile_scenario('config/scenarios/costa_sensor_offset.yaml')
     held = ClosedLoop(nonrigid).run().arrays()['true_position'][:, 3]

@@ -34,17 +34,23 @@ def test_table_6_1_outcomes_and_ranking(tmp_path):
 
     The H2/Hinf set is where this model departs from the seed: with torsion neither
     controlled nor stiffened, it drifts under both rigid sets alike (docs/comparison.md),
-    so the model cannot show the seed's stable H2/Hinf run.
+    so the model cannot show the seed's stable H2/Hinf run.  The SISO set settles as the
+    seed's did, but its corner 4 touches the pads for 2 ms after the perturbation, so the
+    whole-run verdict calls it not stable; by RMS it is still second to the non-rigid set.
     """
     done = subprocess.run(['maglev', 'compare', EXPERIMENT, '--out', str(tmp_path), '--no-ros'],
                           capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
     summary = json.loads((tmp_path / 'comparison.json').read_text())
     outcome = {r['label']: r['stable'] for r in summary['runs']}
-    assert outcome == {'RLQ / rigid': False, 'RLQ / non-rigid': True, 'RLQ / SISO': True,
+    assert outcome == {'RLQ / rigid': False, 'RLQ / non-rigid': True, 'RLQ / SISO': False,
                        'H2/Hinf / rigid': False}
-    assert summary['ranking'][:2] == ['RLQ / non-rigid', 'RLQ / SISO']
+    reasons = {r['label']: r['stability'] for r in summary['runs']}
+    assert reasons['RLQ / SISO'] == 'magnet 4 touched a stop at t = 2.105 s, after lift-off'
+    assert summary['ranking'][0] == 'RLQ / non-rigid'
     rms = {r['label']: r['rms'] for r in summary['runs']}
+    siso_over_best = [rms['RLQ / SISO'][s] / rms['RLQ / non-rigid'][s] for s in ('roll', 'pitch', 'torsion')]
+    assert all(ratio > 1.0 for ratio in siso_over_best)                      # the seed's order of the two
     # The uncontrolled torsion: an order of magnitude above the sets that control it (seed: 11.7e-4 vs 2e-4).
     assert rms['RLQ / rigid']['torsion'] > 10 * rms['RLQ / non-rigid']['torsion']
     assert rms['RLQ / non-rigid']['torsion'] < rms['RLQ / SISO']['torsion']   # seed: 1.97e-4 < 3.03e-4

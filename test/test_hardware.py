@@ -16,7 +16,7 @@ from maglev_bringup.graph import executable_path
 from maglev_bringup.scenario import compile_scenario
 from maglev_hardware import protocol as p
 from maglev_hardware.device import EmulatedDevice
-from maglev_hardware.hil import closed_loop_window, run_hil, summary
+from maglev_hardware.hil import closed_loop_window, realtime_stability, run_hil, summary
 from maglev_hardware.serial_driver_node import SerialDriverNode
 
 BALL = 'config/scenarios/mota_ball_redesign.yaml'
@@ -227,3 +227,61 @@ def test_maglev_run_realtime_writes_the_loop_timing(tmp_path):
     bad = subprocess.run(['maglev', 'run', BALL, '--out', str(out), '--realtime', '--no-ros'],
                          capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and '--realtime: runs the graph on the wall clock' in bad.stderr
+
+
+def _levitating_log(plan, seconds=3.0, heave_at=None):
+    """A device log of the vehicle held exactly on its references (heave 5 -> 5.5 mm at 1.5 s)."""
+    rate = plan.control_rate_hz
+    ticks = round(seconds * rate)
+    time_s = [k / rate for k in range(ticks)]
+    heave = [heave_at(t) if heave_at else (5.5e-3 if t >= 1.5 else 5.0e-3) for t in time_s]
+    return {'time_s': time_s, 'wall_s': [100.0 + t for t in time_s], 'late': [False] * (ticks - 1),
+            'latency_s': [1e-3] * (ticks - 1), 'true_gaps': [[z] * 4 for z in heave],
+            'true_position': [[z, 0.0, 0.0, 0.0] for z in heave], 'magnet_gaps': [[z] * 4 for z in heave],
+            'at_stop': [[z >= 7.5e-3] * 4 for z in heave]}
+
+
+def test_the_wall_clock_verdict_comes_from_the_truth_over_the_whole_window():
+    """Stable only if, after lift-off, no magnet touched a stop, the gaps stayed in range, the DOFs settled
+    on their references and no safe state was entered; a moment on the rail anywhere is enough to fail."""
+    plan = compile_scenario(VEHICLE)
+    log = _levitating_log(plan)
+    assert realtime_stability(plan, log) == (True, realtime_stability(plan, log)[1])
+    resting = _levitating_log(plan, heave_at=lambda t: 7.5e-3 if t < 0.2 else 5.5e-3 if t >= 1.5 else 5.0e-3)
+    assert realtime_stability(plan, resting)[0]          # on its pads until lift-off: still stable
+    assert realtime_stability(plan, resting)[0]
+    touched = _levitating_log(plan)
+    touched['at_stop'][300][2] = True
+    assert realtime_stability(plan, touched) == (False, 'magnet 3 touched a stop at t = 1.200 s, after lift-off')
+    lost = _levitating_log(plan, heave_at=lambda t: 5.0e-3 if t < 2.0 else 7.5e-3)
+    assert realtime_stability(plan, lost) == (False, 'magnet 1, 2, 3, 4 touched a stop at t = 2.000 s, after lift-off')
+    drifted = _levitating_log(plan, heave_at=lambda t: 5.0e-3)     # never followed the step
+    stable, reason = realtime_stability(plan, drifted)
+    assert not stable and reason.startswith('true heave is 0.0005 from its reference at the end')
+    assert realtime_stability(plan, log, safe_states=['serial_driver_node: safe state: no coil command for 80 ms']) \
+        == (False, 'a safe state while the loop ran (serial_driver_node: safe state: no coil command for 80 ms)')
+    unphysical = dict(log, unphysical={'at_s': 2.5, 'reason': 'magnet 1 gap -0.100 mm is outside the physical range'})
+    assert realtime_stability(plan, unphysical)[1].startswith('the plant left the physical range at t = 2.500 s')
+
+
+def test_a_node_killed_during_a_wall_clock_run_fails_the_run_naming_it(tmp_path):
+    """One process per node: SIGKILL of the ball's controller while the loop runs: exit 1, not stable,
+    the failure names the node (and the driver still lands)."""
+    out = tmp_path / 'rt'
+    run = subprocess.Popen(['maglev', 'run', BALL, '--out', str(out), '--realtime', '--no-bag'],
+                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    driver_log = out / 'logs' / 'serial_driver_node.log'
+    deadline = time.monotonic() + 120.0
+    while time.monotonic() < deadline and not (driver_log.exists() and 'streaming from' in driver_log.read_text()):
+        assert run.poll() is None, run.stdout.read()
+        time.sleep(0.1)
+    assert 'streaming from' in driver_log.read_text()
+    killed = subprocess.run(['pkill', '-KILL', '-f', '__node:=heave_state_feedback'])
+    assert killed.returncode == 0
+    output, _ = run.communicate(timeout=120)
+    assert run.returncode == 1, output
+    import json
+    metrics = json.loads((out / 'metrics.json').read_text())
+    assert not metrics['stable']
+    assert metrics['failure'].startswith('heave_state_feedback exited with status -9 while the loop ran'), metrics
+    assert metrics['node_exit_codes']['heave_state_feedback'] == -9

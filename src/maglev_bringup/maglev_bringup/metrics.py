@@ -103,16 +103,56 @@ def nominal_signals(arrays, plan):
     return dofs, dofs @ sensors.T
 
 
+#: Lift-off: every judged magnet this fraction of the stop-to-stop travel clear of both stops.
+LIFT_CLEARANCE = 0.01
+
+
+def contact_verdict(time, at_stop, magnet_gaps, stops, true_gaps, gap_range):
+    """``''`` if the plant levitated over the whole record, else why not.
+
+    Levitating: it lifted off (a sample with every judged magnet clear of both stops by
+    :data:`LIFT_CLEARANCE` of the travel: a run may start on, or at, the pads) and from then
+    on no magnet touched a stop (rail or pads) and every true gap stayed inside ``gap_range``
+    (the sensors' range).
+
+    Parameters
+    ----------
+    time : (N,) s
+    at_stop, magnet_gaps : (N, m) bool and m (rad for the beam), of the magnets judged (a point
+        set's controlled points only)
+    stops : (low, high), the mechanical stops of a magnet gap
+    true_gaps : (N, n) m, at the sensors
+    gap_range : (low, high) m
+    """
+    low, high = stops
+    clearance = LIFT_CLEARANCE * (high - low)
+    clear = np.all((magnet_gaps > low + clearance) & (magnet_gaps < high - clearance), axis=1)
+    if not np.any(clear):
+        return 'never lifted off: a magnet stayed on or near a stop through the run'
+    lift = int(np.argmax(clear))
+    touched = np.flatnonzero(np.any(at_stop[lift:], axis=1))
+    if touched.size:
+        i = lift + int(touched[0])
+        magnets = ', '.join(str(j + 1) for j in np.flatnonzero(at_stop[i]))
+        return f'magnet {magnets} touched a stop at t = {time[i]:.3f} s, after lift-off'
+    low, high = gap_range
+    outside = np.flatnonzero(np.any((true_gaps[lift:] < low) | (true_gaps[lift:] > high), axis=1))
+    if outside.size:
+        return f'a true gap left the sensor range at t = {time[lift + int(outside[0])]:.3f} s'
+    return ''
+
+
 def stability(arrays, nominal, plan, completed):
     """``(stable, reason)`` of a run.
 
     A run is stable when it completed and reached ``duration_s`` (a diverged
-    run stops early), every value is finite, and over the final
-    ``FINAL_WINDOW_S``: no magnet is at a stop (of a point set, no controlled
-    point's magnet: the others may rest on purpose), every true gap at the gap sensors
-    is inside their range (``plan.gap_range``; the vehicle's Annex B
-    calibration, 2.1-8.5 mm), and every measured DOF is
-    within tolerance of its reference (heave 0.2 mm, angles 2 mrad).
+    run stops early), every value is finite, the plant levitated over the whole
+    record (:func:`contact_verdict` on the truth: after lift-off no magnet touched a
+    stop, of a point set no controlled point's magnet, the others may rest on
+    purpose, and every true gap at the sensors stayed inside their range,
+    ``plan.gap_range``; the vehicle's Annex B calibration, 2.1-8.5 mm), and over
+    the final ``FINAL_WINDOW_S`` every measured DOF is within tolerance of its
+    reference (heave 0.2 mm, angles 2 mrad: the responses settled).
     """
     if not completed:
         return False, 'run did not complete'
@@ -124,21 +164,26 @@ def stability(arrays, nominal, plan, completed):
     for key in ('true_position', 'measured_position', 'coil_volts'):
         if not np.all(np.isfinite(arrays[key])):
             return False, f'{key} is not finite'
+    reason = contact_verdict(time, judged(arrays['at_stop'], plan), judged(arrays['magnet_gaps'], plan),
+                             plan.gap_stops, arrays['true_sensor_gaps'], plan.gap_range)
+    if reason:
+        return False, reason
     final = time >= time[-1] - FINAL_WINDOW_S
-    stops = arrays['at_stop'][final]
-    if set(plan.controlled) <= set(plan.gaps):
-        stops = stops[:, [plan.gaps.index(name) for name in plan.controlled]]
-    if np.any(stops):
-        return False, 'a magnet is at a mechanical stop in the final window'
-    gaps = arrays['true_sensor_gaps'][final]
-    if np.any(gaps < plan.gap_range[0]) or np.any(gaps > plan.gap_range[1]):
-        return False, 'a gap is outside the sensor range in the final window'
     errors = np.abs(arrays['measured_position'][final] - nominal[final])
     for j, name in enumerate(plan.dofs):
         tolerance = HEAVE_TOLERANCE_M if name == 'heave' else ANGLE_TOLERANCE_RAD
         if np.max(errors[:, j]) > tolerance:
             return False, f'{name} error {np.max(errors[:, j]):.3g} exceeds {tolerance:g} in the final window'
-    return True, 'settled: no stop contact, gaps in range, errors within tolerance'
+    return True, 'levitating: off the stops after lift-off, gaps in range, settled within tolerance'
+
+
+def judged(per_magnet, plan):
+    """The columns of ``per_magnet`` (N, magnets) the verdict judges: every magnet, or of a point set
+    (controllers on gaps) the controlled points only."""
+    per_magnet = np.asarray(per_magnet)
+    if set(plan.controlled) <= set(plan.gaps):
+        return per_magnet[:, [plan.gaps.index(name) for name in plan.controlled]]
+    return per_magnet
 
 
 def _signals(arrays, nominal, dof_names, gap_names):

@@ -69,6 +69,7 @@ class GraphPlan:
     gaps: list = field(default_factory=list)        # measured gaps (gap_state)
     sensor_geometry: list = field(default_factory=list)   # S: gaps = S q
     gap_range: tuple = (0.0, 1.0)                   # m, the sensors' range (stability check)
+    gap_stops: tuple = (0.0, 1.0)                   # m (the beam: rad), a magnet gap's mechanical stops
     sensor_topics: list = field(default_factory=list)     # SensorSample topics of the sensor models
     gap_unit: str = 'mm'                            # display unit of the gaps (the beam's: mrad)
 
@@ -469,7 +470,7 @@ def compile_scenario(path):
                      duration_s=duration, control_rate_hz=rate, nodes=nodes, metrics=metrics,
                      dofs=stages.dofs, controlled=controlled, kind=kind, gaps=stages.gaps,
                      sensor_geometry=stages.sensor_geometry, gap_range=stages.gap_range,
-                     sensor_topics=stages.sensor_topics, gap_unit=stages.gap_unit)
+                     sensor_topics=stages.sensor_topics, gap_unit=stages.gap_unit, gap_stops=stages.gap_stops)
     # Build every stage once, as the nodes will: cross-field checks (gaps inside
     # the stops, list lengths against the DOFs) fail here, before any process starts.
     ClosedLoop(plan)

@@ -9,7 +9,7 @@ It counts, per sample, whether the command of that sample arrived before the
 next sample was due (``late`` otherwise: the device holds the previous one),
 and the latency of every command from its SAMPLES frame (late ones included), and writes them
 with the plant's true state (``true_gaps`` at the sensors, ``true_position`` of every coordinate,
-``at_stop`` of every magnet) to ``--out`` (JSON) when it stops (SIGINT/SIGTERM, ``--duration``,
+``magnet_gaps`` and ``at_stop`` of every magnet) to ``--out`` (JSON) when it stops (SIGINT/SIGTERM, ``--duration``,
 the plant's state overflowing: ``diverged_at_s``, or leaving the physical range: ``unphysical``).  Like a DAQ on a rig, its clock and its
 plant run from the first START on: STOP switches the coils off and stops the stream, and the
 plant goes on under 0 V (the vehicle settles on its pads) until the next START (a driver's
@@ -51,8 +51,8 @@ class Emulator:
         self.period = 1.0 / device.info.rate_hz
         self.streaming = False
         self.seq = 0
-        self.log = {'late': [], 'latency_s': [], 'true_gaps': [], 'true_position': [], 'at_stop': [],
-                    'time_s': [], 'wall_s': []}
+        self.log = {'late': [], 'latency_s': [], 'true_gaps': [], 'true_position': [], 'magnet_gaps': [],
+                    'at_stop': [], 'time_s': [], 'wall_s': []}
         self._sent_at = {}
         self._answered = None         # the last tick whose command came in time
         self._start = None            # time.monotonic() of the first START: the device's clock runs from it
@@ -151,6 +151,7 @@ class Emulator:
         codes = device.sample()
         self.log['true_gaps'].append(list(device.truth.sensor_gaps))
         self.log['true_position'].append(list(device.truth.position))
+        self.log['magnet_gaps'].append(list(device.truth.magnet_gaps))
         self.log['at_stop'].append([bool(x) for x in device.truth.at_stop])
         self.log['time_s'].append(device.plant.time(device.tick))
         self.log['wall_s'].append(now)          # CLOCK_MONOTONIC: comparable with the runner's

@@ -31,7 +31,8 @@ from maglev_bringup.accounting import audit
 from maglev_bringup.closed_loop import ClosedLoop
 from maglev_bringup.graph import (FINALS_TIMEOUT_S, NAMESPACE, GraphMonitor, _die_with_parent, _stage_topic, _stop,
                                   executable_path, write_params_file)
-from maglev_bringup.metrics import ANGLE_TOLERANCE_RAD, FINAL_WINDOW_S, HEAVE_TOLERANCE_M, nominal_signals
+from maglev_bringup.metrics import (ANGLE_TOLERANCE_RAD, FINAL_WINDOW_S, HEAVE_TOLERANCE_M, contact_verdict,
+                                    judged, nominal_signals)
 from maglev_bringup.realtime_report import latency_figure
 from maglev_bringup.scenario import compile_scenario
 from maglev_msgs.msg import SensorSample
@@ -270,7 +271,7 @@ def realtime_stability(plan, log, landing_s=None, safe_states=()):
     """``(stable, reason)`` of a wall-clock run, from the emulator's truth over the whole closed-loop window.
 
     Stable means: the plant neither diverged nor left the physical range; it lifted off (every
-    controlled magnet off its stops) and after lift-off never touched a stop (rail or pads) and kept
+    controlled magnet clear of its stops, :func:`~maglev_bringup.metrics.contact_verdict`) and after lift-off never touched a stop (rail or pads) and kept
     every true gap inside the sensors' range; over the window's last :data:`FINAL_WINDOW_S` every
     coordinate is within tolerance of its reference (heave 0.2 mm, angles 2 mrad: the step response
     settled); and no node fell back to a safe state (``safe_states``: the driver's latch, the
@@ -287,24 +288,12 @@ def realtime_stability(plan, log, landing_s=None, safe_states=()):
     if last - first < 2:
         return False, 'the loop never closed (no command answered in time)'
     time_s = np.asarray(log['time_s'], dtype=float)[first:last]
-    stops = np.asarray(log['at_stop'], dtype=bool)[first:last]
-    if set(plan.controlled) <= set(plan.gaps):
-        stops = stops[:, [plan.gaps.index(name) for name in plan.controlled]]   # points left to rest may
-    free = ~stops.any(axis=1)
-    if not free.any():
-        return False, 'never lifted off: a magnet stayed on a stop through the closed-loop window'
-    lift = int(np.argmax(free))
-    touched = np.flatnonzero(stops[lift:].any(axis=1))
-    if touched.size:
-        i = lift + int(touched[0])
-        magnets = [str(j + 1) for j in np.flatnonzero(stops[i])]
-        return False, f'magnet {", ".join(magnets)} touched a stop at t = {time_s[i]:.3f} s, after lift-off'
     sensor_gaps = np.asarray(log['true_gaps'], dtype=float)[first:last]
-    gaps = sensor_gaps[lift:]
-    low, high = plan.gap_range
-    outside = np.flatnonzero(((gaps < low) | (gaps > high)).any(axis=1))
-    if outside.size:
-        return False, f'a true gap left the sensor range at t = {time_s[lift + int(outside[0])]:.3f} s'
+    reason = contact_verdict(time_s, judged(np.asarray(log['at_stop'], dtype=bool)[first:last], plan),
+                             judged(np.asarray(log['magnet_gaps'], dtype=float)[first:last], plan), plan.gap_stops,
+                             sensor_gaps, plan.gap_range)
+    if reason:
+        return False, reason
     position = np.asarray(log['true_position'], dtype=float)[first:last]
     schedules = [schedule for _, (_, _, schedule) in ClosedLoop(plan).controllers]
     reference = np.array([[s.value_at(t) for s in schedules] for t in time_s])

@@ -112,6 +112,7 @@ class SerialDriverNode(LifecycleNode):
         self._reader = threading.Thread(target=self._read_loop, name='serial_reader', daemon=True)
         self._reader.start()
         self.diagnostics.set(DiagnosticStatus.OK, 'streaming')
+        self.get_logger().info(f'streaming from {self.values["port"]}')
         return super().on_activate(state)
 
     def on_deactivate(self, state):
