@@ -108,6 +108,22 @@ def test_allocation_waits_for_every_effort_then_falls_back_to_the_safe_command(r
         return any(s.level == DiagnosticStatus.ERROR and 'lost input torsion' in s.message
                    for d in diagnostics for s in d.status)
     assert spin_until(lost_torsion, timeout=5.0)
+    # The torsion effort of sample 1 still comes (a lockstep re-send after a slow start): the sample's
+    # real command follows the safe one, once (a repeat is answered from the cache, not recomputed).
+    efforts['torsion'].publish(DofEffort(sample=1, dof='torsion', effort=0.0))
+    assert spin_until(lambda: not commands[-1].safe_state)
+    assert commands[-1].sample == 1 and commands[-1].volts[0] == pytest.approx(commands[0].volts[0])
+    counted = {}
+
+    def counts_reported():
+        for d in diagnostics:
+            for status in d.status:
+                values = {kv.key: kv.value for kv in status.values}
+                if 'published /maglev/coil_command' in values:
+                    counted.update(values)
+        return counted.get('published /maglev/coil_command') == '2'
+    assert spin_until(counts_reported, timeout=5.0)
+    assert counted['fallback /maglev/coil_command'] == '1'
 
 
 def test_rlq_node_rejects_a_nan_state_and_names_it(ros):

@@ -93,7 +93,8 @@ class GraphMonitor:
     the metrics need are also deserialised into the record by sample
     (:class:`~maglev_bringup.record.RecordBuilder`, which the report also uses on bags).
     A repeat of a sample already held (the lockstep's re-sends) is counted and dropped,
-    so the bag holds each sample of each topic once.
+    so the bag holds each sample of each topic once (besides the allocation's safe-state
+    commands, which are no sample's answer: in the bag as sent, never in the record).
 
     With ``flow_control`` the monitor publishes ``record_progress``
     (maglev_msgs/RecordProgress): how far it holds every sample topic, which the plant's
@@ -140,6 +141,7 @@ class GraphMonitor:
             bag.add_topic('/diagnostics', _type_name(DiagnosticArray))
         node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics_raw, SAMPLE_QOS, raw=True)
         self.complete_through = -1
+        self.fallbacks = 0      # safe-state commands received (recorded in the bag, not in the record)
         self._progress = None
         self._published_progress = -2
         self._last = round(plan.duration_s * rate)
@@ -156,14 +158,22 @@ class GraphMonitor:
 
     def _raw_callback(self, topic, msg_type, handler, number):
         bag, clock, ledger = self._bag, self._clock, self.ledgers[topic]
+        commands = msg_type is CoilCommand
 
         def on_raw(data):
+            msg = deserialize_message(data, msg_type) if handler is not None else None
+            if commands and msg.safe_state:
+                # The allocation's fallback, not the sample's answer: in the bag as sent, not in the record.
+                self.fallbacks += 1
+                if bag is not None:
+                    bag.write(topic, clock.now().nanoseconds, data)
+                return
             if not ledger.add(number(data)):
                 return    # a repeat (the plant re-sent a sample): held already
             if bag is not None:
                 bag.write(topic, clock.now().nanoseconds, data)
             if handler is not None:
-                handler(deserialize_message(data, msg_type))
+                handler(msg)
             if ledger.complete_through > self.complete_through:
                 self._advance()
         return on_raw

@@ -83,6 +83,8 @@ class Run:
             if topic == '/clock':
                 ledgers[topic].add(round((message.clock.sec * 1_000_000_000 + message.clock.nanosec) * rate / 1e9))
                 continue
+            if getattr(message, 'safe_state', False):
+                continue    # the allocation's fallback: no sample's answer (maglev_bringup.graph.GraphMonitor)
             ledgers[topic].add(message.sample)
             builder.handlers[topic](message)
         saved = None

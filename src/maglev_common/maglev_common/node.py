@@ -20,8 +20,9 @@ not received.
 Message accounting
 ------------------
 Every node counts what it publishes per topic: ``published <topic>`` (first
-publications of a sample) and ``republished <topic>`` (answers to repeats) are
-key/values of its /diagnostics status.  On shutdown (SIGINT, SIGTERM, or the
+publications of a sample), ``republished <topic>`` (answers to repeats) and
+``fallback <topic>`` (the allocation's safe-state commands) are key/values of its
+/diagnostics status.  On shutdown (SIGINT, SIGTERM, or the
 plant's end) a node publishes one last status with ``final: true`` and waits
 until every reader has acknowledged what it published, so that a recorder can
 compare what it holds with what was sent.
@@ -195,10 +196,11 @@ class StageDiagnostics:
             self.values.update(last_sample=last_sample, rejected_samples=self.rejected)
             self.publish()
 
-    def count(self, topic, repeat=False):
-        """Count one publication on ``topic`` (a first publication, or with ``repeat`` an answer to a
-        repeated sample); the counts are the ``published <topic>`` / ``republished <topic>`` values."""
-        key = f'{"republished" if repeat else "published"} {topic}'
+    def count(self, topic, kind='published'):
+        """Count one publication on ``topic``, the ``<kind> <topic>`` value: ``published`` (the first
+        publication of a sample), ``republished`` (an answer to a repeated sample) or ``fallback``
+        (a safe-state command: not the sample's answer, which may still follow)."""
+        key = f'{kind} {topic}'
         with self._lock:
             self.values[key] = self.values.get(key, 0) + 1
 
@@ -250,7 +252,7 @@ class SampleCache:
         if sample == self.sample:
             for publisher, message in self.messages:
                 publisher.publish(message)
-                self._diagnostics.count(publisher.topic_name, repeat=True)
+                self._diagnostics.count(publisher.topic_name, 'republished')
 
 
 def run_node(node_factory, args=None):
@@ -398,6 +400,7 @@ class SampleAssembler:
         self._partial = {}
         self._first_seen = {}
         self.completed = -1
+        self._abandoned = set()
 
     def add(self, sample, key, value):
         if sample <= self.completed:
@@ -411,21 +414,24 @@ class SampleAssembler:
         return inputs
 
     def abandon(self, sample):
-        """Give up on ``sample``: return what arrived of it; it will never complete."""
-        inputs = self._partial.get(sample, {})
-        self._drop_through(sample)
-        return inputs
+        """Stop waiting for ``sample``: return what arrived of it.  It stays open: should its missing
+        inputs still come (a lockstep re-send), :meth:`add` completes it; :meth:`pending` no longer
+        reports it."""
+        self._abandoned.add(sample)
+        return dict(self._partial.get(sample, {}))
 
     def _drop_through(self, sample):
         self.completed = max(self.completed, sample)
         for old in [s for s in self._partial if s <= sample]:
             del self._partial[old]
             del self._first_seen[old]
+        self._abandoned = {s for s in self._abandoned if s > sample}
 
     def pending(self):
         """``(sample, missing keys, seconds waiting)`` of the oldest incomplete sample, or None."""
-        if not self._partial:
+        waiting = [s for s in self._partial if s not in self._abandoned]
+        if not waiting:
             return None
-        sample = min(self._partial)
+        sample = min(waiting)
         missing = [k for k in self.keys if k not in self._partial[sample]]
         return sample, missing, wall_time() - self._first_seen[sample]

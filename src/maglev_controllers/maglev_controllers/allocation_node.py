@@ -8,7 +8,9 @@ the exact inverse (3.41) then ``v_i = z_i sqrt(F_i / k_v,i)`` limited to
 
 If a sample stays incomplete for ``input_timeout_s`` (wall time), the node
 reports the missing inputs on /diagnostics and commands ``safe_volts`` for
-that sample instead of leaving the coils on the last command.
+that sample (``safe_state: true``) instead of leaving the coils on the last
+command.  The sample stays open: if its inputs still arrive (the lockstep's
+re-send after a slow start), its command is computed and sent after the safe one.
 """
 
 import math
@@ -81,7 +83,12 @@ class AllocationNode(Node):
 
     def _command(self, header, sample, volts, safe_state=False):
         out = CoilCommand(header=header, sample=sample, volts=volts, safe_state=safe_state)
-        self._cache.publish(sample, (self._publisher, out))
+        if safe_state:
+            # Not the sample's answer: should its inputs still come (a lockstep re-send), the command follows.
+            self._publisher.publish(out)
+            self.diagnostics.count(self._publisher.topic_name, 'fallback')
+        else:
+            self._cache.publish(sample, (self._publisher, out))
 
     def _reject(self, sample, reason):
         self.diagnostics.reject(self.get_logger(), sample, reason, self._cache.sample)
