@@ -4,7 +4,8 @@ Runs ``config/scenarios/costa_realtime.yaml`` (the seed-001 vehicle) through the
 emulator and ``serial_driver_node`` (``maglev_hardware.hil``, what ``maglev run --realtime``
 does) at 200 Hz, 250 Hz (its own rate), 1 kHz and 5 kHz, composed and one process per node, for a
 few seconds each, without a bag, and prints one markdown row per case (with whether the vehicle was
-levitating at the end of the closed-loop window); ``--write BENCHMARKS.md`` replaces its section there.
+levitating over the whole closed-loop window, ``maglev_hardware.hil.realtime_stability``, and if not
+why); ``--write BENCHMARKS.md`` replaces its section there.
 A late command is one that did not reach the device before the next sample was due (the device
 held the previous one); counted from the first to the last command in time (the loop closed).  The
 latency is that of every command that arrived, late ones included.  About 2 minutes::
@@ -29,7 +30,7 @@ BEGIN, END = '<!-- realtime bench: begin -->', '<!-- realtime bench: end -->'
 
 
 def measure(duration):
-    """``[(rate, mode, timing summary, levitating)]``."""
+    """``[(rate, mode, timing summary, verdict)]``: the verdict is 'yes' or 'no: <why>'."""
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for rate in RATES_HZ:
@@ -42,8 +43,10 @@ def measure(duration):
             for composed in (True, False):
                 result = run_hil(path, os.path.join(tmp, f'{rate:g}_{composed}'), composed=composed)
                 mode = 'composed' if composed else 'one process per node'
-                stable, _ = realtime_stability(compile_scenario(path), result.log, result.landing_s)
-                rows.append((rate, mode, summary(result.log, result.landing_s), stable))
+                stable, reason = realtime_stability(compile_scenario(path), result.log, result.landing_s,
+                                                    result.safe_states)
+                verdict = f'no: {result.failure}' if result.failure else 'yes' if stable else f'no: {reason}'
+                rows.append((rate, mode, summary(result.log, result.landing_s), verdict))
                 print(rows[-1], flush=True)
     return rows
 
@@ -51,10 +54,10 @@ def measure(duration):
 def table(rows):
     lines = ['| rate | mode | samples | late commands | late rate | latency p50 [ms] | p99 [ms] | max [ms] '
              '| levitating |', '|---|---|---|---|---|---|---|---|---|']
-    for rate, mode, s, stable in rows:
+    for rate, mode, s, verdict in rows:
         lines.append(f'| {rate / 1000:g} kHz | {mode} | {s["samples"]} | {s["late_commands"]} | '
                      f'{s["late_rate"]:.1%} | {s["latency_p50_s"] * 1e3:.2f} | {s["latency_p99_s"] * 1e3:.2f} | '
-                     f'{s["latency_max_s"] * 1e3:.2f} | {"yes" if stable else "no"} |')
+                     f'{s["latency_max_s"] * 1e3:.2f} | {verdict} |')
     return '\n'.join(lines)
 
 

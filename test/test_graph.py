@@ -98,14 +98,30 @@ def test_main_job_at_the_seeds_5_khz(scenario_file, tmp_path):
     sqlite_text = (tmp_path / 'report_sqlite' / 'report.md').read_text()
     table = text[text.index('| signal |'):text.index('| Table 6.1')]
     assert table in sqlite_text
+    # The same bag without five coil commands: the report names the gap and fails.
+    holed = tmp_path / 'holed_bag'
+    _copy_bag_to_sqlite3(out / 'bag', holed, skip=('/maglev/coil_command', range(100, 105)))
+    holed_report = subprocess.run(['maglev', 'report', str(holed), '--scenario', str(out / 'scenario.yaml'),
+                                   '--out', str(tmp_path / 'report_holed')], capture_output=True, text=True,
+                                  timeout=300)
+    assert holed_report.returncode == 1
+    assert 'incomplete record: /maglev/coil_command: samples 100-104 missing' in holed_report.stderr
+    assert '- record: **incomplete**: /maglev/coil_command: samples 100-104 missing' in \
+        (tmp_path / 'report_holed' / 'report.md').read_text()
 
 
-def _copy_bag_to_sqlite3(source, target):
+def _copy_bag_to_sqlite3(source, target, skip=(None, ())):
+    """Copy a bag into sqlite3 storage, leaving out the messages of topic ``skip[0]`` whose sample
+    numbers are in ``skip[1]``."""
     from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+
+    from maglev_bringup.accounting import cdr_sample
     with Reader(source) as reader, Writer(target, version=9, storage_plugin=StoragePlugin.SQLITE3) as writer:
         connections = {c.id: writer.add_connection(c.topic, c.msgtype, msgdef=c.msgdef.data, rihs01=c.digest)
                        for c in reader.connections}
         for connection, timestamp, data in reader.messages():
+            if connection.topic == skip[0] and cdr_sample(data) in skip[1]:
+                continue
             writer.write(connections[connection.id], timestamp, data)
 
 

@@ -86,7 +86,8 @@ class Run:
             if getattr(message, 'safe_state', False):
                 continue    # the allocation's fallback: no sample's answer (maglev_bringup.graph.GraphMonitor)
             ledgers[topic].add(message.sample)
-            builder.handlers[topic](message)
+            if topic in builder.handlers:
+                builder.handlers[topic](message)
         saved = None
         if os.path.exists(os.path.join(path, 'metrics.json')):
             with open(os.path.join(path, 'metrics.json'), encoding='utf-8') as stream:
