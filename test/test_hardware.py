@@ -16,7 +16,7 @@ from maglev_bringup.graph import executable_path
 from maglev_bringup.scenario import compile_scenario
 from maglev_hardware import protocol as p
 from maglev_hardware.device import EmulatedDevice
-from maglev_hardware.hil import closed_loop_window, realtime_stability, run_hil, summary
+from maglev_hardware.hil import closed_loop_window, realtime_stability, run_hil, summary, settled_offset
 from maglev_hardware.serial_driver_node import SerialDriverNode
 
 BALL = 'config/scenarios/mota_ball_redesign.yaml'
@@ -230,15 +230,19 @@ def test_maglev_run_realtime_writes_the_loop_timing(tmp_path):
 
 
 def _levitating_log(plan, seconds=3.0, heave_at=None):
-    """A device log of the vehicle held exactly on its references (heave 5 -> 5.5 mm at 1.5 s)."""
+    """A device log of the vehicle where its references hold it (heave 5 -> 5.5 mm at 1.5 s, the truth
+    apart from them by the sensors' static error), or with the heave gap ``heave_at(t)`` instead."""
     rate = plan.control_rate_hz
     ticks = round(seconds * rate)
-    time_s = [k / rate for k in range(ticks)]
-    heave = [heave_at(t) if heave_at else (5.5e-3 if t >= 1.5 else 5.0e-3) for t in time_s]
-    return {'time_s': time_s, 'wall_s': [100.0 + t for t in time_s], 'late': [False] * (ticks - 1),
-            'latency_s': [1e-3] * (ticks - 1), 'true_gaps': [[z] * 4 for z in heave],
-            'true_position': [[z, 0.0, 0.0, 0.0] for z in heave], 'magnet_gaps': [[z] * 4 for z in heave],
-            'at_stop': [[z >= 7.5e-3] * 4 for z in heave]}
+    time_s = np.arange(ticks) / rate
+    position = np.zeros((ticks, 4)) + settled_offset(plan)
+    position[:, 0] += np.where(time_s >= 1.5, 5.5e-3, 5.0e-3)
+    if heave_at is not None:
+        position[:, 0] = [heave_at(t) for t in time_s]
+    gaps = position @ np.array(plan.sensor_geometry).T
+    return {'time_s': list(time_s), 'wall_s': list(100.0 + time_s), 'late': [False] * (ticks - 1),
+            'latency_s': [1e-3] * (ticks - 1), 'true_gaps': gaps.tolist(), 'true_position': position.tolist(),
+            'magnet_gaps': gaps.tolist(), 'at_stop': (gaps >= 7.5e-3).tolist()}
 
 
 def test_the_wall_clock_verdict_comes_from_the_truth_over_the_whole_window():
@@ -247,17 +251,18 @@ def test_the_wall_clock_verdict_comes_from_the_truth_over_the_whole_window():
     plan = compile_scenario(VEHICLE)
     log = _levitating_log(plan)
     assert realtime_stability(plan, log) == (True, realtime_stability(plan, log)[1])
-    resting = _levitating_log(plan, heave_at=lambda t: 7.5e-3 if t < 0.2 else 5.5e-3 if t >= 1.5 else 5.0e-3)
+    held_heave = np.array(log['true_position'])[:, 0]
+    resting = _levitating_log(plan, heave_at=lambda t: 7.5e-3 if t < 0.2 else held_heave[round(t * 250)])
     assert realtime_stability(plan, resting)[0]          # on its pads until lift-off: still stable
     assert realtime_stability(plan, resting)[0]
     touched = _levitating_log(plan)
     touched['at_stop'][300][2] = True
     assert realtime_stability(plan, touched) == (False, 'magnet 3 touched a stop at t = 1.200 s, after lift-off')
-    lost = _levitating_log(plan, heave_at=lambda t: 5.0e-3 if t < 2.0 else 7.5e-3)
+    lost = _levitating_log(plan, heave_at=lambda t: 5.0e-3 if t < 2.0 else 7.7e-3)   # onto its pads
     assert realtime_stability(plan, lost) == (False, 'magnet 1, 2, 3, 4 touched a stop at t = 2.000 s, after lift-off')
-    drifted = _levitating_log(plan, heave_at=lambda t: 5.0e-3)     # never followed the step
+    drifted = _levitating_log(plan, heave_at=lambda t: held_heave[round(t * 250)] - (0.5e-3 if t >= 1.5 else 0.0))
     stable, reason = realtime_stability(plan, drifted)
-    assert not stable and reason.startswith('true heave is 0.0005 from its reference at the end')
+    assert not stable and reason.startswith('true heave settled 0.0005 away from where its reference holds it')
     assert realtime_stability(plan, log, safe_states=['serial_driver_node: safe state: no coil command for 80 ms']) \
         == (False, 'a safe state while the loop ran (serial_driver_node: safe state: no coil command for 80 ms)')
     unphysical = dict(log, unphysical={'at_s': 2.5, 'reason': 'magnet 1 gap -0.100 mm is outside the physical range'})

@@ -273,8 +273,8 @@ def realtime_stability(plan, log, landing_s=None, safe_states=()):
     Stable means: the plant neither diverged nor left the physical range; it lifted off (every
     controlled magnet clear of its stops, :func:`~maglev_bringup.metrics.contact_verdict`) and after lift-off never touched a stop (rail or pads) and kept
     every true gap inside the sensors' range; over the window's last :data:`FINAL_WINDOW_S` every
-    coordinate is within tolerance of its reference (heave 0.2 mm, angles 2 mrad: the step response
-    settled); and no node fell back to a safe state (``safe_states``: the driver's latch, the
+    coordinate's mean is within tolerance (heave 0.2 mm, angles 2 mrad) of where its reference holds
+    it (:func:`settled_offset`: the step response settled); and no node fell back to a safe state (``safe_states``: the driver's latch, the
     allocation's safe command) while the loop ran.
     """
     if 'unphysical' in log:
@@ -295,17 +295,33 @@ def realtime_stability(plan, log, landing_s=None, safe_states=()):
     if reason:
         return False, reason
     position = np.asarray(log['true_position'], dtype=float)[first:last]
-    schedules = [schedule for _, (_, _, schedule) in ClosedLoop(plan).controllers]
-    reference = np.array([[s.value_at(t) for s in schedules] for t in time_s])
-    nominal, _ = nominal_signals({'reference': reference, 'measured_gaps': sensor_gaps}, plan)
     final = time_s >= time_s[-1] - FINAL_WINDOW_S
-    errors = np.abs(position[final] - nominal[final]).max(axis=0)
+    schedules = [schedule for _, (_, _, schedule) in ClosedLoop(plan).controllers]
+    reference = np.array([[s.value_at(t) for s in schedules] for t in time_s[final]])
+    nominal, _ = nominal_signals({'reference': reference, 'measured_gaps': sensor_gaps[final]}, plan)
+    errors = np.abs(np.mean(position[final] - nominal, axis=0) - settled_offset(plan))
     for name, error in zip(plan.dofs, errors):
         tolerance = HEAVE_TOLERANCE_M if name == 'heave' else ANGLE_TOLERANCE_RAD
         if error > tolerance:
-            return False, f'true {name} is {error:.3g} from its reference at the end (tolerance {tolerance:g})'
+            return False, f'true {name} settled {error:.3g} away from where its reference holds it ' \
+                          f'(tolerance {tolerance:g})'
     return True, ('levitating over the whole closed-loop window: off the stops after lift-off, gaps in range, '
                   'within tolerance of the reference at the end, no safe state')
+
+
+def settled_offset(plan):
+    """Mean of ``truth - nominal`` (n_dof) over the final window of the scenario's no-ROS twin.
+
+    The controllers hold the *measured* coordinates on the references; with the sensor models
+    the truth sits apart by the sensors' static error (the vehicle's gap sensors: calibration
+    residuals of tenths of a millimetre, Annex B) and moves with their noise (at 250 Hz about
+    +-0.3 mm of heave).  The twin (the same models and noise seeds, in lockstep, with prompt
+    commands) gives where the truth settles, on average, when the loop holds its references.
+    """
+    twin = ClosedLoop(plan).run().arrays()
+    nominal, _ = nominal_signals(twin, plan)
+    final = twin['time'] >= twin['time'][-1] - FINAL_WINDOW_S
+    return np.mean(twin['true_position'][final] - nominal[final], axis=0)
 
 
 def run_realtime(scenario, out, composed=False, bag=True, domain_id=None):
