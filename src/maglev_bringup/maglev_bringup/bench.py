@@ -6,6 +6,11 @@ composed in one process and with one process per node, and prints samples per se
 and the ratio to the floor, then the cost of every callback in a composed run.  The graph figures time the
 lockstep loop only, from the arrival of the first truth sample at the runner to that of the last (process
 start-up and shut-down excluded): ``samples - 1`` control periods.
+
+``--end-to-end`` adds what a user waits for: the shipped ``costa_sensor_offset`` (1 kHz, 6 s) and
+``costa_heave_step`` (5 kHz, 5 s) through ``maglev run``'s own path (:func:`~maglev_bringup.cli.run_scenario`)
+in all three modes with the bag recorded, timed from the command's start to metrics.json, with the
+start-up to the first sample beside it.
 """
 
 import datetime
@@ -140,6 +145,36 @@ def write_section(path, section, begin=BEGIN, end=END):
         f.write(text)
 
 
+END_TO_END = ('costa_sensor_offset', 'costa_heave_step')
+MODES = (('no-ROS', 'no-ros'), ('composed', 'composed'), ('one process per node', 'graph'))
+
+
+def end_to_end(out_dir=None):
+    """Rows ``(scenario, mode, rate, samples, wall s, start-up s, real-time factor)`` of whole runs."""
+    from .cli import run_scenario
+    rows = []
+    for name in END_TO_END:
+        path = os.path.join(config_dir(), 'scenarios', f'{name}.yaml')
+        for label, mode in MODES:
+            with tempfile.TemporaryDirectory(dir=out_dir) as tmp:
+                _, _, metrics, failure = run_scenario(path, tmp, mode, bag=True)
+            if failure:
+                raise RuntimeError(f'{name} {label} failed: {failure}')
+            rows.append((name, label, metrics['control_rate_hz'], metrics['samples'], metrics['wall_time_s'],
+                         metrics.get('startup_s'), metrics['real_time_factor']))
+    return rows
+
+
+def format_end_to_end(rows):
+    """Markdown table of :func:`end_to_end`."""
+    lines = ['| scenario | mode | rate | samples | wall [s] | start-up to sample 0 [s] | real-time factor |',
+             '|---|---|---|---|---|---|---|']
+    for name, mode, rate, samples, wall, startup, rtf in rows:
+        lines.append(f'| {name} | {mode} | {rate / 1000:g} kHz | {samples} | {wall:.1f} | '
+                     f'{"-" if startup is None else f"{startup:.1f}"} | {rtf:.3f} |')
+    return '\n'.join(lines)
+
+
 def command_bench(args):
     """``maglev bench``."""
     rows = measure(duration=args.duration)
@@ -149,11 +184,18 @@ def command_bench(args):
     print(table)
     costs = format_costs(*callback_costs(duration=args.duration))
     print(costs)
+    whole = ''
+    if args.end_to_end:
+        whole = format_end_to_end(end_to_end())
+        print(whole)
+        whole = (f'\n### End to end (`--end-to-end`)\n\nThe shipped scenarios as `maglev run` runs them, bag '
+                 f'recorded, from the command\'s start to metrics.json (what a user waits for).\n\n{whole}\n')
     if args.write:
-        section = (f'## Lockstep cost ({stamp})\n\n`maglev bench --duration {args.duration:g}` on '
+        flag = ' --end-to-end' if args.end_to_end else ''
+        section = (f'## Lockstep cost ({stamp})\n\n`maglev bench --duration {args.duration:g}{flag}` on '
                    f'{machine()}.\n\n{table}\n\n### Where a sample goes (composed, 1 kHz)\n\n'
                    f'Subscription callbacks timed by the lean executor (`MAGLEV_PROFILE_DIR`); every node '
-                   f'also takes /clock because it runs with use_sim_time.\n\n{costs}\n')
+                   f'also takes /clock because it runs with use_sim_time.\n\n{costs}\n{whole}')
         write_section(args.write, section)
         print(f'wrote {args.write}')
     return 0

@@ -103,7 +103,7 @@ def run_scenario(scenario, out, mode='graph', bag=True, domain_id=None):
         from .closed_loop import ClosedLoop
         loop = ClosedLoop(plan)
         record = loop.run(progress=progress)
-        failure, exit_codes, messages = loop.failure, {}, {}
+        failure, exit_codes, messages, startup = loop.failure, {}, {}, None
         completed = not failure
         wall = time.monotonic() - start
     else:
@@ -115,12 +115,14 @@ def run_scenario(scenario, out, mode='graph', bag=True, domain_id=None):
                            composed=mode == 'composed', bag_path=bag_path)
         record, completed, failure = result.record, result.completed, result.failure
         wall, exit_codes, messages = result.wall_time_s, result.node_exit_codes, result.messages
+        startup = result.startup_s
     arrays = record.arrays()
     metrics = compute_metrics(arrays, plan, completed)
     sim_time = float(arrays['time'][-1]) if arrays['time'].size else 0.0
     metrics = {'rig': plan.rig, 'controller': plan.controller, 'scenario': plan.scenario,
                'mode': mode, 'control_rate_hz': plan.control_rate_hz, 'sim_time_s': sim_time,
-               'wall_time_s': wall, 'real_time_factor': sim_time / wall if wall > 0 else 0.0,
+               'wall_time_s': wall, 'startup_s': startup,
+               'real_time_factor': sim_time / wall if wall > 0 else 0.0,
                'completed': completed, 'failure': failure, 'node_exit_codes': exit_codes, 'messages': messages,
                'machine': f'{platform.node()} {platform.machine()} {os.cpu_count()} cores', **metrics}
     with open(os.path.join(out, 'metrics.json'), 'w', encoding='utf-8') as stream:
@@ -215,6 +217,8 @@ def build_parser():
     bench = sub.add_parser('bench', help='lockstep cost: graph against the no-ROS closed loop')
     bench.add_argument('--duration', type=float, default=1.0, help='simulated seconds per run')
     bench.add_argument('--write', metavar='FILE', help='also write the table to FILE (BENCHMARKS.md)')
+    bench.add_argument('--end-to-end', action='store_true',
+                       help='also time the shipped scenarios end to end (bag recorded) in all three modes')
     bench.set_defaults(func=lambda args: __import__('maglev_bringup.bench', fromlist=['x']).command_bench(args))
     return parser
 

@@ -60,6 +60,7 @@ class GraphResult:
     loop_wall_time_s: float   # from the first truth sample's arrival to the last's (samples - 1 periods)
     node_exit_codes: dict
     messages: dict = None     # {topic: {published, republished, recorded, repeats_dropped}}
+    startup_s: float = None   # from the runner's start to the first truth sample's arrival
 
 
 def executable_path(package, executable):
@@ -423,9 +424,10 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
             node.destroy_node()
         rclpy.shutdown(context=context)
     loop_wall = (monitor.last_truth_wall - monitor.first_truth_wall) if monitor and monitor.first_truth_wall else 0.0
+    startup = (monitor.first_truth_wall - start) if monitor and monitor.first_truth_wall else None
     return GraphResult(record=monitor.record if monitor else None, completed=not failure, failure=failure,
                        wall_time_s=wall, loop_wall_time_s=loop_wall, node_exit_codes=exit_codes,
-                       messages=messages)
+                       messages=messages, startup_s=startup)
 
 
 def _read_to(executor, monitor, last, timeout_s=CONTENT_TIMEOUT_S):
