@@ -1,4 +1,4 @@
-# EMS vehicle prototype of seed 001 (E. A. da Costa, EPUSP 2004; notes: shared/reference/001_notes.md).
+# EMS vehicle prototype of seed 001 (E. A. da Costa, EPUSP 2004; docs/design.md).
 # A rig is parameter values per stage; every key is a parameter of that stage's node
 # (see README "Parameter reference"), so the same values reach the node graph and the
 # no-ROS closed loop.  SI units throughout.

@@ -1,5 +1,5 @@
-# Triangular plate of seed 003 (da Silva, Cutin, Machado, UERJ 2001; notes:
-# shared/reference/003_notes.md): an acrylic equilateral plate (side 300 mm) on a vertical shaft
+# Triangular plate of seed 003 (da Silva, Cutin, Machado, UERJ 2001;
+# docs/rigs.md): an acrylic equilateral plate (side 300 mm) on a vertical shaft
 # (yaw and translations locked), three E-core magnets pulling it up near its vertices, a lamp and
 # phototransistor barrier at each point, current-controlled PWM drivers (0-5 V -> 0-2 A), 1 kHz.
 # Not in the seed, so assumed and named here: the point positions, the plate mass and inertia,

@@ -1,4 +1,4 @@
-# Levitated ball of seed 002 (J. V. de C. Mota, UnB; notes: shared/reference/002_notes.md):
+# Levitated ball of seed 002 (J. V. de C. Mota, UnB; docs/rigs.md):
 # a 40 g ball under one coil driven by voltage, with an optoelectronic barrier measuring the gap.
 # The seed gives the plant (eq. 10 and its table); the stops, the supply range and the sensor's
 # characteristic are not in it and are assumptions, named below.

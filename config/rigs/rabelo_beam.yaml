@@ -1,4 +1,4 @@
-# Pivoted beam of seed 000 (I. A. Rabelo, UnB/FGA 2022; notes: shared/reference/000_notes.md):
+# Pivoted beam of seed 000 (I. A. Rabelo, UnB/FGA 2022; docs/rigs.md):
 # one coil acting on a NdFeB magnet at the beam end, an Allegro A1308 linear Hall sensor.
 # Table 6 parameters, as the seed's results use them (J = 0.967 kg m^2 is implausible for a
 # 0.15 kg beam; the appendix parameter set is config/rigs/rabelo_beam_appendix.yaml).

@@ -4,8 +4,7 @@ rclpy's stock executors rebuild a wait set over every entity of every node
 (subscriptions, timers, the six parameter services and the type-description
 service of each node, guard conditions) on every callback, and wrap each
 callback in a task.  In a lockstep control loop with about a dozen message
-callbacks per sample that bookkeeping, not DDS, is the cost
-(``shared/notes/rclpy-speed.md``).
+callbacks per sample that bookkeeping, not DDS, is the cost (BENCHMARKS.md).
 
 :class:`LeanExecutor` waits on the subscriptions and timers only, takes each
 ready message and calls the callbacks directly.  Everything else (parameter

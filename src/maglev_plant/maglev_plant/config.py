@@ -1,7 +1,7 @@
 """Parameters of the plant nodes and how they build a :class:`~maglev_plant.plant.Plant`.
 
-``plant_node`` (the EMS body; defaults: the seed-001 vehicle, da Costa 2004, see
-``../shared/reference/001_notes.md`` sec. 1.2 and 5), ``ball_plant_node`` (the
+``plant_node`` (the EMS body; defaults: the seed-001 vehicle, da Costa 2004, sec. 2-3 and
+Annex C, docs/design.md), ``ball_plant_node`` (the
 levitated ball of seed 002), ``beam_plant_node`` (the pivoted beam of seed 000)
 and ``plate_plant_node`` (the triangular plate of seed 003, the same body model
 as the vehicle with three magnets) share the lockstep parameters.
