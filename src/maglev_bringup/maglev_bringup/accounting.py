@@ -41,9 +41,14 @@ def cdr_clock_ns(data):
     return sec * 1_000_000_000 + nanosec
 
 
+def stamp_sample(stamp_ns, rate_hz):
+    """Control sample stamped ``stamp_ns`` at ``rate_hz`` (the inverse of the plant's stamps)."""
+    return round(stamp_ns * rate_hz / 1e9)
+
+
 def clock_sample(data, rate_hz):
-    """Control sample of a serialised /clock message at ``rate_hz`` (the inverse of the plant's stamps)."""
-    return round(cdr_clock_ns(data) * rate_hz / 1e9)
+    """Control sample of a serialised /clock message at ``rate_hz``."""
+    return stamp_sample(cdr_clock_ns(data), rate_hz)
 
 
 class TopicLedger:
@@ -153,6 +158,7 @@ def audit(ledgers, last, published=None, continuity=True):
     return messages, problems
 
 
-def sample_period(every_s, rate_hz):
-    """Samples between two messages of a topic published every ``every_s`` of simulated time (>= 1)."""
-    return max(1, round(every_s * rate_hz))
+def clock_period_samples(plan):
+    """Samples between two /clock messages of a plan's plant (its ``clock_period_s``; at least 1)."""
+    rate = plan.control_rate_hz
+    return max(1, round(plan.nodes[0].parameters.get('clock_period_s', 1.0 / rate) * rate))

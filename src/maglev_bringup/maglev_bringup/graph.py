@@ -31,7 +31,7 @@ from maglev_common.executor import make_executor, spin_until
 from maglev_common.node import SAMPLE_QOS
 from maglev_plant.plant_node import EXIT_COMMAND_TIMEOUT, EXIT_DIVERGED, EXIT_RECORDER_TIMEOUT, EXIT_UNPHYSICAL
 
-from .accounting import TopicLedger, audit, cdr_sample, clock_sample, sample_period
+from .accounting import TopicLedger, audit, cdr_sample, clock_period_samples, clock_sample
 from .bag import BagWriter
 from .record import RecordBuilder, RunRecord
 from .scenario import NodeLaunch
@@ -129,7 +129,7 @@ class GraphMonitor:
             # on DDS at all (maglev_common.executor), so without a bag they cost nothing.
             types['/clock'] = Clock
             types.update({f'{NAMESPACE}/{topic}': SensorSample for topic in plan.sensor_topics})
-        clock_every = sample_period(plan.nodes[0].parameters.get('clock_period_s', 1.0 / rate), rate)
+        clock_every = clock_period_samples(plan)
         self.ledgers = {topic: TopicLedger(topic, clock_every if topic == '/clock' else 1) for topic in types}
         handlers = dict(self.builder.handlers, **{f'{NAMESPACE}/truth': self._on_truth})
         for topic, msg_type in types.items():
@@ -142,7 +142,6 @@ class GraphMonitor:
             bag.add_topic('/diagnostics', _type_name(DiagnosticArray))
         node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics_raw, SAMPLE_QOS, raw=True)
         self.complete_through = -1
-        self.fallbacks = 0      # safe-state commands received (recorded in the bag, not in the record)
         self._progress = None
         self._published_progress = -2
         self._last = round(plan.duration_s * rate)
@@ -165,7 +164,6 @@ class GraphMonitor:
             msg = deserialize_message(data, msg_type) if handler is not None else None
             if commands and msg.safe_state:
                 # The allocation's fallback, not the sample's answer: in the bag as sent, not in the record.
-                self.fallbacks += 1
                 if bag is not None:
                     bag.write(topic, clock.now().nanoseconds, data)
                 return

@@ -26,7 +26,7 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402  (backend first)
 import numpy as np  # noqa: E402
 
-from .accounting import TopicLedger, audit, sample_period  # noqa: E402
+from .accounting import TopicLedger, audit, clock_period_samples, stamp_sample  # noqa: E402
 from .bag import read_messages  # noqa: E402
 from .metrics import compute_metrics, nominal_signals  # noqa: E402
 from .realtime_report import is_realtime_run, write_realtime_report  # noqa: E402
@@ -76,12 +76,12 @@ class Run:
         plan = compile_scenario(scenario)
         builder = RecordBuilder(plan.dofs, plan.gaps, plan.controlled)
         rate = plan.control_rate_hz
-        clock_every = sample_period(plan.nodes[0].parameters.get('clock_period_s', 1.0 / rate), rate)
+        clock_every = clock_period_samples(plan)
         ledgers = {topic: TopicLedger(topic, clock_every if topic == '/clock' else 1)
                    for topic in [*builder.handlers, '/clock', *(f'/maglev/{t}' for t in plan.sensor_topics)]}
         for topic, _, _, message in read_messages(bag, topics=set(ledgers), progress=progress):
             if topic == '/clock':
-                ledgers[topic].add(round((message.clock.sec * 1_000_000_000 + message.clock.nanosec) * rate / 1e9))
+                ledgers[topic].add(stamp_sample(message.clock.sec * 1_000_000_000 + message.clock.nanosec, rate))
                 continue
             if getattr(message, 'safe_state', False):
                 continue    # the allocation's fallback: no sample's answer (maglev_bringup.graph.GraphMonitor)

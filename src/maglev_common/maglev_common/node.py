@@ -165,6 +165,7 @@ class StageDiagnostics:
         self.message = 'waiting for the first sample'
         self.values = {'last_sample': '-1'}
         self.rejected = 0
+        self._count_keys = {}
         self._lock = threading.RLock()
         self._timer = node.create_timer(DIAGNOSTICS_PERIOD_S, self.publish,
                                         clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -200,7 +201,9 @@ class StageDiagnostics:
         """Count one publication on ``topic``, the ``<kind> <topic>`` value: ``published`` (the first
         publication of a sample), ``republished`` (an answer to a repeated sample) or ``fallback``
         (a safe-state command: not the sample's answer, which may still follow)."""
-        key = f'{kind} {topic}'
+        key = self._count_keys.get((kind, topic))
+        if key is None:   # (a hot path: every publication; the key is formatted once)
+            key = self._count_keys[(kind, topic)] = f'{kind} {topic}'
         with self._lock:
             self.values[key] = self.values.get(key, 0) + 1
 
