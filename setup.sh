@@ -209,5 +209,9 @@ else
   say "colcon build took $((SECONDS - BUILD_START)) s"
   echo "$BUILD_NOW" >"$BUILD_STAMP"
 fi
+# The plant's numba kernels compile once into numba's cache beside the installed module (~2 s),
+# here rather than in the first run; a no-op when the cache is current.
+( source_lax "$ROOT/env.sh"
+  run_logged "$LOGDIR/compile-kernels.log" "$VPY" -c 'from maglev_plant.body import compile_kernels; compile_kernels()' )
 say "setup done in $((SECONDS - START)) s"
 say "next: source ./env.sh"

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from maglev_common.validation import ConfigError
-from maglev_plant.coil import CoilParameters, PoweredCoils
+from maglev_plant.coil import CoilParameters, current_rates, settled_currents
 from maglev_plant.config import PLANT_PARAMETERS, build_plant
 from maglev_common.parameters import resolve
 
@@ -41,7 +41,7 @@ def test_corner_forces_give_the_moments_of_eqs_3_36_to_3_38():
     volts = [2.6, 2.9, 3.1, 2.7]
     body.coil_volts = volts
     f = body.sample().magnet_forces
-    qdd = body._accelerations(body.position, body.velocity, volts)
+    qdd = body.accelerations(body.position, body.velocity, volts)
     B, L = 0.1575, 0.2565
     assert qdd[1] * 5.9156 == pytest.approx((f[0] + f[1] - f[2] - f[3]) * B)
     assert qdd[2] * 7.9287 == pytest.approx((-f[0] + f[1] + f[2] - f[3]) * L)
@@ -66,8 +66,22 @@ def test_initial_gap_outside_the_stops_is_rejected():
         _plant(initial_position=[9e-3, 0.0, 0.0, 0.0])
 
 
+class _Coils:
+    """One R-L coil through the compiled equations, on lists."""
+
+    def __init__(self, **kwargs):
+        self.model, self.constants, self.kf = CoilParameters(magnet_kv=(7.22e-4,), **kwargs).kernel()
+
+    def settled_currents(self, volts):
+        return settled_currents(np.array(volts, dtype=float), self.constants).tolist()
+
+    def current_rates(self, currents, volts, gaps, gap_rates, floor):
+        arrays = [np.array(x, dtype=float) for x in (currents, volts, gaps, gap_rates)]
+        return current_rates(self.model, self.constants, self.kf, *arrays, floor).tolist()
+
+
 def _coils(**kwargs):
-    return PoweredCoils(CoilParameters(magnet_kv=(7.22e-4,), **kwargs))
+    return _Coils(**kwargs)
 
 
 def test_coil_settles_at_the_seeds_static_gain_and_lags_with_its_current_loop():
@@ -128,5 +142,5 @@ def test_the_force_law_is_the_seeds_below_the_knee_and_saturates_above():
     assert above[0] == pytest.approx(knee * 1.0001, rel=1e-6)             # continuous, slope 1 at the knee
     assert above == sorted(above) and above[-1] == pytest.approx(b_sat ** 2 * area / MU_0, rel=1e-9)
     plant = _plant(initial_position=[5e-3, 0.0, 0.0, 0.0])
-    assert plant.body._corner_forces([5e-3, 0, 0, 0], [0] * 4, [5.0] * 4)[0] == \
+    assert plant.body.forces([5e-3, 0, 0, 0], [0] * 4, [5.0] * 4)[0].tolist() == \
         pytest.approx([kv * (5.0 / 5e-3) ** 2 for kv in (6.0e-4, 7.2e-4, 6.1e-4, 7.8e-4)], rel=1e-15)

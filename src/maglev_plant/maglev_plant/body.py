@@ -38,18 +38,29 @@ Forces on the body:
 The model is integrated with fixed-step classical Runge-Kutta (RK4) under a
 zero-order hold on the coil voltages (state: coordinates, rates and, with coil
 dynamics, the coil currents).
+
+The equations are numba-compiled functions on arrays (``@njit(cache=True)``:
+:func:`magnet_forces`, :func:`accelerations`, :func:`advance_rk4`,
+:func:`measure`), compiled once per machine into numba's cache next to this
+module; :class:`MagnetSuspendedBody` holds the state and the constants and calls
+them.  The plant node and the no-ROS closed loop use the same functions, so the
+two stay identical sample for sample.
 """
 
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from maglev_common.validation import ConfigError, non_negative, positive, vector
+
+from .coil import STATIC_STAGE, current_rates, settled_currents
 
 MU_0 = 4e-7 * np.pi   # H/m, permeability of air (seed 001, Annex C)
 SATURATION_KNEE = 0.8  # the flux density follows the linear law up to this fraction of saturation
 
 
+@njit(cache=True)
 def saturated_force(force, knee_force, saturation_flux, area):
     """Attractive force ``force`` (N, of the linear law) with the iron saturated above ``knee_force``.
 
@@ -61,8 +72,122 @@ def saturated_force(force, knee_force, saturation_flux, area):
         return force
     knee = SATURATION_KNEE * saturation_flux
     span = saturation_flux - knee
-    flux = knee + span * np.tanh(((force * MU_0 / area) ** 0.5 - knee) / span)
-    return float(flux * flux * area / MU_0)
+    flux = knee + span * np.tanh((np.sqrt(force * MU_0 / area) - knee) / span)
+    return flux * flux * area / MU_0
+
+
+#: Positions in the contact and saturation constants of :func:`magnet_forces`.
+REST_GAP, MIN_GAP, CONTACT_STIFFNESS, CONTACT_DAMPING, GAP_FLOOR, KNEE_FORCE, SATURATION_FLUX, POLE_AREA = range(8)
+
+
+@njit(cache=True)
+def magnet_forces(geometry, kv, q, qd, drive, contact):
+    """``(magnet, upward)``: each magnet's force and the total upward force at each magnet
+    (magnet + stop contact), N.
+
+    ``geometry`` is ``G`` (m x n), ``kv`` N m^2/V^2, ``q``/``qd`` the coordinates and rates,
+    ``drive`` the force law's volts (``v`` or ``k_pot i``), ``contact`` the constants indexed by
+    :data:`REST_GAP` ... :data:`POLE_AREA` (a gap below ``GAP_FLOOR`` is taken as it in the force law).
+    """
+    m, n = geometry.shape
+    rest, low, k_c, c_c = contact[REST_GAP], contact[MIN_GAP], contact[CONTACT_STIFFNESS], contact[CONTACT_DAMPING]
+    floor, knee = contact[GAP_FLOOR], contact[KNEE_FORCE]
+    magnet, upward = np.empty(m), np.empty(m)
+    for i in range(m):
+        gap = gap_rate = 0.0
+        for j in range(n):
+            gap += geometry[i, j] * q[j]
+            gap_rate += geometry[i, j] * qd[j]
+        v = drive[i]
+        f = 0.0
+        if v > 0.0:
+            ratio = v / (gap if gap > floor else floor)
+            f = kv[i] * ratio * ratio
+        if f > knee:
+            f = saturated_force(f, knee, contact[SATURATION_FLUX], contact[POLE_AREA])
+        push = 0.0
+        if gap > rest:
+            push = max(k_c * (gap - rest) + c_c * gap_rate, 0.0)
+        elif gap < low:
+            push = min(k_c * (gap - low) + c_c * gap_rate, 0.0)
+        magnet[i] = f
+        upward[i] = f + push
+    return magnet, upward
+
+
+@njit(cache=True)
+def accelerations(geometry, kv, q, qd, drive, contact, mass, gravity, inertias, stiffness, damping, torques):
+    """Generalised accelerations (m/s^2 heave, rad/s^2 angles) under the drive volts ``drive``:
+    ``Q = torques - K q - D qd - G^T F_up`` with gravity ``mass g`` on the heave; ``inertias`` has
+    one entry per angle."""
+    _, upward = magnet_forces(geometry, kv, q, qd, drive, contact)
+    m, n = geometry.shape
+    qdd = np.empty(n)
+    for j in range(n):
+        generalised = torques[j] - stiffness[j] * q[j] - damping[j] * qd[j]
+        for i in range(m):
+            generalised -= geometry[i, j] * upward[i]
+        qdd[j] = (generalised + mass * gravity) / mass if j == 0 else generalised / inertias[j - 1]
+    return qdd
+
+
+@njit(cache=True)
+def rows_dot(rows, x):
+    """``rows @ x`` as plain loops (no BLAS call for a 4 x 4 product)."""
+    out = np.zeros(rows.shape[0])
+    for i in range(rows.shape[0]):
+        for j in range(rows.shape[1]):
+            out[i] += rows[i, j] * x[j]
+    return out
+
+
+@njit(cache=True)
+def drive_volts(model, coil, currents, volts):
+    """The force law's volts: ``volts`` with the static stage, else ``k_pot i``."""
+    return volts if model == STATIC_STAGE else coil[0] * currents
+
+
+@njit(cache=True)
+def advance_rk4(q, qd, c, volts, duration, substeps, geometry, kv, contact, mass, gravity, inertias,
+                stiffness, damping, torques, model, coil, kf):
+    """``(q, qd, c)`` after ``duration`` s of ``substeps`` RK4 steps under the held ``volts`` (V);
+    ``c`` (coil currents, A; empty with the static stage) is kept >= 0."""
+    h = duration / substeps
+    floor = contact[GAP_FLOOR]
+    dynamic = model != STATIC_STAGE
+
+    def rates(q, qd, c):
+        qdd = accelerations(geometry, kv, q, qd, drive_volts(model, coil, c, volts), contact, mass, gravity,
+                            inertias, stiffness, damping, torques)
+        if not dynamic:
+            return qdd, c
+        return qdd, current_rates(model, coil, kf, c, volts, rows_dot(geometry, q), rows_dot(geometry, qd), floor)
+    for _ in range(substeps):
+        a1, r1 = rates(q, qd, c)
+        qd2 = qd + 0.5 * h * a1
+        a2, r2 = rates(q + 0.5 * h * qd, qd2, c + 0.5 * h * r1)
+        qd3 = qd + 0.5 * h * a2
+        a3, r3 = rates(q + 0.5 * h * qd2, qd3, c + 0.5 * h * r2)
+        qd4 = qd + h * a3
+        a4, r4 = rates(q + h * qd3, qd4, c + h * r3)
+        q = q + h / 6.0 * (qd + 2.0 * qd2 + 2.0 * qd3 + qd4)
+        qd = qd + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        if dynamic:
+            c = np.maximum(c + h / 6.0 * (r1 + 2.0 * r2 + 2.0 * r3 + r4), 0.0)
+    return q, qd, c
+
+
+@njit(cache=True)
+def measure(q, qd, c, volts, geometry, sensors, kv, contact, mass, gravity, inertias, stiffness, damping,
+            torques, model, coil):
+    """``(magnet gaps, sensor gaps, sensor accelerations, magnet forces, at stop)`` at the state, under
+    the held ``volts``: accelerations are the left limit, under the previous command."""
+    drive = drive_volts(model, coil, c, volts)
+    magnet, _ = magnet_forces(geometry, kv, q, qd, drive, contact)
+    qdd = accelerations(geometry, kv, q, qd, drive, contact, mass, gravity, inertias, stiffness, damping, torques)
+    gaps = rows_dot(geometry, q)
+    at_stop = (gaps >= contact[REST_GAP]) | (gaps <= contact[MIN_GAP])
+    return gaps, rows_dot(sensors, q), rows_dot(sensors, qdd), magnet, at_stop
 
 
 @dataclass
@@ -221,6 +346,11 @@ class BodySample:
 class MagnetSuspendedBody:
     """State and integration of the body; see the module docstring for the equations.
 
+    The state is held as float64 arrays: :attr:`position` (coordinates, m and rad),
+    :attr:`velocity` and :attr:`currents` (A, empty with the static power stage);
+    :attr:`coil_volts` (V, a list) is the command held, :attr:`added_mass` (kg) and
+    :attr:`torques` (per coordinate, N or N m) the disturbances in effect.
+
     Parameters
     ----------
     params : BodyParameters
@@ -236,28 +366,32 @@ class MagnetSuspendedBody:
         n = len(params.dof_names)
         self._n = n
         self._m = len(params.magnet_geometry)
-        self._columns = tuple(zip(*params.magnet_geometry))
-        if position is None:
-            position = (params.rest_gap,) + (0.0,) * (n - 1)
-        self.position = list(vector('plant.initial_position', position, n))
-        self.velocity = [0.0] * n
-        self.added_mass = 0.0
-        self.torques = [0.0] * n
-        if coil_volts is None:
-            coil_volts = self.equilibrium_volts()
-        self.coil_volts = list(vector('plant.initial_coil_volts', coil_volts, self._m))
-        self._coils = params.coils.dynamics() if params.coils is not None else None
+        self._geometry = np.array(params.magnet_geometry, dtype=float)
+        self._sensors = np.array(params.sensor_geometry, dtype=float)
+        self._kv = np.array(params.magnet_kv, dtype=float)
+        self._inertias = np.array(params.inertias, dtype=float)
+        self._stiffness = np.array(params.stiffness, dtype=float)
+        self._damping = np.array(params.damping, dtype=float)
         area = params.pole_face_area
         # The force at the saturation knee (inf: no saturation).
-        self._knee_force = float('inf') if area is None else \
-            (SATURATION_KNEE * params.saturation_flux_density) ** 2 * area / MU_0
-        # Coil currents (A) with coil dynamics, starting settled; [] with the static stage.
-        self.currents = self._coils.settled_currents(self.coil_volts) if self._coils else []
-
-    # -- kinematics -------------------------------------------------------------
-    @staticmethod
-    def _rows_dot(rows, q):
-        return [sum(r * x for r, x in zip(row, q)) for row in rows]
+        knee = np.inf if area is None else (SATURATION_KNEE * params.saturation_flux_density) ** 2 * area / MU_0
+        self._contact = np.array([params.rest_gap, params.min_gap, params.contact_stiffness, params.contact_damping,
+                                  0.1 * params.min_gap, knee, params.saturation_flux_density, area or 1.0])
+        if params.coils is None:
+            self._model, self._coil, self._kf = STATIC_STAGE, np.zeros(1), np.zeros(0)
+        else:
+            self._model, self._coil, self._kf = params.coils.kernel()
+        if position is None:
+            position = (params.rest_gap,) + (0.0,) * (n - 1)
+        self.position = np.array(vector('plant.initial_position', position, n), dtype=float)
+        self.velocity = np.zeros(n)
+        self.added_mass = 0.0
+        self.torques = np.zeros(n)
+        if coil_volts is None:
+            coil_volts = self.equilibrium_volts()
+        self.coil_volts = vector('plant.initial_coil_volts', coil_volts, self._m)
+        # Coil currents (A) with coil dynamics, starting settled; empty with the static stage.
+        self.currents = settled_currents(self._volts, self._coil) if self._model != STATIC_STAGE else np.zeros(0)
 
     def equilibrium_volts(self):
         """Coil voltages whose forces balance gravity at the current position, V.
@@ -265,103 +399,57 @@ class MagnetSuspendedBody:
         The corner forces are the minimum-norm solution of ``G^T F = [M g, 0, ...]``.
         """
         p = self.p
-        weight = (p.mass + self.added_mass) * p.gravity
         rhs = np.zeros(self._n)
-        rhs[0] = weight
-        forces = np.linalg.lstsq(np.array(p.magnet_geometry).T, rhs, rcond=None)[0]
-        gaps = self._rows_dot(p.magnet_geometry, self.position)
-        return [g * (max(f, 0.0) / kv) ** 0.5 for g, f, kv in zip(gaps, forces, p.magnet_kv)]
+        rhs[0] = (p.mass + self.added_mass) * p.gravity
+        forces = np.linalg.lstsq(self._geometry.T, rhs, rcond=None)[0]
+        gaps = self._geometry @ self.position
+        return [float(g * (max(f, 0.0) / kv) ** 0.5) for g, f, kv in zip(gaps, forces, p.magnet_kv)]
 
-    # -- dynamics ---------------------------------------------------------------
-    def _corner_forces(self, q, qd, volts):
-        """Magnet forces and total upward corner forces (magnet + stop contact), N."""
-        p = self.p
-        rest, low = p.rest_gap, p.min_gap
-        k_c, c_c, floor = p.contact_stiffness, p.contact_damping, 0.1 * p.min_gap
-        knee = self._knee_force
-        magnet, total = [], []
-        for row, kv, v in zip(p.magnet_geometry, p.magnet_kv, volts):
-            gap = gap_rate = 0.0
-            for r, x, xd in zip(row, q, qd):
-                gap += r * x
-                gap_rate += r * xd
-            f = kv * (v / (gap if gap > floor else floor)) ** 2 if v > 0.0 else 0.0
-            if f > knee:
-                f = saturated_force(f, knee, p.saturation_flux_density, p.pole_face_area)
-            contact = 0.0
-            if gap > rest:
-                contact = k_c * (gap - rest) + c_c * gap_rate
-                contact = contact if contact > 0.0 else 0.0
-            elif gap < low:
-                contact = k_c * (gap - low) + c_c * gap_rate
-                contact = contact if contact < 0.0 else 0.0
-            magnet.append(f)
-            total.append(f + contact)
-        return magnet, total
+    @property
+    def coil_volts(self):
+        """The coil voltages held, V (a list)."""
+        return self._coil_volts
 
-    def _accelerations(self, q, qd, drive):
-        """Generalised accelerations under the magnet drive volts ``drive`` (V or k_pot i)."""
-        p = self.p
-        _, upward = self._corner_forces(q, qd, drive)
-        mass = p.mass + self.added_mass
-        qdd = []
-        for j, column in enumerate(self._columns):
-            generalised = self.torques[j] - p.stiffness[j] * q[j] - p.damping[j] * qd[j]
-            for g, f in zip(column, upward):
-                generalised -= g * f
-            qdd.append((generalised + mass * p.gravity) / mass if j == 0 else generalised / p.inertias[j - 1])
-        return qdd
+    @coil_volts.setter
+    def coil_volts(self, volts):
+        self._coil_volts = [float(v) for v in volts]
+        self._volts = np.array(self._coil_volts)
 
-    def _drive(self, currents, volts):
-        return self._coils.drive_volts(currents) if self._coils else volts
+    def forces(self, q, qd, drive):
+        """``(magnet, upward)`` forces at each magnet (N) at coordinates ``q``, rates ``qd`` under the force
+        law's volts ``drive`` (:func:`magnet_forces`)."""
+        return magnet_forces(self._geometry, self._kv, np.asarray(q, dtype=float), np.asarray(qd, dtype=float),
+                             np.asarray(drive, dtype=float), self._contact)
 
-    def _derivatives(self, q, qd, currents, volts):
-        """``(qdd, di/dt)`` at a state; ``di/dt`` is [] with the static power stage."""
-        if not self._coils:
-            return self._accelerations(q, qd, volts), []
-        rows = self.p.magnet_geometry
-        rates = self._coils.current_rates(currents, volts, self._rows_dot(rows, q), self._rows_dot(rows, qd),
-                                          0.1 * self.p.min_gap)
-        return self._accelerations(q, qd, self._coils.drive_volts(currents)), rates
+    def accelerations(self, q, qd, drive):
+        """Generalised accelerations at ``q``, ``qd`` under the force law's volts ``drive`` (:func:`accelerations`)."""
+        return accelerations(self._geometry, self._kv, np.asarray(q, dtype=float), np.asarray(qd, dtype=float),
+                             np.asarray(drive, dtype=float), self._contact, self.p.mass + self.added_mass,
+                             self.p.gravity, self._inertias, self._stiffness, self._damping, self.torques)
 
     def advance(self, coil_volts, duration):
         """Hold ``coil_volts`` (V) for ``duration`` seconds and integrate (RK4)."""
-        self.coil_volts = list(coil_volts)
-        h = duration / self.p.substeps
-        q, qd, c, v = self.position, self.velocity, self.currents, self.coil_volts
-
-        def step(x, dx, scale):
-            return [a + scale * b for a, b in zip(x, dx)]
-        for _ in range(self.p.substeps):
-            a1, r1 = self._derivatives(q, qd, c, v)
-            q2, qd2, c2 = step(q, qd, 0.5 * h), step(qd, a1, 0.5 * h), step(c, r1, 0.5 * h)
-            a2, r2 = self._derivatives(q2, qd2, c2, v)
-            q3, qd3, c3 = step(q, qd2, 0.5 * h), step(qd, a2, 0.5 * h), step(c, r2, 0.5 * h)
-            a3, r3 = self._derivatives(q3, qd3, c3, v)
-            q4, qd4, c4 = step(q, qd3, h), step(qd, a3, h), step(c, r3, h)
-            a4, r4 = self._derivatives(q4, qd4, c4, v)
-            q = [x + h / 6.0 * (d1 + 2 * d2 + 2 * d3 + d4)
-                 for x, d1, d2, d3, d4 in zip(q, qd, qd2, qd3, qd4)]
-            qd = [x + h / 6.0 * (d1 + 2 * d2 + 2 * d3 + d4)
-                  for x, d1, d2, d3, d4 in zip(qd, a1, a2, a3, a4)]
-            c = [max(x + h / 6.0 * (d1 + 2 * d2 + 2 * d3 + d4), 0.0)
-                 for x, d1, d2, d3, d4 in zip(c, r1, r2, r3, r4)]
-        self.position, self.velocity, self.currents = q, qd, c
+        self.coil_volts = coil_volts
+        self.position, self.velocity, self.currents = advance_rk4(
+            self.position, self.velocity, self.currents, self._volts, duration, self.p.substeps, self._geometry,
+            self._kv, self._contact, self.p.mass + self.added_mass, self.p.gravity, self._inertias,
+            self._stiffness, self._damping, self.torques, self._model, self._coil, self._kf)
 
     def is_finite(self):
         """False once the state has overflowed (a diverged simulation)."""
-        return all(np.isfinite(self.position)) and all(np.isfinite(self.velocity))
+        return bool(np.isfinite(self.position).all() and np.isfinite(self.velocity).all())
 
     def physical_violation(self):
         """``''``, or what puts the state outside the physical range: a magnet gap below zero (through
         the rail) or wider than the rest gap by the whole stop-to-stop travel (through the pads)."""
         p = self.p
         high = 2.0 * p.rest_gap - p.min_gap
-        for i, gap in enumerate(self._rows_dot(p.magnet_geometry, self.position)):
-            if not 0.0 <= gap <= high:
-                return (f'magnet {i + 1} gap {gap * 1e3:.3f} mm is outside the physical range '
-                        f'[0, {high * 1e3:g}] mm (through the {"rail" if gap < 0.0 else "pads"})')
-        return ''
+        gaps = rows_dot(self._geometry, self.position)
+        if gaps.min() >= 0.0 and gaps.max() <= high:
+            return ''
+        i = int(np.argmax((gaps < 0.0) | (gaps > high)))
+        return (f'magnet {i + 1} gap {gaps[i] * 1e3:.3f} mm is outside the physical range '
+                f'[0, {high * 1e3:g}] mm (through the {"rail" if gaps[i] < 0.0 else "pads"})')
 
     def sample(self):
         """Measure the body now, with the coil voltages currently held.
@@ -371,19 +459,30 @@ class MagnetSuspendedBody:
         this instant sees.
         """
         p = self.p
-        q, qd = self.position, self.velocity
-        drive = self._drive(self.currents, self.coil_volts)
-        magnet, _ = self._corner_forces(q, qd, drive)
-        qdd = self._accelerations(q, qd, drive)
-        gaps = self._rows_dot(p.magnet_geometry, q)
+        gaps, sensor_gaps, sensor_accelerations, magnet, at_stop = measure(
+            self.position, self.velocity, self.currents, self._volts, self._geometry, self._sensors, self._kv,
+            self._contact, p.mass + self.added_mass, p.gravity, self._inertias, self._stiffness, self._damping,
+            self.torques, self._model, self._coil)
         return BodySample(
-            position=tuple(q),
-            velocity=tuple(qd),
-            magnet_gaps=tuple(gaps),
-            sensor_gaps=tuple(self._rows_dot(p.sensor_geometry, q)),
-            sensor_accelerations=tuple(self._rows_dot(p.sensor_geometry, qdd)),
-            magnet_forces=tuple(magnet),
-            at_stop=tuple(g >= p.rest_gap or g <= p.min_gap for g in gaps),
-            coil_currents=tuple(self.currents) if self._coils else
+            position=tuple(self.position.tolist()),
+            velocity=tuple(self.velocity.tolist()),
+            magnet_gaps=tuple(gaps.tolist()),
+            sensor_gaps=tuple(sensor_gaps.tolist()),
+            sensor_accelerations=tuple(sensor_accelerations.tolist()),
+            magnet_forces=tuple(magnet.tolist()),
+            at_stop=tuple(at_stop.tolist()),
+            coil_currents=tuple(self.currents.tolist()) if self._model != STATIC_STAGE else
             tuple(max(v, 0.0) / p.power_stage_gain for v in self.coil_volts),
         )
+
+
+def compile_kernels():
+    """Compile the body's and the coils' kernels into numba's cache (``./setup.sh`` calls it after each
+    build, so that no run pays the ~2 s of compilation); every body shares their one signature."""
+    params = BodyParameters(dof_names=('heave',), mass=1.0, inertias=(), magnet_geometry=((1.0,),),
+                            sensor_geometry=((1.0,),), magnet_kv=(1.0e-4,))
+    body = MagnetSuspendedBody(params, position=(5e-3,))
+    body.advance(body.coil_volts, 1e-3)
+    body.sample()
+    body.physical_violation()
+    settled_currents(np.zeros(1), np.ones(7))

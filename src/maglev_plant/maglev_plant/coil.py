@@ -1,14 +1,18 @@
 """Coil electrical dynamics behind a current-controlled power stage (optional).
 
-Two models, both giving :class:`~maglev_plant.body.MagnetSuspendedBody` the
-same interface (``drive_volts``, ``settled_currents``, ``current_rates``):
+Two models, both described to :class:`~maglev_plant.body.MagnetSuspendedBody`
+by :meth:`kernel` (a model number and its constants) and integrated by its
+compiled RK4 through :func:`current_rates`:
 
-* :class:`PoweredCoils`, the R-L coils of the seed-001 vehicle (notes sec. 3.6);
-* :class:`LaggedCurrentDrivers`, the current-controlled PWM drivers of the
+* :class:`CoilParameters`, the R-L coils of the seed-001 vehicle (notes sec. 3.6);
+* :class:`DriverParameters`, the current-controlled PWM drivers of the
   seed-003 plate as a first-order current loop.
 
-PoweredCoils
-------------
+The equations are numba-compiled functions (``@njit(cache=True)``): they run
+inside the body's integration on every RK4 stage.
+
+R-L coils
+---------
 
 The seed models the power stage as the static gain ``v = k_pot i`` (eq. C.3) and
 gives no coil resistance or inductance.  This module adds what a real coil
@@ -31,7 +35,13 @@ as such in the plant's parameters and docs/design.md.
 
 from dataclasses import dataclass
 
+import numpy as np
+from numba import njit
+
 from maglev_common.validation import non_negative, positive, vector
+
+#: Model numbers of :func:`current_rates` (0: the seed's static power stage, no coil state).
+STATIC_STAGE, RL_COILS, LAGGED_DRIVERS = 0, 1, 2
 
 
 @dataclass
@@ -70,51 +80,11 @@ class CoilParameters:
         self.leakage_inductance = non_negative('plant.leakage_inductance', self.leakage_inductance, 'H')
         self.magnet_kf = tuple(kv * self.power_stage_gain ** 2 for kv in self.magnet_kv)
 
-    def dynamics(self):
-        """The :class:`PoweredCoils` these parameters describe."""
-        return PoweredCoils(self)
-
-
-class _CurrentStage:
-    """What both coil models share: the static gain ``k_pot`` between command volts and current."""
-
-    max_current = float('inf')
-
-    def __init__(self, params):
-        self.p = params
-
-    def drive_volts(self, currents):
-        """Equivalent static-stage volts ``k_pot i`` (the force law is ``k_v (k_pot i / z)^2``)."""
-        k = self.p.power_stage_gain
-        return [k * i for i in currents]
-
-    def settled_currents(self, volts):
-        """Currents the stage holds for ``volts`` once settled: ``clip(v / k_pot, 0, i_max)``, A."""
-        k, top = self.p.power_stage_gain, self.max_current
-        return [min(max(v, 0.0) / k, top) for v in volts]
-
-
-class PoweredCoils(_CurrentStage):
-    """Current derivatives of the coils for given commands, gaps and gap rates.
-
-    Parameters
-    ----------
-    params : CoilParameters
-    """
-
-    def current_rates(self, currents, volts, gaps, gap_rates, floor):
-        """``di/dt`` (A/s) of each coil; gaps below ``floor`` (m) are taken as ``floor``."""
-        p = self.p
-        out = []
-        for i, v, z, zd, kf in zip(currents, volts, gaps, gap_rates, p.magnet_kf):
-            z = z if z > floor else floor
-            reference = (v if v > 0.0 else 0.0) / p.power_stage_gain
-            u = p.resistance * reference + p.current_loop_gain * (reference - i)
-            u = p.supply_volts if u > p.supply_volts else -p.supply_volts if u < -p.supply_volts else u
-            rate = (u - p.resistance * i + 2.0 * kf * i * zd / (z * z)) / (2.0 * kf / z + p.leakage_inductance)
-            out.append(0.0 if i <= 0.0 and rate < 0.0 else rate)
-        return out
-
+    def kernel(self):
+        """``(model, constants, k_f)`` for :func:`current_rates`."""
+        constants = np.array([self.power_stage_gain, np.inf, self.resistance, self.supply_volts,
+                              self.current_loop_gain, self.leakage_inductance, 0.0])
+        return RL_COILS, constants, np.array(self.magnet_kf)
 
 
 @dataclass
@@ -153,24 +123,46 @@ class DriverParameters:
         self.time_constant = positive('plant.driver_time_constant', self.time_constant, 's')
         self.max_current = positive('plant.max_current', self.max_current, 'A')
 
-    def dynamics(self):
-        """The :class:`LaggedCurrentDrivers` these parameters describe."""
-        return LaggedCurrentDrivers(self)
+    def kernel(self):
+        """``(model, constants, k_f)`` for :func:`current_rates` (k_f unused: the loop regulates the current)."""
+        constants = np.array([self.power_stage_gain, self.max_current, 0.0, 0.0, 0.0, 0.0, self.time_constant])
+        return LAGGED_DRIVERS, constants, np.zeros(len(self.magnet_kv))
 
 
-class LaggedCurrentDrivers(_CurrentStage):
-    """First-order current loops of the seed-003 drivers; see :class:`DriverParameters`.
+#: Positions in the constants array of :meth:`CoilParameters.kernel` / :meth:`DriverParameters.kernel`.
+K_POT, I_MAX, RESISTANCE, SUPPLY, LOOP_GAIN, LEAKAGE, TIME_CONSTANT = range(7)
 
-    Parameters
-    ----------
-    params : DriverParameters
+
+@njit(cache=True)
+def settled_currents(volts, constants):
+    """Currents the stage holds for ``volts`` (V) once settled: ``clip(v / k_pot, 0, i_max)``, A."""
+    out = np.empty(volts.shape[0])
+    for j in range(volts.shape[0]):
+        out[j] = min(max(volts[j], 0.0) / constants[K_POT], constants[I_MAX])
+    return out
+
+
+@njit(cache=True)
+def current_rates(model, constants, kf, currents, volts, gaps, gap_rates, floor):
+    """``di/dt`` (A/s) of each coil for the commands ``volts`` (V), at ``gaps`` (m, below ``floor``
+    taken as ``floor``) closing at ``gap_rates`` (m/s); see the module docstring.
+
+    ``model`` is :data:`RL_COILS` (flux equation behind the clipped current loop; the current
+    cannot reverse) or :data:`LAGGED_DRIVERS` (``tau di/dt = clip(v / k_pot, 0, i_max) - i``).
     """
-
-    def __init__(self, params):
-        super().__init__(params)
-        self.max_current = params.max_current
-
-    def current_rates(self, currents, volts, gaps=None, gap_rates=None, floor=None):
-        """``di/dt`` (A/s) of each driver (the gaps do not enter: the loop regulates the current)."""
-        tau = self.p.time_constant
-        return [(reference - i) / tau for reference, i in zip(self.settled_currents(volts), currents)]
+    out = np.empty(currents.shape[0])
+    k_pot = constants[K_POT]
+    if model == LAGGED_DRIVERS:
+        tau, top = constants[TIME_CONSTANT], constants[I_MAX]
+        for j in range(currents.shape[0]):
+            out[j] = (min(max(volts[j], 0.0) / k_pot, top) - currents[j]) / tau
+        return out
+    r, supply, gain, leakage = constants[RESISTANCE], constants[SUPPLY], constants[LOOP_GAIN], constants[LEAKAGE]
+    for j in range(currents.shape[0]):
+        i, z = currents[j], gaps[j] if gaps[j] > floor else floor
+        reference = (volts[j] if volts[j] > 0.0 else 0.0) / k_pot
+        u = r * reference + gain * (reference - i)
+        u = supply if u > supply else -supply if u < -supply else u
+        rate = (u - r * i + 2.0 * kf[j] * i * gap_rates[j] / (z * z)) / (2.0 * kf[j] / z + leakage)
+        out[j] = 0.0 if i <= 0.0 and rate < 0.0 else rate
+    return out

@@ -1,0 +1,201 @@
+"""The vehicle graph's process shape with no physics: what one process per node costs by itself.
+
+Ten processes, one per node of ``costa_sensor_offset`` (plant, two sensor models,
+measurement, four controllers, allocation, plus the runner's monitor), exchange the
+graph's messages on the graph's topics with the graph's QoS and ``use_sim_time``
+(every node takes /clock), in lockstep, but compute nothing: a stage publishes its
+output as soon as it holds every input of a sample.  Its samples per second bound
+what the graph can reach one process per node on this machine with this executor,
+and ``maglev bench`` prints it beside the graph's figure.
+
+``python -m maglev_bringup.shape_bench`` prints that rate for each executor
+(``lean``: :class:`~maglev_common.executor.LeanExecutor`; ``events``:
+``rclpy.experimental.EventsExecutor``; ``stock``: ``SingleThreadedExecutor``).
+"""
+
+import argparse
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+SAMPLES = 2000
+DOFS = ('heave', 'roll', 'pitch', 'torsion')
+#: (node, inputs, outputs) with topics relative to the namespace; the plant closes the loop.
+STAGES = (
+    ('gap_sensor_node', ('truth',), ('gap_sensors/volts',)),
+    ('accelerometer_node', ('truth',), ('accelerometers/volts',)),
+    ('measurement_node', ('gap_sensors/volts', 'accelerometers/volts'), ('dof_state', 'gap_state')),
+    *((f'{dof}_rlq', ('dof_state',), (f'{dof}/effort',)) for dof in DOFS),
+    ('allocation_node', (*(f'{dof}/effort' for dof in DOFS), 'gap_state'), ('coil_command',)),
+    ('monitor', ('truth', 'dof_state', 'gap_state', 'coil_command', *(f'{dof}/effort' for dof in DOFS)), ()),
+)
+EXECUTORS = ('lean', 'events', 'stock')
+RUN_TIMEOUT_S = 120.0
+
+
+def _types():
+    from maglev_msgs.msg import CoilCommand, DofEffort, DofState, PlantTruth, SensorSample
+    types = {'truth': PlantTruth, 'gap_sensors/volts': SensorSample, 'accelerometers/volts': SensorSample,
+             'dof_state': DofState, 'gap_state': DofState, 'coil_command': CoilCommand}
+    types.update({f'{dof}/effort': DofEffort for dof in DOFS})
+    return types
+
+
+def _message(msg_type, sample, header=None):
+    """A message of the graph's size (four values per array) for ``sample``."""
+    msg = msg_type()
+    if header is not None:
+        msg.header = header
+    msg.sample = sample
+    four = [0.0] * 4
+    for field, kind in msg_type.get_fields_and_field_types().items():
+        if kind == 'sequence<double>':
+            setattr(msg, field, four)
+        elif kind == 'sequence<string>':
+            setattr(msg, field, ['a', 'b', 'c', 'd'])
+        elif kind == 'sequence<boolean>':
+            setattr(msg, field, [False] * 4)
+    return msg
+
+
+def _node(name, inputs, outputs, plant):
+    """The relay (or, with ``plant``, the loop's source) as an rclpy node."""
+    from builtin_interfaces.msg import Time
+    from rclpy.clock import Clock as SteadyClock, ClockType
+    from rclpy.node import Node
+    from rclpy.task import Future
+    from rosgraph_msgs.msg import Clock
+
+    from maglev_common.node import CLOCK_QOS, SAMPLE_QOS
+    types = _types()
+
+    class Relay(Node):
+        def __init__(self):
+            super().__init__(name, namespace='/maglev')
+            self.publishers_ = [(self.create_publisher(types[t], t, SAMPLE_QOS), types[t]) for t in outputs]
+            self.held = {}
+            self.done = Future()
+            for topic in inputs:
+                self.create_subscription(types[topic], topic, self._input(topic), SAMPLE_QOS)
+            if plant:
+                self.clock = self.create_publisher(Clock, '/clock', CLOCK_QOS)
+                self.k, self.first = 0, None
+                self.create_timer(0.2, self._start, clock=SteadyClock(clock_type=ClockType.STEADY_TIME))
+
+        def _input(self, topic):
+            def on_message(msg):
+                if plant:
+                    self._on_command(msg)
+                    return
+                got = self.held.setdefault(msg.sample, set())
+                got.add(topic)
+                if len(got) == len(inputs):
+                    del self.held[msg.sample]
+                    for publisher, msg_type in self.publishers_:
+                        publisher.publish(_message(msg_type, msg.sample, msg.header))
+            return on_message
+
+        def _publish(self):
+            stamp = Time(sec=self.k // 1000, nanosec=(self.k % 1000) * 1_000_000)
+            self.clock.publish(Clock(clock=stamp))
+            truth = _message(types['truth'], self.k)
+            truth.header.stamp = stamp
+            self.publishers_[0][0].publish(truth)
+
+        def _start(self):
+            if self.k == 0 and self.publishers_[0][0].get_subscription_count() >= 3:
+                self._publish()     # re-sent until sample 0's command arrives
+
+        def _on_command(self, msg):
+            if msg.sample != self.k:
+                return
+            if self.k == 1:
+                self.first = time.monotonic()
+            if self.k == SAMPLES:
+                rate = (SAMPLES - 1) / (time.monotonic() - self.first)
+                print(f'{rate:.1f}', flush=True)
+                self.done.set_result(rate)
+                return
+            self.k += 1
+            self._publish()
+    return Relay()
+
+
+def _serve(name, executor_kind):
+    import rclpy
+    if name == 'plant_node':
+        inputs, outputs, plant = ('coil_command',), ('truth',), True
+    else:
+        _, inputs, outputs = next(stage for stage in STAGES if stage[0] == name)
+        plant = False
+    rclpy.init(args=['--ros-args', '-p', 'use_sim_time:=true'])
+    node = _node(name, inputs, outputs, plant)
+    from maglev_common.executor import LeanExecutor, make_executor
+    if executor_kind == 'lean':
+        executor = make_executor()
+    elif executor_kind == 'events':
+        from rclpy.experimental import EventsExecutor
+        executor = EventsExecutor()
+    else:
+        from rclpy.executors import SingleThreadedExecutor
+        executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    if isinstance(executor, LeanExecutor):
+        executor.spin(until=node.done.done)
+    elif executor_kind == 'events':
+        # Its spin() and spin_until_future_complete() forwarded nothing in this shape (processes of
+        # their own, rclpy 7.1.6): BENCHMARKS.md; spin_once does deliver.
+        while not node.done.done():
+            executor.spin_once(timeout_sec=0.1)
+    else:
+        executor.spin_until_future_complete(node.done)
+
+
+def measure(executor_kind='lean', domain_id=None):
+    """Samples per second of the shape with ``executor_kind``, lockstep over :data:`SAMPLES` samples."""
+    env = dict(os.environ)
+    env['ROS_DOMAIN_ID'] = str(domain_id if domain_id is not None else 90 + EXECUTORS.index(executor_kind))
+    command = [sys.executable, '-m', 'maglev_bringup.shape_bench', '--serve']
+    relays = [subprocess.Popen(command + [name, executor_kind], env=env, start_new_session=True,
+                               stdout=subprocess.DEVNULL) for name, _, _ in STAGES]
+    try:
+        with tempfile.TemporaryFile('w+') as out:
+            plant = subprocess.Popen(command + ['plant_node', executor_kind], env=env, stdout=out,
+                                     start_new_session=True)
+            try:
+                plant.wait(timeout=RUN_TIMEOUT_S)
+            except subprocess.TimeoutExpired:
+                relays.append(plant)
+                raise RuntimeError(f'the {executor_kind} shape bench did not finish within '
+                                   f'{RUN_TIMEOUT_S:g} s') from None
+            out.seek(0)
+            text = out.read().strip()
+        if plant.returncode != 0 or not text:
+            raise RuntimeError(f'the {executor_kind} shape bench failed (plant exit {plant.returncode})')
+        return float(text.splitlines()[-1])
+    finally:
+        for process in relays:
+            if process.poll() is None:
+                os.killpg(process.pid, signal.SIGKILL)
+            process.wait()
+
+
+def main(argv=None):
+    """``python -m maglev_bringup.shape_bench [--executor lean|events|stock ...]``."""
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('--serve', nargs=2, metavar=('NODE', 'EXECUTOR'), help=argparse.SUPPRESS)
+    parser.add_argument('--executor', action='append', choices=EXECUTORS)
+    args = parser.parse_args(argv)
+    if args.serve:
+        _serve(*args.serve)
+        return 0
+    for kind in args.executor or EXECUTORS:
+        print(f'{kind}: {measure(kind):,.0f} samples/s (ten processes, no physics, {SAMPLES} samples)')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
