@@ -7,10 +7,22 @@ and the ratio to the floor, then the cost of every callback in a composed run.  
 lockstep loop only, from the arrival of the first truth sample at the runner to that of the last (process
 start-up and shut-down excluded): ``samples - 1`` control periods.
 
+Beside the graph one process per node, the same process shape with no physics
+(:mod:`maglev_bringup.shape_bench`: ten processes exchanging the graph's messages in lockstep, computing
+nothing) bounds what that mode can reach on the machine.
+
 ``--end-to-end`` adds what a user waits for: the shipped ``costa_sensor_offset`` (1 kHz, 6 s) and
 ``costa_heave_step`` (5 kHz, 5 s) through ``maglev run``'s own path (:func:`~maglev_bringup.cli.run_scenario`)
 in all three modes with the bag recorded, timed from the command's start to metrics.json, with the
 start-up to the first sample beside it.
+
+``--realtime`` adds the wall-clock table: ``costa_realtime`` (the vehicle) through the device emulator
+and ``serial_driver_node`` (what ``maglev run --realtime`` does) at 200 Hz, 250 Hz (its own rate),
+1 kHz and 5 kHz, composed and one process per node, bag recorded, with the late commands, the
+sensor-to-command latency and whether the vehicle levitated over the whole run
+(:func:`~maglev_hardware.hil.realtime_stability`, and if not why).  A late command is one that did
+not reach the device before the next sample was due (the device held the previous one), counted
+from the first to the last command; the latency is that of every command that arrived.
 """
 
 import datetime
@@ -23,10 +35,12 @@ import time
 import yaml
 
 from .closed_loop import ClosedLoop
+from . import shape_bench
 from .graph import run_graph
 from .scenario import compile_scenario, config_dir
 
 BENCH_SCENARIO = 'costa_sensor_offset'
+BOUND = 'no physics, one process per node (bound)'
 
 
 def _plan(rate, duration):
@@ -60,6 +74,8 @@ def measure(rates=(1000.0, 5000.0), duration=1.0, out_dir=None):
             if not result.completed or result.loop_wall_time_s <= 0.0:
                 raise RuntimeError(f'{mode} at {rate:g} Hz failed: {result.failure or "fewer than two samples"}')
             rows.append((mode, rate, len(result.record.complete_samples()) - 1, result.loop_wall_time_s))
+        bound = shape_bench.measure('lean')
+        rows.append((BOUND, rate, shape_bench.SAMPLES - 1, (shape_bench.SAMPLES - 1) / bound))
     return [(mode, rate, n, wall, n / wall, n / rate / wall) for mode, rate, n, wall in rows]
 
 
@@ -105,13 +121,16 @@ def format_costs(rows, loop_us):
 
 
 def format_table(rows):
-    """Markdown table with the ratio of each graph row to the floor at the same rate."""
+    """Markdown table with the ratio of each graph row to the floor at the same rate, and of the graph one
+    process per node to its bound."""
     floor = {rate: per_s for mode, rate, _, _, per_s, _ in rows if mode.startswith('no-ROS')}
-    lines = ['| mode | rate | samples | loop wall [s] | samples/s | real-time factor | cost vs floor |',
-             '|---|---|---|---|---|---|---|']
+    bound = {rate: per_s for mode, rate, _, _, per_s, _ in rows if mode == BOUND}
+    lines = ['| mode | rate | samples | loop wall [s] | samples/s | real-time factor | cost vs floor | '
+             'cost vs bound |', '|---|---|---|---|---|---|---|---|']
     for mode, rate, n, wall, per_s, rtf in rows:
+        versus = f'{bound[rate] / per_s:.2f}x' if mode == 'graph, one process per node' and rate in bound else ''
         lines.append(f'| {mode} | {rate / 1000:g} kHz | {n} | {wall:.2f} | {per_s:,.0f} | {rtf:.3f} | '
-                     f'{floor[rate] / per_s:.1f}x |')
+                     f'{"" if mode == BOUND else f"{floor[rate] / per_s:.1f}x"} | {versus} |')
     return '\n'.join(lines)
 
 
@@ -175,6 +194,45 @@ def format_end_to_end(rows):
     return '\n'.join(lines)
 
 
+REALTIME_SCENARIO = 'costa_realtime'
+REALTIME_RATES_HZ = (200.0, 250.0, 1000.0, 5000.0)
+
+
+def realtime(duration=3.0, out_dir=None):
+    """Rows ``(rate, mode, timing summary, verdict)`` of the wall-clock runs (bag recorded); the verdict is
+    'yes' or 'no: <why>'."""
+    from maglev_hardware.hil import realtime_stability, run_hil, summary
+    rows = []
+    with tempfile.TemporaryDirectory(dir=out_dir) as tmp:
+        for rate in REALTIME_RATES_HZ:
+            with open(os.path.join(config_dir(), 'scenarios', f'{REALTIME_SCENARIO}.yaml'), encoding='utf-8') as f:
+                spec = yaml.safe_load(f)
+            spec.update(control_rate_hz=rate, duration_s=duration)
+            path = os.path.join(tmp, f'realtime_{rate:g}.yaml')
+            with open(path, 'w', encoding='utf-8') as f:
+                yaml.safe_dump(spec, f)
+            for composed in (True, False):
+                run_dir = os.path.join(tmp, f'{rate:g}_{composed}')
+                result = run_hil(path, run_dir, composed=composed, bag_path=os.path.join(run_dir, 'bag'))
+                stable, reason = realtime_stability(compile_scenario(path), result.log, result.landing_s,
+                                                    result.safe_states)
+                verdict = f'no: {result.failure}' if result.failure else 'yes' if stable else f'no: {reason}'
+                rows.append((rate, 'composed' if composed else 'one process per node',
+                             summary(result.log, result.landing_s), verdict))
+    return rows
+
+
+def format_realtime(rows):
+    """Markdown table of :func:`realtime`."""
+    lines = ['| rate | mode | samples | late commands | late rate | latency p50 [ms] | p99 [ms] | max [ms] '
+             '| levitating |', '|---|---|---|---|---|---|---|---|---|']
+    for rate, mode, s, verdict in rows:
+        lines.append(f'| {rate / 1000:g} kHz | {mode} | {s["samples"]} | {s["late_commands"]} | '
+                     f'{s["late_rate"]:.1%} | {s["latency_p50_s"] * 1e3:.2f} | {s["latency_p99_s"] * 1e3:.2f} | '
+                     f'{s["latency_max_s"] * 1e3:.2f} | {verdict} |')
+    return '\n'.join(lines)
+
+
 def command_bench(args):
     """``maglev bench``."""
     rows = measure(duration=args.duration)
@@ -190,8 +248,14 @@ def command_bench(args):
         print(whole)
         whole = (f'\n### End to end (`--end-to-end`)\n\nThe shipped scenarios as `maglev run` runs them, bag '
                  f'recorded, from the command\'s start to metrics.json (what a user waits for).\n\n{whole}\n')
+    if args.realtime:
+        timing = format_realtime(realtime())
+        print(timing)
+        whole += (f'\n### Wall clock (`--realtime`)\n\n`{REALTIME_SCENARIO}` through the device emulator and '
+                  f'serial_driver_node (the path of `maglev run --realtime`), 3 s of wall clock per case, bag '
+                  f'recorded.\n\n{timing}\n')
     if args.write:
-        flag = ' --end-to-end' if args.end_to_end else ''
+        flag = (' --end-to-end' if args.end_to_end else '') + (' --realtime' if args.realtime else '')
         section = (f'## Lockstep cost ({stamp})\n\n`maglev bench --duration {args.duration:g}{flag}` on '
                    f'{machine()}.\n\n{table}\n\n### Where a sample goes (composed, 1 kHz)\n\n'
                    f'Subscription callbacks timed by the lean executor (`MAGLEV_PROFILE_DIR`); every node '

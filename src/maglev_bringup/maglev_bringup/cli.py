@@ -219,6 +219,8 @@ def build_parser():
     bench.add_argument('--write', metavar='FILE', help='also write the table to FILE (BENCHMARKS.md)')
     bench.add_argument('--end-to-end', action='store_true',
                        help='also time the shipped scenarios end to end (bag recorded) in all three modes')
+    bench.add_argument('--realtime', action='store_true',
+                       help='also time the wall-clock loop through the emulated device (bag recorded)')
     bench.set_defaults(func=lambda args: __import__('maglev_bringup.bench', fromlist=['x']).command_bench(args))
     return parser
 

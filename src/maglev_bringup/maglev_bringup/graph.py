@@ -229,7 +229,6 @@ STAGE_TOPICS = {'gap_sensor_node': 'gap_sensors/volts', 'accelerometer_node': 'a
                 'position_measurement_node': 'gap_state',
                 'measurement_node': 'gap_state', 'allocation_node': 'coil_command'}
 DISCOVERY_TIMEOUT_S = 60.0
-MATCH_SETTLE_S = 0.5
 
 
 def _stage_topic(launch):
@@ -259,14 +258,7 @@ def _wait_for_stages(plan, node, executor, processes, exit_codes):
         return bool(outcome) or not waiting
 
     spin_until(executor, discovered)
-    if not outcome:
-        _spin_for(executor, MATCH_SETTLE_S)
     return outcome[0] if outcome else ''
-
-
-def _spin_for(executor, seconds):
-    end = time.monotonic() + seconds
-    spin_until(executor, lambda: time.monotonic() >= end)
 
 
 def _type_name(msg_type):
@@ -357,14 +349,13 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
             launch_node(NodeLaunch('container', 'maglev_bringup', 'container', 'container', {}))
             plant = processes['container']
         else:
-            # Stages first; the plant, which starts the clock and the lockstep, once
-            # every stage's output topic is discovered.
-            for launch in plan.nodes[1:]:
+            # Every process at once (their start-up is most of a short run's wall time): the plant
+            # re-sends sample 0 until the monitor holds it on every topic, so a stage that comes up
+            # late still gets it; a stage that exits or never comes up fails the run.
+            for launch in plan.nodes:
                 launch_node(launch)
+            plant = processes[plant_name]
             failure = _wait_for_stages(plan, node, executor, processes, exit_codes)
-            if not failure:
-                launch_node(plan.nodes[0])
-            plant = processes.get(plant_name)
         last = round(plan.duration_s * plan.control_rate_hz)
 
         def finished():

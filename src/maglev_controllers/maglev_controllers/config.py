@@ -8,6 +8,10 @@ Table C.4.
 A controller node controls one coordinate, ``dof``: heave, roll, pitch or
 torsion, read from ``dof_state``, or a corner gap ``gap_1``..``gap_4`` (the
 SISO set of sec. 3.3.4), read from ``gap_state``.
+
+Each builder imports its control law when called: the laws' designs need
+python-control and scipy (about 1.2 s to import), which the allocation node's
+process has no use for.
 """
 
 from maglev_common.parameters import ParameterSpec as P
@@ -17,11 +21,6 @@ from maglev_plant.beam import BeamParameters
 from maglev_plant.body import four_corner_geometry
 
 from .allocation import DirectVoltage, ExactInverseAllocation, MinMaxAllocation, PassThroughAllocation
-from .hinf import HinfController, max_phase_margin_gain
-from .lead import LeadCompensator, design_modal_lead, point_loop_poles
-from .pid import PidController, beam_linear_model, beam_transfer_function, closed_loop
-from .rlq import RlqController, design_rlq, dof_input_sign
-from .state_feedback import ObserverStateFeedback, ball_linear_model, conjugate_poles, design_state_feedback
 
 #: Seed-001 designs (sec. 5.4-5.6): dof -> (inertia, auxiliary zero, 1/rho).
 SEED_RLQ_DESIGNS = {
@@ -106,6 +105,7 @@ def build_rlq(values):
     ``design`` is the :class:`~maglev_controllers.rlq.RlqDesign` computed from
     the inertia, zero and 1/rho, or ``None`` when explicit gains are given.
     """
+    from .rlq import RlqController, design_rlq, dof_input_sign
     design = None
     gains = values['gains']
     if gains:
@@ -125,6 +125,8 @@ def build_hinf(values):
     The gain choice is the :class:`~maglev_controllers.hinf.GainChoice` of the
     maximum-phase-margin rule, or ``None`` when ``gain`` is given.
     """
+    from .hinf import HinfController, max_phase_margin_gain
+    from .rlq import dof_input_sign
     choice = None
     gain = values['gain']
     if gain == 0.0:
@@ -157,6 +159,7 @@ STATE_FEEDBACK_PARAMETERS = [p for p in _loop_parameters('') if p.name not in ('
 
 def build_state_feedback(values):
     """``(controller, design, reference schedule)`` from validated state_feedback_node parameters."""
+    from .state_feedback import ObserverStateFeedback, ball_linear_model, conjugate_poles, design_state_feedback
     a, b, c, i0 = ball_linear_model(values['mass'], values['force_constant'], values['coil_resistance'],
                                     values['coil_inductance'], values['equilibrium_gap'], values['gravity'],
                                     values['linearisation'])
@@ -236,6 +239,7 @@ def build_pid(values):
     The design is python-control's ``feedback(G_c G_p, H)`` of the linear beam model,
     whose poles the node logs (seed 000 Table 8).
     """
+    from .pid import PidController, beam_linear_model, beam_transfer_function, closed_loop
     args = [values[k] for k in ('mass', 'magnet_arm', 'cm_offset', 'beam_inertia', 'force_constant',
                                 'coil_resistance', 'coil_inductance', 'gravity', 'equilibrium_angle')]
     a, b, _ = beam_linear_model(*args)
@@ -274,6 +278,8 @@ def build_lead(values):
     ``design`` is the :class:`~maglev_controllers.lead.LeadDesign` of the modal
     design, or ``None`` for an explicit lead.
     """
+    from .lead import LeadCompensator, design_modal_lead, point_loop_poles
+    from .rlq import dof_input_sign
     design = None
     gain, zero, pole = values['gain'], values['zero_rad_s'], values['pole_rad_s']
     if values['design'] == 'modal':

@@ -16,7 +16,6 @@ from .barrier_sensor import LightBarrierArray
 from .faults import ChannelFaults
 from .gap_sensor import GapSensorArray
 from .hall_sensor import HallSensor
-from .measurement import MeasurementProcessor
 from .position_measurement import PositionMeasurement
 
 GAP_CHANNELS = ['gap_1', 'gap_2', 'gap_3', 'gap_4']
@@ -128,6 +127,7 @@ def build_accelerometers(values):
 
 def build_measurement(values):
     """A :class:`MeasurementProcessor` from validated measurement_node parameters."""
+    from .measurement import MeasurementProcessor   # python-control (~1.2 s to import): not in the sensor models' processes
     _same_length('measurement_node', values,
                  ('gap_channel_ids', 'accel_channel_ids', 'gap_slopes', 'gap_offsets', 'accel_sensitivities'))
     dofs = tuple(values['dof_names'])
