@@ -1,6 +1,6 @@
 """maglev bench writes only its own part of BENCHMARKS.md."""
 
-from maglev_bringup.bench import BEGIN, BOUND, END, format_table, write_section
+from maglev_bringup.bench import BEGIN, END, format_table, write_section
 
 
 def test_write_section_replaces_only_the_generated_block(tmp_path):
@@ -19,8 +19,8 @@ def test_table_shows_the_ratio_to_the_floor_and_to_the_no_physics_bound():
     rows = [('no-ROS closed loop', 1000.0, 1000, 0.5, 2000.0, 2.0),
             ('graph, composed (one process)', 1000.0, 1000, 2.5, 400.0, 0.4),
             ('graph, one process per node', 1000.0, 1000, 10.0, 100.0, 0.1),
-            (BOUND, 1000.0, 1999, 6.662, 300.0, 0.3)]
+            ('no physics, one process per node (bound)', 1000.0, 1999, 6.662, 300.0, 0.3)]
     table = format_table(rows)
     assert '| graph, composed (one process) | 1 kHz | 1000 | 2.50 | 400 | 0.400 | 5.0x |  |' in table
     assert '| graph, one process per node | 1 kHz | 1000 | 10.00 | 100 | 0.100 | 20.0x | 3.00x |' in table
-    assert f'| {BOUND} | 1 kHz | 1999 | 6.66 | 300 | 0.300 |  |  |' in table
+    assert '| no physics, one process per node (bound) | 1 kHz | 1999 | 6.66 | 300 | 0.300 |  |  |' in table

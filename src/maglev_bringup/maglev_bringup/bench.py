@@ -40,7 +40,9 @@ from .graph import run_graph
 from .scenario import compile_scenario, config_dir
 
 BENCH_SCENARIO = 'costa_sensor_offset'
-BOUND = 'no physics, one process per node (bound)'
+#: The process shapes without physics (maglev_bringup.shape_bench) and the graph rows each bounds.
+BOUNDS = {'no physics, composed (bound)': ('graph, composed (one process)', True),
+          'no physics, one process per node (bound)': ('graph, one process per node', False)}
 
 
 def _plan(rate, duration):
@@ -74,8 +76,9 @@ def measure(rates=(1000.0, 5000.0), duration=1.0, out_dir=None):
             if not result.completed or result.loop_wall_time_s <= 0.0:
                 raise RuntimeError(f'{mode} at {rate:g} Hz failed: {result.failure or "fewer than two samples"}')
             rows.append((mode, rate, len(result.record.complete_samples()) - 1, result.loop_wall_time_s))
-        bound = shape_bench.measure('lean')
-        rows.append((BOUND, rate, shape_bench.SAMPLES - 1, (shape_bench.SAMPLES - 1) / bound))
+        for label, (_, composed) in BOUNDS.items():
+            bound = shape_bench.measure('lean', composed)
+            rows.append((label, rate, shape_bench.SAMPLES - 1, (shape_bench.SAMPLES - 1) / bound))
     return [(mode, rate, n, wall, n / wall, n / rate / wall) for mode, rate, n, wall in rows]
 
 
@@ -121,16 +124,16 @@ def format_costs(rows, loop_us):
 
 
 def format_table(rows):
-    """Markdown table with the ratio of each graph row to the floor at the same rate, and of the graph one
-    process per node to its bound."""
+    """Markdown table with the ratio of each graph row to the floor at the same rate, and to the process
+    shape without physics it runs in (:data:`BOUNDS`)."""
     floor = {rate: per_s for mode, rate, _, _, per_s, _ in rows if mode.startswith('no-ROS')}
-    bound = {rate: per_s for mode, rate, _, _, per_s, _ in rows if mode == BOUND}
+    bound = {(BOUNDS[mode][0], rate): per_s for mode, rate, _, _, per_s, _ in rows if mode in BOUNDS}
     lines = ['| mode | rate | samples | loop wall [s] | samples/s | real-time factor | cost vs floor | '
              'cost vs bound |', '|---|---|---|---|---|---|---|---|']
     for mode, rate, n, wall, per_s, rtf in rows:
-        versus = f'{bound[rate] / per_s:.2f}x' if mode == 'graph, one process per node' and rate in bound else ''
+        versus = f'{bound[mode, rate] / per_s:.2f}x' if (mode, rate) in bound else ''
         lines.append(f'| {mode} | {rate / 1000:g} kHz | {n} | {wall:.2f} | {per_s:,.0f} | {rtf:.3f} | '
-                     f'{"" if mode == BOUND else f"{floor[rate] / per_s:.1f}x"} | {versus} |')
+                     f'{"" if mode in BOUNDS else f"{floor[rate] / per_s:.1f}x"} | {versus} |')
     return '\n'.join(lines)
 
 

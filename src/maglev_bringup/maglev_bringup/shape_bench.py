@@ -8,7 +8,8 @@ output as soon as it holds every input of a sample.  Its samples per second boun
 what the graph can reach one process per node on this machine with this executor,
 and ``maglev bench`` prints it beside the graph's figure.
 
-``python -m maglev_bringup.shape_bench`` prints that rate for each executor
+``python -m maglev_bringup.shape_bench`` prints that rate, and that of the composed shape (the nine
+graph nodes in one process, the monitor in another), for each executor
 (``lean``: :class:`~maglev_common.executor.LeanExecutor`; ``events``:
 ``rclpy.experimental.EventsExecutor``; ``stock``: ``SingleThreadedExecutor``).
 """
@@ -124,46 +125,58 @@ def _node(name, inputs, outputs, plant):
     return Relay()
 
 
-def _serve(name, executor_kind):
+def _serve(names, executor_kind):
+    """Spin the nodes ``names`` (comma-separated; the plant among them ends the process) in this process."""
     import rclpy
-    if name == 'plant_node':
-        inputs, outputs, plant = ('coil_command',), ('truth',), True
-    else:
-        _, inputs, outputs = next(stage for stage in STAGES if stage[0] == name)
-        plant = False
-    rclpy.init(args=['--ros-args', '-p', 'use_sim_time:=true'])
-    node = _node(name, inputs, outputs, plant)
+
     from maglev_common.executor import LeanExecutor, make_executor
+    rclpy.init(args=['--ros-args', '-p', 'use_sim_time:=true'])
+    nodes = []
+    for name in names.split(','):
+        if name == 'plant_node':
+            nodes.append(_node(name, ('coil_command',), ('truth',), True))
+        else:
+            _, inputs, outputs = next(stage for stage in STAGES if stage[0] == name)
+            nodes.append(_node(name, inputs, outputs, False))
+    done = nodes[0].done   # the plant's, when it is here: it comes first
     if executor_kind == 'lean':
-        executor = make_executor()
+        executor = make_executor(intra_process=len(nodes) > 1)
     elif executor_kind == 'events':
         from rclpy.experimental import EventsExecutor
         executor = EventsExecutor()
     else:
         from rclpy.executors import SingleThreadedExecutor
         executor = SingleThreadedExecutor()
-    executor.add_node(node)
+    for node in nodes:
+        executor.add_node(node)
     if isinstance(executor, LeanExecutor):
-        executor.spin(until=node.done.done)
+        executor.spin(until=done.done)
     elif executor_kind == 'events':
         # Its spin() and spin_until_future_complete() forwarded nothing in this shape (processes of
         # their own, rclpy 7.1.6): BENCHMARKS.md; spin_once does deliver.
-        while not node.done.done():
+        while not done.done():
             executor.spin_once(timeout_sec=0.1)
     else:
-        executor.spin_until_future_complete(node.done)
+        executor.spin_until_future_complete(done)
 
 
-def measure(executor_kind='lean', domain_id=None):
-    """Samples per second of the shape with ``executor_kind``, lockstep over :data:`SAMPLES` samples."""
+def measure(executor_kind='lean', composed=False, domain_id=None):
+    """Samples per second of the shape with ``executor_kind`` over :data:`SAMPLES` lockstep samples: one
+    process per node, or ``composed`` (every graph node in one process, the monitor in another)."""
     env = dict(os.environ)
-    env['ROS_DOMAIN_ID'] = str(domain_id if domain_id is not None else 90 + EXECUTORS.index(executor_kind))
+    env['ROS_DOMAIN_ID'] = str(domain_id if domain_id is not None else
+                               90 + 2 * EXECUTORS.index(executor_kind) + int(composed))
     command = [sys.executable, '-m', 'maglev_bringup.shape_bench', '--serve']
-    relays = [subprocess.Popen(command + [name, executor_kind], env=env, start_new_session=True,
-                               stdout=subprocess.DEVNULL) for name, _, _ in STAGES]
+    stages = [name for name, _, _ in STAGES if name != 'monitor']
+    # The plant's process (first) prints the rate; composed, it holds every stage too.
+    plant_group, others = (['plant_node,' + ','.join(stages)], ['monitor']) if composed else \
+        (['plant_node'], stages + ['monitor'])
+    relays = [subprocess.Popen(command + [group, executor_kind], env=env, start_new_session=True,
+                               stdout=subprocess.DEVNULL) for group in others]
+    plant_group = plant_group[0]
     try:
         with tempfile.TemporaryFile('w+') as out:
-            plant = subprocess.Popen(command + ['plant_node', executor_kind], env=env, stdout=out,
+            plant = subprocess.Popen(command + [plant_group, executor_kind], env=env, stdout=out,
                                      start_new_session=True)
             try:
                 plant.wait(timeout=RUN_TIMEOUT_S)
@@ -186,14 +199,16 @@ def measure(executor_kind='lean', domain_id=None):
 def main(argv=None):
     """``python -m maglev_bringup.shape_bench [--executor lean|events|stock ...]``."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    parser.add_argument('--serve', nargs=2, metavar=('NODE', 'EXECUTOR'), help=argparse.SUPPRESS)
+    parser.add_argument('--serve', nargs=2, metavar=('NODES', 'EXECUTOR'), help=argparse.SUPPRESS)
     parser.add_argument('--executor', action='append', choices=EXECUTORS)
     args = parser.parse_args(argv)
     if args.serve:
         _serve(*args.serve)
         return 0
     for kind in args.executor or EXECUTORS:
-        print(f'{kind}: {measure(kind):,.0f} samples/s (ten processes, no physics, {SAMPLES} samples)')
+        for composed, shape in ((False, 'ten processes'), (True, 'nine nodes in one process, the monitor in another')):
+            print(f'{kind}: {measure(kind, composed):,.0f} samples/s ({shape}, no physics, {SAMPLES} samples)',
+                  flush=True)
     return 0
 
 
