@@ -34,7 +34,7 @@ from maglev_plant.plant_node import EXIT_COMMAND_TIMEOUT, EXIT_DIVERGED, EXIT_RE
 from .accounting import TopicLedger, audit, cdr_sample, clock_period_samples, clock_sample
 from .bag import BagWriter
 from .record import RecordBuilder, RunRecord
-from .scenario import NodeLaunch
+from .scenario import NodeLaunch, config_dir
 
 NAMESPACE = '/maglev'
 STOP_GRACE_S = 5.0
@@ -71,6 +71,21 @@ def executable_path(package, executable):
         raise RuntimeError(f'package {package!r} is not built or not sourced: run ./setup.sh and '
                            f'source ./env.sh') from None
     return os.path.join(prefix, 'lib', package, executable)
+
+
+#: Fast DDS defaults of the node processes (config/dds: reliable writers' heartbeat period).
+DDS_PROFILES = ('dds', 'fastdds_profiles.xml')
+
+
+def node_environment(domain_id=None):
+    """The environment of the node processes: this one's, with ``ROS_DOMAIN_ID`` = ``domain_id`` (if
+    given) and the project's Fast DDS profiles file unless one is named already."""
+    env = dict(os.environ)
+    if domain_id is not None:
+        env['ROS_DOMAIN_ID'] = str(domain_id)
+    if not env.get('FASTRTPS_DEFAULT_PROFILES_FILE') and not env.get('FASTDDS_DEFAULT_PROFILES_FILE'):
+        env['FASTRTPS_DEFAULT_PROFILES_FILE'] = os.path.join(config_dir(), *DDS_PROFILES)
+    return env
 
 
 def write_params_file(path, node_name, parameters):
@@ -317,9 +332,7 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
                                  '--params-file', params_file, '-p', 'use_sim_time:=true']
         container_args += ['--node', f'{launch.package}/{launch.executable}:{launch.name}:{params_file}']
 
-    env = dict(os.environ)
-    if domain_id is not None:
-        env['ROS_DOMAIN_ID'] = str(domain_id)
+    env = node_environment(domain_id)
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=int(env.get('ROS_DOMAIN_ID', '0') or 0))
     node = executor = bag = monitor = None

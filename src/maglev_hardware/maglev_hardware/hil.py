@@ -30,7 +30,7 @@ from maglev_bringup.bag import BagWriter
 from maglev_bringup.accounting import audit
 from maglev_bringup.closed_loop import ClosedLoop
 from maglev_bringup.graph import (FINALS_TIMEOUT_S, NAMESPACE, GraphMonitor, _die_with_parent, _stage_topic, _stop,
-                                  executable_path, write_params_file)
+                                  executable_path, node_environment, write_params_file)
 from maglev_bringup.metrics import (ANGLE_TOLERANCE_RAD, FINAL_WINDOW_S, HEAVE_TOLERANCE_M, contact_verdict,
                                     judged, nominal_signals)
 from maglev_bringup.realtime_report import latency_figure
@@ -89,9 +89,7 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
     os.makedirs(os.path.join(out_dir, 'params'), exist_ok=True)
     os.makedirs(os.path.join(out_dir, 'logs'), exist_ok=True)
     link, log_path = os.path.join(out_dir, 'daq'), os.path.join(out_dir, 'device.json')
-    env = dict(os.environ)
-    if domain_id is not None:
-        env['ROS_DOMAIN_ID'] = str(domain_id)
+    env = node_environment(domain_id)
     launches = [(DRIVER, 'maglev_hardware', DRIVER, driver_parameters(plan, link))]
     launches += [(n.name, n.package, n.executable, n.parameters) for n in plan.nodes
                  if n.stage not in SIMULATED_STAGES]

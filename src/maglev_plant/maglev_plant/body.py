@@ -142,6 +142,15 @@ def rows_dot(rows, x):
 
 
 @njit(cache=True)
+def finite_state(q, qd):
+    """True while every coordinate and rate is finite (not a diverged integration)."""
+    for j in range(q.shape[0]):
+        if not (np.isfinite(q[j]) and np.isfinite(qd[j])):
+            return False
+    return True
+
+
+@njit(cache=True)
 def drive_volts(model, coil, currents, volts):
     """The force law's volts: ``volts`` with the static stage, else ``k_pot i``."""
     return volts if model == STATIC_STAGE else coil[0] * currents
@@ -437,19 +446,19 @@ class MagnetSuspendedBody:
 
     def is_finite(self):
         """False once the state has overflowed (a diverged simulation)."""
-        return bool(np.isfinite(self.position).all() and np.isfinite(self.velocity).all())
+        return finite_state(self.position, self.velocity)
 
     def physical_violation(self):
         """``''``, or what puts the state outside the physical range: a magnet gap below zero (through
         the rail) or wider than the rest gap by the whole stop-to-stop travel (through the pads)."""
         p = self.p
         high = 2.0 * p.rest_gap - p.min_gap
-        gaps = rows_dot(self._geometry, self.position)
-        if gaps.min() >= 0.0 and gaps.max() <= high:
+        gaps = rows_dot(self._geometry, self.position).tolist()
+        if min(gaps) >= 0.0 and max(gaps) <= high:
             return ''
-        i = int(np.argmax((gaps < 0.0) | (gaps > high)))
-        return (f'magnet {i + 1} gap {gaps[i] * 1e3:.3f} mm is outside the physical range '
-                f'[0, {high * 1e3:g}] mm (through the {"rail" if gaps[i] < 0.0 else "pads"})')
+        i, gap = next((i, gap) for i, gap in enumerate(gaps) if not 0.0 <= gap <= high)
+        return (f'magnet {i + 1} gap {gap * 1e3:.3f} mm is outside the physical range '
+                f'[0, {high * 1e3:g}] mm (through the {"rail" if gap < 0.0 else "pads"})')
 
     def sample(self):
         """Measure the body now, with the coil voltages currently held.
@@ -484,5 +493,6 @@ def compile_kernels():
     body = MagnetSuspendedBody(params, position=(5e-3,))
     body.advance(body.coil_volts, 1e-3)
     body.sample()
+    body.is_finite()
     body.physical_violation()
     settled_currents(np.zeros(1), np.ones(7))
