@@ -76,7 +76,7 @@ def _node(name, inputs, outputs, plant):
     class Relay(Node):
         def __init__(self):
             super().__init__(name, namespace='/maglev')
-            self.publishers_ = [(self.create_publisher(types[t], t, SAMPLE_QOS), types[t]) for t in outputs]
+            self.outputs = [(self.create_publisher(types[t], t, SAMPLE_QOS), types[t]) for t in outputs]
             self.held = {}
             self.done = Future()
             for topic in inputs:
@@ -95,7 +95,7 @@ def _node(name, inputs, outputs, plant):
                 got.add(topic)
                 if len(got) == len(inputs):
                     del self.held[msg.sample]
-                    for publisher, msg_type in self.publishers_:
+                    for publisher, msg_type in self.outputs:
                         publisher.publish(_message(msg_type, msg.sample, msg.header))
             return on_message
 
@@ -104,10 +104,10 @@ def _node(name, inputs, outputs, plant):
             self.clock.publish(Clock(clock=stamp))
             truth = _message(types['truth'], self.k)
             truth.header.stamp = stamp
-            self.publishers_[0][0].publish(truth)
+            self.outputs[0][0].publish(truth)
 
         def _start(self):
-            if self.k == 0 and self.publishers_[0][0].get_subscription_count() >= 3:
+            if self.k == 0 and self.outputs[0][0].get_subscription_count() >= 3:
                 self._publish()     # re-sent until sample 0's command arrives
 
         def _on_command(self, msg):
