@@ -4,8 +4,9 @@ Runs ``costa_sensor_offset`` at 1 kHz and 5 kHz, first as the no-ROS closed
 loop (the same Python models in one loop: the floor), then as the node graph
 composed in one process and with one process per node, and prints samples per second, the real-time factor
 and the ratio to the floor, then the cost of every callback in a composed run.  The graph figures time the
-lockstep loop only, from the arrival of the first truth sample at the runner to that of the last (process
-start-up and shut-down excluded): ``samples - 1`` control periods.
+lockstep loop only, from its first closing (the runner holds sample 0 on every topic: every stage has
+answered it, so the answer to sample 0 and the truth of sample 1 are on their way) to the arrival of the
+last truth sample (process start-up and shut-down excluded): ``samples - 2`` control periods.
 
 Beside the graph one process per node, the same process shape with no physics
 (:mod:`maglev_bringup.shape_bench`: ten processes exchanging the graph's messages in lockstep, computing
@@ -14,7 +15,7 @@ nothing) bounds what that mode can reach on the machine.
 ``--end-to-end`` adds what a user waits for: the shipped ``costa_sensor_offset`` (1 kHz, 6 s) and
 ``costa_heave_step`` (5 kHz, 5 s) through ``maglev run``'s own path (:func:`~maglev_bringup.cli.run_scenario`)
 in all three modes with the bag recorded, timed from the command's start to metrics.json, with the
-start-up to the first sample beside it.
+start-up (to the loop's first closing: sample 0 answered by every stage) beside it.
 
 ``--realtime`` adds the wall-clock table: ``costa_realtime`` (the vehicle) through the device emulator
 and ``serial_driver_node`` (what ``maglev run --realtime`` does) at 200 Hz, 250 Hz (its own rate),
@@ -61,7 +62,7 @@ def _plan(rate, duration):
 
 def measure(rates=(1000.0, 5000.0), duration=1.0, out_dir=None):
     """Rows of ``(mode, rate, samples, loop seconds, samples/s, real-time factor)``; a graph row counts
-    the ``samples - 1`` periods between its first and last truth sample."""
+    the ``samples - 2`` periods from the loop's first closing to its last truth sample."""
     rows = []
     for rate in rates:
         plan = _plan(rate, duration)
@@ -75,7 +76,7 @@ def measure(rates=(1000.0, 5000.0), duration=1.0, out_dir=None):
                 result = run_graph(plan, tmp, composed=composed)
             if not result.completed or result.loop_wall_time_s <= 0.0:
                 raise RuntimeError(f'{mode} at {rate:g} Hz failed: {result.failure or "fewer than two samples"}')
-            rows.append((mode, rate, len(result.record.complete_samples()) - 1, result.loop_wall_time_s))
+            rows.append((mode, rate, len(result.record.complete_samples()) - 2, result.loop_wall_time_s))
         for label, (_, composed) in BOUNDS.items():
             bound = shape_bench.measure('lean', composed)
             rows.append((label, rate, shape_bench.SAMPLES - 1, (shape_bench.SAMPLES - 1) / bound))
@@ -104,7 +105,7 @@ def callback_costs(rate=1000.0, duration=1.0, out_dir=None):
                     entry = totals.setdefault(key, [0, 0.0])
                     entry[0] += calls
                     entry[1] += seconds
-    samples = max(len(result.record.complete_samples()) - 1, 1)
+    samples = max(len(result.record.complete_samples()) - 2, 1)
     rows = [(key, calls, 1e6 * seconds / max(calls, 1), 1e6 * seconds / samples)
             for key, (calls, seconds) in totals.items()]
     rows.sort(key=lambda row: -row[3])
@@ -189,7 +190,7 @@ def end_to_end(out_dir=None):
 
 def format_end_to_end(rows):
     """Markdown table of :func:`end_to_end`."""
-    lines = ['| scenario | mode | rate | samples | wall [s] | start-up to sample 0 [s] | real-time factor |',
+    lines = ['| scenario | mode | rate | samples | wall [s] | start-up to the loop closing [s] | real-time factor |',
              '|---|---|---|---|---|---|---|']
     for name, mode, rate, samples, wall, startup, rtf in rows:
         lines.append(f'| {name} | {mode} | {rate / 1000:g} kHz | {samples} | {wall:.1f} | '

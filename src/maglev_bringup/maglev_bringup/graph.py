@@ -57,10 +57,10 @@ class GraphResult:
     completed: bool
     failure: str
     wall_time_s: float
-    loop_wall_time_s: float   # from the first truth sample's arrival to the last's (samples - 1 periods)
+    loop_wall_time_s: float   # from the loop's first closing to the last truth sample's arrival (samples - 2 periods)
     node_exit_codes: dict
     messages: dict = None     # {topic: {published, republished, recorded, repeats_dropped}}
-    startup_s: float = None   # from the runner's start to the first truth sample's arrival
+    startup_s: float = None   # from the runner's start to the loop's first closing (sample 0 on every topic)
 
 
 def executable_path(package, executable):
@@ -128,7 +128,8 @@ class GraphMonitor:
         self.heartbeats = {}    # node name -> (level, message, last sample)
         self.statuses = {}      # node name -> latest key/values
         self.finals = set()     # nodes whose final status arrived
-        self.first_truth_wall = self.last_truth_wall = None   # time.monotonic() of their arrival
+        self.last_truth_wall = None   # time.monotonic() of the last truth sample's arrival
+        self.closed_wall = None       # time.monotonic() when sample 0 was first held on every topic
         self._bag = bag
         self._clock = node.get_clock()
         rate = plan.control_rate_hz
@@ -194,6 +195,8 @@ class GraphMonitor:
 
     def _advance(self):
         self.complete_through = min(ledger.complete_through for ledger in self.ledgers.values())
+        if self.closed_wall is None and self.complete_through >= 0:
+            self.closed_wall = time.monotonic()    # every stage has answered sample 0: the loop is closed
         if self._progress is not None and (self.complete_through >= self._published_progress + PROGRESS_STEP
                                            or self.complete_through >= self._last
                                            or self._published_progress < 0 <= self.complete_through):
@@ -207,8 +210,6 @@ class GraphMonitor:
 
     def _on_truth(self, msg):
         self.last_truth_wall = time.monotonic()
-        if self.first_truth_wall is None:
-            self.first_truth_wall = self.last_truth_wall
         self.builder.on_truth(msg)
 
     def _on_diagnostics_raw(self, data):
@@ -425,8 +426,9 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
         if node is not None:
             node.destroy_node()
         rclpy.shutdown(context=context)
-    loop_wall = (monitor.last_truth_wall - monitor.first_truth_wall) if monitor and monitor.first_truth_wall else 0.0
-    startup = (monitor.first_truth_wall - start) if monitor and monitor.first_truth_wall else None
+    closed = monitor.closed_wall if monitor else None
+    loop_wall = (monitor.last_truth_wall - closed) if closed is not None and monitor.last_truth_wall else 0.0
+    startup = (closed - start) if closed is not None else None
     return GraphResult(record=monitor.record if monitor else None, completed=not failure, failure=failure,
                        wall_time_s=wall, loop_wall_time_s=loop_wall, node_exit_codes=exit_codes,
                        messages=messages, startup_s=startup)
