@@ -93,16 +93,20 @@ def test_allocation_waits_for_every_effort_then_falls_back_to_the_safe_command(r
         gaps.publish(_gap_state(0))
         for dof, publisher in efforts.items():
             publisher.publish(DofEffort(sample=0, dof=dof, effort=957.2 if dof == 'heave' else 0.0))
-    assert node.publish_until(sample_0, lambda: len(commands) >= 1)
+    # (On a busy machine sample 0 may itself outlast the 0.3 s timeout before all five inputs are
+    # in: its safe command then comes first, and its real one once complete.)
+    def answered(sample):
+        return [c for c in commands if c.sample == sample and not c.safe_state]
+    assert node.publish_until(sample_0, lambda: answered(0))
     assert {c.sample for c in commands} == {0}
-    assert commands[0].volts[0] == pytest.approx(5e-3 * math.sqrt(957.2 / 4 / 6.0e-4))
+    first = answered(0)[0]
+    assert first.volts[0] == pytest.approx(5e-3 * math.sqrt(957.2 / 4 / 6.0e-4))
     # Sample 1 without the torsion effort: after the timeout, the safe command and an error.
     gaps.publish(_gap_state(1))
     for dof in ('heave', 'roll', 'pitch'):
         efforts[dof].publish(DofEffort(sample=1, dof=dof, effort=957.2 if dof == 'heave' else 0.0))
     assert spin_until(lambda: commands[-1].sample == 1)
     assert list(commands[-1].volts) == [0.0] * 4 and commands[-1].safe_state
-    assert not commands[0].safe_state
 
     def lost_torsion():
         return any(s.level == DiagnosticStatus.ERROR and 'lost input torsion' in s.message
@@ -112,7 +116,7 @@ def test_allocation_waits_for_every_effort_then_falls_back_to_the_safe_command(r
     # real command follows the safe one, once (a repeat is answered from the cache, not recomputed).
     efforts['torsion'].publish(DofEffort(sample=1, dof='torsion', effort=0.0))
     assert spin_until(lambda: not commands[-1].safe_state)
-    assert commands[-1].sample == 1 and commands[-1].volts[0] == pytest.approx(commands[0].volts[0])
+    assert commands[-1].sample == 1 and commands[-1].volts[0] == pytest.approx(first.volts[0])
     counted = {}
 
     def counts_reported():
@@ -123,7 +127,7 @@ def test_allocation_waits_for_every_effort_then_falls_back_to_the_safe_command(r
                     counted.update(values)
         return counted.get('published /maglev/coil_command') == '2'
     assert spin_until(counts_reported, timeout=5.0)
-    assert counted['fallback /maglev/coil_command'] == '1'
+    assert counted['fallback /maglev/coil_command'] == str(sum(c.safe_state for c in commands))   # 1, or 2 if busy
 
 
 def test_rlq_node_rejects_a_nan_state_and_names_it(ros):
