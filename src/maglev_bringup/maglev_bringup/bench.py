@@ -8,9 +8,9 @@ lockstep loop only, from its first closing (the runner holds sample 0 on every t
 answered it, so the answer to sample 0 and the truth of sample 1 are on their way) to the arrival of the
 last truth sample (process start-up and shut-down excluded): ``samples - 2`` control periods.
 
-Beside the graph one process per node, the same process shape with no physics
-(:mod:`maglev_bringup.shape_bench`: ten processes exchanging the graph's messages in lockstep, computing
-nothing) bounds what that mode can reach on the machine.
+Beside each graph mode, the same process shape with no physics (:mod:`maglev_bringup.shape_bench`: the
+graph's nodes exchanging its messages in lockstep, computing nothing; ten processes, or the nine nodes in
+one and the monitor in another) bounds what that mode can reach on the machine.
 
 ``--end-to-end`` adds what a user waits for: the shipped ``costa_sensor_offset`` (1 kHz, 6 s) and
 ``costa_heave_step`` (5 kHz, 5 s) through ``maglev run``'s own path (:func:`~maglev_bringup.cli.run_scenario`)
@@ -46,10 +46,16 @@ BOUNDS = {'no physics, composed (bound)': ('graph, composed (one process)', True
           'no physics, one process per node (bound)': ('graph, one process per node', False)}
 
 
-def _plan(rate, duration):
-    with open(os.path.join(config_dir(), 'scenarios', f'{BENCH_SCENARIO}.yaml'), encoding='utf-8') as f:
+def _shipped_spec(name, rate, duration):
+    """The shipped scenario ``name`` as a mapping, at ``rate`` Hz for ``duration`` s."""
+    with open(os.path.join(config_dir(), 'scenarios', f'{name}.yaml'), encoding='utf-8') as f:
         spec = yaml.safe_load(f)
     spec.update(control_rate_hz=float(rate), duration_s=float(duration))
+    return spec
+
+
+def _plan(rate, duration):
+    spec = _shipped_spec(BENCH_SCENARIO, rate, duration)
     spec['disturbances']['gap_offset']['gap_4'][0]['time_s'] = min(2.0, duration / 2)
     spec['metrics'] = {'rms': {'time_s': min(2.0, duration / 2)}}
     with tempfile.NamedTemporaryFile('w', suffix='.yaml', delete=False) as f:
@@ -64,6 +70,8 @@ def measure(rates=(1000.0, 5000.0), duration=1.0, out_dir=None):
     """Rows of ``(mode, rate, samples, loop seconds, samples/s, real-time factor)``; a graph row counts
     the ``samples - 2`` periods from the loop's first closing to its last truth sample."""
     rows = []
+    # The no-physics shapes compute nothing, so their rate does not enter: measured once, shown at each rate.
+    bounds = {label: shape_bench.measure('lean', composed) for label, (_, composed) in BOUNDS.items()}
     for rate in rates:
         plan = _plan(rate, duration)
         start = time.perf_counter()
@@ -77,8 +85,7 @@ def measure(rates=(1000.0, 5000.0), duration=1.0, out_dir=None):
             if not result.completed or result.loop_wall_time_s <= 0.0:
                 raise RuntimeError(f'{mode} at {rate:g} Hz failed: {result.failure or "fewer than two samples"}')
             rows.append((mode, rate, len(result.record.complete_samples()) - 2, result.loop_wall_time_s))
-        for label, (_, composed) in BOUNDS.items():
-            bound = shape_bench.measure('lean', composed)
+        for label, bound in bounds.items():
             rows.append((label, rate, shape_bench.SAMPLES - 1, (shape_bench.SAMPLES - 1) / bound))
     return [(mode, rate, n, wall, n / wall, n / rate / wall) for mode, rate, n, wall in rows]
 
@@ -209,12 +216,9 @@ def realtime(duration=3.0, out_dir=None):
     rows = []
     with tempfile.TemporaryDirectory(dir=out_dir) as tmp:
         for rate in REALTIME_RATES_HZ:
-            with open(os.path.join(config_dir(), 'scenarios', f'{REALTIME_SCENARIO}.yaml'), encoding='utf-8') as f:
-                spec = yaml.safe_load(f)
-            spec.update(control_rate_hz=rate, duration_s=duration)
             path = os.path.join(tmp, f'realtime_{rate:g}.yaml')
             with open(path, 'w', encoding='utf-8') as f:
-                yaml.safe_dump(spec, f)
+                yaml.safe_dump(_shipped_spec(REALTIME_SCENARIO, rate, duration), f)
             for composed in (True, False):
                 run_dir = os.path.join(tmp, f'{rate:g}_{composed}')
                 result = run_hil(path, run_dir, composed=composed, bag_path=os.path.join(run_dir, 'bag'))
