@@ -46,12 +46,16 @@ def test_a_recording_stopped_mid_run_reads_back_every_message(tmp_path, stop):
     assert (bag / 'metadata.yaml').exists()
     messages = list(read_messages(str(bag)))
     assert len(messages) == int(closed.group(1)) >= 200
-    samples = [m.sample for topic, msgtype, _, m in messages]
-    assert {topic for topic, *_ in messages} == {'/maglev/gap_state'}
-    assert messages[0][1] == 'maglev_msgs/msg/DofState'
+    # Every topic discovered is recorded: the publisher's, and the recorder's own /diagnostics
+    # once its first once-a-second status has gone out (timing-dependent, so allowed, not required).
+    assert {topic for topic, *_ in messages} <= {'/maglev/gap_state', '/diagnostics'}
+    gap_states = [(msgtype, m) for topic, msgtype, _, m in messages if topic == '/maglev/gap_state']
+    assert len(gap_states) >= 200
+    assert {msgtype for msgtype, _ in gap_states} == {'maglev_msgs/msg/DofState'}
+    samples = [m.sample for _, m in gap_states]
     # Reliable, in order, nothing dropped between the first and the last message received.
     assert samples == list(range(samples[0], samples[0] + len(samples)))
-    assert messages[10][3].position[0] == pytest.approx(samples[10] * 1e-6)
+    assert gap_states[10][1].position[0] == pytest.approx(samples[10] * 1e-6)
 
 
 def test_an_existing_bag_directory_is_refused(tmp_path):
