@@ -11,6 +11,16 @@ os.environ['ROS_DOMAIN_ID'] = str(1 + os.getpid() % 100)
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SCENARIOS = os.path.join(REPO, 'config', 'scenarios')
+# The tests name the repository's files from its root (config/scenarios/...), whatever directory
+# pytest was started in.
+os.chdir(REPO)
+
+
+def pytest_collection_modifyitems(items):
+    """A test that is neither ``graph`` nor ``realtime`` is ``unit`` (pytest.ini)."""
+    for item in items:
+        if not any(item.get_closest_marker(m) for m in ('graph', 'realtime')):
+            item.add_marker(pytest.mark.unit)
 
 
 @pytest.fixture

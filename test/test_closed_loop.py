@@ -3,8 +3,8 @@
 Tolerances: the seed's sec. 5.8 figures come from linear double-integrator
 models in continuous time; here the plant is nonlinear (F = k_v (v/z)^2 with
 the measured-gap inverse law), sampled at 5 kHz with a zero-order hold, and the
-velocity is integrated from sampled accelerometers.  The re-simulation in the
-notes gives t_s 0.474 s and d_e 1.393 mm; the sampled loop settles a little
+velocity is integrated from sampled accelerometers.  The re-simulation in
+docs/seeds/001_costa_vehicle.md sec. 10.2 gives t_s 0.474 s and d_e 1.393 mm; the sampled loop settles a little
 earlier and overshoots ~1.5 points less.  So: t_r within 5 %, M_p within
 3 points, d_e within 7 %, t_s within 15 %.
 """
@@ -34,7 +34,7 @@ def test_heave_step_with_ideal_sensors_lands_near_the_seed():
     assert heave['final'] == pytest.approx(5.0e-3, abs=1e-6)
 
 
-# Sec. 5.8 roll, pitch, torsion and SISO cases, against the notes' re-simulation of the
+# Sec. 5.8 roll, pitch, torsion and SISO cases, against the re-simulation (docs/seeds/001_costa_vehicle.md sec. 10.2) of the
 # printed closed loops (t_r, t_s, M_p, d_e), with the tolerances of the heave case.  Roll
 # and torsion run with the sensors on the magnets, as the seed's linear models assume
 # (config/rigs/costa_vehicle_colocated.yaml); pitch needs no change (l/2 = L).

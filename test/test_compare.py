@@ -70,6 +70,7 @@ def test_a_run_whose_controller_set_does_not_fit_the_rig_is_refused_before_anyth
         load_experiment(str(path))
 
 
+@pytest.mark.graph
 def test_compare_in_the_composed_graph_leaves_runs_the_report_reads_back(tmp_path):
     """The ball experiment through the node graph: one run directory per set with its bag,
     and `maglev report` recomputes each run's metrics from the bag exactly."""

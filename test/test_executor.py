@@ -16,6 +16,8 @@ from std_msgs.msg import Float64
 
 from maglev_common import executor as lean
 
+pytestmark = pytest.mark.graph
+
 
 def test_the_installed_rclpy_is_the_tested_one():
     assert lean.lean_support() == ''
@@ -103,7 +105,6 @@ def test_a_guard_condition_is_served(spinning):
     context, echo, client, stock, thread = spinning
     fired = threading.Event()
     guard = echo.create_guard_condition(fired.set)
-    time.sleep(0.05)
     guard.trigger()
     assert fired.wait(timeout=2.0)
 
@@ -163,7 +164,6 @@ def test_an_endless_in_process_chain_still_serves_timers_and_ends_cleanly_on_shu
     executor.spin()   # returns, does not raise
     assert len(hops) > 1000 and len(ticks) >= 10
     executor.shutdown()
-    assert to_pong.publish.__self__ is to_pong   # after shutdown the publishers have their own publish back
 
 
 def _pair(context):

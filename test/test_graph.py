@@ -6,8 +6,11 @@ import numpy as np
 import pytest
 
 from maglev_bringup.closed_loop import ClosedLoop
-from maglev_bringup.graph import executable_path, run_graph
+from maglev_bringup.graph import run_graph
+from maglev_bringup.launcher import executable_path
 from maglev_bringup.scenario import compile_scenario
+
+pytestmark = pytest.mark.graph
 
 
 def _short_offset_plan(scenario_file, rate=1000.0, duration=0.4, controllers='costa_rlq_nonrigid'):
@@ -85,7 +88,7 @@ def test_main_job_at_the_seeds_5_khz(scenario_file, tmp_path):
     assert report.returncode == 0, report.stdout + report.stderr
     text = (out / 'report' / 'report.md').read_text()
     assert 'metrics recomputed from the bag match metrics.json: **yes**' in text
-    assert 'Table 6.1, RLQ non-rigid (RMS)' in text
+    assert 'Table 6.1, costa_rlq_nonrigid (RMS)' in text
     for figure in ('gaps.png', 'dofs.png', 'velocities.png', 'coils.png'):
         assert (out / 'report' / figure).stat().st_size > 10000, figure
     # A sqlite3 bag (the other storage of ros2 bag record) with the same messages reads the same.

@@ -1,5 +1,6 @@
 """The hardware boundary: protocol, emulated device, lifecycle serial driver, the graph through them."""
 
+import json
 import os
 import subprocess
 import time
@@ -7,16 +8,20 @@ import time
 import numpy as np
 import pytest
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
 from lifecycle_msgs.msg import State
+from lifecycle_msgs.srv import GetState
+from maglev_msgs.msg import SensorSample
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.parameter import Parameter
 
 from maglev_bringup.closed_loop import ClosedLoop, rig_models
-from maglev_bringup.graph import executable_path
+from maglev_bringup.device import EmulatedDevice
+from maglev_bringup.hil import closed_loop_window, realtime_stability, run_hil, summary, settled_offset
+from maglev_bringup.launcher import executable_path
 from maglev_bringup.scenario import compile_scenario
 from maglev_hardware import protocol as p
-from maglev_hardware.device import EmulatedDevice
-from maglev_hardware.hil import closed_loop_window, realtime_stability, run_hil, summary, settled_offset
 from maglev_hardware.serial_driver_node import SerialDriverNode
 
 BALL = 'config/scenarios/mota_ball_redesign.yaml'
@@ -62,7 +67,7 @@ def _device_loop(plan, fraction):
         names = loop.dofs + loop.gap_names
         positions = dict(zip(names, list(state.dof_position) + list(state.gap_position)))
         rates = dict(zip(names, list(state.dof_velocity) + list(state.gap_velocity)))
-        efforts = [c.step(s.value_at(t), positions[d], rates[d]) for d, (c, _, s) in loop.controllers]
+        efforts = [b.law.step(b.reference.value_at(t), positions[d], rates[d]) for d, b in loop.controllers]
         device.command([device.dac.to_code(v) for v in loop.allocation.volts(efforts, state.gap_position)], fraction)
         device.advance()
         gaps.append(device.truth.sensor_gaps)
@@ -94,6 +99,7 @@ def _messages(result):
     return [message for _, message, _ in result.diagnostics]
 
 
+@pytest.mark.realtime
 def test_the_ball_levitates_through_the_emulated_device(hil):
     result = hil()
     assert not result.failure, result.failure
@@ -104,11 +110,13 @@ def test_the_ball_levitates_through_the_emulated_device(hil):
     assert np.all((gaps > 10.0e-3) & (gaps < 14.0e-3))                     # levitating through 12 -> 13 -> 11 mm
     assert gaps[-1, 0] == pytest.approx(11e-3, abs=0.5e-3)
     stats = summary(result.log, result.landing_s)       # figures: BENCHMARKS.md, not asserted here
-    assert stats['samples'] > 300 and 0.0 <= stats['late_rate'] <= 1.0
-    assert 0.0 < stats['latency_p50_s'] <= stats['latency_p99_s'] <= stats['latency_max_s']
+    assert stats['samples'] == last - first + 1
+    assert stats['late_commands'] == int(np.sum(np.asarray(result.log['late'], dtype=bool)[first - 1:last]))
+    assert stats['late_rate'] == pytest.approx(stats['late_commands'] / stats['samples'])
     assert 'landed, coils off' in _messages(result)
 
 
+@pytest.mark.realtime
 def test_the_vehicle_levitates_through_the_emulated_device(hil):
     """Seed 001's vehicle at 250 Hz on the wall clock, composed: driver + emulated DAQ + measurement + the
     four RLQ loops + allocation hold it through a heave step 5 -> 5.5 mm, then land it."""
@@ -128,6 +136,7 @@ def test_the_vehicle_levitates_through_the_emulated_device(hil):
     ({'corrupt_every': 7}, 'crc_errors'),
     ({'drop_every': 9}, 'lost_frames'),
 ], ids=['corrupted bytes', 'dropped frames'])
+@pytest.mark.realtime
 def test_link_damage_is_counted_on_diagnostics(hil, faults, reported):
     result = hil(**faults)
     assert not result.failure, result.failure
@@ -141,6 +150,7 @@ def test_link_damage_is_counted_on_diagnostics(hil, faults, reported):
     ({'silent_after': 1.0}, 'safe state: device stopped answering'),
     ({'disconnect_after': 1.0}, 'safe state: device disconnected'),
 ], ids=['device stops answering', 'device disconnects'])
+@pytest.mark.realtime
 def test_a_lost_device_ends_in_the_safe_state_without_a_crash(hil, faults, reason):
     result = hil(**faults)
     errors = [(level, message) for level, message, _ in result.diagnostics if message.startswith(reason)]
@@ -153,7 +163,7 @@ def ball_device(tmp_path):
     """The ball's device emulator on a pty, and rclpy initialised for an in-process driver node:
     yields the driver's parameter overrides for it (port, rate, channels, coils)."""
     link = str(tmp_path / 'daq')
-    emulator = subprocess.Popen([executable_path('maglev_hardware', 'device_emulator'), '--scenario', BALL,
+    emulator = subprocess.Popen([executable_path('maglev_bringup', 'device_emulator'), '--scenario', BALL,
                                  '--link', link], stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     try:
         deadline = time.monotonic() + 20.0
@@ -177,47 +187,90 @@ def _with(overrides, **values):
     return [replaced.pop(p.name, p) for p in overrides] + list(replaced.values())
 
 
+class DriverObserver:
+    """What a driver node shows from outside: its samples, its diagnostics, its lifecycle state."""
+
+    def __init__(self, driver):
+        self.node = rclpy.create_node('observer')
+        self.samples, self.messages = [], []
+        self.node.create_subscription(SensorSample, 'position_sensors/volts', lambda m: self.samples.append(m.sample),
+                                      1000)
+        self.node.create_subscription(DiagnosticArray, '/diagnostics',
+                                      lambda m: self.messages.extend(s.message for s in m.status), 100)
+        self._state = self.node.create_client(GetState, f'{driver.get_name()}/get_state')
+        self.executor = SingleThreadedExecutor()
+        for node in (driver, self.node):
+            self.executor.add_node(node)
+
+    def spin_until(self, condition, timeout_s=10.0):
+        deadline = time.monotonic() + timeout_s
+        while not condition() and time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.02)
+        return condition()
+
+    def state(self):
+        assert self.spin_until(self._state.service_is_ready), 'no get_state service'
+        future = self._state.call_async(GetState.Request())
+        assert self.spin_until(future.done), 'get_state did not answer'
+        return future.result().current_state.id
+
+    def destroy(self):
+        self.executor.shutdown()
+        self.node.destroy_node()
+
+
+@pytest.mark.graph
 def test_the_driver_refuses_a_device_that_does_not_match(ball_device):
     """configure checks the device's INFO against the parameters and fails naming the mismatch."""
     node = SerialDriverNode(parameter_overrides=_with(ball_device, channel_ids=['gap_1', 'gap_2'],
                                                       channel_topics=['position_sensors/volts'] * 2))
+    observer = DriverObserver(node)
     assert node.trigger_configure() == TransitionCallbackReturn.FAILURE
     assert 'the device has 1 channels and 1 coils, the parameters expect 2 and 1' in node.diagnostics.message
-    assert node._state_machine.current_state[0] == State.PRIMARY_STATE_UNCONFIGURED
+    assert observer.state() == State.PRIMARY_STATE_UNCONFIGURED
+    observer.destroy()
     node.destroy_node()
 
 
+@pytest.mark.graph
 def test_the_driver_streams_again_after_deactivate_and_activate(ball_device):
     """Lifecycle cycling against the emulated device: configure, activate (samples stream), deactivate
     (lands, STOP), activate again (a second session streams from where the device's clock is), cleanup."""
     node = SerialDriverNode(parameter_overrides=_with(ball_device, landing_ramp_s=0.1, landing_hold_s=0.1))
+    observer = DriverObserver(node)
     assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS
-    ticks = []
+    sessions = []
     for _ in range(2):
+        observer.samples.clear()
         assert node.trigger_activate() == TransitionCallbackReturn.SUCCESS
-        time.sleep(0.5)
-        assert node._counts['samples'] > 20 and node._safe_reason is None
-        ticks.append(node._tick)
+        assert observer.spin_until(lambda: len(observer.samples) > 20), 'no samples streamed'
+        sessions.append((observer.samples[0], observer.samples[-1]))
+        before = len(observer.messages)
         assert node.trigger_deactivate() == TransitionCallbackReturn.SUCCESS
-        time.sleep(0.3)
-    assert ticks[1] > ticks[0] + 50        # the device's clock ran on between the sessions
+        assert observer.spin_until(lambda: 'landed, coils off' in observer.messages[before:]), observer.messages
+    assert sessions[1][0] > sessions[0][1]   # the device's clock ran on between the sessions
+    assert not [m for m in observer.messages if m.startswith('safe state')]
     assert node.trigger_cleanup() == TransitionCallbackReturn.SUCCESS
+    assert observer.state() == State.PRIMARY_STATE_UNCONFIGURED
+    observer.destroy()
     node.destroy_node()
 
 
+@pytest.mark.realtime
 def test_maglev_run_realtime_writes_the_loop_timing(tmp_path):
     out = tmp_path / 'rt'
     done = subprocess.run(['maglev', 'run', BALL, '--out', str(out), '--realtime', '--composed', '--no-bag'],
                           capture_output=True, text=True, timeout=300)
-    import json
     metrics = json.loads((out / 'metrics.json').read_text())
     # The exit status follows the whole-run verdict (levitation itself: the test above; a stall of a
     # busy two-core machine can lose the ball, and the run must then say so and fail).
     assert done.returncode == (0 if metrics['stable'] else 1), done.stdout + done.stderr
     assert metrics['failure'] == ('' if metrics['stable'] else f"not levitating: {metrics['stability']}")
     timing = metrics['timing']
-    assert timing['samples'] > 600 and 0.0 <= timing['late_rate'] <= 1.0
-    assert 0.0 < timing['latency_p50_s'] <= timing['latency_p99_s'] <= timing['latency_max_s']
+    assert timing['samples'] > 600
+    assert timing['late_rate'] == pytest.approx(timing['late_commands'] / timing['samples'])
+    latency = np.asarray(json.loads((out / 'device.json').read_text())['latency_s'])
+    assert timing['latency_p99_s'] == pytest.approx(np.percentile(latency, 99))
     assert (out / 'latency.png').exists() and (out / 'device.json').exists()
     first, last = metrics['closed_loop_window']
     assert last - first + 1 == timing['samples']
@@ -271,6 +324,7 @@ def test_the_wall_clock_verdict_comes_from_the_truth_over_the_whole_window():
     assert realtime_stability(plan, unphysical)[1].startswith('the plant left the physical range at t = 2.500 s')
 
 
+@pytest.mark.realtime
 def test_a_node_killed_during_a_wall_clock_run_fails_the_run_naming_it(tmp_path):
     """One process per node: SIGKILL of the ball's controller while the loop runs: exit 1, not stable,
     the failure names the node (and the driver still lands)."""
@@ -287,7 +341,6 @@ def test_a_node_killed_during_a_wall_clock_run_fails_the_run_naming_it(tmp_path)
     assert killed.returncode == 0
     output, _ = run.communicate(timeout=120)
     assert run.returncode == 1, output
-    import json
     metrics = json.loads((out / 'metrics.json').read_text())
     assert not metrics['stable']
     assert metrics['failure'].startswith('heave_state_feedback exited with status -9 while the loop ran'), metrics

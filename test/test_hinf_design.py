@@ -1,4 +1,4 @@
-"""The H2/Hinf controller (5.48): the computed gain rule against the notes' analysis (sec. 6.4)."""
+"""The H2/Hinf controller (5.48): the computed gain rule against the analysis of docs/seeds/001_costa_vehicle.md sec. 8."""
 
 import control
 import numpy as np
@@ -30,8 +30,8 @@ def test_max_phase_margin_gain_and_margins(dof, inertia, gain):
     assert _stable(choice.gain, inertia)
 
 
-def test_heave_stability_range_of_the_notes():
-    """Notes sec. 6.4: 1.93e7 < K_c < 7.2e9 for heave with M = 97 kg."""
+def test_heave_stability_range_is_the_routh_range():
+    """docs/seeds/001_costa_vehicle.md sec. 8: 1.93e7 < K_c < 7.2e9 for heave with M = 97 kg."""
     assert _stable(2.0e7, 97.0) and _stable(7.1e9, 97.0)
     assert not _stable(1.8e7, 97.0) and not _stable(7.4e9, 97.0)
 

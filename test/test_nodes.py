@@ -11,8 +11,10 @@ from maglev_msgs.msg import CoilCommand, DofEffort, DofState
 from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
 
-from maglev_bringup.graph import executable_path
+from maglev_bringup.launcher import executable_path
 from maglev_common.node import SAMPLE_QOS
+
+pytestmark = pytest.mark.graph
 
 
 @pytest.fixture

@@ -47,7 +47,7 @@ def test_hall_line_of_table_5_is_eq_7_1_and_the_model_keeps_its_residuals():
     assert (round(slope, 2), round(offset, 2)) == (23.58, 1.65)
     sensor = HallSensor(HALL_TABLE_ANGLES, HALL_TABLE_VOLTS)
     residuals = [sensor.output(a) - (slope * a + offset) for a in HALL_TABLE_ANGLES]
-    assert max(map(abs, residuals)) == pytest.approx(0.0369, abs=5e-4)   # notes: max |residual| 37 mV
+    assert max(map(abs, residuals)) == pytest.approx(0.0369, abs=5e-4)   # docs/seeds/000_rabelo_beam.md: max |residual| 37 mV
     assert HallSensor(HALL_TABLE_ANGLES, HALL_TABLE_VOLTS, linear=True).output(0.01) == \
         pytest.approx(slope * 0.01 + offset)
 

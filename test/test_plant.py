@@ -16,7 +16,7 @@ def _plant(**values):
 def test_equilibrium_volts_hold_the_body_still():
     plant = _plant(initial_position=[5e-3, 0.0, 0.0, 0.0])
     volts = plant.body.equilibrium_volts()
-    # F0 = M g / 4 = 239.3 N per magnet at 5 mm: v = z sqrt(F/kv) ~ 2.87 V for kv = 7.22e-4 (notes 3.1).
+    # F0 = M g / 4 = 239.3 N per magnet at 5 mm: v = z sqrt(F/kv) ~ 2.87 V for kv = 7.22e-4 (docs/seeds/001_costa_vehicle.md sec. 5).
     assert volts[0] == pytest.approx(5e-3 * np.sqrt(97.6 * 9.807 / 4 / 6.0e-4))
     for _ in range(100):
         plant.advance(volts)
@@ -88,7 +88,7 @@ def test_coil_settles_at_the_seeds_static_gain_and_lags_with_its_current_loop():
     coils, k_pot, r, k_a = _coils(), 1.68, 10.0, 400.0
     gap = 5e-3
     inductance = 2.0 * 7.22e-4 * k_pot ** 2 / gap
-    assert inductance == pytest.approx(0.816, abs=0.001)        # notes sec. 3.6: L(5 mm) ~ 0.816 H
+    assert inductance == pytest.approx(0.816, abs=0.001)        # docs/seeds/001_costa_vehicle.md sec. 5: L(5 mm) ~ 0.816 H
     settled = coils.settled_currents([2.87])[0]
     assert coils.current_rates([settled], [2.87], [gap], [0.0], 1e-5) == [pytest.approx(0.0, abs=1e-12)]
     # 10 mA below the reference: first-order return at (R + K_a) / L.

@@ -37,7 +37,7 @@ def _run(scenario, plant=None, gain=None):
     return arrays, compute_metrics(arrays, plan)
 
 
-def test_point_geometry_is_the_notes_t_and_its_inverse():
+def test_point_geometry_is_t_and_its_inverse():
     """Notes sec. 4.7: g = T q with rows [1, Y, -X]; z = mean gap, phi = (2 g1 - g2 - g3)/(3 r), theta = (g2 - g3)/(sqrt(3) r)."""
     t = np.array([[1, R, 0], [1, -R / 2, R * math.sqrt(3) / 2], [1, -R / 2, -R * math.sqrt(3) / 2]])
     assert np.allclose(GEOMETRY, t, atol=1e-15)
@@ -50,7 +50,7 @@ def test_point_geometry_is_the_notes_t_and_its_inverse():
         point_geometry(R, [0.0, 180.0, 360.0])
 
 
-def test_point_mass_matrix_couples_the_points_as_the_notes_say():
+def test_point_mass_matrix_couples_the_points():
     inertia = INERTIAS[0]
     assert inertia == pytest.approx(M * SIDE ** 2 / 24)
     mass = point_mass_matrix(GEOMETRY, M, INERTIAS)
@@ -74,11 +74,11 @@ def test_the_lead_is_the_seeds_design():
     assert den[1] / den[0] == pytest.approx((149 * h - 2) / (2 + 149 * h), abs=1e-6)    # C2 = -0.861331
     # Routh (eq. 6.7): K < -314.7 (-314.57 without the seed's exact pole-zero cancellation).
     assert continuous_stability_bound() == pytest.approx(-314.7, abs=0.15)
-    # The continuous double pole at -50 near K = -422.5 (notes sec. 4.1) ...
+    # The continuous double pole at -50 near K = -422.5 (docs/seeds/003_dasilva_plate.md sec. 4) ...
     poles = point_loop_poles(-422.5)
     assert max(abs(p.imag) for p in poles) < 5.0 and all(abs(p.real + 50) < 4 for p in poles[1:])
     # ... and, sampled at 1 kHz on the seed's model (m = 25 g, k_x = 60 N/m, k_i = 0.58 N/A), stability
-    # from K = -314.6 and complex poles from K ~ -410 near z = 0.957 (notes' reproduction of Fig. 6.3).
+    # from K = -314.6 and complex poles from K ~ -410 near z = 0.957 (docs/seeds/003_dasilva_plate.md sec. 4, the check of Fig. 6.3).
     def radius(k):
         return _spectral_radius(sampled_point_loop(0.025, 60.0, 0.58, k, 1000.0))
     assert radius(-313.0) > 1.0 > radius(-316.0)
@@ -167,7 +167,8 @@ def test_plate_inputs_are_validated_with_named_errors():
         resolve(PLATE_PLANT_PARAMETERS, {'driver_time_constant_s': 0.0}, 'plant_node')
     allocation = resolve(ALLOCATION_PARAMETERS, {'method': 'exact_inverse', 'dofs': ['heave', 'roll', 'pitch'],
                                                  'gap_names': ['gap_1', 'gap_2', 'gap_3'],
-                                                 'magnet_geometry': [1.0] * 8, 'magnet_kv': [1e-5] * 3,
+                                                 'geometry': 'explicit', 'magnet_geometry': [1.0] * 8,
+                                                 'magnet_kv': [1e-5] * 3,
                                                  'safe_volts': [0.0] * 3}, 'allocation_node')
     with pytest.raises(ConfigError, match='allocation_node.magnet_geometry.*8 values'):
         build_allocation(allocation)

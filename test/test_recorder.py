@@ -10,8 +10,10 @@ import rclpy
 from maglev_msgs.msg import DofState
 
 from maglev_bringup.bag import read_messages
-from maglev_bringup.graph import executable_path
+from maglev_bringup.launcher import executable_path
 from maglev_common.node import SAMPLE_QOS
+
+pytestmark = pytest.mark.graph
 
 
 @pytest.mark.parametrize('stop', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])

@@ -1,6 +1,6 @@
 """Report helpers that need no ROS graph."""
 
-from maglev_bringup.report import SEED_TABLE_6_1_NONRIGID, _close, _finite
+from maglev_bringup.report import _close, _finite
 
 
 def test_metrics_comparison_treats_unsettled_as_null_and_checks_every_value():
@@ -9,8 +9,3 @@ def test_metrics_comparison_treats_unsettled_as_null_and_checks_every_value():
     assert _close(_finite(recomputed), saved, 1e-9)
     saved['heave']['final'] = 0.0050001
     assert not _close(_finite(recomputed), saved, 1e-9)
-
-
-def test_table_6_1_is_in_si_units():
-    assert SEED_TABLE_6_1_NONRIGID['heave'] == 0.0826e-3
-    assert SEED_TABLE_6_1_NONRIGID['pitch'] == 4.1445e-4

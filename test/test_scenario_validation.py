@@ -140,7 +140,7 @@ def test_single_coil_rigs_name_their_bad_fields(private_config, scenario_file):
     text = rig.read_text()
     rig.write_text(text + 'measurement:\n  control_rate_hz: 50.0\n')
     assert _error(scenario_file('mota_ball_redesign')) == \
-        'rig.measurement.control_rate_hz: is set by the scenario and the sensor, not by the rig'
+        'rig.measurement.control_rate_hz: is set by the scenario and the sensors, not by the rig'
     rig.write_text(text.replace('channel_ids: [gap_1]', 'channel_ids: []'))
     assert _error(scenario_file('mota_ball_redesign')) == \
         'rig.position_sensors.channel_ids: [] must name the one sensor'
@@ -159,3 +159,30 @@ def test_the_plate_rig_refuses_what_it_does_not_have(scenario_file):
         "controllers.dofs: ['heave', 'roll', 'pitch', 'torsion'] is not a controller set of the triangular_plate rig")
     assert _error(scenario_file('dasilva_plate_one_point', initial={'heave': 0.0205, 'roll': -0.00666})).startswith(
         'plant_node.initial_position: puts magnet 2 at a gap of')
+
+
+def test_a_design_or_explicit_values_is_a_named_choice_not_a_magic_value():
+    from maglev_common.parameters import resolve
+    from maglev_controllers.config import (ALLOCATION_PARAMETERS, HINF_PARAMETERS, RLQ_PARAMETERS, build_allocation,
+                                           build_hinf, build_rlq)
+    rlq = resolve(RLQ_PARAMETERS, {'dof': 'heave', 'gains': [1.0e4, -500.0, 1.0e5]}, 'rlq_node')
+    with pytest.raises(ConfigError, match='rlq_node.gains: are only used with design: explicit'):
+        build_rlq(rlq)
+    explicit = build_rlq(dict(rlq, design='explicit'))
+    assert explicit.design is None and explicit.law.gains == (1.0e4, -500.0, 1.0e5)
+    with pytest.raises(ConfigError, match='rlq_node.gains: has 0 elements; design: explicit needs 3'):
+        build_rlq(dict(rlq, design='explicit', gains=[]))
+    designed = build_rlq(dict(rlq, gains=[]))
+    assert designed.design is not None and designed.law.gains == designed.design.gains
+    hinf = resolve(HINF_PARAMETERS, {'dof': 'heave', 'inertia': 97.6}, 'hinf_node')
+    with pytest.raises(ConfigError, match='hinf_node.gain: is only used with gain_rule: explicit'):
+        build_hinf(dict(hinf, gain=1e8))
+    with pytest.raises(ConfigError, match=r'hinf_node.gain: 0.0 must be > 0 with gain_rule: explicit'):
+        build_hinf(dict(hinf, gain_rule='explicit'))
+    assert build_hinf(dict(hinf, gain_rule='explicit', gain=1e8)).law.gain == 1e8
+    assert build_hinf(hinf).law.gain == build_hinf(hinf).design.gain
+    allocation = resolve(ALLOCATION_PARAMETERS, {'magnet_geometry': [1.0] * 16}, 'allocation_node')
+    with pytest.raises(ConfigError, match='allocation_node.magnet_geometry: is only used with geometry: explicit'):
+        build_allocation(allocation)
+    with pytest.raises(ConfigError, match='allocation_node.geometry: explicit is for method exact_inverse'):
+        build_allocation(dict(allocation, geometry='explicit', method='min_max', dofs=['heave', 'roll', 'pitch']))

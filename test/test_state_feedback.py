@@ -48,7 +48,7 @@ def test_the_published_design_is_unstable_on_the_correct_model_and_the_redesign_
     # On its own model the published loop has the placed poles (separation principle) ...
     own = closed_loop_poles(published, published.G, published.H)
     assert max(abs(own)) == pytest.approx(abs(POLES[0]), abs=1e-3)
-    # ... on the correct linearisation its dominant poles leave the unit circle (notes 5.3: 1.0652 +- 0.061j).
+    # ... on the correct linearisation its dominant poles leave the unit circle (docs/seeds/002_mota_ball.md: 1.0652 +- 0.061j).
     wrong = closed_loop_poles(published, np.asarray(exact.A), np.asarray(exact.B))
     assert max(abs(wrong)) == pytest.approx(abs(1.0652 + 0.061j), abs=2e-3)
     assert redesign.F == pytest.approx([-268.144, -7.4552, 1.2651], rel=1e-4)

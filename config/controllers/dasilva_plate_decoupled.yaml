@@ -1,4 +1,4 @@
-# The fix seed 003 names (sec. 7.2, 8) but did not build (notes sec. 4.7): the three point gaps
+# The fix seed 003 names (sec. 7.2, 8) but did not build (docs/seeds/003_dasilva_plate.md sec. 2, 6): the three point gaps
 # to heave, roll and pitch (q = T^-1 g in the measurement), one lead per coordinate, and the
 # efforts back to point forces F = T^-T [F_z, M_phi, M_theta] with the inverse force law at the
 # measured gaps (allocation exact_inverse on the rig's geometry and k), which leaves each

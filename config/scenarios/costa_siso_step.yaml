@@ -2,7 +2,7 @@
 # then 2.5 kg.  Here all four corners at once (7.5 -> 5.0 mm at 2 s) and 10 kg at the
 # centre at 3 s: by symmetry each corner is the seed's corner case (M/4, 2.5 kg).
 # Ideal sensors, 5 kHz.  Seed figures: t_r 0.090 s, t_s 0.46 s, M_p 39.4 %, d_e 1.4 mm
-# (the notes' re-simulation: 1.32 mm).
+# (the re-simulation of docs/seeds/001_costa_vehicle.md sec. 10.2: 1.32 mm).
 name: costa_siso_step
 rig: costa_vehicle
 controllers: costa_rlq_siso

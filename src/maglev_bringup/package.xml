@@ -16,9 +16,15 @@
   <exec_depend>maglev_plant</exec_depend>
   <exec_depend>maglev_sensors</exec_depend>
   <exec_depend>maglev_controllers</exec_depend>
+  <exec_depend>maglev_hardware</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+
+  <!-- python-control, numba and rosbags have no rosdep keys: they are pinned in requirements-python.txt (setup.sh installs it). -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -47,6 +47,7 @@ setup(
             'maglev = maglev_bringup.cli:main',
             'container = maglev_bringup.container:main',
             'recorder_node = maglev_bringup.recorder_node:main',
+            'device_emulator = maglev_bringup.emulator:main',
         ],
     },
 )

@@ -12,9 +12,13 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>maglev_msgs</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+
+  <!-- python-control, numba and rosbags have no rosdep keys: they are pinned in requirements-python.txt (setup.sh installs it). -->
 
   <test_depend>python3-pytest</test_depend>
 

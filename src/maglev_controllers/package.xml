@@ -13,9 +13,12 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>maglev_msgs</exec_depend>
   <exec_depend>maglev_common</exec_depend>
+  <exec_depend>maglev_plant</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
+
+  <!-- python-control, numba and rosbags have no rosdep keys: they are pinned in requirements-python.txt (setup.sh installs it). -->
 
   <test_depend>python3-pytest</test_depend>
 

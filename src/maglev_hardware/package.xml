@@ -3,7 +3,7 @@
 <package format="3">
   <name>maglev_hardware</name>
   <version>0.1.0</version>
-  <description>Hardware boundary: a lifecycle driver for a serial (USB CDC) maglev DAQ, its protocol, and a device emulator running the plant and sensor models on a pseudo-terminal.</description>
+  <description>Hardware boundary: a lifecycle driver for a serial (USB CDC) maglev DAQ and its protocol. Depends on nothing of the simulation or the runner (the device emulator and the HIL runner are in maglev_bringup).</description>
   <maintainer email="maglev@example.com">maglev</maintainer>
   <license>Apache-2.0</license>
 
@@ -13,7 +13,6 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>maglev_msgs</exec_depend>
   <exec_depend>maglev_common</exec_depend>
-  <exec_depend>maglev_bringup</exec_depend>
   <exec_depend>python3-serial</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

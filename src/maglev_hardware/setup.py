@@ -15,13 +15,12 @@ setup(
     zip_safe=True,
     maintainer='maglev',
     maintainer_email='maglev@example.com',
-    description='Serial DAQ driver (lifecycle node), protocol and device emulator for the maglev graph.',
+    description='Serial DAQ driver (lifecycle node) and its protocol for the maglev graph.',
     license='Apache-2.0',
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
             'serial_driver_node = maglev_hardware.serial_driver_node:main',
-            'device_emulator = maglev_hardware.emulator:main',
         ],
     },
 )

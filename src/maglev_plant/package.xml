@@ -16,6 +16,8 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
 
+  <!-- python-control, numba and rosbags have no rosdep keys: they are pinned in requirements-python.txt (setup.sh installs it). -->
+
   <test_depend>python3-pytest</test_depend>
 
   <export>

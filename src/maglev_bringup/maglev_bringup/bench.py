@@ -13,7 +13,7 @@ graph's nodes exchanging its messages in lockstep, computing nothing; ten proces
 one and the monitor in another) bounds what that mode can reach on the machine.
 
 ``--end-to-end`` adds what a user waits for: the shipped ``costa_sensor_offset`` (1 kHz, 6 s) and
-``costa_heave_step`` (5 kHz, 5 s) through ``maglev run``'s own path (:func:`~maglev_bringup.cli.run_scenario`)
+``costa_heave_step`` (5 kHz, 5 s) through ``maglev run``'s own path (:func:`~maglev_bringup.runs.run_scenario`)
 in all three modes with the bag recorded, timed from the command's start to metrics.json, with the
 start-up (to the loop's first closing: sample 0 answered by every stage) beside it.
 
@@ -21,7 +21,7 @@ start-up (to the loop's first closing: sample 0 answered by every stage) beside 
 and ``serial_driver_node`` (what ``maglev run --realtime`` does) at 200 Hz, 250 Hz (its own rate),
 1 kHz and 5 kHz, composed and one process per node, bag recorded, with the late commands, the
 sensor-to-command latency and whether the vehicle levitated over the whole run
-(:func:`~maglev_hardware.hil.realtime_stability`, and if not why).  A late command is one that did
+(:func:`~maglev_bringup.hil.realtime_stability`, and if not why).  A late command is one that did
 not reach the device before the next sample was due (the device held the previous one), counted
 from the first to the last command; the latency is that of every command that arrived.
 """
@@ -181,13 +181,14 @@ MODES = (('no-ROS', 'no-ros'), ('composed', 'composed'), ('one process per node'
 
 def end_to_end(out_dir=None):
     """Rows ``(scenario, mode, rate, samples, wall s, start-up s, real-time factor)`` of whole runs."""
-    from .cli import run_scenario
+    from .runs import run_scenario
     rows = []
     for name in END_TO_END:
         path = os.path.join(config_dir(), 'scenarios', f'{name}.yaml')
         for label, mode in MODES:
             with tempfile.TemporaryDirectory(dir=out_dir) as tmp:
-                _, _, metrics, failure = run_scenario(path, tmp, mode, bag=True)
+                outcome = run_scenario(path, tmp, mode, bag=True)
+                metrics, failure = outcome.metrics, outcome.failure
             if failure:
                 raise RuntimeError(f'{name} {label} failed: {failure}')
             rows.append((name, label, metrics['control_rate_hz'], metrics['samples'], metrics['wall_time_s'],
@@ -212,7 +213,7 @@ REALTIME_RATES_HZ = (200.0, 250.0, 1000.0, 5000.0)
 def realtime(duration=3.0, out_dir=None):
     """Rows ``(rate, mode, timing summary, verdict)`` of the wall-clock runs (bag recorded); the verdict is
     'yes' or 'no: <why>'."""
-    from maglev_hardware.hil import realtime_stability, run_hil, summary
+    from .hil import realtime_stability, run_hil, summary
     rows = []
     with tempfile.TemporaryDirectory(dir=out_dir) as tmp:
         for rate in REALTIME_RATES_HZ:

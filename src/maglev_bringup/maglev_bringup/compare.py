@@ -26,7 +26,7 @@ import yaml
 
 from maglev_common.validation import ConfigError, known_keys, non_negative
 
-from .cli import _json_safe, run_mode, run_scenario
+from .runs import json_safe, run_mode, run_scenario
 from .report import Run, write_figures
 from .scenario import compile_scenario, config_dir, load_yaml
 
@@ -162,7 +162,7 @@ def command_compare(args):
     except (ConfigError, OSError) as error:
         print(f'maglev compare: invalid experiment {args.experiment}: {error}', file=sys.stderr)
         return 2
-    mode = run_mode(args)
+    mode = run_mode(args.no_ros, args.composed)
     results, runs = [], []
     for entry in experiment['runs']:
         out = os.path.join(args.out, entry['controllers'])
@@ -172,14 +172,15 @@ def command_compare(args):
         with open(path, 'w', encoding='utf-8') as stream:
             yaml.safe_dump(scenario, stream, sort_keys=False)
         try:
-            plan, arrays, metrics, failure = run_scenario(path, out, mode, not args.no_bag, args.domain_id)
+            outcome = run_scenario(path, out, mode, not args.no_bag, args.domain_id)
         except ConfigError as error:
             print(f'maglev compare: {entry["label"]}: invalid scenario: {error}', file=sys.stderr)
             return 2
-        if failure:
-            print(f'maglev compare: {entry["label"]} failed: {failure}', file=sys.stderr)
+        if outcome.failure:
+            print(f'maglev compare: {entry["label"]} failed: {outcome.failure}', file=sys.stderr)
             return 1
-        runs.append(Run(entry['label'], plan, arrays))
+        metrics = outcome.metrics
+        runs.append(Run(entry['label'], outcome.plan, outcome.arrays))
         results.append(dict(entry, stable=metrics['stable'], stability=metrics['stability'],
                             rms={s: metrics['signals'].get(s, {}).get('rms_deviation') for s in experiment['signals']},
                             response=_response(metrics, experiment['metrics'])))
@@ -200,7 +201,7 @@ def command_compare(args):
     with open(os.path.join(args.out, 'comparison.md'), 'w', encoding='utf-8') as stream:
         stream.write('\n'.join(lines))
     with open(os.path.join(args.out, 'comparison.json'), 'w', encoding='utf-8') as stream:
-        json.dump(_json_safe({'experiment': experiment['name'], 'mode': mode, 'runs': results,
+        json.dump(json_safe({'experiment': experiment['name'], 'mode': mode, 'runs': results,
                               'ranking': ours, 'seed_ranking': seed}), stream, indent=2, allow_nan=False)
     print('\n'.join(table))
     if 'rms' in experiment['metrics']:

@@ -10,17 +10,11 @@ stage that went silent is named from the nodes' /diagnostics heartbeats and
 from which processes died.
 """
 
-import ctypes
 import os
-import signal
-import subprocess
-import sys
 import time
 from dataclasses import dataclass
 
 import rclpy
-import yaml
-from ament_index_python.packages import PackageNotFoundError, get_package_prefix
 from diagnostic_msgs.msg import DiagnosticArray
 from maglev_msgs.msg import CoilCommand, DofEffort, DofState, PlantTruth, RecordProgress, SensorSample
 from rclpy.clock import Clock as RosClock, ClockType
@@ -33,12 +27,10 @@ from maglev_plant.plant_node import EXIT_COMMAND_TIMEOUT, EXIT_DIVERGED, EXIT_RE
 
 from .accounting import TopicLedger, audit, cdr_sample, clock_period_samples, clock_sample
 from .bag import BagWriter
+from .launcher import (NAMESPACE, container_command, container_spec, node_command, node_environment, stage_topic,
+                       start_process, stop_processes, write_params_file)
+from .plan import Role
 from .record import RecordBuilder, RunRecord
-from .scenario import NodeLaunch, config_dir
-
-NAMESPACE = '/maglev'
-STOP_GRACE_S = 5.0
-PR_SET_PDEATHSIG = 1
 #: Samples the plant may run ahead of the monitor (below the publishers' history depth of 1000).
 RECORD_WINDOW = 250
 #: The monitor says how far it is at least every this many samples, and every PROGRESS_REPEAT_S.
@@ -61,43 +53,6 @@ class GraphResult:
     node_exit_codes: dict
     messages: dict = None     # {topic: {published, republished, recorded, repeats_dropped}}
     startup_s: float = None   # from the runner's start to the loop's first closing (sample 0 on every topic)
-
-
-def executable_path(package, executable):
-    """Installed console script ``<prefix>/lib/<package>/<executable>`` (where ros2 run looks)."""
-    try:
-        prefix = get_package_prefix(package)
-    except PackageNotFoundError:
-        raise RuntimeError(f'package {package!r} is not built or not sourced: run ./setup.sh and '
-                           f'source ./env.sh') from None
-    return os.path.join(prefix, 'lib', package, executable)
-
-
-#: Fast DDS defaults of the node processes (config/dds: reliable writers' heartbeat period).
-DDS_PROFILES = ('dds', 'fastdds_profiles.xml')
-
-
-def node_environment(domain_id=None):
-    """The environment of the node processes: this one's, with ``ROS_DOMAIN_ID`` = ``domain_id`` (if
-    given) and the project's Fast DDS profiles file unless one is named already."""
-    env = dict(os.environ)
-    if domain_id is not None:
-        env['ROS_DOMAIN_ID'] = str(domain_id)
-    if not env.get('FASTRTPS_DEFAULT_PROFILES_FILE') and not env.get('FASTDDS_DEFAULT_PROFILES_FILE'):
-        env['FASTRTPS_DEFAULT_PROFILES_FILE'] = os.path.join(config_dir(), *DDS_PROFILES)
-    return env
-
-
-def write_params_file(path, node_name, parameters):
-    """Write a standard ROS 2 params file for ``/maglev/<node_name>``.
-
-    Empty lists are left out: ROS params files cannot carry an empty sequence,
-    and the nodes default those parameters to empty.
-    """
-    values = {k: v for k, v in parameters.items() if not (isinstance(v, list) and not v)}
-    with open(path, 'w', encoding='utf-8') as stream:
-        yaml.safe_dump({f'{NAMESPACE}/{node_name}': {'ros__parameters': values}}, stream,
-                       sort_keys=True)
 
 
 class GraphMonitor:
@@ -240,23 +195,13 @@ class GraphMonitor:
         return [ledger for ledger in self.ledgers.values() if ledger.complete_through < last]
 
 
-STAGE_TOPICS = {'gap_sensor_node': 'gap_sensors/volts', 'accelerometer_node': 'accelerometers/volts',
-                'barrier_sensor_node': 'position_sensors/volts', 'hall_sensor_node': 'position_sensors/volts',
-                'position_measurement_node': 'gap_state',
-                'measurement_node': 'gap_state', 'allocation_node': 'coil_command'}
 DISCOVERY_TIMEOUT_S = 60.0
-
-
-def _stage_topic(launch):
-    if launch.name in STAGE_TOPICS:
-        return f'{NAMESPACE}/{STAGE_TOPICS[launch.name]}'
-    return f"{NAMESPACE}/{launch.parameters['dof']}/effort"
 
 
 def _wait_for_stages(plan, node, executor, processes, exit_codes):
     """Wait until every stage publishes its output topic; '' or the reason it did not."""
     deadline = time.monotonic() + DISCOVERY_TIMEOUT_S
-    waiting = list(plan.nodes[1:])
+    waiting = [n for n in plan.nodes if n.role is not Role.PLANT]
     outcome = []
 
     def discovered():
@@ -266,7 +211,7 @@ def _wait_for_stages(plan, node, executor, processes, exit_codes):
                 exit_codes[launch.name] = code
                 outcome.append(f'{launch.stage} ({launch.name}) exited with status {code}')
                 return True
-            if node.count_publishers(_stage_topic(launch)) > 0:
+            if node.count_publishers(stage_topic(launch)) > 0:
                 waiting.remove(launch)
         if waiting and time.monotonic() > deadline:
             names = ', '.join(f'{n.stage} ({n.name})' for n in waiting)
@@ -284,7 +229,9 @@ def _type_name(msg_type):
 
 def _silent_stage(plan, monitor, exit_codes, stalled_sample):
     """Name the first stage in data-flow order that did not deliver ``stalled_sample``."""
-    for launch in plan.nodes[1:]:
+    for launch in plan.nodes:
+        if launch.role is Role.PLANT:
+            continue
         code = exit_codes.get(launch.name)
         if code is not None:
             return f'{launch.stage} ({launch.name}) exited with status {code}'
@@ -318,20 +265,17 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
     logs_dir = os.path.join(out_dir, 'logs')
     os.makedirs(params_dir, exist_ok=True)
     os.makedirs(logs_dir, exist_ok=True)
-    commands = {}
-    container_args = [executable_path('maglev_bringup', 'container'), '--namespace', NAMESPACE]
-    plant_name = plan.nodes[0].name
+    commands, specs = {}, []
+    plant_name = plan.plant().name
     for launch in plan.nodes:
         params_file = os.path.join(params_dir, f'{launch.name}.yaml')
         parameters = dict(launch.parameters)
-        if launch is plan.nodes[0]:
+        if launch.role is Role.PLANT:
             parameters['wait_for_subscribers'] = len(plan.sensor_topics) + 1   # sensor models + the monitor
             parameters['record_window'] = RECORD_WINDOW
         write_params_file(params_file, launch.name, parameters)
-        commands[launch.name] = [executable_path(launch.package, launch.executable), '--ros-args',
-                                 '-r', f'__node:={launch.name}', '-r', f'__ns:={NAMESPACE}',
-                                 '--params-file', params_file, '-p', 'use_sim_time:=true']
-        container_args += ['--node', f'{launch.package}/{launch.executable}:{launch.name}:{params_file}']
+        commands[launch.name] = node_command(launch, params_file)
+        specs.append(container_spec(launch, params_file))
 
     env = node_environment(domain_id)
     context = rclpy.Context()
@@ -349,25 +293,23 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
         bag = BagWriter(bag_path) if bag_path else None
         monitor = GraphMonitor(node, plan, bag)
 
-        def launch_node(launch):
-            log = open(os.path.join(logs_dir, f'{launch.name}.log'), 'w', encoding='utf-8')
+        def launch_node(name):
+            log = open(os.path.join(logs_dir, f'{name}.log'), 'w', encoding='utf-8')
             logs.append(log)
-            processes[launch.name] = subprocess.Popen(commands[launch.name], stdout=log, env=env,
-                                                      stderr=subprocess.STDOUT, start_new_session=True,
-                                                      preexec_fn=_die_with_parent)
+            processes[name] = start_process(commands[name], log, env)
 
         if composed:
             # One process for all nodes; the plant starts sample 0 once its truth readers are
             # matched, and goes past it once the monitor holds it on every topic.
-            commands['container'] = container_args
-            launch_node(NodeLaunch('container', 'maglev_bringup', 'container', 'container', {}))
+            commands['container'] = container_command(specs)
+            launch_node('container')
             plant = processes['container']
         else:
             # Every process at once (their start-up is most of a short run's wall time): the plant
             # re-sends sample 0 until the monitor holds it on every topic, so a stage that comes up
             # late still gets it; a stage that exits or never comes up fails the run.
             for launch in plan.nodes:
-                launch_node(launch)
+                launch_node(launch.name)
             plant = processes[plant_name]
             failure = _wait_for_stages(plan, node, executor, processes, exit_codes)
         last = round(plan.duration_s * plan.control_rate_hz)
@@ -404,7 +346,7 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
             failure = _read_to(executor, monitor, final_sample)
             if progress is not None:
                 progress(monitor.last_truth, last)
-            _stop(processes, executor)
+            stop_processes(processes, executor)
             _wait_for_finals(executor, monitor, [n.name for n in plan.nodes])
             messages, problems = audit(monitor.ledgers.values(), final_sample, monitor.published())
             missing_counts = [n.name for n in plan.nodes if n.name not in monitor.finals]
@@ -413,7 +355,7 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
             if problems and not failure:
                 failure = 'incomplete record: ' + '; '.join(problems)
     finally:
-        _stop(processes, executor)
+        stop_processes(processes, executor)
         wall = time.monotonic() - start
         if bag is not None:
             bag.close()
@@ -451,32 +393,3 @@ def _wait_for_finals(executor, monitor, names, timeout_s=FINALS_TIMEOUT_S):
     """Spin until the final status of every node in ``names`` has arrived (or ``timeout_s``)."""
     deadline = time.monotonic() + timeout_s
     spin_until(executor, lambda: set(names) <= monitor.finals or time.monotonic() > deadline)
-
-
-def _die_with_parent():
-    """In the child: get SIGTERM when the runner dies, however it dies (Linux prctl)."""
-    ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
-
-
-def _stop(processes, executor=None):
-    """SIGINT every running node, then SIGTERM, then SIGKILL after the grace time; meanwhile
-    ``executor`` is spun, so the nodes' final statuses and flushed messages are taken."""
-    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
-        running = [p for p in processes.values() if p.poll() is None]
-        if not running:
-            return
-        for process in running:
-            try:
-                os.killpg(process.pid, sig)
-            except ProcessLookupError:
-                pass
-        deadline = time.monotonic() + STOP_GRACE_S
-        if executor is not None and executor.context.ok():
-            spin_until(executor, lambda: all(p.poll() is not None for p in running) or time.monotonic() > deadline)
-        for process in running:
-            try:
-                process.wait(timeout=max(0.0, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                pass
-    if any(p.poll() is None for p in processes.values()):
-        print('warning: some node processes did not stop', file=sys.stderr)

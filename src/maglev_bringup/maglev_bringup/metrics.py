@@ -27,6 +27,8 @@ import numpy as np
 FINAL_WINDOW_S = 0.5
 HEAVE_TOLERANCE_M = 0.2e-3
 ANGLE_TOLERANCE_RAD = 2.0e-3
+RMS_PERIOD_S = 8.2e-3   # seed 001's Table 6.1 RMS: 500 points 8.2 ms apart
+RMS_POINTS = 500
 
 
 def step_metrics(time, signal, start_s, until_s, initial, final, rise_limits=(0.0, 1.0)):
@@ -65,7 +67,7 @@ def disturbance_metrics(time, signal, reference, start_s):
     return {'peak_deviation': peak, 'settling_time_s': settling if outside.size else 0.0}
 
 
-def rms_deviation(time, signal, nominal, start_s, period_s=8.2e-3, points=500):
+def rms_deviation(time, signal, nominal, start_s, period_s=RMS_PERIOD_S, points=RMS_POINTS):
     """Table 6.1 RMS: ``points`` samples every ``period_s`` from ``start_s`` on.
 
     Returns ``(rms, points_used)``; fewer points are used if the run ends first.
@@ -222,8 +224,8 @@ def compute_metrics(arrays, plan, completed=True):
             entry['disturbance'] = disturbance_metrics(time, signal, nominal, disturbance['time_s'])
         rms = spec.get('rms')
         if rms:
-            value, used = rms_deviation(time, signal, nominal, rms['time_s'], rms.get('period_s', 8.2e-3),
-                                        rms.get('points', 500))
+            value, used = rms_deviation(time, signal, nominal, rms['time_s'], rms.get('period_s', RMS_PERIOD_S),
+                                        rms.get('points', RMS_POINTS))
             entry['rms_deviation'] = value
             entry['rms_points'] = used
         out['signals'][name] = entry

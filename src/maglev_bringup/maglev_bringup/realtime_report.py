@@ -4,7 +4,7 @@ A real-time run directory holds ``device.json`` (the emulated device's log, one
 entry per tick: late or not, the sensor-to-command latency of every command
 that came, the true sensor gaps, device and wall time) and ``metrics.json``
 (stability, the timing summary and the closed-loop window, written by
-:func:`maglev_hardware.hil.run_realtime`).  There is no plant truth in its bag
+:func:`maglev_bringup.hil.run_realtime`).  There is no plant truth in its bag
 (the plant is inside the device), so the report is drawn from these two files:
 ``latency.png`` (histogram, one period marked), ``true_gaps.png`` (the device's
 true gaps, closed-loop window shaded) and ``report.md``.

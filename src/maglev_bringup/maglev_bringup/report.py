@@ -31,16 +31,23 @@ from .bag import read_messages  # noqa: E402
 from .metrics import compute_metrics, nominal_signals  # noqa: E402
 from .realtime_report import is_realtime_run, write_realtime_report  # noqa: E402
 from .record import RecordBuilder  # noqa: E402
-from .scenario import compile_scenario  # noqa: E402
+from .scenario import compile_scenario, config_dir, load_yaml  # noqa: E402
 
 
 #: Seed 001 sec. 5.8 simulation figures (heave case, eq. 5.49).
 SEED_HEAVE_STEP = {'rise_time_s': 0.092, 'settling_time_s': 0.48, 'overshoot_pct': 39.6,
                    'peak_deviation': 1.4e-3}
-#: Seed 001 Table 6.1, RLQ non-rigid column (mm for gaps and z, rad for angles), converted to SI.
-SEED_TABLE_6_1_NONRIGID = {'gap_1': 0.1710e-3, 'gap_2': 0.1227e-3, 'gap_3': 0.1009e-3, 'gap_4': 0.1952e-3,
-                           'heave': 0.0826e-3, 'roll': 2.0654e-4, 'pitch': 4.1445e-4, 'torsion': 1.9701e-4}
+#: The Table 6.1 experiment, which holds seed 001's Table 6.1 (in SI units) per controller set.
+TABLE_6_1_EXPERIMENT = ('experiments', 'costa_table_6_1.yaml')
 
+
+def seed_table_6_1(controller):
+    """Seed 001 Table 6.1's RMS figures (SI) for the controller set ``controller``; {} if the table has none."""
+    spec = load_yaml(os.path.join(config_dir(), *TABLE_6_1_EXPERIMENT), 'experiment')
+    for entry in spec.get('runs', []):
+        if entry.get('controllers') == controller:
+            return dict((entry.get('seed') or {}).get('rms') or {})
+    return {}
 
 class Run:
     """One run's record, plan and metrics, as drawn and tabulated by the report.
@@ -234,9 +241,10 @@ def seed_comparison(run):
             seed = SEED_HEAVE_STEP[key]
             diff = '-' if value is None else f'{100 * (value - seed) / seed:+.1f} %'
             lines.append(f'| {key} [{unit}] | {_fmt(seed, scale)} | {_fmt(value, scale)} | {diff} |')
-    if any('rms_deviation' in e for e in run.metrics['signals'].values()):
-        lines += ['', '| Table 6.1, RLQ non-rigid (RMS) | seed | this run | ratio |', '|---|---|---|---|']
-        for name, seed in SEED_TABLE_6_1_NONRIGID.items():
+    table = seed_table_6_1(run.plan.controller)
+    if table and any('rms_deviation' in e for e in run.metrics['signals'].values()):
+        lines += ['', f'| Table 6.1, {run.plan.controller} (RMS) | seed | this run | ratio |', '|---|---|---|---|']
+        for name, seed in table.items():
             value = run.metrics['signals'].get(name, {}).get('rms_deviation')
             scale, unit = (1e3, 'mm') if name.startswith('gap') or name == 'heave' else (1.0, 'rad')
             ratio = '-' if value is None else f'{value / seed:.2f}'

@@ -238,9 +238,13 @@ class SampleCache:
         self.messages = ()
         self._diagnostics = diagnostics
 
-    def repeat(self, sample):
-        """True if ``sample`` was already computed (an old or repeated sample)."""
-        return sample <= self.sample
+    def replay(self, sample):
+        """True if ``sample`` was already computed (an old or repeated sample): its cached outputs, if
+        they are the latest, are sent again (the lockstep's re-send), and the caller computes nothing."""
+        if sample > self.sample:
+            return False
+        self.republish(sample)
+        return True
 
     def publish(self, sample, *messages):
         """Publish the outputs of ``sample``, ``(publisher, message)`` pairs, and keep them for repeats."""

@@ -201,7 +201,7 @@ def min_max_forces(fz, mx, my, lateral, longitudinal):
 def admissible_rigid_efforts(fz, mx, my, lateral, longitudinal):
     """The nearest efforts that four attraction-only magnets can produce (the seed's limit functions).
 
-    Exact condition (notes sec. 3.2, stricter than needed in the text's 3.23):
+    Exact condition (docs/seeds/001_costa_vehicle.md sec. 4; the text's 3.23 is stricter than needed):
     ``Fz >= 0``, ``|Mx/B| <= Fz`` and ``|My/L| <= Fz``.  The seed does not print its
     ``limite_Fz/Mx/My``; here ``Fz`` is clamped at 0 and each moment is clipped to
     the admissible band, which keeps lift first.

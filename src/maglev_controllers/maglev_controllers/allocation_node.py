@@ -62,8 +62,7 @@ class AllocationNode(Node):
         self._on_input(_GAPS, msg, list(msg.position))
 
     def _on_input(self, key, msg, value):
-        if self._cache.repeat(msg.sample):
-            self._cache.republish(msg.sample)
+        if self._cache.replay(msg.sample):
             return
         values = value if isinstance(value, list) else [value]
         if not all(map(math.isfinite, values)):

@@ -14,6 +14,9 @@ python-control and scipy (about 1.2 s to import), which the allocation node's
 process has no use for.
 """
 
+from typing import Callable, NamedTuple
+
+from maglev_common.coordinates import CORNER_GAPS, VEHICLE_DOFS
 from maglev_common.parameters import ParameterSpec as P
 from maglev_common.schedule import StepSchedule
 from maglev_common.validation import ConfigError
@@ -31,9 +34,24 @@ SEED_RLQ_DESIGNS = {
     'corner': (24.4, -32.0, 13300.0),
 }
 
-DOF_COORDINATES = ('heave', 'roll', 'pitch', 'torsion')
-CORNER_GAPS = ('gap_1', 'gap_2', 'gap_3', 'gap_4')
-CONTROLLED_CHOICES = DOF_COORDINATES + CORNER_GAPS
+CONTROLLED_CHOICES = VEHICLE_DOFS + CORNER_GAPS
+
+
+class BuiltController(NamedTuple):
+    """What a controller type's builder returns."""
+
+    law: object          # law.step(reference, position, rate) -> effort
+    design: object       # the computed design (gains, poles) the node logs; None for explicit gains
+    reference: object    # the reference StepSchedule
+
+
+class ControllerType(NamedTuple):
+    """A controller ``type`` of a controller set: its node and how its law is built."""
+
+    executable: str      # console script of maglev_controllers
+    plugin: str          # 'module:Class' of the node
+    parameters: list     # ParameterSpec of the node
+    build: Callable      # build(validated values) -> BuiltController
 
 
 def state_topic(dof):
@@ -61,27 +79,33 @@ RLQ_PARAMETERS = _loop_parameters('mass (heave; M/4 for a corner) or moment of i
                                   'used in the design') + [
     P('auxiliary_zero', -32.0, 'double auxiliary zero of the root-square-locus design', 'rad/s', -1e4, -1e-9),
     P('inverse_rho', 184000.0, '1/rho, the gain of the root-square locus', '', 1e-12, 1e15),
-    P('gains', [], 'K1, K2, K3 to use instead of the design (empty: design at start-up)'),
+    P('design', 'lqr', 'lqr: the gains from python-control\'s lqr on the DOF model with inertia, auxiliary_zero '
+      'and inverse_rho (sec. 5.4); explicit: the gains as given', choices=('lqr', 'explicit')),
+    P('gains', [], 'K1, K2, K3 (design: explicit only)'),
 ]
 
 HINF_PARAMETERS = _loop_parameters('mass or moment of inertia of the DOF: the plant 1/(I s^2) for which '
                                    'K_c is chosen') + [
-    P('gain', 0.0, 'K_c of G_c(s) (5.48); 0: the gain of maximum phase margin for inertia', '', 0.0, 1e15),
+    P('gain_rule', 'max_phase_margin', 'max_phase_margin: K_c of maximum phase margin on the plant 1/(I s^2) '
+      '(the seed does not print K_c); explicit: gain as given', choices=('max_phase_margin', 'explicit')),
+    P('gain', 0.0, 'K_c of G_c(s) (5.48) (gain_rule: explicit only)', '', 0.0, 1e15),
 ]
 
 #: Efforts each allocation method combines, in order.
-ALLOCATION_DOFS = {'exact_inverse': DOF_COORDINATES, 'min_max': DOF_COORDINATES[:3], 'pass_through': CORNER_GAPS}
+ALLOCATION_DOFS = {'exact_inverse': VEHICLE_DOFS, 'min_max': VEHICLE_DOFS[:3], 'pass_through': CORNER_GAPS}
 
 ALLOCATION_PARAMETERS = [
     P('method', 'exact_inverse', 'exact_inverse (non-rigid vehicle, 4 DOF, eq. 3.41; or any square '
       'magnet_geometry, e.g. the seed-003 plate), min_max (rigid, 3 DOF, sec. 3.3.2), pass_through (SISO '
       'corners, sec. 3.3.4) or direct (each effort is a coil voltage)', choices=tuple(ALLOCATION_DOFS) + ('direct',)),
-    P('dofs', ['heave', 'roll', 'pitch', 'torsion'], 'efforts to combine, in this order'),
-    P('gap_names', ['gap_1', 'gap_2', 'gap_3', 'gap_4'], 'expected names on gap_state, one per coil'),
+    P('dofs', list(VEHICLE_DOFS), 'efforts to combine, in this order'),
+    P('gap_names', list(CORNER_GAPS), 'expected names on gap_state, one per coil'),
     P('magnet_lateral', 0.1575, 'B used by the allocation', 'm', 1e-6, 10.0),
     P('magnet_longitudinal', 0.2565, 'L used by the allocation', 'm', 1e-6, 10.0),
-    P('magnet_geometry', [], 'exact_inverse: G row by row (coils x dofs), gap_i = G_i q; empty: the four '
-      'corners of the vehicle from B and L', '', -100.0, 100.0),
+    P('geometry', 'four_corner', 'exact_inverse: four_corner (the vehicle\'s corners from magnet_lateral and '
+      'magnet_longitudinal) or explicit (magnet_geometry)', choices=('four_corner', 'explicit')),
+    P('magnet_geometry', [], 'exact_inverse with geometry: explicit: G row by row (coils x dofs), gap_i = G_i q',
+      '', -100.0, 100.0),
     P('magnet_kv', [6.0e-4, 7.2e-4, 6.1e-4, 7.8e-4], 'k_v assumed for each magnet (Table C.4), one per coil',
       'N m^2/V^2', 1e-12, 1.0),
     P('max_volts', 5.0, 'command limit (the seed kept |v| <= 5 V)', 'V', 0.0, 1000.0),
@@ -100,7 +124,7 @@ def _reference(values, node):
 
 
 def build_rlq(values):
-    """``(controller, design, reference schedule)`` from validated rlq_node parameters.
+    """The :class:`BuiltController` (law, design, reference schedule) from validated rlq_node parameters.
 
     ``design`` is the :class:`~maglev_controllers.rlq.RlqDesign` computed from
     the inertia, zero and 1/rho, or ``None`` when explicit gains are given.
@@ -108,33 +132,41 @@ def build_rlq(values):
     from .rlq import RlqController, design_rlq, dof_input_sign
     design = None
     gains = values['gains']
-    if gains:
+    if values['design'] == 'explicit':
         if len(gains) != 3:
-            raise ConfigError('rlq_node.gains', f'has {len(gains)} elements, 3 (K1, K2, K3) are required')
+            raise ConfigError('rlq_node.gains', f'has {len(gains)} elements; design: explicit needs 3 (K1, K2, K3)')
     else:
+        if gains:
+            raise ConfigError('rlq_node.gains', 'are only used with design: explicit (design: lqr computes them)')
         design = design_rlq(values['inertia'], dof_input_sign(values['dof']), values['auxiliary_zero'],
                             values['inverse_rho'])
         gains = design.gains
     controller = RlqController(gains, values['control_rate_hz'], values['initial_effort'])
-    return controller, design, _reference(values, 'rlq_node')
+    return BuiltController(controller, design, _reference(values, 'rlq_node'))
 
 
 def build_hinf(values):
-    """``(controller, gain choice, reference schedule)`` from validated hinf_node parameters.
+    """The :class:`BuiltController` (law, gain choice, reference schedule) from validated hinf_node parameters.
 
     The gain choice is the :class:`~maglev_controllers.hinf.GainChoice` of the
-    maximum-phase-margin rule, or ``None`` when ``gain`` is given.
+    maximum-phase-margin rule, or ``None`` with ``gain_rule: explicit``.
     """
     from .hinf import HinfController, max_phase_margin_gain
     from .rlq import dof_input_sign
     choice = None
     gain = values['gain']
-    if gain == 0.0:
+    if values['gain_rule'] == 'explicit':
+        if not gain > 0.0:
+            raise ConfigError('hinf_node.gain', f'{gain!r} must be > 0 with gain_rule: explicit')
+    else:
+        if gain:
+            raise ConfigError('hinf_node.gain', 'is only used with gain_rule: explicit '
+                                                '(max_phase_margin computes it)')
         choice = max_phase_margin_gain(values['inertia'])
         gain = choice.gain
     controller = HinfController(gain, dof_input_sign(values['dof']), values['control_rate_hz'],
                                 values['initial_effort'])
-    return controller, choice, _reference(values, 'hinf_node')
+    return BuiltController(controller, choice, _reference(values, 'hinf_node'))
 
 
 STATE_FEEDBACK_PARAMETERS = [p for p in _loop_parameters('') if p.name not in ('inertia', 'initial_effort')] + [
@@ -158,7 +190,7 @@ STATE_FEEDBACK_PARAMETERS = [p for p in _loop_parameters('') if p.name not in ('
 
 
 def build_state_feedback(values):
-    """``(controller, design, reference schedule)`` from validated state_feedback_node parameters."""
+    """The :class:`BuiltController` (law, design, reference schedule) from validated state_feedback_node parameters."""
     from .state_feedback import ObserverStateFeedback, ball_linear_model, conjugate_poles, design_state_feedback
     a, b, c, i0 = ball_linear_model(values['mass'], values['force_constant'], values['coil_resistance'],
                                     values['coil_inductance'], values['equilibrium_gap'], values['gravity'],
@@ -171,13 +203,7 @@ def build_state_feedback(values):
                         'state_feedback_node.observer_poles'))
     controller = ObserverStateFeedback(design, values['equilibrium_gap'], values['coil_resistance'] * i0,
                                        values['min_volts'], values['max_volts'])
-    return controller, design, _reference(values, 'state_feedback_node')
-
-
-#: Controller ``type`` of a controller set -> (executable, parameters, factory).
-CONTROLLER_TYPES = {'rlq': ('rlq_node', RLQ_PARAMETERS, build_rlq),
-                    'hinf': ('hinf_node', HINF_PARAMETERS, build_hinf),
-                    'state_feedback': ('state_feedback_node', STATE_FEEDBACK_PARAMETERS, build_state_feedback)}
+    return BuiltController(controller, design, _reference(values, 'state_feedback_node'))
 
 
 def build_allocation(values):
@@ -190,13 +216,17 @@ def build_allocation(values):
     if len(values['magnet_kv']) != coils:
         raise ConfigError('allocation_node.magnet_kv', f'needs one entry per coil ({coils}: gap_names)')
     flat = values['magnet_geometry']
-    if method == 'exact_inverse' and flat:
+    if values['geometry'] == 'explicit':
+        if method != 'exact_inverse':
+            raise ConfigError('allocation_node.geometry', f'explicit is for method exact_inverse, not {method}')
         if len(flat) != coils * len(dofs) or coils != len(dofs):
             raise ConfigError('allocation_node.magnet_geometry', f'has {len(flat)} values; the exact inverse of '
                                                                  f'{len(dofs)} efforts needs {len(dofs)} coils '
                                                                  f'x {len(dofs)} = {len(dofs) ** 2}')
         geometry = [flat[i * coils:(i + 1) * coils] for i in range(coils)]
         return ExactInverseAllocation(geometry, values['magnet_kv'], values['max_volts'], values['negative_force'])
+    if flat:
+        raise ConfigError('allocation_node.magnet_geometry', 'is only used with geometry: explicit')
     expected = ALLOCATION_DOFS[method]
     if dofs != expected or coils != 4:
         raise ConfigError('allocation_node.dofs', f'{method} needs {list(expected)} on the four-corner vehicle, '
@@ -234,7 +264,7 @@ PID_PARAMETERS = [p for p in _loop_parameters('') if p.name not in ('inertia', '
 
 
 def build_pid(values):
-    """``(controller, closed-loop design, reference schedule)`` from validated pid_node parameters.
+    """The :class:`BuiltController` (law, closed-loop design, reference schedule) from validated pid_node parameters.
 
     The design is python-control's ``feedback(G_c G_p, H)`` of the linear beam model,
     whose poles the node logs (seed 000 Table 8).
@@ -251,10 +281,7 @@ def build_pid(values):
     controller = PidController(values['kp'], values['ki'], values['kd'], values['sensor_gain'],
                                values['control_rate_hz'], values['derivative_cutoff_rad_s'], bias,
                                values['min_volts'], values['max_volts'])
-    return controller, design, _reference(values, 'pid_node')
-
-
-CONTROLLER_TYPES['pid'] = ('pid_node', PID_PARAMETERS, build_pid)
+    return BuiltController(controller, design, _reference(values, 'pid_node'))
 
 
 LEAD_PARAMETERS = _loop_parameters('mass or moment of inertia of the coordinate (design: modal)') + [
@@ -273,7 +300,7 @@ LEAD_PARAMETERS = _loop_parameters('mass or moment of inertia of the coordinate 
 
 
 def build_lead(values):
-    """``(controller, design, reference schedule)`` from validated lead_node parameters.
+    """The :class:`BuiltController` (law, design, reference schedule) from validated lead_node parameters.
 
     ``design`` is the :class:`~maglev_controllers.lead.LeadDesign` of the modal
     design, or ``None`` for an explicit lead.
@@ -288,7 +315,15 @@ def build_lead(values):
         gain, zero, pole = design.gain, design.zero, design.pole
     controller = LeadCompensator(gain, zero, pole, values['control_rate_hz'], values['initial_effort'],
                                  values['min_effort'], values['max_effort'])
-    return controller, design, _reference(values, 'lead_node')
+    return BuiltController(controller, design, _reference(values, 'lead_node'))
 
 
-CONTROLLER_TYPES['lead'] = ('lead_node', LEAD_PARAMETERS, build_lead)
+#: Controller ``type`` of a controller set -> its node and law.
+CONTROLLER_TYPES = {
+    'rlq': ControllerType('rlq_node', 'maglev_controllers.rlq_node:RlqNode', RLQ_PARAMETERS, build_rlq),
+    'hinf': ControllerType('hinf_node', 'maglev_controllers.hinf_node:HinfNode', HINF_PARAMETERS, build_hinf),
+    'state_feedback': ControllerType('state_feedback_node', 'maglev_controllers.state_feedback_node:StateFeedbackNode',
+                                     STATE_FEEDBACK_PARAMETERS, build_state_feedback),
+    'pid': ControllerType('pid_node', 'maglev_controllers.pid_node:PidNode', PID_PARAMETERS, build_pid),
+    'lead': ControllerType('lead_node', 'maglev_controllers.lead_node:LeadNode', LEAD_PARAMETERS, build_lead),
+}

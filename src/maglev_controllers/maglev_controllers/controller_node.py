@@ -32,7 +32,7 @@ class DofControllerNode(Node):
     parameters : list of ParameterSpec
         The node's parameters (``dof``, rate, reference and the law's own).
     build : callable
-        ``build(values) -> (controller, design, reference schedule)``.
+        ``build(values) -> BuiltController`` (:mod:`maglev_controllers.config`).
     node_options
         Passed to :class:`rclpy.node.Node`.
     """
@@ -40,13 +40,14 @@ class DofControllerNode(Node):
     def __init__(self, node_name, parameters, build, **node_options):
         super().__init__(node_name, **node_options)
         self.values = declare_parameters(self, parameters, on_change=self._on_parameter)
-        self.controller, design, self.reference = build(self.values)
+        built = build(self.values)
+        self.controller, self.reference = built.law, built.reference
         self.dof = self.values['dof']
         self._reference_override = None
         self._index = None
         self.diagnostics = StageDiagnostics(self)
         self._cache = SampleCache(self.diagnostics)
-        self.describe(design)
+        self.describe(built.design)
         self._publisher = self.create_publisher(DofEffort, f'{self.dof}/effort', SAMPLE_QOS)
         self.create_subscription(DofState, state_topic(self.dof), self._on_state, SAMPLE_QOS)
 
@@ -59,8 +60,7 @@ class DofControllerNode(Node):
             self._reference_override = value
 
     def _on_state(self, msg):
-        if self._cache.repeat(msg.sample):
-            self._cache.republish(msg.sample)
+        if self._cache.replay(msg.sample):
             return
         if len(msg.position) != len(msg.names) or len(msg.velocity) != len(msg.names):
             self._reject(msg.sample, f'{state_topic(self.dof)} has {len(msg.names)} names, {len(msg.position)} '

@@ -8,7 +8,7 @@ but not ``K_c``, which was tuned on the rig.  With the exact force inversion eac
 DOF is a pure inertia, ``P(s) = 1 / (I s^2)`` (heave: ``1/(M s^2)``), so the loop
 is ``L(s) = K_c G_c(s) / (I s^2)``.  :func:`max_phase_margin_gain` chooses
 ``K_c`` as the gain with the largest phase margin, a computed, documented rule
-(notes sec. 6.4: about 28.7 deg near 130 rad/s).
+(docs/seeds/001_costa_vehicle.md sec. 8: about 28.7 deg near 130 rad/s).
 """
 
 from dataclasses import dataclass
@@ -71,7 +71,8 @@ def max_phase_margin_gain(inertia):
 class HinfController:
     """``K_c G_c(s)`` of eq. 5.48 on the position error, Tustin-discretised in sections, one sample per call.
 
-    Sign convention as the RLQ laws (notes sec. 6.4): ``u = s K_c G_c (ref - y)``
+    Sign convention as the RLQ laws (the thesis states none; the project's, see
+    docs/seeds/001_costa_vehicle.md sec. 8): ``u = s K_c G_c (ref - y)``
     with ``s = input_sign`` (-1 for heave and corner gaps, +1 for the angles),
     which is negative feedback on ``P = s / (I s^2)``.
 

@@ -5,8 +5,9 @@ and uses the **position only** (the seed's H2/Hinf loop had no accelerometers),
 publishing ``<dof>/effort`` (maglev_msgs/DofEffort):
 ``u = s K_c G_c(z) e`` with ``G_c`` of eq. 5.48 Tustin-discretised at
 ``control_rate_hz``, ``e = reference - position`` and ``s = -1`` for heave and
-corner gaps, ``+1`` for angles.  ``gain`` = 0 chooses ``K_c`` at start-up as the
-gain of maximum phase margin of ``K_c G_c / (inertia s^2)``.
+corner gaps, ``+1`` for angles.  ``gain_rule: max_phase_margin`` (the default) chooses
+``K_c`` at start-up as the gain of maximum phase margin of ``K_c G_c / (inertia s^2)``;
+``gain_rule: explicit`` takes ``gain``.
 
 Run one loop by itself::
 

@@ -5,7 +5,7 @@ maglev_msgs/DofState), picks the coordinate named by the ``dof`` parameter,
 and publishes ``<dof>/effort`` (maglev_msgs/DofEffort):
 ``u = -(K1 e + K2 ydot + K3 integral(e))``, ``e = reference - position``.
 The gains are designed at start-up from ``inertia``, ``auxiliary_zero`` and
-``inverse_rho`` with python-control's lqr, unless ``gains`` is given.
+``inverse_rho`` with python-control's lqr (``design: lqr``), or taken from ``gains`` (``design: explicit``).
 
 Run one loop by itself::
 

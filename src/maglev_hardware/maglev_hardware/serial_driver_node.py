@@ -66,7 +66,8 @@ class SerialDriverNode(LifecycleNode):
         self._streaming = False           # the reader thread runs (active, and while landing)
         self._accepting = False           # coil commands are taken (active only)
         self._landing = None              # (start time, start volts) while deactivating
-        self._safe_reason = None
+        self._safe_reason = None          # why the driver is in its safe state (None: it is not)
+        self._disconnected = False        # the port is gone: nothing can be sent to the device
         self._seq = 0
         self._tick = None                 # latest tick received
         self._last_volts = list(self.values['safe_volts'])
@@ -101,6 +102,7 @@ class SerialDriverNode(LifecycleNode):
     def on_activate(self, state):
         """Start streaming and the reader thread."""
         self._safe_reason, self._tick, self._landing = None, None, None
+        self._disconnected = False
         self._counts = dict(samples=0, commands=0, stale_commands=0)
         self._last_sample_at = self._last_command_at = time.monotonic()
         try:
@@ -190,14 +192,14 @@ class SerialDriverNode(LifecycleNode):
         return None
 
     def _link_up(self):
-        return self._serial is not None and self._safe_reason != 'device disconnected'
+        return self._serial is not None and not self._disconnected
 
     def _send_command(self, volts, tick, report=True):
         try:
             self._write(p.COMMAND, p.command_payload(tick, [self.dac.to_code(v) for v in volts]))
         except (serial.SerialException, OSError):
             if report:
-                self._enter_safe('device disconnected')
+                self._enter_safe('device disconnected', disconnected=True)
 
     def _switch_off(self, report=True):
         if self._link_up():
@@ -230,7 +232,7 @@ class SerialDriverNode(LifecycleNode):
             try:
                 data = self._serial.read(self._serial.in_waiting or 1)
             except (serial.SerialException, OSError, TypeError, AttributeError):
-                self._enter_safe('device disconnected')
+                self._enter_safe('device disconnected', disconnected=True)
                 return
             before = vars(self._decoder.stats).copy()
             for frame in self._decoder.feed(data):
@@ -294,14 +296,16 @@ class SerialDriverNode(LifecycleNode):
         self._counts['commands'] += 1
         self._send_command(self._last_volts, tick)
 
-    def _enter_safe(self, reason):
+    def _enter_safe(self, reason, disconnected=False):
+        """Latch the safe state (the first reason stays); the safe volts are sent unless the port is gone."""
+        self._disconnected = self._disconnected or disconnected
         if self._safe_reason is not None:
             return
         self._safe_reason = reason
         self.get_logger().error(f'safe state: {reason}')
         self.diagnostics.set(DiagnosticStatus.ERROR, f'safe state: {reason}', safe_state='true',
                              last_sample=self._tick if self._tick is not None else -1, **self._counts)
-        if reason != 'device disconnected':
+        if not self._disconnected:
             self._send_command(self.values['safe_volts'], self._tick or 0)
 
     def _report_link(self, before):

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 from maglev_common.validation import ConfigError, finite, positive
 
-from .body import BodySample, check_stops
+from .body import GAP_FLOOR_FRACTION, BodySample, check_stops
 from .single_coil import SingleCoilBody
 
 
@@ -110,7 +110,8 @@ class LevitatedBall(SingleCoilBody):
     def _derivatives(self, x, v, i, u):
         p = self.p
         mass = p.mass + self.added_mass
-        z = x if x > 0.1 * p.min_gap else 0.1 * p.min_gap
+        floor = GAP_FLOOR_FRACTION * p.min_gap
+        z = x if x > floor else floor
         ratio = i / z
         force = p.force_constant * ratio * ratio   # a product overflows to inf, not an exception
         acceleration = p.gravity - (force + self._contact(x, v) - self.torques[0]) / mass
@@ -126,7 +127,8 @@ class LevitatedBall(SingleCoilBody):
         p = self.p
         x, v, i = self.position[0], self.velocity[0], self.current
         _, acceleration, _ = self._derivatives(x, v, i, self.coil_volts[0])
-        z = x if x > 0.1 * p.min_gap else 0.1 * p.min_gap
+        floor = GAP_FLOOR_FRACTION * p.min_gap
+        z = x if x > floor else floor
         return BodySample(position=(x,), velocity=(v,), magnet_gaps=(x,), sensor_gaps=(x,),
                           sensor_accelerations=(acceleration,),
                           magnet_forces=(p.force_constant * (i / z) * (i / z),),

@@ -58,6 +58,9 @@ from .coil import STATIC_STAGE, current_rates, settled_currents
 
 MU_0 = 4e-7 * np.pi   # H/m, permeability of air (seed 001, Annex C)
 SATURATION_KNEE = 0.8  # the flux density follows the linear law up to this fraction of saturation
+#: The force laws take a gap below this fraction of the contact gap (``min_gap``) as that: the law
+#: k (i/g)^2 is singular at g = 0, and the contact holds the body well above the floor.
+GAP_FLOOR_FRACTION = 0.1
 
 
 @njit(cache=True)
@@ -308,7 +311,7 @@ def _matrix(field_name, rows, columns):
 def four_corner_geometry(lateral, longitudinal, dofs=('heave', 'roll', 'pitch', 'torsion')):
     """Corner rows of ``G`` (or ``S``) for the four-corner EMS vehicle of seed 001.
 
-    Corner sign table (notes sec. 1.2, from eqs. 3.13/3.14/3.38 and 3.45/3.48/3.52)::
+    Corner sign table (docs/seeds/001_costa_vehicle.md sec. 1, from eqs. 3.13/3.14/3.38 and 3.45/3.48/3.52)::
 
         corner  roll  pitch  torsion
           1      -1    +1     -1
@@ -385,7 +388,7 @@ class MagnetSuspendedBody:
         # The force at the saturation knee (inf: no saturation).
         knee = np.inf if area is None else (SATURATION_KNEE * params.saturation_flux_density) ** 2 * area / MU_0
         self._contact = np.array([params.rest_gap, params.min_gap, params.contact_stiffness, params.contact_damping,
-                                  0.1 * params.min_gap, knee, params.saturation_flux_density, area or 1.0])
+                                  GAP_FLOOR_FRACTION * params.min_gap, knee, params.saturation_flux_density, area or 1.0])
         if params.coils is None:
             self._model, self._coil, self._kf = STATIC_STAGE, np.zeros(1), np.zeros(0)
         else:

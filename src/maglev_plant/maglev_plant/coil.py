@@ -4,7 +4,7 @@ Two models, both described to :class:`~maglev_plant.body.MagnetSuspendedBody`
 by :meth:`kernel` (a model number and its constants) and integrated by its
 compiled RK4 through :func:`current_rates`:
 
-* :class:`CoilParameters`, the R-L coils of the seed-001 vehicle (notes sec. 3.6);
+* :class:`CoilParameters`, the R-L coils of the seed-001 vehicle (docs/seeds/001_costa_vehicle.md sec. 5);
 * :class:`DriverParameters`, the current-controlled PWM drivers of the
   seed-003 plate as a first-order current loop.
 

@@ -7,7 +7,7 @@ pitch, rad).  Frame: body axes at the centroid, x forward, y right, z down
 (FRD, as the vehicle of seed 001).  A point at ``(X, Y)`` has the small-angle gap
 ``g = z + Y phi - X theta`` (roll right side down opens ``Y > 0``, pitch nose up
 closes ``X > 0``), so the point gaps are ``g = T q`` with rows ``[1, Y, -X]``
-(notes sec. 4.7).  The generalised forces of upward point forces are
+(docs/seeds/003_dasilva_plate.md sec. 2).  The generalised forces of upward point forces are
 ``-T^T F`` (virtual work), so the efforts are ``[F_z, M_phi, M_theta] =
 diag(1, -1, -1) T^T F`` and the decoupling allocation is their inverse.
 
@@ -45,7 +45,7 @@ def point_mass_matrix(geometry, mass, inertias):
     """Mass matrix in point coordinates, ``T^-T diag(M, I, I) T^-1`` (kg).
 
     Its off-diagonal terms are the coupling the seed's three independent 1-DOF
-    models ignore (notes sec. 4.7): it is diagonal only for points at the
+    models ignore (docs/seeds/003_dasilva_plate.md sec. 2): it is diagonal only for points at the
     inradius ``r^2 = 2 I / M``.  A diagonal term is the mass a point sees when it
     alone lifts and the other two rest on their supports (the kinetic energy of
     that motion is ``0.5 M_ii g_i'^2``).

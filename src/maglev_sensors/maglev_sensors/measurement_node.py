@@ -13,8 +13,6 @@ If one input lags the other by more than ``input_timeout_s`` (wall time) the
 node reports the missing input on /diagnostics.
 """
 
-import math
-
 from diagnostic_msgs.msg import DiagnosticStatus
 from maglev_msgs.msg import DofState, SensorSample
 from rclpy.clock import Clock, ClockType
@@ -26,6 +24,7 @@ from maglev_common.validation import ConfigError
 from maglev_common.timebase import stamp_seconds
 
 from .config import MEASUREMENT_PARAMETERS, build_measurement
+from .sensor_node import sensor_sample_problem
 
 _INPUTS = ('gap_sensors/volts', 'accelerometers/volts')
 
@@ -52,13 +51,11 @@ class MeasurementNode(Node):
         self.create_timer(0.1, self._check_inputs, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _on_sample(self, topic, msg):
-        if self._cache.repeat(msg.sample):
-            self._cache.republish(msg.sample)
+        if self._cache.replay(msg.sample):
             return
-        if list(msg.channel_ids) != self._expected[topic] or len(msg.volts) != len(msg.channel_ids) \
-                or not all(map(math.isfinite, msg.volts)):
-            self._reject(msg.sample, f'{topic}: expected finite volts for channels '
-                                     f'{self._expected[topic]}, got {list(msg.channel_ids)} = {list(msg.volts)}')
+        problem = sensor_sample_problem(topic, msg, self._expected[topic])
+        if problem:
+            self._reject(msg.sample, problem)
             return
         inputs = self._inputs.add(msg.sample, topic, msg)
         if inputs is None:

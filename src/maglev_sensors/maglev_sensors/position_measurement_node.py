@@ -6,8 +6,6 @@ Subscribes ``input_topic`` (maglev_msgs/SensorSample) and publishes, per sample,
 backward differences (see :mod:`maglev_sensors.position_measurement`).
 """
 
-import math
-
 from diagnostic_msgs.msg import DiagnosticStatus
 from maglev_msgs.msg import DofState, SensorSample
 from rclpy.node import Node
@@ -15,6 +13,7 @@ from rclpy.node import Node
 from maglev_common.node import SAMPLE_QOS, SampleCache, StageDiagnostics, declare_parameters, run_node
 
 from .config import POSITION_MEASUREMENT_PARAMETERS, build_position_measurement
+from .sensor_node import sensor_sample_problem
 
 
 class PositionMeasurementNode(Node):
@@ -34,14 +33,11 @@ class PositionMeasurementNode(Node):
         self._cache = SampleCache(self.diagnostics)
 
     def _on_sample(self, msg):
-        if self._cache.repeat(msg.sample):
-            self._cache.republish(msg.sample)
+        if self._cache.replay(msg.sample):
             return
-        if list(msg.channel_ids) != self._channels or len(msg.volts) != len(msg.channel_ids) \
-                or not all(map(math.isfinite, msg.volts)):
-            self.diagnostics.reject(self.get_logger(), msg.sample,
-                                    f'{self._topic}: expected finite volts for channels {self._channels}, '
-                                    f'got {list(msg.channel_ids)} = {list(msg.volts)}', self._cache.sample)
+        problem = sensor_sample_problem(self._topic, msg, self._channels)
+        if problem:
+            self.diagnostics.reject(self.get_logger(), msg.sample, problem, self._cache.sample)
             return
         state = self.processor.update(list(msg.volts))
         dof = DofState(header=msg.header, sample=msg.sample, names=self._dof_names,

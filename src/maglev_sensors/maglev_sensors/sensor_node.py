@@ -6,6 +6,8 @@ model to one field of it and publishes the raw volts on ``<topic>``
 the same topic.
 """
 
+import math
+
 from diagnostic_msgs.msg import DiagnosticStatus
 from maglev_msgs.msg import PlantTruth, SensorSample
 from rclpy.node import Node
@@ -13,6 +15,15 @@ from rclpy.node import Node
 from maglev_common.node import SAMPLE_QOS, SampleCache, StageDiagnostics, declare_parameters
 from maglev_common.timebase import stamp_seconds
 from maglev_common.validation import ConfigError
+
+
+def sensor_sample_problem(topic, msg, channel_ids):
+    """'' if the SensorSample ``msg`` carries finite volts for exactly ``channel_ids``, else what is wrong."""
+    if list(msg.channel_ids) != list(channel_ids) or len(msg.volts) != len(msg.channel_ids) \
+            or not all(map(math.isfinite, msg.volts)):
+        return f'{topic}: expected finite volts for channels {list(channel_ids)}, got {list(msg.channel_ids)} = ' \
+               f'{list(msg.volts)}'
+    return ''
 
 
 class SensorModelNode(Node):
@@ -46,8 +57,7 @@ class SensorModelNode(Node):
         self._cache = SampleCache(self.diagnostics)
 
     def _on_truth(self, truth):
-        if self._cache.repeat(truth.sample):
-            self._cache.republish(truth.sample)
+        if self._cache.replay(truth.sample):
             return
         try:
             t = stamp_seconds(truth.header.stamp.sec, truth.header.stamp.nanosec)

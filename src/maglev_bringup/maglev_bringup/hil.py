@@ -17,33 +17,35 @@ gaps), the driver's diagnostics, exit codes.
 import json
 import os
 import shutil
-import subprocess
 import time
 from dataclasses import dataclass, field
 
-import rclpy
 import numpy as np
+import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState
-from maglev_bringup.bag import BagWriter
-from maglev_bringup.accounting import audit
-from maglev_bringup.closed_loop import ClosedLoop
-from maglev_bringup.graph import (FINALS_TIMEOUT_S, NAMESPACE, GraphMonitor, _die_with_parent, _stage_topic, _stop,
-                                  executable_path, node_environment, write_params_file)
-from maglev_bringup.metrics import (ANGLE_TOLERANCE_RAD, FINAL_WINDOW_S, HEAVE_TOLERANCE_M, contact_verdict,
-                                    judged, nominal_signals)
-from maglev_bringup.realtime_report import latency_figure
-from maglev_bringup.scenario import compile_scenario
 from maglev_msgs.msg import SensorSample
 
 from maglev_common.executor import make_executor, spin_until
+
+from .accounting import audit
+from .bag import BagWriter
+from .closed_loop import ClosedLoop
+from .graph import FINALS_TIMEOUT_S, GraphMonitor
+from .launcher import (NAMESPACE, container_command, container_spec, executable_path, node_command,
+                       node_environment, stage_topic, start_process, stop_processes, write_params_file)
+from .metrics import (ANGLE_TOLERANCE_RAD, FINAL_WINDOW_S, HEAVE_TOLERANCE_M, contact_verdict, judged,
+                      nominal_signals)
+from .plan import SIMULATED_ROLES, NodeLaunch, Role
+from .realtime_report import latency_figure
+from .runs import write_metrics
+from .scenario import compile_scenario
 
 DRIVER = 'serial_driver_node'
 DISCOVERY_TIMEOUT_S = 60.0
 SETTLE_S = 1.0
 SILENT_S = 3.0   # a node without /diagnostics this long (they come every second) has gone silent
-SIMULATED_STAGES = ('plant', 'gap sensors', 'accelerometers', 'position sensor', 'position sensors')
 
 
 @dataclass
@@ -61,16 +63,21 @@ class HilResult:
 
 def driver_parameters(plan, port):
     """serial_driver_node values for the plan's rig: its channels, topics, coils and rate."""
-    sensors = [n for n in plan.nodes if n.stage in SIMULATED_STAGES and n.stage != 'plant']
     channels, topics = [], []
-    for node, topic in zip(sensors, plan.sensor_topics):
-        channels += list(node.parameters['channel_ids'])
-        topics += [topic] * len(node.parameters['channel_ids'])
-    allocation = plan.node('allocation_node').parameters
+    for sensor in plan.role(Role.SENSOR):
+        channels += list(sensor.parameters['channel_ids'])
+        topics += [sensor.topic] * len(sensor.parameters['channel_ids'])
+    allocation = plan.allocation().parameters
     coils = len(allocation['safe_volts'])
     return {'port': port, 'control_rate_hz': plan.control_rate_hz, 'channel_ids': channels,
             'channel_topics': topics, 'coils': coils, 'safe_volts': list(allocation['safe_volts']),
             'landing_volts': [0.0] * coils}
+
+
+def driver_launch(plan, port):
+    """The serial driver's :class:`~maglev_bringup.plan.NodeLaunch`, in place of the plan's plant and sensor nodes."""
+    return NodeLaunch(DRIVER, Role.DRIVER, 'maglev_hardware.serial_driver_node:SerialDriverNode',
+                      driver_parameters(plan, port), plan.sensor_topics[0], 'serial driver', 'maglev_hardware', DRIVER)
 
 
 def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domain_id=None, bag_path=None):
@@ -82,7 +89,7 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
     A node that exits or goes silent (no /diagnostics for :data:`SILENT_S`) while the loop runs is a
     failure naming it; the driver is then still asked to land.
 
-    ``faults``: emulator options, e.g. ``{'drop_every': 50}`` (see :mod:`maglev_hardware.emulator`).
+    ``faults``: emulator options, e.g. ``{'drop_every': 50}`` (see :mod:`maglev_bringup.emulator`).
     """
     plan = compile_scenario(scenario)
     duration = plan.duration_s if duration is None else duration
@@ -90,31 +97,27 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
     os.makedirs(os.path.join(out_dir, 'logs'), exist_ok=True)
     link, log_path = os.path.join(out_dir, 'daq'), os.path.join(out_dir, 'device.json')
     env = node_environment(domain_id)
-    launches = [(DRIVER, 'maglev_hardware', DRIVER, driver_parameters(plan, link))]
-    launches += [(n.name, n.package, n.executable, n.parameters) for n in plan.nodes
-                 if n.stage not in SIMULATED_STAGES]
-    node_names = [name for name, _, _, _ in launches]
-    commands, container = {}, [executable_path('maglev_bringup', 'container'), '--namespace', NAMESPACE]
-    for name, package, executable, parameters in launches:
-        params = os.path.join(out_dir, 'params', f'{name}.yaml')
-        write_params_file(params, name, dict(parameters))
-        commands[name] = [executable_path(package, executable), '--ros-args', '-r', f'__node:={name}',
-                          '-r', f'__ns:={NAMESPACE}', '--params-file', params, '-p', 'use_sim_time:=true']
-        container += ['--node', f'{package}/{executable}:{name}:{params}']
+    launches = [driver_launch(plan, link)] + [n for n in plan.nodes if n.role not in SIMULATED_ROLES]
+    node_names = [launch.name for launch in launches]
+    commands, specs = {}, []
+    for launch in launches:
+        params = os.path.join(out_dir, 'params', f'{launch.name}.yaml')
+        write_params_file(params, launch.name, dict(launch.parameters))
+        commands[launch.name] = node_command(launch, params)
+        specs.append(container_spec(launch, params))
     if composed:
-        commands = {'container': container}
-    emulator_args = [executable_path('maglev_hardware', 'device_emulator'), '--scenario', scenario, '--link', link,
+        commands = {'container': container_command(specs)}
+    emulator_args = [executable_path('maglev_bringup', 'device_emulator'), '--scenario', scenario, '--link', link,
                      '--out', log_path]
     for key, value in (faults or {}).items():
         emulator_args += [f'--{key.replace("_", "-")}', str(value)]
 
     processes, logs, result = {}, [], HilResult(log={})
 
-    def start(name, args):
+    def launch(name, args):
         log = open(os.path.join(out_dir, 'logs', f'{name}.log'), 'w', encoding='utf-8')
         logs.append(log)
-        processes[name] = subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, env=env,
-                                           start_new_session=True, preexec_fn=_die_with_parent)
+        processes[name] = start_process(args, log, env)
 
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=int(env.get('ROS_DOMAIN_ID', '0') or 0))
@@ -155,12 +158,12 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
     if os.path.lexists(link):
         os.unlink(link)         # a stale link of an earlier run
     try:
-        start('device_emulator', emulator_args)
+        launch('device_emulator', emulator_args)
         deadline = time.monotonic() + 10.0
         while not os.path.lexists(link) and time.monotonic() < deadline:
             time.sleep(0.02)
         for name, args in commands.items():
-            start(name, args)
+            launch(name, args)
         # As a lifecycle manager would: once the graph is up, configure and activate the driver.
         deadline = time.monotonic() + DISCOVERY_TIMEOUT_S
         spin_until(executor, lambda: _graph_up(node, plan) or time.monotonic() > deadline or _exited(processes))
@@ -185,7 +188,7 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
         end = time.monotonic() + 0.5
         spin_until(executor, lambda: time.monotonic() > end)
         if bag is not None and streaming:
-            _stop(processes, executor)
+            stop_processes(processes, executor)
             deadline = time.monotonic() + FINALS_TIMEOUT_S
             spin_until(executor, lambda: set(node_names) <= monitor.finals or time.monotonic() > deadline)
             result.messages, problems = audit(monitor.ledgers.values(), -1, monitor.published(), continuity=False)
@@ -195,7 +198,7 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
             if problems and not result.failure:
                 result.failure = 'incomplete record: ' + '; '.join(problems)
     finally:
-        _stop(processes, executor)
+        stop_processes(processes, executor)
         for name, process in processes.items():
             result.exit_codes[name] = process.returncode
         for log in logs:
@@ -221,7 +224,7 @@ def _graph_up(node, plan):
     """True once the driver and every stage of the graph publish their output topics (publishers,
     not subscriptions: inside a container the subscriptions served in-process have no DDS reader)."""
     topics = [f'{NAMESPACE}/{plan.sensor_topics[0]}']
-    topics += [_stage_topic(n) for n in plan.nodes if n.stage not in SIMULATED_STAGES]
+    topics += [stage_topic(n) for n in plan.nodes if n.role not in SIMULATED_ROLES]
     return all(node.count_publishers(topic) >= 1 for topic in topics)
 
 
@@ -294,7 +297,7 @@ def realtime_stability(plan, log, landing_s=None, safe_states=()):
         return False, reason
     position = np.asarray(log['true_position'], dtype=float)[first:last]
     final = time_s >= time_s[-1] - FINAL_WINDOW_S
-    schedules = [schedule for _, (_, _, schedule) in ClosedLoop(plan).controllers]
+    schedules = [built.reference for _, built in ClosedLoop(plan).controllers]
     reference = np.array([[s.value_at(t) for s in schedules] for t in time_s[final]])
     nominal, _ = nominal_signals({'reference': reference, 'measured_gaps': sensor_gaps[final]}, plan)
     errors = np.abs(np.mean(position[final] - nominal, axis=0) - settled_offset(plan))
@@ -351,8 +354,7 @@ def run_realtime(scenario, out, composed=False, bag=True, domain_id=None):
                'timing': timing, 'closed_loop_window': closed_loop_window(result.log, result.landing_s),
                'failure': failure, 'node_exit_codes': result.exit_codes, 'messages': result.messages,
                'link': result.log.get('link', {})}
-    with open(os.path.join(out, 'metrics.json'), 'w', encoding='utf-8') as stream:
-        json.dump(metrics, stream, indent=2, default=lambda v: None)
+    write_metrics(os.path.join(out, 'metrics.json'), metrics)
     latency_figure(result.log.get('latency_s', []), plan.control_rate_hz,
                    f'{plan.scenario}, {plan.control_rate_hz:g} Hz, {mode}: late {timing["late_rate"]:.1%}',
                    os.path.join(out, 'latency.png'))

@@ -32,11 +32,11 @@ import sys
 import time
 import tty
 
-from maglev_bringup.scenario import compile_scenario
 from maglev_common.validation import ConfigError
+from maglev_hardware import protocol as p
 
-from . import protocol as p
 from .device import EmulatedDevice
+from .scenario import compile_scenario
 
 
 class Emulator:

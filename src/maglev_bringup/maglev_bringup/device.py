@@ -12,9 +12,9 @@ firmware it has its own watchdog: without a command for ``watchdog_ticks`` ticks
 the coils go to 0 V.
 """
 
-from maglev_bringup.closed_loop import rig_models
+from maglev_hardware.protocol import VERSION, Converter, DeviceInfo
 
-from .protocol import VERSION, Converter, DeviceInfo
+from .closed_loop import rig_models
 
 #: Converters of the emulated DAQ: 16-bit A/D over +-20 V (every rig's sensor outputs fit, the
 #: vehicle's ideal gap sensors reach ~12.4 V at 8.5 mm); 16-bit D/A from 0 V to the allocation's limit.
@@ -24,7 +24,7 @@ DAC_BITS = 16
 
 
 class EmulatedDevice:
-    """The plant and sensors of a :class:`~maglev_bringup.scenario.GraphPlan` behind A/D and D/A codes.
+    """The plant and sensors of a :class:`~maglev_bringup.plan.GraphPlan` behind A/D and D/A codes.
 
     Parameters
     ----------
@@ -39,7 +39,7 @@ class EmulatedDevice:
         self.sensors = models.sensors
         self.channel_ids = [c for stage in self.sensors for c in stage.channel_ids]
         self.coils = len(self.plant.body.coil_volts)
-        max_volts = plan.node('allocation_node').parameters['max_volts']
+        max_volts = plan.allocation().parameters['max_volts']
         self.info = DeviceInfo(VERSION, len(self.channel_ids), self.coils, ADC_BITS, DAC_BITS, plan.control_rate_hz,
                                ADC_RANGE, (0.0, max_volts))
         self.adc = Converter(*ADC_RANGE, ADC_BITS, signed=True)
