@@ -22,8 +22,10 @@ import sys
 import tempfile
 import time
 
+from maglev_common.coordinates import VEHICLE_DOFS
+
 SAMPLES = 2000
-DOFS = ('heave', 'roll', 'pitch', 'torsion')
+DOFS = VEHICLE_DOFS
 #: (node, inputs, outputs) with topics relative to the namespace; the plant closes the loop.
 STAGES = (
     ('gap_sensor_node', ('truth',), ('gap_sensors/volts',)),

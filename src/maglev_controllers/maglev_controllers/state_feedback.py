@@ -22,8 +22,9 @@ estimate is corrected with the current measurement,
 ``xhat <- G xhat + H du_prev + L (y - C xhat)``, the integrator adds the previous
 error, ``x_a <- x_a + e_prev``, and ``u = f_a x_a - F xhat``.  That timing is the
 seed's, not the textbook predictor that :func:`closed_loop_poles` analyses: run
-on the design's own linear model the scripts' loop decays at about 0.96 per
-sample (dominant poles near 0.960 +- 0.064j) instead of the placed |z| = 0.923,
+on the design's own linear model the scripts' loop decays at about 0.95-0.96 per
+sample (dominant poles 0.949 +- 0.071j for the seed's gains on its printed model,
+0.960 +- 0.064j for the redesign on the correct one) instead of the placed |z| = 0.923,
 and has an extra lightly damped pair; it is kept because it is what the seed
 ran.  In absolute units
 the integrator is preloaded so that ``f_a x_a = u0 = R i0`` (the equilibrium

@@ -4,18 +4,17 @@ Defaults: the seed-001 vehicle's channels (gap_1..gap_4 on gap_sensors/volts,
 accel_1..accel_4 on accelerometers/volts) and four coils at 1 kHz.
 """
 
+from maglev_common.coordinates import CORNER_ACCELS, CORNER_GAPS
 from maglev_common.parameters import ParameterSpec as P
 from maglev_common.validation import ConfigError
 
-GAP_CHANNELS = ['gap_1', 'gap_2', 'gap_3', 'gap_4']
-ACCEL_CHANNELS = ['accel_1', 'accel_2', 'accel_3', 'accel_4']
 
 DRIVER_PARAMETERS = [
     P('port', '/dev/ttyACM0', 'serial device of the DAQ (USB CDC); a pseudo-terminal for the emulator'),
     P('baud_rate', 921600, 'serial baud rate (a USB CDC port ignores it)', 'bit/s', 1200, 100_000_000),
     P('control_rate_hz', 1000.0, 'rate the device must stream at (checked against its INFO at configure)',
       'Hz', 1.0, 1e5),
-    P('channel_ids', GAP_CHANNELS + ACCEL_CHANNELS, 'id of each A/D channel, in the device\'s order'),
+    P('channel_ids', list(CORNER_GAPS + CORNER_ACCELS), 'id of each A/D channel, in the device\'s order'),
     P('channel_topics', ['gap_sensors/volts'] * 4 + ['accelerometers/volts'] * 4,
       'SensorSample topic of each channel (channels of one topic are published together, in order)'),
     P('coils', 4, 'D/A channels (coils) the device must have', '', 1, 64),

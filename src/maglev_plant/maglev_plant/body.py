@@ -52,6 +52,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
+from maglev_common.coordinates import VEHICLE_DOFS
 from maglev_common.validation import ConfigError, non_negative, positive, vector
 
 from .coil import STATIC_STAGE, current_rates, settled_currents
@@ -308,7 +309,7 @@ def _matrix(field_name, rows, columns):
     return tuple(vector(f'{field_name}[{i}]', row, columns) for i, row in enumerate(rows))
 
 
-def four_corner_geometry(lateral, longitudinal, dofs=('heave', 'roll', 'pitch', 'torsion')):
+def four_corner_geometry(lateral, longitudinal, dofs=VEHICLE_DOFS):
     """Corner rows of ``G`` (or ``S``) for the four-corner EMS vehicle of seed 001.
 
     Corner sign table (docs/seeds/001_costa_vehicle.md sec. 1, from eqs. 3.13/3.14/3.38 and 3.45/3.48/3.52)::

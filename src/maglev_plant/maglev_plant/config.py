@@ -9,6 +9,7 @@ as the vehicle with three magnets) share the lockstep parameters.
 
 import math
 
+from maglev_common.coordinates import VEHICLE_DOFS
 from maglev_common.parameters import ParameterSpec as P
 from maglev_common.schedule import StepSchedule
 from maglev_common.validation import ConfigError
@@ -20,7 +21,7 @@ from .plate import lamina_inertia, point_geometry
 from .coil import CoilParameters, DriverParameters
 from .plant import Plant
 
-DOFS = ('heave', 'roll', 'pitch', 'torsion')
+DOFS = VEHICLE_DOFS
 
 LOCKSTEP_PARAMETERS = [
     P('control_rate_hz', 1000.0, 'rate of the coil commands and of the published samples', 'Hz', 1.0, 1e5),
@@ -216,7 +217,7 @@ def build_beam_plant(values):
     return Plant(body, values['control_rate_hz'], *_disturbances(values, params.mass, ('pitch',)))
 
 
-PLATE_DOFS = ('heave', 'roll', 'pitch')
+PLATE_DOFS = VEHICLE_DOFS[:3]   # the rigid plate of seed 003
 
 PLATE_PLANT_PARAMETERS = LOCKSTEP_PARAMETERS + [
     P('mass', 0.075, 'plate mass; not in the seed: three times the 25 g its 1-DOF model gives a point', 'kg',

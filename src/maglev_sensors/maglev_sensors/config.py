@@ -5,6 +5,7 @@ ADXL105 accelerometers of Table 2.1/2.2, the CAD 12/36 A/D ranges, and the
 measurement processing of sec. 2.3-2.5 and 3.4.
 """
 
+from maglev_common.coordinates import CORNER_ACCELS, CORNER_GAPS, VEHICLE_DOFS
 from maglev_common.parameters import ParameterSpec as P
 from maglev_common.schedule import StepSchedule
 from maglev_common.validation import ConfigError
@@ -18,8 +19,8 @@ from .gap_sensor import GapSensorArray
 from .hall_sensor import HallSensor
 from .position_measurement import PositionMeasurement
 
-GAP_CHANNELS = ['gap_1', 'gap_2', 'gap_3', 'gap_4']
-ACCEL_CHANNELS = ['accel_1', 'accel_2', 'accel_3', 'accel_4']
+GAP_CHANNELS = list(CORNER_GAPS)
+ACCEL_CHANNELS = list(CORNER_ACCELS)
 #: Annex B calibration lines, gap = slope * volts + offset (B.3-B.6 in SI units).
 GAP_SLOPES = [0.83e-3, 0.79e-3, 0.83e-3, 0.83e-3]
 GAP_OFFSETS = [-0.2e-3, -1.3e-3, 0.0, 0.1e-3]
@@ -69,7 +70,7 @@ ACCELEROMETER_PARAMETERS = [
 MEASUREMENT_PARAMETERS = [
     P('control_rate_hz', 1000.0, 'rate of the samples; the velocity filter is discretised for it',
       'Hz', 1.0, 1e5),
-    P('dof_names', ['heave', 'roll', 'pitch', 'torsion'], 'coordinates published on dof_state'),
+    P('dof_names', list(VEHICLE_DOFS), 'coordinates published on dof_state'),
     P('gap_channel_ids', GAP_CHANNELS, 'expected channel ids on gap_sensors/volts'),
     P('accel_channel_ids', ACCEL_CHANNELS, 'expected channel ids on accelerometers/volts'),
     P('gap_slopes', GAP_SLOPES, 'calibration slope used to convert volts to metres', 'm/V', 1e-6, 1.0),
@@ -131,7 +132,7 @@ def build_measurement(values):
     _same_length('measurement_node', values,
                  ('gap_channel_ids', 'accel_channel_ids', 'gap_slopes', 'gap_offsets', 'accel_sensitivities'))
     dofs = tuple(values['dof_names'])
-    allowed = ('heave', 'roll', 'pitch', 'torsion')
+    allowed = VEHICLE_DOFS
     if dofs not in (allowed, allowed[:3]):
         raise ConfigError('measurement_node.dof_names', f'must be {list(allowed[:3])} or {list(allowed)}')
     geometry = four_corner_geometry(values['sensor_lateral'], values['sensor_longitudinal'], dofs)
