@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from maglev_controllers.config import SEED_RLQ_DESIGNS
+from maglev_bringup.scenario import compile_scenario
+from maglev_controllers.config import build_rlq
 from maglev_controllers.rlq import auxiliary_zero_weights, design_rlq, dof_input_sign
 
 # Printed gains, seed 001 eqs. 5.28, 5.35, 5.39, 5.43 and 5.47 (two decimals printed).
@@ -15,16 +16,26 @@ PRINTED_GAINS = {
 }
 
 
-@pytest.mark.parametrize('dof', sorted(PRINTED_GAINS))
-def test_designed_gains_equal_printed(dof):
-    inertia, zero, inverse_rho = SEED_RLQ_DESIGNS[dof]
-    design = design_rlq(inertia, dof_input_sign(dof), zero, inverse_rho)
-    np.testing.assert_allclose(design.gains, PRINTED_GAINS[dof], atol=0.006)
+def _shipped_designs(scenario):
+    """``{dof: RlqDesign}`` of the RLQ nodes of a shipped scenario, as its nodes design them."""
+    plan = compile_scenario(f'config/scenarios/{scenario}.yaml')
+    return {n.dof: build_rlq(n.parameters).design for n in plan.controller_nodes()}
 
 
-def test_siso_corner_gains_use_a_quarter_of_97_6_kg():
-    design = design_rlq(97.6 / 4, dof_input_sign('gap_1'), -32.0, 13300.0)
-    np.testing.assert_allclose(design.gains, (15260.04, -870.63, 118093.44), atol=0.006)
+def test_the_shipped_non_rigid_set_designs_the_printed_gains():
+    designs = _shipped_designs('costa_sensor_offset')     # controller set costa_rlq_nonrigid
+    assert set(designs) == set(PRINTED_GAINS)
+    for dof, gains in PRINTED_GAINS.items():
+        np.testing.assert_allclose(designs[dof].gains, gains, atol=0.006, err_msg=dof)
+
+
+def test_the_shipped_siso_set_designs_the_printed_corner_gains_on_a_quarter_of_97_6_kg():
+    designs = _shipped_designs('costa_sensor_offset_siso')
+    assert set(designs) == {'gap_1', 'gap_2', 'gap_3', 'gap_4'}
+    for design in designs.values():
+        np.testing.assert_allclose(design.gains, (15260.04, -870.63, 118093.44), atol=0.006)   # eq. 5.47
+    np.testing.assert_allclose(design_rlq(97.6 / 4, dof_input_sign('gap_1'), -32.0, 13300.0).gains,
+                               designs['gap_1'].gains)
 
 
 def test_printed_heave_gains_need_97_6_kg_not_the_texts_97_kg():

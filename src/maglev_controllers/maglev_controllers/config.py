@@ -25,15 +25,6 @@ from maglev_plant.body import four_corner_geometry
 
 from .allocation import DirectVoltage, ExactInverseAllocation, MinMaxAllocation, PassThroughAllocation
 
-#: Seed-001 designs (sec. 5.4-5.6): dof -> (inertia, auxiliary zero, 1/rho).
-SEED_RLQ_DESIGNS = {
-    'heave': (97.6, -32.0, 184000.0),
-    'roll': (5.9156, -32.0, 700.0),
-    'pitch': (7.9287, -32.0, 1340.0),
-    'torsion': (5.9156, -40.0, 1800.0),
-    'corner': (24.4, -32.0, 13300.0),
-}
-
 CONTROLLED_CHOICES = VEHICLE_DOFS + CORNER_GAPS
 
 
