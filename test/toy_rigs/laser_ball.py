@@ -11,14 +11,13 @@ inverts the laser's line.  A rig file selects it with ``kind: toy_rigs.laser_bal
 Sensor: ``U = offset + k x`` (V; ``x`` the gap, m, down +), exact, no noise.
 """
 
-from maglev_bringup.plan import NodeLaunch, RigKind, RigModels, RigStages, Role, SensorStage
-from maglev_bringup.rigs.single_coil import measurement_launch, measurement_values
+from maglev_bringup.plan import NodeLaunch, RigKind, RigStages, Role
+from maglev_bringup.rigs.single_coil import measurement_launch, measurement_values, position_sensor_models
 from maglev_bringup.scenario_fields import plant_run_values, refuse, rig_sections, section
 from maglev_common.parameters import ParameterSpec as P
 from maglev_common.parameters import resolve
 from maglev_common.validation import ConfigError, finite, known_keys
 from maglev_plant.config import BALL_PLANT_PARAMETERS, build_ball_plant
-from maglev_sensors.config import build_position_measurement
 from maglev_sensors.sensor_node import SensorModelNode
 
 SENSOR_TOPIC = 'position_sensors/volts'
@@ -87,13 +86,8 @@ def stages(spec, rig, settings):
 
 def models(plan):
     """The plant, the laser and the measurement as plain objects (the no-ROS loop's)."""
-    laser_values = plan.node('laser_gap_sensor_node').parameters
-    laser = build_laser(laser_values)
-    position = build_position_measurement(plan.node('position_measurement_node').parameters)
-    return RigModels(plant=build_ball_plant(plan.plant().parameters),
-                     sensors=[SensorStage(list(laser_values['channel_ids']),
-                                          lambda t, truth: laser.measure(truth.sensor_gaps, t))],
-                     process=lambda t, volts: position.update(volts[0]))
+    return position_sensor_models(plan, build_ball_plant, build_laser,
+                                  lambda laser, t, truth: laser.measure(truth.sensor_gaps, t))
 
 
 RIG_KIND = RigKind('toy_rigs.laser_ball', ('plant', 'laser', 'measurement'), stages, models)

@@ -96,12 +96,19 @@ def single_coil_stages(kind, spec, rig, settings, parts):
                      gap_range=sensor_range, allocations={(dof,): 'direct'}, gap_unit=unit)
 
 
+def position_sensor_models(plan, build_plant, build_sensor, measure):
+    """The :class:`~maglev_bringup.plan.RigModels` of a rig with one position-sensor node and the
+    position measurement: the plant ``build_plant(values)``, the sensor ``build_sensor(values)`` read
+    as ``measure(sensor, t, truth) -> volts``, the measurement of ``position_measurement_node``."""
+    sensor_node = plan.role(Role.SENSOR)[0].parameters
+    sensor = build_sensor(sensor_node)
+    position = build_position_measurement(plan.role(Role.MEASUREMENT)[0].parameters)
+    return RigModels(plant=build_plant(plan.plant().parameters),
+                     sensors=[SensorStage(list(sensor_node['channel_ids']),
+                                          lambda t, truth: measure(sensor, t, truth))],
+                     process=lambda t, volts: position.update(volts[0]))
+
+
 def single_coil_models(plan, parts):
     """The :class:`~maglev_bringup.plan.RigModels` of a one-coil rig."""
-    sensor_node = plan.role(Role.SENSOR)[0].parameters
-    sensor = parts.build_sensor(sensor_node)
-    position = build_position_measurement(plan.role(Role.MEASUREMENT)[0].parameters)
-    return RigModels(plant=parts.build_plant(plan.plant().parameters),
-                     sensors=[SensorStage(list(sensor_node['channel_ids']),
-                                          lambda t, truth: parts.sensor_truth(sensor, t, truth))],
-                     process=lambda t, volts: position.update(volts[0]))
+    return position_sensor_models(plan, parts.build_plant, parts.build_sensor, parts.sensor_truth)

@@ -12,11 +12,11 @@ from maglev_common.validation import ConfigError, finite, known_keys
 from maglev_plant.config import PLATE_DOFS, PLATE_PLANT_PARAMETERS, build_plate_plant
 from maglev_plant.plate import point_geometry
 from maglev_sensors.barrier_sensor import barrier_calibration
-from maglev_sensors.config import BARRIER_PARAMETERS, build_barriers, build_position_measurement
+from maglev_sensors.config import BARRIER_PARAMETERS, build_barriers
 
-from ..plan import NodeLaunch, RigKind, RigModels, RigStages, Role, SensorStage
+from ..plan import NodeLaunch, RigKind, RigStages, Role
 from ..scenario_fields import plant_disturbances, plant_run_values, refuse, rig_sections, section
-from .single_coil import SECTIONS, SENSOR_TOPIC, measurement_launch, measurement_values
+from .single_coil import SECTIONS, SENSOR_TOPIC, measurement_launch, measurement_values, position_sensor_models
 
 PLATE_GAPS = CORNER_GAPS[:3]
 
@@ -70,13 +70,8 @@ def stages(spec, rig, settings):
 
 def models(plan):
     """The plate's :class:`~maglev_bringup.plan.RigModels`."""
-    barrier_node = plan.node('barrier_sensor_node').parameters
-    barriers = build_barriers(barrier_node)
-    position = build_position_measurement(plan.node('position_measurement_node').parameters)
-    return RigModels(plant=build_plate_plant(plan.plant().parameters),
-                     sensors=[SensorStage(list(barrier_node['channel_ids']),
-                                          lambda t, truth: barriers.measure(truth.sensor_gaps, t))],
-                     process=lambda t, volts: position.update(volts[0]))
+    return position_sensor_models(plan, build_plate_plant, build_barriers,
+                                  lambda barriers, t, truth: barriers.measure(truth.sensor_gaps, t))
 
 
 RIG_KIND = RigKind('triangular_plate', SECTIONS, stages, models)
