@@ -31,6 +31,7 @@ from .bag import read_messages  # noqa: E402
 from .metrics import compute_metrics, nominal_signals  # noqa: E402
 from .realtime_report import is_realtime_run, write_realtime_report  # noqa: E402
 from .record import RecordBuilder  # noqa: E402
+from .runs import json_safe  # noqa: E402
 from .scenario import compile_scenario, config_dir, load_yaml  # noqa: E402
 
 
@@ -109,7 +110,7 @@ class Run:
         """True if the recomputed signal metrics equal those in metrics.json."""
         if self.saved is None:
             return False
-        return _close(_finite(self.metrics['signals']), self.saved.get('signals'), rel) and \
+        return metrics_match(self.metrics['signals'], self.saved.get('signals'), rel) and \
             self.metrics['stable'] == self.saved.get('stable')
 
     def events(self):
@@ -142,12 +143,10 @@ def record_problems(ledgers, saved=None):
     return problems
 
 
-def _finite(value):
-    if isinstance(value, dict):
-        return {k: _finite(v) for k, v in value.items()}
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
+def metrics_match(recomputed, saved, rel):
+    """True if ``recomputed`` (NaN: a metric that never settled) equals ``saved`` as metrics.json holds it
+    (NaN as null): the same keys, every number within the relative tolerance ``rel``."""
+    return _close(json_safe(recomputed), saved, rel)
 
 
 def _close(a, b, rel):
