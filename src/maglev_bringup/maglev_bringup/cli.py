@@ -11,6 +11,10 @@
 ``maglev compare <experiment.yaml> --out <dir>``
     Run one experiment under several controller sets and tabulate them side by
     side with the seed's figures (seed 001 Table 6.1), with overlay figures.
+``maglev sweep <sweep.yaml> --out <dir> [--scheduler tcp://HOST:PORT] [--workers N] [--graph]``
+    One run per point of a grid or Monte Carlo sample of scenario, rig and controller-set values,
+    on Dask (an embedded LocalCluster, or the cluster of ``--scheduler``); writes results.csv,
+    results.parquet and figures; a rerun skips the finished points.
 ``maglev record --out <bag> [--topics T ...]``
     Record a running graph into a rosbag2 bag (MCAP) until Ctrl-C or SIGTERM.
 ``maglev report <run> [--compare <run> ...]``
@@ -103,6 +107,16 @@ def build_parser():
     compare.add_argument('--out', required=True, help='output directory (one run directory per set)')
     _run_options(compare)
     compare.set_defaults(func=_command('compare', 'command_compare'))
+    sweep = sub.add_parser('sweep', help='a grid or Monte Carlo sweep of a scenario on Dask')
+    sweep.add_argument('sweep', help='sweep YAML, e.g. config/sweeps/costa_robustness_small.yaml')
+    sweep.add_argument('--out', required=True, help='output directory (a rerun skips its finished points)')
+    sweep.add_argument('--scheduler', metavar='tcp://HOST:PORT',
+                       help='a running Dask scheduler (dask scheduler / dask worker); default: an embedded '
+                            'LocalCluster')
+    sweep.add_argument('--workers', type=int, metavar='N', help='workers of the embedded cluster (default: cores)')
+    sweep.add_argument('--graph', action='store_true',
+                       help='run each point as the node graph (its own DDS domain) instead of --no-ros')
+    sweep.set_defaults(func=_command('sweep', 'command_sweep'))
     record = sub.add_parser('record', help='record a running graph into a rosbag2 bag until Ctrl-C')
     record.add_argument('--out', required=True, help='bag directory to create')
     record.add_argument('--topics', nargs='+', help='topics to record (default: all)')

@@ -76,12 +76,24 @@ def load_rig(name, _seen=()):
 def compile_scenario(path):
     """Load ``path`` and return its :class:`GraphPlan` (raises :class:`ConfigError`)."""
     spec = load_yaml(path, 'scenario')
+    return compile_documents(*scenario_documents(spec), os.path.splitext(os.path.basename(path))[0])
+
+
+def scenario_documents(spec):
+    """``(scenario, rig, controller set)``: the scenario mapping and the two files it names, loaded
+    (the rig with its ``extends`` merged); what :func:`compile_documents` takes."""
     known_keys('', spec, SCENARIO_KEYS)
     for key in ('rig', 'controllers', 'duration_s'):
         if key not in spec:
             raise ConfigError(key, 'is required')
-    rig = load_rig(spec['rig'])
-    ctrl = _named_config('controllers', spec['controllers'])
+    return spec, load_rig(spec['rig']), _named_config('controllers', spec['controllers'])
+
+
+def compile_documents(spec, rig, ctrl, default_name):
+    """The :class:`GraphPlan` of a scenario mapping, its merged rig and its controller set (dicts, as
+    :func:`scenario_documents` loads them, possibly edited: a sweep point); ``default_name`` names the
+    scenario if it has no ``name``."""
+    known_keys('', spec, SCENARIO_KEYS)
     known_keys('controllers', ctrl, ('name', 'description', 'dofs', 'controllers', 'allocation'))
 
     duration = positive('duration_s', spec['duration_s'], 's')
@@ -140,7 +152,7 @@ def compile_scenario(path):
 
     metrics = known_keys('metrics', spec.get('metrics', {}), ('reference_step', 'disturbance', 'rms'))
     _check_metrics(metrics, duration, stages.dofs + stages.gaps)
-    plan = GraphPlan(scenario=spec.get('name', os.path.splitext(os.path.basename(path))[0]),
+    plan = GraphPlan(scenario=spec.get('name', default_name),
                      rig=rig.get('name', spec['rig']), controller=ctrl.get('name', spec['controllers']),
                      duration_s=duration, control_rate_hz=rate, nodes=nodes, metrics=metrics,
                      dofs=stages.dofs, controlled=controlled, kind=kind, gaps=stages.gaps,
