@@ -137,3 +137,28 @@ def test_a_scheduler_and_two_workers_give_the_embedded_clusters_table(tmp_path):
     assert again.returncode == 0 and '6 reused' in again.stdout, again.stdout + again.stderr
     assert (embedded / 'results.csv').read_bytes() == (remote / 'results.csv').read_bytes()
     assert (embedded / 'stability_map.png').stat().st_size > 10000
+
+
+def test_a_point_naming_another_controller_set_takes_that_set(tmp_path):
+    sweep = load_sweep(_sweep_file(tmp_path, scenario='costa_sensor_offset_rigid', grid=[
+        {'path': 'controllers', 'values': ['costa_rlq_rigid', 'costa_hinf_rigid']},
+        {'path': 'controller_set.controllers.heave.inertia', 'values': [97.6]}]))
+    from maglev_bringup.sweep import point_documents
+    from maglev_bringup.scenario import scenario_documents
+    from maglev_bringup.scenario import load_yaml
+    base = scenario_documents(load_yaml(sweep.scenario, 'scenario'))
+    kinds = [[n.executable for n in point_documents(base, p, 'x')[0].controller_nodes()] for p in sweep.points]
+    assert kinds == [['rlq_node'] * 3, ['hinf_node'] * 3]
+    with pytest.raises(ConfigError, match=r"sweep point 0 \(controllers = nope\): controllers: "):
+        load_sweep(_sweep_file(tmp_path, grid=[{'path': 'controllers', 'values': ['nope']}]))
+
+
+def test_an_aliased_yaml_entry_is_edited_only_where_the_path_points(tmp_path):
+    # dasilva_plate_lead.yaml writes gap_2 and gap_3 as aliases of gap_1 (*point).
+    sweep = load_sweep(_sweep_file(tmp_path, scenario='dasilva_plate_three_leads', grid=[
+        {'path': 'controller_set.controllers.gap_1.gain', 'values': [-925.0]}]))
+    from maglev_bringup.scenario import load_yaml, scenario_documents
+    from maglev_bringup.sweep import point_documents
+    base = scenario_documents(load_yaml(sweep.scenario, 'scenario'))
+    plan, _ = point_documents(base, sweep.points[0], 'x')
+    assert [n.parameters['gain'] for n in plan.controller_nodes()] == [-925.0, -3000.0, -3000.0]

@@ -26,7 +26,6 @@ over a 1-D one) and ``sweep.json`` (timing).  The table is the same whatever
 the number of workers: it is ordered by point and holds no timing.
 """
 
-import copy
 import hashlib
 import itertools
 import json
@@ -265,16 +264,42 @@ def load_sweep(path):
                  paths=paths, axes=labels, figure_metric=figure_metric)
 
 
+def unaliased(value):
+    """A copy of a YAML document in which no two places share an object: a YAML alias
+    (``gap_2: *point``) becomes a copy, so that a path edits only the place it names."""
+    if isinstance(value, dict):
+        return {k: unaliased(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [unaliased(v) for v in value]
+    return value
+
+
 def point_documents(base, point, name):
     """``(plan, documents)`` of ``point`` applied to the base ``(scenario, rig, controller set)``."""
-    documents = {'scenario': copy.deepcopy(base[0]), 'rig': copy.deepcopy(base[1]),
-                 'controller_set': copy.deepcopy(base[2])}
-    for path, value in point.values.items():
-        field_name = f'sweep point {point.index}: {path}'
-        document, segments = parse_path(field_name, path)
-        if isinstance(value, dict):   # a scale of the base value
-            value = _scaled(field_name, get_value(field_name, documents[document], segments), value['scale'])
-        set_value(field_name, documents[document], segments, value)
+    spec = unaliased(base[0])
+    documents = {'scenario': spec}
+    # The scenario's own values first: a point that names another rig or controller set (the
+    # scenario keys rig, controllers) changes the documents its other paths edit.
+    edits = [(path, value, *parse_path(f'sweep point {point.index}: {path}', path))
+             for path, value in point.values.items()]
+    for stage in ('scenario', 'documents'):
+        if stage == 'documents':
+            if spec.get('rig') == base[0].get('rig') and spec.get('controllers') == base[0].get('controllers'):
+                documents.update(rig=unaliased(base[1]), controller_set=unaliased(base[2]))
+            else:
+                try:
+                    _, rig, controller_set = scenario_documents(spec)
+                    documents.update(rig=unaliased(rig), controller_set=unaliased(controller_set))
+                except ConfigError as error:
+                    raise ConfigError(f'sweep point {point.index} ({_describe(point)}): {error.field}',
+                                      error.message) from None
+        for path, value, document, segments in edits:
+            if (document == 'scenario') != (stage == 'scenario'):
+                continue
+            field_name = f'sweep point {point.index}: {path}'
+            if isinstance(value, dict):   # a scale of the base value
+                value = _scaled(field_name, get_value(field_name, documents[document], segments), value['scale'])
+            set_value(field_name, documents[document], segments, value)
     try:
         plan = compile_documents(documents['scenario'], documents['rig'], documents['controller_set'], name)
     except ConfigError as error:
@@ -412,48 +437,59 @@ def results_table(sweep, rows):
     return frame[['point'] + varied + ['stable', 'error', 'stability'] + metrics]
 
 
+def _axis_positions(column, values):
+    """Positions of a grid axis' values along a figure axis (their order in the sweep file) and the
+    tick labels: numbers stay numbers, anything else (a model name, a list) is placed by its rank."""
+    numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)
+    if numeric:
+        return column.astype(float), None
+    order = list(dict.fromkeys(str(v) for v in values))
+    return column.map(lambda v: order.index(str(v))).astype(float), order
+
+
 def write_figures(sweep, frame, out):
     """A stability map over a 2-D grid (with ``figure_metric`` shaded), the metric against the parameter
     over a 1-D grid; returns the file names."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-    varied = [c for c in frame.columns if c.split(' (scale)')[0] in sweep.paths]
     metric = sweep.figure_metric if sweep.figure_metric in frame.columns else 'stable'
-    names = []
+    values = frame[metric].astype(float)
     if len(sweep.axes) == 1:
+        (label, steps), = sweep.axes
+        x, ticks = _axis_positions(frame[label], steps)
         fig, ax = plt.subplots(figsize=(7, 4))
-        x = frame[varied[0]]
-        y = frame[metric].astype(float)
-        ax.plot(x, y, 'o-')
-        for xi, yi, ok in zip(x, y, frame['stable']):
-            if not ok:
-                ax.plot(xi, yi, 'rx', markersize=10)
-        ax.set_xlabel(varied[0])
+        ax.plot(x, values, 'o-')
+        lost = ~frame['stable'].astype(bool)
+        ax.plot(x[lost], values[lost], 'rx', markersize=10)
+        ax.set_xlabel(label)
         ax.set_ylabel(metric)
         ax.set_title(f'{sweep.name}: {metric} (x: not stable)')
         ax.grid(True)
-        names.append('metric.png')
+        name = 'metric.png'
     elif len(sweep.axes) == 2:
+        (first, first_steps), (second, second_steps) = sweep.axes
+        x, x_ticks = _axis_positions(frame[first], first_steps)
+        y, y_ticks = _axis_positions(frame[second], second_steps)
         fig, ax = plt.subplots(figsize=(7, 5))
-        first, second = sweep.axes[0][0], sweep.axes[1][0]
-        x, y = frame[first].astype(float), frame[second].astype(float)
-        values = frame[metric].astype(float)
         scatter = ax.scatter(x, y, c=values, s=400, marker='s', cmap='viridis')
         fig.colorbar(scatter, ax=ax, label=metric)
         for xi, yi, ok in zip(x, y, frame['stable']):
             ax.annotate('stable' if ok else 'LOST', (xi, yi), ha='center', va='center', fontsize=7,
                         color='white' if ok else 'red')
+        for ticks, axis in ((x_ticks, ax.xaxis), (y_ticks, ax.yaxis)):
+            if ticks is not None:
+                axis.set_ticks(range(len(ticks)), ticks, fontsize=7)
         ax.set_xlabel(first)
         ax.set_ylabel(second)
         ax.set_title(f'{sweep.name}: stability and {metric}')
-        names.append('stability_map.png')
+        name = 'stability_map.png'
     else:
-        return names
+        return []
     fig.tight_layout()
-    fig.savefig(os.path.join(out, names[0]), dpi=110)
+    fig.savefig(os.path.join(out, name), dpi=110)
     plt.close(fig)
-    return names
+    return [name]
 
 
 def command_sweep(args):
