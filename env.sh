@@ -69,7 +69,8 @@ _maglev_main() {
   _maglev_prepend PATH "$_maglev_root/install/maglev_bringup/lib/maglev_bringup"
 
   export RMW_IMPLEMENTATION=rmw_fastrtps_cpp
-  export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST   # Jazzy's replacement of ROS_LOCALHOST_ONLY
+  # Discovery stays on this host unless the shell already chose otherwise (two hosts: docs/hardware.md).
+  export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
   export MAGLEV_ROOT="$_maglev_root"
   return 0
 }

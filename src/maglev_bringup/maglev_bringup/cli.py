@@ -39,6 +39,8 @@ from .runs import run_mode, run_scenario
 def command_run(args):
     """``maglev run``."""
     try:
+        if args.nodes != 'all':
+            return _split_run(args)
         if args.realtime:
             if args.no_ros:
                 raise ConfigError('--realtime', 'runs the graph on the wall clock; it cannot be --no-ros')
@@ -48,11 +50,41 @@ def command_run(args):
             failure = run_scenario(args.scenario, args.out, run_mode(args.no_ros, args.composed), not args.no_bag,
                                    args.domain_id).failure
     except ConfigError as error:
-        print(f'maglev run: invalid scenario {args.scenario}: {error}', file=sys.stderr)
+        what = 'invalid option' if error.field.startswith('--') else f'invalid scenario {args.scenario}'
+        print(f'maglev run: {what}: {error}', file=sys.stderr)
         return 2
     if failure:
         return 1
     print(f"wrote {os.path.join(args.out, 'metrics.json')}")
+    return 0
+
+
+def _split_run(args):
+    """``maglev run --nodes rig|control``: one side of a run split across two hosts."""
+    from .launcher import split_run_problem
+    for flag in ('no_ros', 'realtime'):
+        if getattr(args, flag):
+            raise ConfigError('--nodes', f'splits the lockstep node graph; it cannot be --{flag.replace("_", "-")}')
+    problem = split_run_problem(args.domain_id)
+    if problem:
+        raise ConfigError('--nodes', problem)
+    if args.nodes == 'control':
+        failure = run_scenario(args.scenario, args.out, run_mode(False, args.composed), not args.no_bag,
+                               args.domain_id, nodes='control').failure
+        if failure:
+            return 1
+        print(f"wrote {os.path.join(args.out, 'metrics.json')}")
+        return 0
+    from .graph import local_nodes, run_rig
+    from .scenario import compile_scenario
+    plan = compile_scenario(args.scenario)
+    print(f'maglev run: {plan.scenario}, rig side ({", ".join(n.name for n in local_nodes(plan, "rig"))}); '
+          'waiting for the control side')
+    result = run_rig(plan, args.out, args.domain_id, args.composed)
+    print(f'maglev run: rig side ended after {result.wall_time_s:.1f} s, plant exit status {result.plant_exit}')
+    if result.failure:
+        print(f'maglev run: FAILED: {result.failure}', file=sys.stderr)
+        return 1
     return 0
 
 
@@ -97,6 +129,10 @@ def build_parser():
     run = sub.add_parser('run', help='run a scenario and write metrics.json')
     run.add_argument('scenario', help='scenario YAML, e.g. config/scenarios/costa_heave_step.yaml')
     run.add_argument('--out', required=True, help='output directory')
+    run.add_argument('--nodes', choices=('all', 'rig', 'control'), default='all',
+                     help='which nodes run on this host: all (default); rig: the plant and sensor models; '
+                          'control: measurement, controllers, allocation, the recorder and metrics.json (the '
+                          'other side on another host: needs --domain-id or ROS_DOMAIN_ID and ROS_STATIC_PEERS)')
     run.add_argument('--realtime', action='store_true',
                      help='on the wall clock: the plant and sensor models run in the device emulator behind '
                           'serial_driver_node, holding the last command; writes the loop timing')

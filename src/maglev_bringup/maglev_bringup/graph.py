@@ -29,7 +29,7 @@ from .accounting import TopicLedger, audit, cdr_sample, clock_period_samples, cl
 from .bag import BagWriter
 from .launcher import (NAMESPACE, container_command, container_spec, node_command, node_environment, stage_topic,
                        start_process, stop_processes, write_params_file)
-from .plan import Role
+from .plan import SIMULATED_ROLES, Role
 from .record import RecordBuilder, RunRecord
 #: Samples the plant may run ahead of the monitor (below the publishers' history depth of 1000).
 RECORD_WINDOW = 250
@@ -39,6 +39,52 @@ PROGRESS_REPEAT_S = 0.1
 #: Wall time allowed, after the plant finished, for the last samples and for the nodes' final counts.
 CONTENT_TIMEOUT_S = 10.0
 FINALS_TIMEOUT_S = 5.0
+#: Which nodes a run starts on this host: every node, the rig's (plant and sensor models) or the
+#: control side's (measurement, controllers, allocation, with the runner and its recorder).
+NODE_SETS = ('all', 'rig', 'control')
+#: A plant on another host that is not heard on /diagnostics this long (it reports every second)
+#: has gone: the control side's run fails instead of waiting.
+REMOTE_SILENT_S = 10.0
+
+
+def local_nodes(plan, nodes):
+    """The plan's nodes that run on this host for the node set ``nodes`` (:data:`NODE_SETS`)."""
+    if nodes == 'all':
+        return list(plan.nodes)
+    rig = [n for n in plan.nodes if n.role in SIMULATED_ROLES]
+    return rig if nodes == 'rig' else [n for n in plan.nodes if n not in rig]
+
+
+def node_parameters(plan, launch):
+    """The parameter values a run gives ``launch``: the plan's, and for the plant its lockstep with
+    the run's recorder (the sensor models and the monitor to wait for, the record window)."""
+    parameters = dict(launch.parameters)
+    if launch.role is Role.PLANT:
+        parameters['wait_for_subscribers'] = len(plan.sensor_topics) + 1   # sensor models + the monitor
+        parameters['record_window'] = RECORD_WINDOW
+    return parameters
+
+
+class RemotePlant:
+    """The plant of a ``--nodes control`` run, on the rig's host: it has ended when its final status
+    (with its exit status) arrives, or gone when it is not heard for :data:`REMOTE_SILENT_S`."""
+
+    def __init__(self, monitor, name):
+        self.monitor, self.name = monitor, name
+        self.since = time.monotonic()
+        self.silent = False
+
+    def poll(self):
+        """The plant's exit status once it has ended, else None."""
+        if self.name in self.monitor.finals:
+            return int(self.monitor.statuses[self.name].get('exit_status', 0))
+        heard = self.monitor.heard.get(self.name, self.since)
+        if time.monotonic() - heard > REMOTE_SILENT_S:
+            self.silent = True
+            return -1
+        return None
+
+    wait = poll
 
 
 @dataclass
@@ -206,7 +252,8 @@ def _wait_for_stages(plan, node, executor, processes, exit_codes):
 
     def discovered():
         for launch in list(waiting):
-            code = processes[launch.name].poll()
+            process = processes.get(launch.name)   # None: on the other host
+            code = process.poll() if process is not None else None
             if code is not None:
                 exit_codes[launch.name] = code
                 outcome.append(f'{launch.stage} ({launch.name}) exited with status {code}')
@@ -244,7 +291,7 @@ def _silent_stage(plan, monitor, exit_codes, stalled_sample):
     return 'every stage reported the sample; the coil command did not reach the plant'
 
 
-def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_path=None):
+def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_path=None, nodes='all'):
     """Run ``plan`` as a node graph; returns a :class:`GraphResult`.
 
     One process per node, or with ``composed`` every node in one ``container``
@@ -260,6 +307,11 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
     ``domain_id`` (default: ``ROS_DOMAIN_ID`` of the environment, else 0) is the
     DDS domain of the whole graph: two runs at once need different domains, or
     their nodes would hear each other.
+
+    ``nodes='control'`` starts only the measurement, controller and allocation nodes here
+    and runs with the plant and sensor models of :func:`run_rig` on another host (the
+    same domain, discovery between the hosts set in the environment): the plant's end
+    and exit status come from its final /diagnostics status.
     """
     params_dir = os.path.join(out_dir, 'params')
     logs_dir = os.path.join(out_dir, 'logs')
@@ -267,13 +319,10 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
     os.makedirs(logs_dir, exist_ok=True)
     commands, specs = {}, []
     plant_name = plan.plant().name
-    for launch in plan.nodes:
+    launches = local_nodes(plan, nodes)
+    for launch in launches:
         params_file = os.path.join(params_dir, f'{launch.name}.yaml')
-        parameters = dict(launch.parameters)
-        if launch.role is Role.PLANT:
-            parameters['wait_for_subscribers'] = len(plan.sensor_topics) + 1   # sensor models + the monitor
-            parameters['record_window'] = RECORD_WINDOW
-        write_params_file(params_file, launch.name, parameters)
+        write_params_file(params_file, launch.name, node_parameters(plan, launch))
         commands[launch.name] = node_command(launch, params_file)
         specs.append(container_spec(launch, params_file))
 
@@ -303,14 +352,16 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
             # matched, and goes past it once the monitor holds it on every topic.
             commands['container'] = container_command(specs)
             launch_node('container')
-            plant = processes['container']
+            plant = processes['container'] if nodes == 'all' else RemotePlant(monitor, plant_name)
+            if nodes != 'all':
+                failure = _wait_for_stages(plan, node, executor, processes, exit_codes)
         else:
             # Every process at once (their start-up is most of a short run's wall time): the plant
             # re-sends sample 0 until the monitor holds it on every topic, so a stage that comes up
             # late still gets it; a stage that exits or never comes up fails the run.
-            for launch in plan.nodes:
+            for launch in launches:
                 launch_node(launch.name)
-            plant = processes[plant_name]
+            plant = processes[plant_name] if nodes == 'all' else RemotePlant(monitor, plant_name)
             failure = _wait_for_stages(plan, node, executor, processes, exit_codes)
         last = round(plan.duration_s * plan.control_rate_hz)
 
@@ -330,8 +381,11 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
             name, code = next(iter(exit_codes.items()))
             failure = f'{plan.node(name).stage} ({name}) exited with status {code}'
         plant_code = plant.wait() if plant is not None and not failure else None
-        plant_status = 'container (all nodes)' if composed else f'plant ({plant_name})'
-        if plant_code == EXIT_COMMAND_TIMEOUT:
+        plant_status = 'container (all nodes)' if composed and nodes == 'all' else f'plant ({plant_name})'
+        if isinstance(plant, RemotePlant) and plant.silent:
+            failure = (f'the rig side went silent: plant ({plant_name}) not heard on /diagnostics for '
+                       f'{REMOTE_SILENT_S:g} s (last sample {monitor.last_truth})')
+        elif plant_code == EXIT_COMMAND_TIMEOUT:
             _wait_for_finals(executor, monitor, [plant_name])
             failure = 'lockstep stalled at sample %d: %s' % (
                 monitor.last_truth, _silent_stage(plan, monitor, exit_codes, monitor.last_truth))
@@ -393,3 +447,66 @@ def _wait_for_finals(executor, monitor, names, timeout_s=FINALS_TIMEOUT_S):
     """Spin until the final status of every node in ``names`` has arrived (or ``timeout_s``)."""
     deadline = time.monotonic() + timeout_s
     spin_until(executor, lambda: set(names) <= monitor.finals or time.monotonic() > deadline)
+
+
+@dataclass
+class RigResult:
+    """Outcome of :func:`run_rig`."""
+
+    plant_exit: int           # the plant's (or the rig container's) exit status
+    node_exit_codes: dict
+    failure: str
+    wall_time_s: float
+
+
+def run_rig(plan, out_dir, domain_id=None, composed=False, progress=None):
+    """The rig side of a run split across two hosts (``maglev run --nodes rig``): the plan's plant
+    and sensor-model nodes, one process each or in one container, in lockstep with the control
+    side's :func:`run_graph` (``nodes='control'``) on another host in the same DDS domain.
+
+    Ends when the plant ends (it finishes the scenario, or fails on its own time-outs when the
+    control side does not answer); the sensor models are then stopped, which publish their
+    final counts for the control side's audit.  The record, metrics and bag are the control
+    side's.
+    """
+    params_dir, logs_dir = os.path.join(out_dir, 'params'), os.path.join(out_dir, 'logs')
+    os.makedirs(params_dir, exist_ok=True)
+    os.makedirs(logs_dir, exist_ok=True)
+    launches = local_nodes(plan, 'rig')
+    commands, specs = {}, []
+    for launch in launches:
+        params_file = os.path.join(params_dir, f'{launch.name}.yaml')
+        write_params_file(params_file, launch.name, node_parameters(plan, launch))
+        commands[launch.name] = node_command(launch, params_file)
+        specs.append(container_spec(launch, params_file))
+    if composed:
+        commands = {'container': container_command(specs)}
+    env = node_environment(domain_id)
+    processes, logs, exit_codes, failure = {}, [], {}, ''
+    start = time.monotonic()
+    plant_name = 'container' if composed else plan.plant().name
+    try:
+        for name, command in commands.items():
+            log = open(os.path.join(logs_dir, f'{name}.log'), 'w', encoding='utf-8')
+            logs.append(log)
+            processes[name] = start_process(command, log, env)
+        plant = processes[plant_name]
+        while plant.poll() is None:
+            early = [n for n, p in processes.items() if p is not plant and p.poll() is not None]
+            if early:
+                failure = f'{plan.node(early[0]).stage} ({early[0]}) exited with status {processes[early[0]].returncode}'
+                break
+            if progress is not None:
+                progress(time.monotonic() - start)
+            time.sleep(0.1)
+    finally:
+        stop_processes(processes)
+        for name, process in processes.items():
+            exit_codes[name] = process.returncode
+        for log in logs:
+            log.close()
+    plant_exit = exit_codes.get(plant_name)
+    if not failure and plant_exit not in (0, EXIT_DIVERGED):
+        failure = f'plant ({plant_name}) exited with status {plant_exit} (logs/{plant_name}.log)'
+    return RigResult(plant_exit=plant_exit, node_exit_codes=exit_codes, failure=failure,
+                     wall_time_s=time.monotonic() - start)

@@ -48,6 +48,24 @@ def node_environment(domain_id=None):
     return env
 
 
+def split_run_problem(domain_id, environ=None):
+    """'' if a run split across two hosts has what it needs, else what is missing.
+
+    Coil commands then cross a network with no DDS security (the Fast DDS of the ROS wheels
+    has no security plugins), so nothing is assumed: the DDS domain must be explicit
+    (``--domain-id`` or ``ROS_DOMAIN_ID``) and the other host named (``ROS_STATIC_PEERS``);
+    discovery is never widened by default (docs/hardware.md, "Two hosts").
+    """
+    environ = os.environ if environ is None else environ
+    if domain_id is None and not environ.get('ROS_DOMAIN_ID'):
+        return ('a run split across hosts needs an explicit DDS domain: --domain-id N or ROS_DOMAIN_ID '
+                '(the same on both hosts)')
+    if not environ.get('ROS_STATIC_PEERS'):
+        return ('a run split across hosts needs ROS_STATIC_PEERS naming the other host (e.g. 192.168.1.20); '
+                'discovery is not widened by default')
+    return ''
+
+
 def write_params_file(path, node_name, parameters):
     """Write a standard ROS 2 params file for ``/maglev/<node_name>``.
 

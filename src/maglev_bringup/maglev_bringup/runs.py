@@ -81,10 +81,12 @@ def write_metrics(path, metrics):
         json.dump(json_safe(metrics), stream, indent=2, allow_nan=False)
 
 
-def run_scenario(scenario, out, mode='graph', bag=True, domain_id=None):
+def run_scenario(scenario, out, mode='graph', bag=True, domain_id=None, nodes='all'):
     """Run a scenario file into ``out``; returns its :class:`RunOutcome`.
 
-    ``mode`` is ``graph`` (one process per node), ``composed`` or ``no-ros``.
+    ``mode`` is ``graph`` (one process per node), ``composed`` or ``no-ros``; ``nodes``
+    ``control`` runs only the control side here, with the rig side on another host
+    (:func:`~maglev_bringup.graph.run_graph`).
     Writes ``out/scenario.yaml`` (what ``maglev report`` recomputes from),
     ``out/metrics.json`` and, for the graph modes, ``out/bag`` unless ``bag`` is
     false.  Raises :class:`ConfigError` for a bad scenario.
@@ -95,7 +97,7 @@ def run_scenario(scenario, out, mode='graph', bag=True, domain_id=None):
     if os.path.abspath(scenario) != os.path.abspath(scenario_copy):
         shutil.copyfile(scenario, scenario_copy)
     print(f'maglev run: {plan.scenario} ({plan.rig}, {plan.controller}), {plan.duration_s:g} s at '
-          f'{plan.control_rate_hz:g} Hz, {mode}')
+          f'{plan.control_rate_hz:g} Hz, {mode}' + ('' if nodes == 'all' else f', {nodes} side'))
     progress = progress_printer(sys.stderr)
     start = time.monotonic()
     if mode == 'no-ros':
@@ -111,7 +113,7 @@ def run_scenario(scenario, out, mode='graph', bag=True, domain_id=None):
         if bag_path and os.path.exists(bag_path):
             shutil.rmtree(bag_path)   # the output directory belongs to this run
         result = run_graph(plan, out, progress=progress, domain_id=domain_id,
-                           composed=mode == 'composed', bag_path=bag_path)
+                           composed=mode == 'composed', bag_path=bag_path, nodes=nodes)
         record, completed, failure = result.record, result.completed, result.failure
         wall, exit_codes, messages = result.wall_time_s, result.node_exit_codes, result.messages
         startup = result.startup_s
@@ -119,7 +121,7 @@ def run_scenario(scenario, out, mode='graph', bag=True, domain_id=None):
     metrics = compute_metrics(arrays, plan, completed)
     sim_time = float(arrays['time'][-1]) if arrays['time'].size else 0.0
     metrics = {'rig': plan.rig, 'controller': plan.controller, 'scenario': plan.scenario,
-               'mode': mode, 'control_rate_hz': plan.control_rate_hz, 'sim_time_s': sim_time,
+               'mode': mode, 'nodes': nodes, 'control_rate_hz': plan.control_rate_hz, 'sim_time_s': sim_time,
                'wall_time_s': wall, 'startup_s': startup,
                'real_time_factor': sim_time / wall if wall > 0 else 0.0,
                'completed': completed, 'failure': failure, 'node_exit_codes': exit_codes, 'messages': messages,

@@ -207,10 +207,12 @@ class StageDiagnostics:
         with self._lock:
             self.values[key] = self.values.get(key, 0) + 1
 
-    def publish_final(self):
-        """Publish the last status of the node's life (``final: true``, with the final counts)."""
+    def publish_final(self, exit_status=0):
+        """Publish the last status of the node's life (``final: true``, with the final counts and the
+        node's exit status: how a runner on another host learns how the plant ended)."""
         with self._lock:
             self.values['final'] = 'true'
+            self.values['exit_status'] = exit_status
         self.publish()
 
     def publish(self):
@@ -302,7 +304,7 @@ def run_nodes(node_factories, args=None, intra_process=False):
             for node in nodes:
                 diagnostics = getattr(node, 'diagnostics', None)
                 if diagnostics is not None:
-                    diagnostics.publish_final()
+                    diagnostics.publish_final(getattr(node, 'exit_status', 0))
             flush_publishers(nodes)
         for node in nodes:
             status = status or getattr(node, 'exit_status', 0)
