@@ -65,3 +65,34 @@ def test_an_existing_bag_directory_is_refused(tmp_path):
                            '-p', f'output:={tmp_path}'], capture_output=True, text=True, timeout=60)
     assert done.returncode == 2
     assert 'recorder_node.output' in done.stderr and 'exists already' in done.stderr
+
+
+def test_a_run_killed_mid_run_leaves_a_bag_that_report_recovers(scenario_file, tmp_path):
+    """kill -9 of `maglev run`: its bag has no metadata.yaml; `maglev report` rebuilds it from the
+    complete messages (the damaged original kept beside it) and reports the record as incomplete,
+    without a traceback; `maglev bag recover` then finds nothing to do."""
+    path = scenario_file('costa_sensor_offset', duration_s=4.0)
+    out = tmp_path / 'run'
+    runner = subprocess.Popen(['maglev', 'run', path, '--out', str(out)], stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:   # until the bag holds a few hundred samples
+            files = list((out / 'bag').glob('*.mcap')) if (out / 'bag').is_dir() else []
+            if files and files[0].stat().st_size > 400_000:
+                break
+            time.sleep(0.1)
+        assert files and files[0].stat().st_size > 400_000, 'the run wrote no bag'
+    finally:
+        runner.kill()
+        runner.wait()
+    assert not (out / 'bag' / 'metadata.yaml').exists()
+    report = subprocess.run(['maglev', 'report', str(out)], capture_output=True, text=True, timeout=300)
+    assert 'Traceback' not in report.stderr, report.stderr
+    assert report.returncode == 1 and 'incomplete record' in report.stderr, report.stdout + report.stderr
+    assert 'rebuilt from its' in report.stderr
+    assert (out / 'bag' / 'metadata.yaml').exists() and (out / 'bag.damaged').is_dir()
+    samples = sorted({m.sample for _, _, _, m in read_messages(str(out / 'bag'), ['/maglev/truth'])})
+    assert len(samples) > 100 and samples == list(range(len(samples)))
+    again = subprocess.run(['maglev', 'bag', 'recover', str(out)], capture_output=True, text=True, timeout=60)
+    assert again.returncode == 2 and 'nothing to recover' in again.stderr

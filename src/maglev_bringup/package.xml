@@ -24,7 +24,7 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
 
-  <!-- python-control, numba, rosbags, dask/distributed, pandas and pyarrow have no rosdep keys here: they are pinned in requirements-python.txt (setup.sh installs it). -->
+  <!-- python-control, numba, rosbags, mcap, dask/distributed, pandas and pyarrow have no rosdep keys here: they are pinned in requirements-python.txt (setup.sh installs it). -->
 
   <test_depend>python3-pytest</test_depend>
 

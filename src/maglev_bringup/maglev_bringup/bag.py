@@ -8,10 +8,16 @@ connection carries its full message definition: the maglev_msgs ``.msg``
 files are registered in the type store, so the MCAP schemas let any MCAP
 tool decode the custom messages.  Bags written by ``ros2 bag record`` (MCAP or
 sqlite3) are read by the same :func:`read_messages`.
+
+A bag whose writer was killed (``kill -9`` of a run) has an MCAP file without
+its summary and no metadata.yaml, which no reader opens; :func:`recover` (``maglev
+bag recover``, and ``maglev report`` by itself) rebuilds it from the complete
+records in the file, as ``ros2 bag reindex`` does for rosbag2's own bags.
 """
 
 import glob
 import os
+from dataclasses import dataclass
 
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
@@ -61,6 +67,11 @@ class BagWriter:
         if topic not in self._connections:
             self._connections[topic] = self._writer.add_connection(topic, msgtype, typestore=self.store)
 
+    @property
+    def topics(self):
+        """The topics registered so far."""
+        return list(self._connections)
+
     def write(self, topic, timestamp_ns, data):
         """Write one serialized message received at ``timestamp_ns``."""
         self._writer.write(self._connections[topic], timestamp_ns, data)
@@ -87,3 +98,56 @@ def read_messages(path, topics=None, progress=None):
             if progress is not None and (done % 5000 == 0 or done == total):
                 progress(done, total)
             yield connection.topic, connection.msgtype, timestamp, store.deserialize_cdr(data, connection.msgtype)
+
+
+@dataclass
+class Recovery:
+    """What :func:`recover` kept of a damaged bag."""
+
+    messages: int          # complete messages written to the rebuilt bag
+    topics: int
+    truncated: bool        # the file ended inside a record (what followed the last complete one is lost)
+    damaged: str           # where the damaged original was moved
+
+
+def needs_recovery(path):
+    """True for a bag directory holding an MCAP file but no metadata.yaml (its writer did not close it)."""
+    return (os.path.isdir(path) and not os.path.exists(os.path.join(path, 'metadata.yaml'))
+            and bool(glob.glob(os.path.join(path, '*.mcap'))))
+
+
+def recover(path):
+    """Rebuild the bag at ``path`` from the complete records of its MCAP file; returns a :class:`Recovery`.
+
+    The damaged directory is kept beside it as ``<path>.damaged``; the rebuilt bag (metadata.yaml
+    and a complete MCAP file) takes its place, with every complete message in its order.
+    """
+    from mcap.exceptions import McapError
+    from mcap.records import Channel, Message, Schema
+    from mcap.stream_reader import StreamReader
+    if not needs_recovery(path):
+        raise ValueError(f'{path} is not a bag that needs recovery (no MCAP file, or metadata.yaml present)')
+    damaged = os.path.normpath(path) + '.damaged'
+    if os.path.exists(damaged):
+        raise ValueError(f'{damaged} exists already: move it away first')
+    os.rename(path, damaged)
+    writer = BagWriter(path)
+    schemas, channels, truncated = {}, {}, False
+    try:
+        for mcap_path in sorted(glob.glob(os.path.join(damaged, '*.mcap'))):
+            with open(mcap_path, 'rb') as stream:
+                try:
+                    for record in StreamReader(stream).records:
+                        if isinstance(record, Schema):
+                            schemas[record.id] = record.name
+                        elif isinstance(record, Channel):
+                            channels[record.id] = (record.topic, schemas[record.schema_id])
+                        elif isinstance(record, Message) and record.channel_id in channels:
+                            topic, msgtype = channels[record.channel_id]
+                            writer.add_topic(topic, msgtype)
+                            writer.write(topic, record.log_time, record.data)
+                except (McapError, EOFError, ValueError, KeyError):
+                    truncated = True   # the writer died inside a record: the rest of the file is not whole
+    finally:
+        writer.close()
+    return Recovery(messages=writer.count, topics=len(writer.topics), truncated=truncated, damaged=damaged)

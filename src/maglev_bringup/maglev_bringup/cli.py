@@ -17,6 +17,9 @@
     results.parquet and figures; a rerun skips the finished points.
 ``maglev record --out <bag> [--topics T ...]``
     Record a running graph into a rosbag2 bag (MCAP) until Ctrl-C or SIGTERM.
+``maglev bag recover <bag>``
+    Rebuild a bag whose writer was killed (MCAP without summary, no metadata.yaml) from its
+    complete messages; ``maglev report`` does it by itself.
 ``maglev report <run> [--compare <run> ...]``
     Recompute the metrics from the bag of a run, draw the figures, write report.md.
 ``maglev bench [--duration S] [--write BENCHMARKS.md]``
@@ -115,6 +118,21 @@ def _run_options(parser):
                              'need different domains')
 
 
+def command_bag_recover(args):
+    """``maglev bag recover``."""
+    from .bag import needs_recovery, recover
+    bag = os.path.join(args.bag, 'bag') if os.path.isdir(os.path.join(args.bag, 'bag')) else args.bag
+    if not needs_recovery(bag):
+        print(f'maglev bag recover: {bag} has its metadata.yaml (or no MCAP file): nothing to recover',
+              file=sys.stderr)
+        return 2
+    recovery = recover(bag)
+    print(f'maglev bag recover: {bag} rebuilt from {recovery.messages} complete messages on {recovery.topics} '
+          f'topics{" (the file ended inside a record: what followed is lost)" if recovery.truncated else ""}; '
+          f'the original is in {recovery.damaged}')
+    return 0
+
+
 def _command(module, function):
     """The sub-command ``function`` of ``maglev_bringup.<module>``, imported only when it runs (matplotlib,
     rosbags and the runner are not loaded for the others)."""
@@ -158,6 +176,11 @@ def build_parser():
     record.add_argument('--topics', nargs='+', help='topics to record (default: all)')
     record.add_argument('--domain-id', type=int, choices=range(0, 233), metavar='[0-232]')
     record.set_defaults(func=command_record)
+    bag = sub.add_parser('bag', help='bag tools')
+    bag_tools = bag.add_subparsers(dest='bag_command', required=True)
+    recover = bag_tools.add_parser('recover', help='rebuild a bag whose writer was killed (no metadata.yaml)')
+    recover.add_argument('bag', help='bag directory, or a run directory holding bag/')
+    recover.set_defaults(func=command_bag_recover)
     report = sub.add_parser('report', help='metrics, figures and report.md from the bags of runs')
     report.add_argument('run', help='run directory (with bag/ and scenario.yaml) or a bag')
     report.add_argument('--compare', nargs='+', metavar='RUN', help='more runs to overlay')
