@@ -14,7 +14,10 @@ python-control and scipy (about 1.2 s to import), which the allocation node's
 process has no use for.
 """
 
+import functools
 from typing import Callable, NamedTuple
+
+import numpy as np
 
 from maglev_common.coordinates import CORNER_GAPS, VEHICLE_DOFS
 from maglev_common.parameters import ParameterSpec as P
@@ -114,6 +117,25 @@ def _reference(values, node):
                         values['reference_steps.values'], values['reference_steps.ramps_s'])
 
 
+def _design(node):
+    """Decorator of a controller builder: a design that fails in floating point for the values given
+    (a degenerate model: a gap or mass near zero, a rate that loses the model to rounding) is a
+    ConfigError naming the node, not an exception from inside numpy or python-control."""
+    def decorate(build):
+        @functools.wraps(build)
+        def checked(values):
+            try:
+                return build(values)
+            except ConfigError:
+                raise
+            except (ArithmeticError, ValueError, np.linalg.LinAlgError) as error:
+                raise ConfigError(node, f'no design for these values ({type(error).__name__}: {error}); '
+                                        'check the design model\'s parameters') from None
+        return checked
+    return decorate
+
+
+@_design('rlq_node')
 def build_rlq(values):
     """The :class:`BuiltController` (law, design, reference schedule) from validated rlq_node parameters.
 
@@ -136,6 +158,7 @@ def build_rlq(values):
     return BuiltController(controller, design, _reference(values, 'rlq_node'))
 
 
+@_design('hinf_node')
 def build_hinf(values):
     """The :class:`BuiltController` (law, gain choice, reference schedule) from validated hinf_node parameters.
 
@@ -180,18 +203,24 @@ STATE_FEEDBACK_PARAMETERS = [p for p in _loop_parameters('') if p.name not in ('
 ]
 
 
+@_design('state_feedback_node')
 def build_state_feedback(values):
     """The :class:`BuiltController` (law, design, reference schedule) from validated state_feedback_node parameters."""
     from .state_feedback import ObserverStateFeedback, ball_linear_model, conjugate_poles, design_state_feedback
     a, b, c, i0 = ball_linear_model(values['mass'], values['force_constant'], values['coil_resistance'],
                                     values['coil_inductance'], values['equilibrium_gap'], values['gravity'],
                                     values['linearisation'])
-    design = design_state_feedback(
-        a, b, c, 1.0 / values['control_rate_hz'],
-        conjugate_poles(values['controller_poles_real'], values['controller_poles_imag'],
-                        'state_feedback_node.controller_poles'),
-        conjugate_poles(values['observer_poles_real'], values['observer_poles_imag'],
-                        'state_feedback_node.observer_poles'))
+    try:
+        design = design_state_feedback(
+            a, b, c, 1.0 / values['control_rate_hz'],
+            conjugate_poles(values['controller_poles_real'], values['controller_poles_imag'],
+                            'state_feedback_node.controller_poles'),
+            conjugate_poles(values['observer_poles_real'], values['observer_poles_imag'],
+                            'state_feedback_node.observer_poles'))
+    except ConfigError as error:
+        if error.field != 'controller.period_s':
+            raise
+        raise ConfigError('state_feedback_node.control_rate_hz', error.message) from None
     controller = ObserverStateFeedback(design, values['equilibrium_gap'], values['coil_resistance'] * i0,
                                        values['min_volts'], values['max_volts'])
     return BuiltController(controller, design, _reference(values, 'state_feedback_node'))
@@ -254,6 +283,7 @@ PID_PARAMETERS = [p for p in _loop_parameters('') if p.name not in ('inertia', '
 ]
 
 
+@_design('pid_node')
 def build_pid(values):
     """The :class:`BuiltController` (law, closed-loop design, reference schedule) from validated pid_node parameters.
 
@@ -290,6 +320,7 @@ LEAD_PARAMETERS = _loop_parameters('mass or moment of inertia of the coordinate 
 ]
 
 
+@_design('lead_node')
 def build_lead(values):
     """The :class:`BuiltController` (law, design, reference schedule) from validated lead_node parameters.
 

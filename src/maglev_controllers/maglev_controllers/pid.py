@@ -32,6 +32,11 @@ from maglev_common.discrete import DiscreteFilter
 from maglev_common.validation import ConfigError, finite, non_negative, positive
 
 
+#: The linear model's terms grow as 1/tan^2 of the angle: it is taken no closer to 0 than the
+#: plant's own floor of the force law (``singular_angle``, 1e-4 rad).
+MIN_ANGLE_RAD = 1e-4
+
+
 def beam_linear_model(mass, magnet_arm, cm_offset, inertia, force_constant, resistance, inductance, gravity,
                       angle):
     """``(A, B, C)`` of the beam linearised at ``angle`` (see the module docstring)."""
@@ -40,8 +45,9 @@ def beam_linear_model(mass, magnet_arm, cm_offset, inertia, force_constant, resi
     j, ce = positive('controller.inertia', inertia), positive('controller.force_constant', force_constant)
     res, ind = positive('controller.resistance', resistance), positive('controller.inductance', inductance)
     g, x0 = positive('controller.gravity', gravity), finite('controller.equilibrium_angle', angle)
-    if not 0.0 < abs(x0) < math.pi / 2:
-        raise ConfigError('controller.equilibrium_angle', f'{x0:g} rad: the model is singular at 0')
+    if not MIN_ANGLE_RAD <= abs(x0) < math.pi / 2:
+        raise ConfigError('controller.equilibrium_angle', f'{x0:g} rad: the model is singular at 0; |angle| must '
+                                                          f'be in [{MIN_ANGLE_RAD:g}, pi/2) rad')
     a21 = m * g * r / j * math.sin(x0) * (1.0 - 2.0 / math.tan(x0) ** 2)
     a23 = 2.0 * math.sqrt(ce * m * g * r * math.cos(x0)) / (j * l_arm * abs(math.sin(x0)))
     a = np.array([[0.0, 1.0, 0.0], [a21, 0.0, a23], [0.0, 0.0, -res / ind]])

@@ -81,6 +81,14 @@ def design_state_feedback(a, b, c, period_s, controller_poles, observer_poles):
     g, h = np.asarray(discrete.A), np.asarray(discrete.B)
     g_aug = np.block([[g, np.zeros((n, 1))], [-c, np.ones((1, 1))]])
     h_aug = np.vstack([h, [[0.0]]])
+    # Ackermann's formula needs a reachable (and, for the observer, observable) sampled model; an
+    # unstable plant sampled too slowly loses both to rounding (e^(p T) of its fast pole).
+    reachable = np.linalg.matrix_rank(control.ctrb(g_aug, h_aug)) == n + 1
+    observable = np.linalg.matrix_rank(control.obsv(g, c)) == n
+    for ok, what in ((reachable, 'reachable'), (observable, 'observable')):
+        if not ok:
+            raise ConfigError('controller.period_s', f'the ZOH model at T = {period_s:g} s is not {what} in '
+                                                     'floating point: no pole placement at this rate (sample faster)')
     k = np.asarray(control.acker(g_aug, h_aug, controller_poles)).ravel()
     l_obs = np.asarray(control.acker(g.T, c.T, observer_poles)).ravel()
     return StateFeedbackDesign(G=g, H=h, C=c, F=tuple(float(x) for x in k[:n]), f_a=float(-k[n]),
