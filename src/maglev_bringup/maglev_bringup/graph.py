@@ -45,6 +45,9 @@ NODE_SETS = ('all', 'rig', 'control')
 #: A plant on another host that is not heard on /diagnostics this long (it reports every second)
 #: has gone: the control side's run fails instead of waiting.
 REMOTE_SILENT_S = 10.0
+#: Wall time the rig side's processes have, after the plant's final status, to end by themselves
+#: (their shutdown flush waits up to 5 s for readers on the other host) before they are stopped.
+RIG_ENDING_S = 10.0
 
 
 def local_nodes(plan, nodes):
@@ -465,8 +468,10 @@ def run_rig(plan, out_dir, domain_id=None, composed=False, progress=None):
     side's :func:`run_graph` (``nodes='control'``) on another host in the same DDS domain.
 
     Ends when the plant ends (it finishes the scenario, or fails on its own time-outs when the
-    control side does not answer); the sensor models are then stopped, which publish their
-    final counts for the control side's audit.  The record, metrics and bag are the control
+    control side does not answer): once its final /diagnostics status is out the processes have
+    :data:`RIG_ENDING_S` to end by themselves, then they are stopped (the sensor models publish
+    their final counts for the control side's audit as they stop); the plant's exit status is
+    the one its final status reports.  The record, metrics and bag are the control
     side's.
     """
     params_dir, logs_dir = os.path.join(out_dir, 'params'), os.path.join(out_dir, 'logs')
@@ -485,27 +490,51 @@ def run_rig(plan, out_dir, domain_id=None, composed=False, progress=None):
     processes, logs, exit_codes, failure = {}, [], {}, ''
     start = time.monotonic()
     plant_name = 'container' if composed else plan.plant().name
+    # The plant's final status says that it has ended and how; its process (or the rig's container)
+    # then has RIG_ENDING_S to exit by itself before it is stopped.
+    final, early = {}, []
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(env.get('ROS_DOMAIN_ID', '0') or 0))
+    node = rclpy.create_node('maglev_rig', namespace=NAMESPACE, context=context)
+    executor = make_executor(context, logger=node.get_logger())
+    executor.add_node(node)
+
+    def on_diagnostics(msg):
+        for status in msg.status:
+            values = {kv.key: kv.value for kv in status.values}
+            if status.name.rsplit('/', 1)[-1] == plan.plant().name and values.get('final') == 'true':
+                final.setdefault('exit_status', int(values.get('exit_status', 0)))
+                final.setdefault('at', time.monotonic())
+    node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 100)
     try:
         for name, command in commands.items():
             log = open(os.path.join(logs_dir, f'{name}.log'), 'w', encoding='utf-8')
             logs.append(log)
             processes[name] = start_process(command, log, env)
         plant = processes[plant_name]
-        while plant.poll() is None:
-            early = [n for n, p in processes.items() if p is not plant and p.poll() is not None]
-            if early:
-                failure = f'{plan.node(early[0]).stage} ({early[0]}) exited with status {processes[early[0]].returncode}'
-                break
+
+        def ended():
+            if plant.poll() is not None or ('at' in final and time.monotonic() - final['at'] > RIG_ENDING_S):
+                return True
+            early[:] = [n for n, p in processes.items() if p is not plant and p.poll() is not None]
+            if early and 'at' not in final:
+                return True
             if progress is not None:
                 progress(time.monotonic() - start)
-            time.sleep(0.1)
+            return False
+        spin_until(executor, ended)
+        if early and 'at' not in final:
+            failure = f'{plan.node(early[0]).stage} ({early[0]}) exited with status {processes[early[0]].returncode}'
     finally:
-        stop_processes(processes)
+        stop_processes(processes, executor)
         for name, process in processes.items():
             exit_codes[name] = process.returncode
         for log in logs:
             log.close()
-    plant_exit = exit_codes.get(plant_name)
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+    plant_exit = final.get('exit_status', exit_codes.get(plant_name))
     if not failure and plant_exit not in (0, EXIT_DIVERGED):
         failure = f'plant ({plant_name}) exited with status {plant_exit} (logs/{plant_name}.log)'
     return RigResult(plant_exit=plant_exit, node_exit_codes=exit_codes, failure=failure,
