@@ -22,8 +22,13 @@ from maglev_hardware import protocol as p
 from maglev_plant import config as plant
 from maglev_sensors import config as sensors
 
-FRAMES = st.builds(lambda kind, seq, payload: (kind, seq, payload),
-                   st.sampled_from(sorted(p.TYPE_NAMES)), st.integers(0, 0xFFFF), st.binary(max_size=40))
+INFO_SIZE = len(p.info_payload(p.DeviceInfo(p.VERSION, 1, 1, 16, 16, 100.0, (-1.0, 1.0), (0.0, 1.0))))
+PAYLOADS = {p.HELLO: st.just(b''), p.START: st.just(b''), p.STOP: st.just(b''),
+            p.INFO: st.binary(min_size=INFO_SIZE, max_size=INFO_SIZE),
+            p.SAMPLES: st.integers(0, 16).flatmap(lambda n: st.binary(min_size=4 + 2 * n, max_size=4 + 2 * n)),
+            p.COMMAND: st.integers(0, 8).flatmap(lambda n: st.binary(min_size=4 + 2 * n, max_size=4 + 2 * n))}
+FRAMES = st.sampled_from(sorted(p.TYPE_NAMES)).flatmap(
+    lambda kind: st.tuples(st.just(kind), st.integers(0, 0xFFFF), PAYLOADS[kind]))
 
 
 @settings(max_examples=300, deadline=None)
@@ -39,7 +44,9 @@ def test_random_bytes_in_any_pieces_never_break_the_decoder(data, pieces):
         assert p.encode(frame.kind, frame.seq, frame.payload) in data
 
 
-@settings(max_examples=300, deadline=None)
+# Derandomized: the same examples on every run (a CRC-16 matching damaged bytes by chance, 1 in
+# 65536 per damaged frame, is a frame the decoder cannot tell apart, and would make CI flaky).
+@settings(max_examples=300, deadline=None, derandomize=True)
 @given(st.lists(st.tuples(FRAMES, st.binary(max_size=30)), min_size=1, max_size=12),
        st.integers(1, 50), st.data())
 def test_every_intact_frame_among_garbage_and_damaged_frames_is_decoded_in_order(frames, piece, data):

@@ -79,10 +79,10 @@ def test_a_run_killed_mid_run_leaves_a_bag_that_report_recovers(scenario_file, t
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline:   # until the bag holds a few hundred samples
             files = list((out / 'bag').glob('*.mcap')) if (out / 'bag').is_dir() else []
-            if files and files[0].stat().st_size > 400_000:
+            if files and files[0].stat().st_size > 2_000_000:
                 break
             time.sleep(0.1)
-        assert files and files[0].stat().st_size > 400_000, 'the run wrote no bag'
+        assert files and files[0].stat().st_size > 2_000_000, 'the run wrote no bag'
     finally:
         runner.kill()
         runner.wait()

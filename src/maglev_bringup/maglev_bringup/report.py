@@ -50,6 +50,10 @@ def seed_table_6_1(controller):
             return dict((entry.get('seed') or {}).get('rms') or {})
     return {}
 
+class IncompleteRecord(Exception):
+    """A bag that holds too few complete samples (every topic of a sample) to report on."""
+
+
 class Run:
     """One run's record, plan and metrics, as drawn and tabulated by the report.
 
@@ -105,7 +109,11 @@ class Run:
         if os.path.exists(os.path.join(path, 'metrics.json')):
             with open(os.path.join(path, 'metrics.json'), encoding='utf-8') as stream:
                 saved = json.load(stream)
-        run = cls(os.path.basename(os.path.normpath(path)), plan, builder.record.arrays(), saved)
+        arrays = builder.record.arrays()
+        if arrays['sample'].size < 2:
+            raise IncompleteRecord(f'{path}: incomplete record: {arrays["sample"].size} complete samples in the '
+                                   'bag (a sample needs every topic of the record)')
+        run = cls(os.path.basename(os.path.normpath(path)), plan, arrays, saved)
         run.problems = record_problems(ledgers, saved)
         return run
 
@@ -306,7 +314,11 @@ def command_report(args):
             print(f'\r  reading {path} ({i + 1}/{len(paths)}): {done}/{total} messages '
                   f'({100.0 * done / max(total, 1):5.1f} %)', end='\n' if done == total else '',
                   file=sys.stderr, flush=True)
-        runs.append(Run.read(path, args.scenario if i == 0 else None, progress))
+        try:
+            runs.append(Run.read(path, args.scenario if i == 0 else None, progress))
+        except IncompleteRecord as error:
+            print(f'maglev report: {error}', file=sys.stderr)
+            return 1
     out = args.out or os.path.join(args.run, 'report')
     report = write_report(runs, out)
     for run in runs:

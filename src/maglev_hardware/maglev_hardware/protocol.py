@@ -156,6 +156,17 @@ class Converter:
         return self.low + (code + self.offset) * self.lsb
 
 
+def _possible_length(kind, length):
+    """True if a frame of type ``kind`` can have a payload of ``length`` bytes (the table above)."""
+    if kind in (HELLO, START, STOP):
+        return length == 0
+    if kind == INFO:
+        return length == _INFO.size
+    if kind in (SAMPLES, COMMAND):
+        return length >= 4 and (length - 4) % 2 == 0
+    return False
+
+
 @dataclass
 class LinkStatistics:
     """What :class:`FrameDecoder` had to do to the byte stream."""
@@ -169,10 +180,13 @@ class LinkStatistics:
 class FrameDecoder:
     """Bytes in, :class:`Frame` s out; resynchronises on the sync word after any damage.
 
-    A frame with a bad CRC is dropped (``crc_errors``); bytes that do not start a
-    frame are skipped (``skipped_bytes``); a forward jump in the sender's ``seq``
-    counts the frames lost in between (``lost_frames``).  A corrupted length byte
-    holds the frames behind it until that many bytes (at most 262) have come.
+    A header whose type is unknown or whose length no frame of that type has, and a
+    frame with a bad CRC, are not frames: counted as ``crc_errors``, the search for
+    the sync word goes on from the next byte; bytes that do not start a frame are
+    skipped (``skipped_bytes``); a forward jump in the sender's ``seq`` counts the
+    frames lost in between (``lost_frames``).  A corrupted length byte of a SAMPLES
+    or COMMAND frame holds the frames behind it until that many bytes (at most 262)
+    have come; a CRC-16 that matches damaged bytes by chance (1 in 65536) passes.
     """
 
     def __init__(self):
@@ -198,6 +212,10 @@ class FrameDecoder:
             if len(buffer) < 2 + _HEADER.size:
                 return frames
             kind, seq, length = _HEADER.unpack_from(buffer, 2)
+            if not _possible_length(kind, length):
+                self.stats.crc_errors += 1
+                del buffer[:2]          # not a frame header: look for the next sync word
+                continue
             end = 2 + _HEADER.size + length + 2
             if len(buffer) < end:
                 return frames
