@@ -115,6 +115,10 @@ class Run:
                                    'bag (a sample needs every topic of the record)')
         run = cls(os.path.basename(os.path.normpath(path)), plan, arrays, saved)
         run.problems = record_problems(ledgers, saved)
+        planned = round(plan.duration_s * rate)
+        if saved is None and int(arrays['sample'][-1]) < planned:
+            run.problems.append(f'the record ends at sample {int(arrays["sample"][-1])} of the scenario\'s '
+                                f'{planned}, and there is no metrics.json: the run did not finish')
         return run
 
     problems = ()   # what is missing from the bag, from :func:`record_problems`
