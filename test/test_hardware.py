@@ -329,8 +329,11 @@ def test_a_node_killed_during_a_wall_clock_run_fails_the_run_naming_it(tmp_path)
     """One process per node: SIGKILL of the ball's controller while the loop runs: exit 1, not stable,
     the failure names the node (and the driver still lands)."""
     out = tmp_path / 'rt'
+    # UDP only: a process killed while it holds a Fast DDS shared-memory port leaves the port's
+    # segment and lock in /dev/shm, which later participants on the machine then have to reclaim.
     run = subprocess.Popen(['maglev', 'run', BALL, '--out', str(out), '--realtime', '--no-bag'],
-                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                           env=dict(os.environ, FASTDDS_BUILTIN_TRANSPORTS='UDPv4'))
     driver_log = out / 'logs' / 'serial_driver_node.log'
     deadline = time.monotonic() + 120.0
     while time.monotonic() < deadline and not (driver_log.exists() and 'streaming from' in driver_log.read_text()):

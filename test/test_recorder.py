@@ -1,5 +1,6 @@
 """The recorder writes a standard rosbag2 bag and closes it cleanly when stopped mid-stream."""
 
+import os
 import re
 import signal
 import subprocess
@@ -73,8 +74,10 @@ def test_a_run_killed_mid_run_leaves_a_bag_that_report_recovers(scenario_file, t
     without a traceback; `maglev bag recover` then finds nothing to do."""
     path = scenario_file('costa_sensor_offset', duration_s=4.0)
     out = tmp_path / 'run'
+    # UDP only: a process killed while it holds a Fast DDS shared-memory port leaves the port's
+    # segment and lock in /dev/shm, which later participants on the machine then have to reclaim.
     runner = subprocess.Popen(['maglev', 'run', path, '--out', str(out)], stdout=subprocess.DEVNULL,
-                              stderr=subprocess.DEVNULL)
+                              stderr=subprocess.DEVNULL, env=dict(os.environ, FASTDDS_BUILTIN_TRANSPORTS='UDPv4'))
     try:
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline:   # until the bag holds a few hundred samples
