@@ -65,12 +65,20 @@ def command_run(args):
 def _split_run(args):
     """``maglev run --nodes rig|control``: one side of a run split across two hosts."""
     from .launcher import split_run_problem
-    for flag in ('no_ros', 'realtime'):
-        if getattr(args, flag):
-            raise ConfigError('--nodes', f'splits the lockstep node graph; it cannot be --{flag.replace("_", "-")}')
+    if args.no_ros:
+        raise ConfigError('--nodes', 'splits the node graph; it cannot be --no-ros')
     problem = split_run_problem(args.domain_id)
     if problem:
         raise ConfigError('--nodes', problem)
+    if args.realtime:
+        from .hil import run_realtime
+        failure = run_realtime(args.scenario, args.out, args.composed, not args.no_bag, args.domain_id,
+                               args.nodes)['failure']
+        if failure:
+            return 1
+        if args.nodes == 'control':
+            print(f"wrote {os.path.join(args.out, 'metrics.json')}")
+        return 0
     if args.nodes == 'control':
         failure = run_scenario(args.scenario, args.out, run_mode(False, args.composed), not args.no_bag,
                                args.domain_id, nodes='control').failure
@@ -148,7 +156,8 @@ def build_parser():
     run.add_argument('scenario', help='scenario YAML, e.g. config/scenarios/costa_heave_step.yaml')
     run.add_argument('--out', required=True, help='output directory')
     run.add_argument('--nodes', choices=('all', 'rig', 'control'), default='all',
-                     help='which nodes run on this host: all (default); rig: the plant and sensor models; '
+                     help='which nodes run on this host: all (default); rig: the plant and sensor models (with '
+                          '--realtime: the emulated device and serial_driver_node); '
                           'control: measurement, controllers, allocation, the recorder and metrics.json (the '
                           'other side on another host: needs --domain-id or ROS_DOMAIN_ID and ROS_STATIC_PEERS)')
     run.add_argument('--realtime', action='store_true',

@@ -294,6 +294,35 @@ def _silent_stage(plan, monitor, exit_codes, stalled_sample):
     return 'every stage reported the sample; the coil command did not reach the plant'
 
 
+def launch_commands(plan, launches, out_dir, composed):
+    """The commands that start ``launches`` (by process name) and the directory for their logs.
+
+    Writes each node's params file to ``out_dir/params/<node>.yaml``; one command per node, or
+    with ``composed`` one ``container`` command holding them all.
+    """
+    params_dir, logs_dir = os.path.join(out_dir, 'params'), os.path.join(out_dir, 'logs')
+    os.makedirs(params_dir, exist_ok=True)
+    os.makedirs(logs_dir, exist_ok=True)
+    commands, specs = {}, []
+    for launch in launches:
+        params_file = os.path.join(params_dir, f'{launch.name}.yaml')
+        write_params_file(params_file, launch.name, node_parameters(plan, launch))
+        commands[launch.name] = node_command(launch, params_file)
+        specs.append(container_spec(launch, params_file))
+    if composed:
+        return {'container': container_command(specs)}, logs_dir
+    return commands, logs_dir
+
+
+def start_logged(commands, logs_dir, env, processes, logs):
+    """Start every command of ``commands`` with its output in ``logs_dir/<name>.log``; the
+    processes go into ``processes`` by name and the open log files into ``logs``."""
+    for name, command in commands.items():
+        log = open(os.path.join(logs_dir, f'{name}.log'), 'w', encoding='utf-8')
+        logs.append(log)
+        processes[name] = start_process(command, log, env)
+
+
 def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_path=None, nodes='all'):
     """Run ``plan`` as a node graph; returns a :class:`GraphResult`.
 
@@ -316,18 +345,8 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
     same domain, discovery between the hosts set in the environment): the plant's end
     and exit status come from its final /diagnostics status.
     """
-    params_dir = os.path.join(out_dir, 'params')
-    logs_dir = os.path.join(out_dir, 'logs')
-    os.makedirs(params_dir, exist_ok=True)
-    os.makedirs(logs_dir, exist_ok=True)
-    commands, specs = {}, []
     plant_name = plan.plant().name
-    launches = local_nodes(plan, nodes)
-    for launch in launches:
-        params_file = os.path.join(params_dir, f'{launch.name}.yaml')
-        write_params_file(params_file, launch.name, node_parameters(plan, launch))
-        commands[launch.name] = node_command(launch, params_file)
-        specs.append(container_spec(launch, params_file))
+    commands, logs_dir = launch_commands(plan, local_nodes(plan, nodes), out_dir, composed)
 
     env = node_environment(domain_id)
     context = rclpy.Context()
@@ -345,26 +364,16 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
         bag = BagWriter(bag_path) if bag_path else None
         monitor = GraphMonitor(node, plan, bag)
 
-        def launch_node(name):
-            log = open(os.path.join(logs_dir, f'{name}.log'), 'w', encoding='utf-8')
-            logs.append(log)
-            processes[name] = start_process(commands[name], log, env)
-
-        if composed:
-            # One process for all nodes; the plant starts sample 0 once its truth readers are
-            # matched, and goes past it once the monitor holds it on every topic.
-            commands['container'] = container_command(specs)
-            launch_node('container')
-            plant = processes['container'] if nodes == 'all' else RemotePlant(monitor, plant_name)
-            if nodes != 'all':
-                failure = _wait_for_stages(plan, node, executor, processes, exit_codes)
+        # Every process at once (their start-up is most of a short run's wall time): the plant
+        # re-sends sample 0 until the monitor holds it on every topic, so a stage that comes up
+        # late still gets it; a stage that exits or never comes up fails the run.  Composed, the
+        # plant in the one container starts sample 0 once its truth readers are matched.
+        start_logged(commands, logs_dir, env, processes, logs)
+        if nodes != 'all':
+            plant = RemotePlant(monitor, plant_name)
         else:
-            # Every process at once (their start-up is most of a short run's wall time): the plant
-            # re-sends sample 0 until the monitor holds it on every topic, so a stage that comes up
-            # late still gets it; a stage that exits or never comes up fails the run.
-            for launch in launches:
-                launch_node(launch.name)
-            plant = processes[plant_name] if nodes == 'all' else RemotePlant(monitor, plant_name)
+            plant = processes['container' if composed else plant_name]
+        if not (composed and nodes == 'all'):
             failure = _wait_for_stages(plan, node, executor, processes, exit_codes)
         last = round(plan.duration_s * plan.control_rate_hz)
 
@@ -474,18 +483,7 @@ def run_rig(plan, out_dir, domain_id=None, composed=False, progress=None):
     the one its final status reports.  The record, metrics and bag are the control
     side's.
     """
-    params_dir, logs_dir = os.path.join(out_dir, 'params'), os.path.join(out_dir, 'logs')
-    os.makedirs(params_dir, exist_ok=True)
-    os.makedirs(logs_dir, exist_ok=True)
-    launches = local_nodes(plan, 'rig')
-    commands, specs = {}, []
-    for launch in launches:
-        params_file = os.path.join(params_dir, f'{launch.name}.yaml')
-        write_params_file(params_file, launch.name, node_parameters(plan, launch))
-        commands[launch.name] = node_command(launch, params_file)
-        specs.append(container_spec(launch, params_file))
-    if composed:
-        commands = {'container': container_command(specs)}
+    commands, logs_dir = launch_commands(plan, local_nodes(plan, 'rig'), out_dir, composed)
     env = node_environment(domain_id)
     processes, logs, exit_codes, failure = {}, [], {}, ''
     start = time.monotonic()
@@ -507,10 +505,7 @@ def run_rig(plan, out_dir, domain_id=None, composed=False, progress=None):
                 final.setdefault('at', time.monotonic())
     node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 100)
     try:
-        for name, command in commands.items():
-            log = open(os.path.join(logs_dir, f'{name}.log'), 'w', encoding='utf-8')
-            logs.append(log)
-            processes[name] = start_process(command, log, env)
+        start_logged(commands, logs_dir, env, processes, logs)
         plant = processes[plant_name]
 
         def ended():

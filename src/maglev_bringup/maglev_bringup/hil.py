@@ -23,18 +23,20 @@ from dataclasses import dataclass, field
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
-from lifecycle_msgs.msg import Transition
+from lifecycle_msgs.msg import State, Transition, TransitionEvent
 from lifecycle_msgs.srv import ChangeState
 from maglev_msgs.msg import SensorSample
+from rclpy.duration import Duration
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
 
 from maglev_common.executor import make_executor, spin_until
 
 from .accounting import audit
 from .bag import BagWriter
 from .closed_loop import ClosedLoop
-from .graph import FINALS_TIMEOUT_S, GraphMonitor
-from .launcher import (NAMESPACE, container_command, container_spec, executable_path, node_command,
-                       node_environment, stage_topic, start_process, stop_processes, write_params_file)
+from .graph import FINALS_TIMEOUT_S, GraphMonitor, launch_commands, start_logged
+from .launcher import NAMESPACE, executable_path, node_environment, stage_topic, stop_processes
 from .metrics import (ANGLE_TOLERANCE_RAD, FINAL_WINDOW_S, HEAVE_TOLERANCE_M, contact_verdict, judged,
                       nominal_signals)
 from .plan import SIMULATED_ROLES, NodeLaunch, Role
@@ -46,6 +48,12 @@ DRIVER = 'serial_driver_node'
 DISCOVERY_TIMEOUT_S = 60.0
 SETTLE_S = 1.0
 SILENT_S = 3.0   # a node without /diagnostics this long (they come every second) has gone silent
+RIG_SIDE = 'maglev_rig'         # the rig side's runner node of a split wall-clock run
+DEVICE_LOG_TOPIC = f'{NAMESPACE}/device_log'   # the device's log, rig side to control side, once per run
+DEVICE_LOG_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
+DEVICE_LOG_TIMEOUT_S = 30.0     # the wait for the device log to cross, after the landing
+CONTROL_GRACE_S = 30.0          # the rig side's wait past the scenario's duration for the control side
 
 
 @dataclass
@@ -80,54 +88,21 @@ def driver_launch(plan, port):
                       driver_parameters(plan, port), plan.sensor_topics[0], 'serial driver', 'maglev_hardware', DRIVER)
 
 
-def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domain_id=None, bag_path=None):
-    """Run ``scenario`` (path) through the emulated device for ``duration`` s of wall clock (default: its own).
-
-    With ``bag_path`` every topic of the graph is recorded there (rosbag2, MCAP), as ``maglev run`` does,
-    and accounted for: what each node says it published must all be in the bag.
-
-    A node that exits or goes silent (no /diagnostics for :data:`SILENT_S`) while the loop runs is a
-    failure naming it; the driver is then still asked to land.
-
-    ``faults``: emulator options, e.g. ``{'drop_every': 50}`` (see :mod:`maglev_bringup.emulator`).
-    """
-    plan = compile_scenario(scenario)
-    duration = plan.duration_s if duration is None else duration
-    os.makedirs(os.path.join(out_dir, 'params'), exist_ok=True)
-    os.makedirs(os.path.join(out_dir, 'logs'), exist_ok=True)
-    link, log_path = os.path.join(out_dir, 'daq'), os.path.join(out_dir, 'device.json')
-    env = node_environment(domain_id)
-    launches = [driver_launch(plan, link)] + [n for n in plan.nodes if n.role not in SIMULATED_ROLES]
-    node_names = [launch.name for launch in launches]
-    commands, specs = {}, []
-    for launch in launches:
-        params = os.path.join(out_dir, 'params', f'{launch.name}.yaml')
-        write_params_file(params, launch.name, dict(launch.parameters))
-        commands[launch.name] = node_command(launch, params)
-        specs.append(container_spec(launch, params))
-    if composed:
-        commands = {'container': container_command(specs)}
-    emulator_args = [executable_path('maglev_bringup', 'device_emulator'), '--scenario', scenario, '--link', link,
-                     '--out', log_path]
+def _emulator_command(scenario, link, log_path, faults):
+    """The ``device_emulator`` command for ``scenario`` on ``link``, its log to ``log_path``."""
+    args = [executable_path('maglev_bringup', 'device_emulator'), '--scenario', scenario, '--link', link,
+            '--out', log_path]
     for key, value in (faults or {}).items():
-        emulator_args += [f'--{key.replace("_", "-")}', str(value)]
+        args += [f'--{key.replace("_", "-")}', str(value)]
+    return args
 
-    processes, logs, result = {}, [], HilResult(log={})
 
-    def launch(name, args):
-        log = open(os.path.join(out_dir, 'logs', f'{name}.log'), 'w', encoding='utf-8')
-        logs.append(log)
-        processes[name] = start_process(args, log, env)
-
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=int(env.get('ROS_DOMAIN_ID', '0') or 0))
-    node = rclpy.create_node('maglev_hil', namespace=NAMESPACE, context=context)
-    executor = make_executor(context, logger=node.get_logger())
-    executor.add_node(node)
-    bag = BagWriter(bag_path) if bag_path else None
-    monitor = GraphMonitor(node, plan, bag, hardware=True)
-    streaming = []
-
+def _watch_loop(node, plan, result, streaming):
+    """Subscribe ``node`` to what a wall-clock run judges by: the driver's diagnostics into
+    ``result.diagnostics``, every safe state reported while the loop runs (after the first sample,
+    before the landing) into ``result.safe_states``, and the time of the first sample into
+    ``streaming`` (the subscription then goes: a reader outside the graph's container costs it a
+    DDS publish)."""
     def on_diagnostics(msg):
         for status in msg.status:
             name = status.name.rsplit('/', 1)[-1]
@@ -139,10 +114,48 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
     node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 100)
 
     def on_first_sample(msg):
-        # The start of streaming, then no more: a reader outside the graph's container costs it a DDS publish.
         streaming.append(time.monotonic())
         node.destroy_subscription(first_sample)
     first_sample = node.create_subscription(SensorSample, plan.sensor_topics[0], on_first_sample, 10)
+
+
+def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domain_id=None, bag_path=None,
+            nodes='all'):
+    """Run ``scenario`` (path) through the emulated device for ``duration`` s of wall clock (default: its own).
+
+    With ``bag_path`` every topic of the graph is recorded there (rosbag2, MCAP), as ``maglev run`` does,
+    and accounted for: what each node says it published must all be in the bag.
+
+    A node that exits or goes silent (no /diagnostics for :data:`SILENT_S`) while the loop runs is a
+    failure naming it; the driver is then still asked to land.
+
+    ``faults``: emulator options, e.g. ``{'drop_every': 50}`` (see :mod:`maglev_bringup.emulator`).
+
+    ``nodes='control'``: the control side of a run split across two hosts; the driver and the
+    device are on the other host (:func:`run_device_side`), which sends the device's log after the
+    landing (``result.log``).
+    """
+    plan = compile_scenario(scenario)
+    duration = plan.duration_s if duration is None else duration
+    link, log_path = os.path.join(out_dir, 'daq'), os.path.join(out_dir, 'device.json')
+    env = node_environment(domain_id)
+    control = [n for n in plan.nodes if n.role not in SIMULATED_ROLES]
+    node_names = [DRIVER] + [launch.name for launch in control]
+    commands, logs_dir = launch_commands(plan, control if nodes == 'control' else [driver_launch(plan, link)] + control,
+                               out_dir, composed)
+    processes, logs, result = {}, [], HilResult(log={})
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(env.get('ROS_DOMAIN_ID', '0') or 0))
+    node = rclpy.create_node('maglev_hil', namespace=NAMESPACE, context=context)
+    executor = make_executor(context, logger=node.get_logger())
+    executor.add_node(node)
+    bag = BagWriter(bag_path) if bag_path else None
+    monitor = GraphMonitor(node, plan, bag, hardware=True)
+    streaming, device_log = [], []
+    _watch_loop(node, plan, result, streaming)
+    if nodes == 'control':
+        node.create_subscription(String, DEVICE_LOG_TOPIC, lambda msg: device_log.append(json.loads(msg.data)),
+                                 DEVICE_LOG_QOS)
 
     def trouble():
         """'' while every node runs and reports, else what went wrong (naming the node)."""
@@ -155,15 +168,10 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
             return f'{", ".join(silent)} went silent: no /diagnostics for {SILENT_S:g} s while the loop ran'
         return ''
 
-    if os.path.lexists(link):
-        os.unlink(link)         # a stale link of an earlier run
     try:
-        launch('device_emulator', emulator_args)
-        deadline = time.monotonic() + 10.0
-        while not os.path.lexists(link) and time.monotonic() < deadline:
-            time.sleep(0.02)
-        for name, args in commands.items():
-            launch(name, args)
+        if nodes != 'control':
+            _start_emulator(_emulator_command(scenario, link, log_path, faults), out_dir, env, processes, logs)
+        start_logged(commands, logs_dir, env, processes, logs)
         # As a lifecycle manager would: once the graph is up, configure and activate the driver.
         deadline = time.monotonic() + DISCOVERY_TIMEOUT_S
         spin_until(executor, lambda: _graph_up(node, plan) or time.monotonic() > deadline or _exited(processes))
@@ -197,6 +205,9 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
                 problems.append(f'no final counts from {", ".join(missing)}')
             if problems and not result.failure:
                 result.failure = 'incomplete record: ' + '; '.join(problems)
+        if nodes == 'control' and streaming:
+            deadline = time.monotonic() + DEVICE_LOG_TIMEOUT_S
+            spin_until(executor, lambda: bool(device_log) or time.monotonic() > deadline)
     finally:
         stop_processes(processes, executor)
         for name, process in processes.items():
@@ -208,11 +219,110 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
         executor.shutdown()
         node.destroy_node()
         rclpy.shutdown(context=context)
-    if os.path.exists(log_path):
+    if nodes == 'control':
+        result.log = device_log[0] if device_log else {}
+        result.landing_s = result.log.get('landing_wall_s')    # the landing on the rig host's clock
+        if device_log:
+            with open(log_path, 'w', encoding='utf-8') as stream:   # the run's directory is complete here too
+                json.dump(result.log, stream)
+        if not device_log and not result.failure:
+            result.failure = f'the rig side sent no device log within {DEVICE_LOG_TIMEOUT_S:g} s of the landing'
+    elif os.path.exists(log_path):
         with open(log_path, encoding='utf-8') as stream:
             result.log = json.load(stream)
     elif not result.failure:
         result.failure = 'the emulator wrote no log'
+    return result
+
+
+def _start_emulator(command, out_dir, env, processes, logs):
+    """Start the device emulator (it makes the link its command names) and wait for its link."""
+    link = command[command.index('--link') + 1]
+    if os.path.lexists(link):
+        os.unlink(link)         # a stale link of an earlier run
+    start_logged({'device_emulator': command}, os.path.join(out_dir, 'logs'), env, processes, logs)
+    deadline = time.monotonic() + 10.0
+    while not os.path.lexists(link) and time.monotonic() < deadline:
+        time.sleep(0.02)
+
+
+def run_device_side(scenario, out_dir, faults=None, domain_id=None, progress=None):
+    """The rig side of a wall-clock run split across two hosts (``maglev run --realtime --nodes rig``):
+    the device (here its emulator) and ``serial_driver_node`` on the computer wired to it.
+
+    The control side (:func:`run_hil` with ``nodes='control'``) is the lifecycle manager: it
+    configures and activates the driver and, at the end, deactivates it (the driver lands).  Once
+    the driver has landed, or when the control side has not ended the run within
+    :data:`CONTROL_GRACE_S` of the scenario's duration (the driver's own watchdog has landed the
+    vehicle by then), the processes are stopped, the device's log is written to
+    ``out_dir/device.json`` and published for the control side on :data:`DEVICE_LOG_TOPIC`
+    (std_msgs/String, JSON; reliable and transient-local, so a reader that comes late still gets
+    it) until the control side has acknowledged it.  Returns a :class:`HilResult` with that log; its
+    ``landing_s`` is when the driver began to deactivate, on this host's clock.
+    """
+    plan = compile_scenario(scenario)
+    link, log_path = os.path.join(out_dir, 'daq'), os.path.join(out_dir, 'device.json')
+    env = node_environment(domain_id)
+    commands, logs_dir = launch_commands(plan, [driver_launch(plan, link)], out_dir, composed=False)
+    processes, logs, result = {}, [], HilResult(log={})
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(env.get('ROS_DOMAIN_ID', '0') or 0))
+    node = rclpy.create_node(RIG_SIDE, namespace=NAMESPACE, context=context)
+    executor = make_executor(context, logger=node.get_logger())
+    executor.add_node(node)
+    streaming, landed = [], []
+    _watch_loop(node, plan, result, streaming)
+
+    def on_transition(msg):
+        if msg.goal_state.id == State.TRANSITION_STATE_DEACTIVATING and result.landing_s is None:
+            result.landing_s = time.monotonic()
+        if msg.goal_state.id == State.PRIMARY_STATE_INACTIVE and result.landing_s is not None:
+            landed.append(time.monotonic())
+    node.create_subscription(TransitionEvent, f'{NAMESPACE}/{DRIVER}/transition_event', on_transition, 10)
+    log_publisher = node.create_publisher(String, DEVICE_LOG_TOPIC, DEVICE_LOG_QOS)
+    start = time.monotonic()
+
+    def ended():
+        if progress is not None:
+            progress(time.monotonic() - start)
+        if landed or any(p.poll() is not None for p in processes.values()):
+            return True
+        waited = time.monotonic() - (streaming[0] if streaming else start)
+        return waited > plan.duration_s + CONTROL_GRACE_S + (0 if streaming else DISCOVERY_TIMEOUT_S)
+    try:
+        _start_emulator(_emulator_command(scenario, link, log_path, faults), out_dir, env, processes, logs)
+        start_logged(commands, logs_dir, env, processes, logs)
+        spin_until(executor, ended)
+        exited = [f'{name} exited with status {p.returncode}' for name, p in processes.items() if p.poll() is not None]
+        if exited:
+            result.failure = exited[0]
+        elif not streaming:
+            result.failure = 'the control side never started the driver'
+        elif not landed:
+            result.failure = (f'the control side did not end the run within {CONTROL_GRACE_S:g} s of its '
+                              f'{plan.duration_s:g} s (the driver\'s watchdog landed the vehicle)')
+        stop_processes(processes, executor)    # the driver publishes its final counts as it stops
+        for name, process in processes.items():
+            result.exit_codes[name] = process.returncode
+        if os.path.exists(log_path):
+            with open(log_path, encoding='utf-8') as stream:
+                result.log = json.load(stream)
+        elif not result.failure:
+            result.failure = 'the emulator wrote no log'
+        if result.landing_s is not None and result.log:
+            result.log['landing_wall_s'] = result.landing_s    # this host's clock, as the log's wall_s
+            with open(log_path, 'w', encoding='utf-8') as stream:
+                json.dump(result.log, stream)
+        log_publisher.publish(String(data=json.dumps(result.log)))
+        if not log_publisher.wait_for_all_acked(Duration(seconds=DEVICE_LOG_TIMEOUT_S)) and not result.failure:
+            result.failure = f'the control side did not take the device log within {DEVICE_LOG_TIMEOUT_S:g} s'
+    finally:
+        stop_processes(processes, executor)
+        for log in logs:
+            log.close()
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=context)
     return result
 
 
@@ -325,7 +435,7 @@ def settled_offset(plan):
     return np.mean(twin['true_position'][final] - nominal[final], axis=0)
 
 
-def run_realtime(scenario, out, composed=False, bag=True, domain_id=None):
+def run_realtime(scenario, out, composed=False, bag=True, domain_id=None, nodes='all'):
     """``maglev run --realtime``: the scenario on the wall clock through the emulated device.
 
     Writes ``scenario.yaml`` (the scenario as run), ``metrics.json`` (stability from the emulator's
@@ -333,9 +443,21 @@ def run_realtime(scenario, out, composed=False, bag=True, domain_id=None):
     closed-loop window), ``latency.png`` (histogram), ``device.json`` (the emulator's per-sample
     log), ``bag/``; returns the metrics.  ``maglev report <out>`` draws them again
     (:mod:`maglev_bringup.realtime_report`).
+
+    ``nodes='control'`` runs the control side of a run split across two hosts (the device's log
+    comes from the rig side, the latency is the device's, measured on the rig host);
+    ``nodes='rig'`` is :func:`run_device_side` (it writes ``device.json`` only).
     """
     plan = compile_scenario(scenario)
+    if nodes == 'rig':
+        print(f'maglev run: {plan.scenario}, rig side of a wall-clock run (device_emulator, {DRIVER}); '
+              'waiting for the control side')
+        result = run_device_side(scenario, out, domain_id=domain_id)
+        print(f'maglev run: rig side ended{": FAILED: " + result.failure if result.failure else ", device log sent"}')
+        return {'failure': result.failure}
     mode = 'realtime, composed' if composed else 'realtime'
+    if nodes == 'control':
+        mode += ', control side'
     print(f'maglev run: {plan.scenario} ({plan.rig}, {plan.controller}), {plan.duration_s:g} s at '
           f'{plan.control_rate_hz:g} Hz on the wall clock through the emulated device ({mode})')
     os.makedirs(out, exist_ok=True)
@@ -344,7 +466,7 @@ def run_realtime(scenario, out, composed=False, bag=True, domain_id=None):
     bag_path = os.path.join(out, 'bag') if bag else None
     if bag_path and os.path.exists(bag_path):
         shutil.rmtree(bag_path)     # the output directory belongs to this run
-    result = run_hil(scenario, out, composed=composed, domain_id=domain_id, bag_path=bag_path)
+    result = run_hil(scenario, out, composed=composed, domain_id=domain_id, bag_path=bag_path, nodes=nodes)
     stable, reason = realtime_stability(plan, result.log, result.landing_s, result.safe_states)
     stable = stable and not result.failure
     failure = result.failure or ('' if stable else f'not levitating: {reason}')
@@ -353,7 +475,7 @@ def run_realtime(scenario, out, composed=False, bag=True, domain_id=None):
                'control_rate_hz': plan.control_rate_hz, 'stable': stable, 'stability': reason,
                'timing': timing, 'closed_loop_window': closed_loop_window(result.log, result.landing_s),
                'failure': failure, 'node_exit_codes': result.exit_codes, 'messages': result.messages,
-               'link': result.log.get('link', {})}
+               'link': result.log.get('link', {}), 'nodes': nodes}
     write_metrics(os.path.join(out, 'metrics.json'), metrics)
     latency_figure(result.log.get('latency_s', []), plan.control_rate_hz,
                    f'{plan.scenario}, {plan.control_rate_hz:g} Hz, {mode}: late {timing["late_rate"]:.1%}',
