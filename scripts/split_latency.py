@@ -72,10 +72,12 @@ def main():
     parser.add_argument('--runs', type=int, default=3, help='runs per scenario and host layout')
     parser.add_argument('--write', metavar='FILE', help='replace the section in FILE (BENCHMARKS.md)')
     args = parser.parse_args()
+    load = os.getloadavg()[0]
     rows = measure(args.runs)
     section = (f'### Wall clock across two hosts ({datetime.date.today().isoformat()})\n\n'
                f'`python scripts/split_latency.py --runs {args.runs}` on {machine()}: composed, bag recorded, '
-               'the two hosts two network namespaces joined by a veth pair (DDS over UDP).\n\n'
+               'the two hosts two network namespaces joined by a veth pair (DDS over UDP); load average '
+               f'{load:.1f} at the start.\n\n'
                f'{table(rows)}\n')
     print(section)
     if args.write:

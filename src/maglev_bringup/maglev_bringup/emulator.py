@@ -9,7 +9,8 @@ It counts, per sample, whether the command of that sample arrived before the
 next sample was due (``late`` otherwise: the device holds the previous one),
 and the latency of every command from its SAMPLES frame (late ones included), and writes them
 with the plant's true state (``true_gaps`` at the sensors, ``true_position`` of every coordinate,
-``magnet_gaps`` and ``at_stop`` of every magnet) to ``--out`` (JSON) when it stops (SIGINT/SIGTERM, ``--duration``,
+``magnet_gaps`` and ``at_stop`` of every magnet) and the coil command in force at every tick
+(``volts``) to ``--out`` (JSON) when it stops (SIGINT/SIGTERM, ``--duration``,
 the plant's state overflowing: ``diverged_at_s``, or leaving the physical range: ``unphysical``).  Like a DAQ on a rig, its clock and its
 plant run from the first START on: STOP switches the coils off and stops the stream, and the
 plant goes on under 0 V (the vehicle settles on its pads) until the next START (a driver's
@@ -18,7 +19,7 @@ deactivate then activate); the ticks between are logged as late (no command was 
 Faults for tests: ``--corrupt-every N`` flips a byte in every Nth SAMPLES
 frame, ``--drop-every N`` does not send every Nth, ``--silent-after S`` stops
 sending after S seconds of streaming (the port stays open), ``--disconnect-after S``
-closes the port.
+closes the port (the device runs on behind it: its watchdog switches the coils off).
 
     device_emulator --scenario config/scenarios/costa_sensor_offset.yaml --link /tmp/maglev_daq
 """
@@ -52,7 +53,7 @@ class Emulator:
         self.streaming = False
         self.seq = 0
         self.log = {'late': [], 'latency_s': [], 'true_gaps': [], 'true_position': [], 'magnet_gaps': [],
-                    'at_stop': [], 'time_s': [], 'wall_s': []}
+                    'at_stop': [], 'volts': [], 'time_s': [], 'wall_s': []}
         self._sent_at = {}
         self._answered = None         # the last tick whose command came in time
         self._start = None            # time.monotonic() of the first START: the device's clock runs from it
@@ -67,6 +68,8 @@ class Emulator:
                 return
             if self.faults['corrupt_every'] and n % self.faults['corrupt_every'] == 0:
                 frame[len(frame) // 2] ^= 0x40
+        if self.fd is None:
+            return
         try:
             written = os.write(self.fd, bytes(frame))
         except (BlockingIOError, OSError):
@@ -95,7 +98,18 @@ class Emulator:
                 self._answered = tick
                 self.device.command(codes, latency / self.period)
 
+    def _disconnect(self):
+        """The cable is pulled: the port closes, the device runs on (its watchdog switches the coils
+        off, the plant settles on its pads) until it is stopped."""
+        os.close(self.fd)
+        self.fd = None
+        self.streaming = False
+        self.log['disconnected_at_s'] = self.device.plant.time(self.device.tick)
+
     def _read(self, timeout):
+        if self.fd is None:
+            time.sleep(max(timeout, 0.0))
+            return
         ready, _, _ = select.select([self.fd], [], [], max(timeout, 0.0))
         if not ready:
             return
@@ -109,7 +123,7 @@ class Emulator:
             self._on_frame(frame, now)
 
     def run(self, duration=None):
-        """Serve until STOP, a signal, ``duration`` seconds of streaming or the disconnect fault."""
+        """Serve until a signal or ``duration`` seconds after the first START."""
         next_tick = None
         while not self._stop:
             now = time.monotonic()
@@ -119,8 +133,9 @@ class Emulator:
             elapsed = now - self._start
             if duration is not None and elapsed >= duration:
                 break
-            if self.faults['disconnect_after'] is not None and elapsed >= self.faults['disconnect_after']:
-                break
+            if self.faults['disconnect_after'] is not None and elapsed >= self.faults['disconnect_after'] \
+                    and self.fd is not None:
+                self._disconnect()
             if next_tick is None:
                 next_tick = now
             if now >= next_tick:
@@ -153,6 +168,7 @@ class Emulator:
         self.log['true_position'].append(list(device.truth.position))
         self.log['magnet_gaps'].append(list(device.truth.magnet_gaps))
         self.log['at_stop'].append([bool(x) for x in device.truth.at_stop])
+        self.log['volts'].append(list(device.held))     # the coil command in force as the tick begins
         self.log['time_s'].append(device.plant.time(device.tick))
         self.log['wall_s'].append(now)          # CLOCK_MONOTONIC: comparable with the runner's
         if self.streaming and (self.faults['silent_after'] is None or elapsed < self.faults['silent_after']):
@@ -196,7 +212,8 @@ def main(argv=None):
     try:
         emulator.run(args.duration)
     finally:
-        os.close(master)
+        if emulator.fd is not None:
+            os.close(master)
         os.close(slave)
         os.unlink(args.link)
         if args.out:

@@ -35,6 +35,7 @@ from maglev_common.executor import make_executor, spin_until
 from .accounting import audit
 from .bag import BagWriter
 from .closed_loop import ClosedLoop
+from .fault_injection import FaultInjector
 from .graph import FINALS_TIMEOUT_S, GraphMonitor, launch_commands, start_logged
 from .launcher import NAMESPACE, executable_path, node_environment, stage_topic, stop_processes
 from .metrics import (ANGLE_TOLERANCE_RAD, FINAL_WINDOW_S, HEAVE_TOLERANCE_M, contact_verdict, judged,
@@ -67,6 +68,7 @@ class HilResult:
     failure: str = ''
     safe_states: list = field(default_factory=list)   # '<node>: <message>' of safe states while the loop ran
     messages: dict = field(default_factory=dict)      # {topic: {published, recorded, ...}} with a bag
+    fault_at_s: float = None        # time.monotonic() at which the injected fault acted
 
 
 def driver_parameters(plan, port):
@@ -120,7 +122,7 @@ def _watch_loop(node, plan, result, streaming):
 
 
 def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domain_id=None, bag_path=None,
-            nodes='all'):
+            nodes='all', inject=None, after_landing_s=0.5):
     """Run ``scenario`` (path) through the emulated device for ``duration`` s of wall clock (default: its own).
 
     With ``bag_path`` every topic of the graph is recorded there (rosbag2, MCAP), as ``maglev run`` does,
@@ -130,6 +132,11 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
     failure naming it; the driver is then still asked to land.
 
     ``faults``: emulator options, e.g. ``{'drop_every': 50}`` (see :mod:`maglev_bringup.emulator`).
+    ``inject``: a :class:`~maglev_bringup.fault_injection.Fault` for a process of the graph; the
+    run then goes on for its whole ``duration`` whatever happens (the first trouble is its
+    failure) so that the device's log holds the landing, and ``result.fault_at_s`` is when it was
+    injected (time.monotonic()).  ``after_landing_s``: how long the device runs on after the
+    driver has landed (or failed to).
 
     ``nodes='control'``: the control side of a run split across two hosts; the driver and the
     device are on the other host (:func:`run_device_side`), which sends the device's log after the
@@ -188,12 +195,26 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
                 result.failure = 'the driver never streamed (see logs/)'
         if not result.failure:
             end = streaming[0] + duration
-            spin_until(executor, lambda: time.monotonic() > end or bool(trouble()))
-            result.failure = trouble()
+            injector = FaultInjector(node, plan, processes, inject) if inject is not None else None
+
+            def loop_over():
+                if injector is not None:
+                    injector.poll(streaming[0])
+                    result.failure = result.failure or trouble()
+                    return time.monotonic() > end
+                return time.monotonic() > end or bool(trouble())
+            spin_until(executor, loop_over)
+            if injector is not None:
+                result.fault_at_s = injector.injected_at
+                injector.release()
+            result.failure = result.failure or trouble()
             result.landing_s = time.monotonic()
-            if not _transition(node, executor, Transition.TRANSITION_DEACTIVATE) and not result.failure:
+            driver = processes.get('container' if composed else DRIVER)    # None: on the rig's host
+            if driver is not None and driver.poll() is not None:
+                pass    # gone: the device's own watchdog has switched the coils off
+            elif not _transition(node, executor, Transition.TRANSITION_DEACTIVATE) and not result.failure:
                 result.failure = 'the driver did not deactivate'
-        end = time.monotonic() + 0.5
+        end = time.monotonic() + after_landing_s
         spin_until(executor, lambda: time.monotonic() > end)
         if bag is not None and streaming:
             stop_processes(processes, executor)

@@ -13,7 +13,9 @@ A lifecycle node (rclpy.lifecycle; contract: docs/hardware.md):
 * **watchdog**: no command for ``command_timeout_periods`` periods (armed by
   the first command: until the graph answers, the device keeps its start-up
   state, e.g. coils off with the vehicle on its pads), a device
-  that stops sending for ``device_timeout_periods``, or a disconnect latch the
+  that stops sending for ``device_timeout_periods``, a reader of the driver's own
+  that was not scheduled for as long (the process stopped or starved: named as
+  the driver's stall), or a disconnect latch the
   safe state (``safe_volts`` sent every period while the device still listens),
   reported on /diagnostics at ERROR; corrupted bytes and lost frames are counted
   there (WARN).  Nothing raises out of the node.
@@ -40,6 +42,9 @@ from maglev_common.validation import ConfigError
 
 from . import protocol as p
 from .config import DRIVER_PARAMETERS, check_driver
+
+READ_TIMEOUT_S = 0.01   # a read of the port returns after this long without data
+STALL_READS = 5         # the reader is stalled once this many read time-outs (or the device's) pass without it
 
 
 class SerialDriverNode(LifecycleNode):
@@ -81,7 +86,7 @@ class SerialDriverNode(LifecycleNode):
         """Open the port and check the device's INFO against the parameters."""
         try:
             self._serial = serial.serial_for_url(self.values['port'], baudrate=self.values['baud_rate'],
-                                                 timeout=0.01, write_timeout=0.5)
+                                                 timeout=READ_TIMEOUT_S, write_timeout=0.5)
             self._decoder = p.FrameDecoder()
             self._write(p.HELLO)
             info = self._await(p.INFO, self.values['configure_timeout_s'])
@@ -228,12 +233,20 @@ class SerialDriverNode(LifecycleNode):
         """Reader thread: frames to messages; the watchdogs."""
         commands_limit = self.values['command_timeout_periods'] * self._period
         device_limit = self.values['device_timeout_periods'] * self._period
+        stall_limit = max(device_limit, STALL_READS * READ_TIMEOUT_S)   # above a read that waited in vain
+        awake = time.monotonic()
         while self._streaming:
             try:
                 data = self._serial.read(self._serial.in_waiting or 1)
             except (serial.SerialException, OSError, TypeError, AttributeError):
                 self._enter_safe('device disconnected', disconnected=True)
                 return
+            # A reader that was not scheduled for longer than the device's time-out (the process
+            # stopped or starved) is the driver's own stall, not a silent device: it says so.
+            stalled, awake = time.monotonic() - awake, time.monotonic()
+            if stalled > stall_limit and self._safe_reason is None and self._landing is None:
+                self._enter_safe(f'{self.get_name()} stalled: its reader was not scheduled for '
+                                 f'{stalled * 1e3:.0f} ms')
             before = vars(self._decoder.stats).copy()
             for frame in self._decoder.feed(data):
                 if frame.kind == p.SAMPLES:

@@ -1,0 +1,151 @@
+"""Fault campaign on the wall clock: every fault named, and the rig brought down on its pads.
+
+For the ball (``mota_ball_redesign``, 100 Hz) and the vehicle (``costa_realtime``, 250 Hz), through
+the emulated device, one process per node and composed, each fault once (a fresh graph every
+time), ``--at`` s after the first sample:
+
+- each process (the driver, measurement, every controller, allocation; composed: the one
+  container): SIGKILL, and SIGSTOP for 0.2, 0.5 and 2 s then SIGCONT;
+- a controller publishing NaN (one process per node);
+- a sensor stuck and a sensor dropped out (the scenario's ``sensor_faults``);
+- the device disconnecting, and the device going silent mid-stream.
+
+Per fault: the run's failure (it must name the node or the cause), the time from the fault to the
+first tick from which the coil command stays at the safe level (``safe_volts``, the coils off)
+in periods, the lowest true magnet gap after the fault (against the rail stop), whether the rig
+ended on its pads, and the largest gap rate of a magnet as it touched them.  ``--write
+docs/reliability.md`` replaces its section there; ``--quick`` runs a few faults of the ball only::
+
+    source ./env.sh && python scripts/fault_campaign.py --write docs/reliability.md
+"""
+
+import argparse
+import datetime
+import os
+import tempfile
+
+import yaml
+
+from maglev_bringup.bench import machine, write_section
+from maglev_bringup.fault_injection import Fault
+from maglev_bringup.hil import DRIVER, realtime_stability, run_hil
+from maglev_bringup.landing import landing
+from maglev_bringup.plan import SIMULATED_ROLES, Role
+from maglev_bringup.scenario import compile_scenario
+
+RIGS = {'ball': 'config/scenarios/mota_ball_redesign.yaml', 'vehicle': 'config/scenarios/costa_realtime.yaml'}
+STOPS_S = (0.2, 0.5, 2.0)
+WATCH_S = 2.5           # the run goes on this long after the fault (the landing is in the log)
+BEGIN, END = '<!-- fault campaign: begin -->', '<!-- fault campaign: end -->'
+
+
+def faults(plan, composed, at_s):
+    """``(label, run_hil options, scenario changes)`` of every fault of the campaign for ``plan``."""
+    processes = ['container'] if composed else [DRIVER] + [n.name for n in plan.nodes
+                                                           if n.role not in SIMULATED_ROLES]
+    cases = []
+    for name in processes:
+        cases.append((f'SIGKILL {name}', {'inject': Fault('kill', name, at_s)}, {}))
+        for stop in STOPS_S:
+            cases.append((f'SIGSTOP {name} {stop:g} s', {'inject': Fault('stop', name, at_s, stop)}, {}))
+    if not composed:
+        controller = plan.role(Role.CONTROLLER)[0].name
+        cases.append((f'{controller} publishes NaN', {'inject': Fault('nan', controller, at_s)}, {}))
+    channel = plan.role(Role.SENSOR)[0].parameters['channel_ids'][0]
+    for kind in ('stuck', 'dropout'):
+        cases.append((f'sensor {channel} {kind}', {}, {'sensor_faults': {channel: [{'time_s': at_s, 'kind': kind}]}}))
+    cases.append(('device disconnects', {'faults': {'disconnect_after': at_s}}, {}))
+    cases.append(('device goes silent', {'faults': {'silent_after': at_s}}, {}))
+    return cases
+
+
+def scenario_variant(path, changes, out):
+    with open(path, encoding='utf-8') as stream:
+        data = yaml.safe_load(stream)
+    data.update(changes)
+    variant = os.path.join(out, 'scenario.yaml')
+    with open(variant, 'w', encoding='utf-8') as stream:
+        yaml.safe_dump(data, stream)
+    return variant
+
+
+def fault_time(result, at_s):
+    """When the fault acted, on the device log's clock: the injector's time, else (device and sensor
+    faults) ``at_s`` into the device's stream."""
+    if result.fault_at_s is not None:
+        return result.fault_at_s
+    return result.log['wall_s'][0] + at_s
+
+
+def measure(rigs, modes, at_s, quick):
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for rig in rigs:
+            plan = compile_scenario(RIGS[rig])
+            safe = plan.allocation().parameters['safe_volts']
+            for composed in modes:
+                cases = faults(plan, composed, at_s)
+                if quick:
+                    cases = [c for c in cases if c[0].startswith(('SIGKILL', 'SIGSTOP'))][:3] + cases[-2:]
+                for i, (label, options, changes) in enumerate(cases):
+                    out = os.path.join(tmp, f'{rig}_{int(composed)}_{i}')
+                    os.makedirs(out)
+                    scenario = scenario_variant(RIGS[rig], changes, out)
+                    result = run_hil(scenario, out, duration=at_s + WATCH_S, composed=composed, after_landing_s=1.0,
+                                     **options)
+                    if not result.log.get('wall_s'):
+                        rows.append((rig, composed, label, result.failure or 'no device log', None))
+                        continue
+                    # What `maglev run --realtime` would report: the run's failure, else the verdict.
+                    stable, reason = realtime_stability(plan, result.log, result.landing_s, result.safe_states)
+                    failure = result.failure or ('' if stable else f'not levitating: {reason}')
+                    figures = landing(result.log, fault_time(result, at_s), plan.gap_stops, safe)
+                    rows.append((rig, composed, label, failure, figures))
+                    print(rows[-1], flush=True)
+    return rows, {rig: compile_scenario(RIGS[rig]) for rig in rigs}
+
+
+def _cell(text, width=90):
+    text = (text or '').replace('|', '/').replace('\n', ' ')
+    return text if len(text) <= width else text[:width - 3] + '...'
+
+
+def table(rows, plans):
+    lines = ['| rig | mode | fault | failure (as the run names it) | safe after [periods] | lowest gap [mm] | '
+             'rail | on pads | touchdown [m/s] |', '|---|---|---|---|---|---|---|---|---|']
+    for rig, composed, label, failure, f in rows:
+        mode = 'composed' if composed else 'one process per node'
+        if f is None:
+            lines.append(f'| {rig} | {mode} | {label} | {_cell(failure)} | | | | | |')
+            continue
+        rail = plans[rig].gap_stops[0]
+        lines.append(f'| {rig} | {mode} | {label} | {_cell(failure) or "**none**"} | '
+                     f'{f.safe_after_periods if f.safe_after_periods is not None else "**never**"} | '
+                     f'{f.lowest_gap * 1e3:.2f} (rail {rail * 1e3:g}) | {"**yes**" if f.reached_rail else "no"} | '
+                     f'{"yes" if f.landed else "**no**"} | '
+                     f'{f"{f.touchdown_speed:.3f}" if f.touchdown_speed is not None else ""} |')
+    return '\n'.join(lines)
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('--rig', action='append', choices=sorted(RIGS), help='rig (default: both)')
+    parser.add_argument('--mode', choices=('composed', 'nodes', 'both'), default='both')
+    parser.add_argument('--at', type=float, default=2.5, help='fault time after the first sample, s')
+    parser.add_argument('--quick', action='store_true', help='a few faults only')
+    parser.add_argument('--write', metavar='FILE', help='replace the section in FILE (docs/reliability.md)')
+    args = parser.parse_args()
+    modes = {'composed': (True,), 'nodes': (False,), 'both': (False, True)}[args.mode]
+    load = os.getloadavg()[0]
+    rows, plans = measure(args.rig or sorted(RIGS), modes, args.at, args.quick)
+    section = (f'## Fault campaign ({datetime.date.today().isoformat()})\n\n'
+               f'`python scripts/fault_campaign.py` on {machine()}, load average {load:.1f} at the start; each '
+               f'fault {args.at:g} s after the first sample, the run watched for {WATCH_S:g} s after it, then '
+               'the driver asked to land.\n\n' + table(rows, plans) + '\n')
+    print(section)
+    if args.write:
+        write_section(args.write, section, BEGIN, END)
+
+
+if __name__ == '__main__':
+    main()
