@@ -19,13 +19,13 @@ def _log(gaps, volts, rate=250.0):
 
 def test_a_fall_onto_the_pads_gives_the_safe_time_the_lowest_gap_and_the_touchdown_speed():
     # levitating at 5 mm on 3 V; the fault at tick 10; the command held 5 ticks, then 0 V; the gap
-    # opens at 0.1 m/s (0.4 mm a tick) from tick 20 and rests on the pads from tick 27 (7.5 mm).
-    gaps = [5e-3] * 20 + [5e-3 + 0.4e-3 * k for k in range(1, 7)] + [7.5e-3] * 10
+    # opens at 0.1 m/s (0.4 mm a tick) from tick 20 and reaches the pads (7.5 mm) at tick 26.
+    gaps = [5e-3] * 20 + [5e-3 + 0.4e-3 * k for k in range(1, 6)] + [7.5e-3] * 11
     volts = [3.0] * 15 + [0.0] * 21
     figures = landing(_log(gaps, volts), 100.0 + 10 / 250.0, STOPS, [0.0])
     assert figures.safe_after_periods == 5 and figures.safe_after_s == pytest.approx(5 / 250.0)
     assert figures.lowest_gap == pytest.approx(5e-3) and not figures.reached_rail
-    assert figures.landed and figures.touchdown_speed == pytest.approx(0.1)
+    assert figures.landed and figures.touchdown_speed == pytest.approx(0.5e-3 * 250)   # 7.0 -> 7.5 mm
 
 
 def test_a_magnet_on_its_rail_and_a_command_never_safe_are_reported():
@@ -37,8 +37,8 @@ def test_a_magnet_on_its_rail_and_a_command_never_safe_are_reported():
 
 
 def test_every_magnet_counts_the_fastest_touchdown_wins():
-    a = [5e-3] * 4 + [6e-3, 7e-3, 7.5e-3, 7.5e-3]           # 0.25 m/s before the pads
-    b = [5e-3] * 4 + [5.5e-3, 6e-3, 6.5e-3, 7.5e-3]         # 0.125 m/s
+    a = [5e-3] * 4 + [6e-3, 7e-3, 7.5e-3, 7.5e-3]           # 0.5 mm in the tick onto the pads: 0.125 m/s
+    b = [5e-3] * 4 + [5.5e-3, 6e-3, 6.5e-3, 7.5e-3]         # 1 mm: 0.25 m/s
     figures = landing(_log(np.column_stack([a, b]), np.zeros((8, 2))), 100.0, STOPS, [0.0, 0.0])
     assert figures.touchdown_speed == pytest.approx(0.25) and figures.landed and figures.safe_after_periods == 0
 

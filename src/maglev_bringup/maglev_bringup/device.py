@@ -8,8 +8,12 @@ arrives (zero-order hold from the arrival on: the plant is integrated with the
 previous command up to that instant and with the new one after it, at once, so
 that the next sample is ready on time); a command
 that misses its period is late and the previous one is held.  Like real
-firmware it has its own watchdog: without a command for ``watchdog_ticks`` ticks
-the coils go to 0 V.
+firmware it has its own watchdog: once the loop is closed (:data:`ARM_COMMANDS` commands
+in time in a row: a graph's first messages are slow, and a real rig sits on its pads
+until then), without a command for ``watchdog_s`` (at least a tick) the coils go to 0 V.  It is short (30 ms by default) against the open-loop
+instability of a levitated gap: held on its last command, an EMS gap diverges with a
+time constant of tens of ms (the ball's sqrt(x0 / 2 g) ~ 25 ms at 12 mm, the vehicle's
+~16 ms at 5 mm), and a command that pulled the rig up pulls it into the rail.
 """
 
 from maglev_hardware.protocol import VERSION, Converter, DeviceInfo
@@ -19,6 +23,8 @@ from .closed_loop import rig_models
 #: Converters of the emulated DAQ: 16-bit A/D over +-20 V (every rig's sensor outputs fit, the
 #: vehicle's ideal gap sensors reach ~12.4 V at 8.5 mm); 16-bit D/A from 0 V to the allocation's limit.
 ADC_RANGE = (-20.0, 20.0)
+WATCHDOG_S = 0.03           # the firmware's watchdog, s (see the module's docstring)
+ARM_COMMANDS = 25           # commands in time in a row that arm it
 ADC_BITS = 16
 DAC_BITS = 16
 
@@ -29,11 +35,12 @@ class EmulatedDevice:
     Parameters
     ----------
     plan : GraphPlan
-    watchdog_ticks : int
-        Ticks without a command after which the device switches its coils off.
+    watchdog_s : float
+        Time without a command after which the device switches its coils off, s (rounded to
+        whole ticks, at least one).
     """
 
-    def __init__(self, plan, watchdog_ticks=20):
+    def __init__(self, plan, watchdog_s=WATCHDOG_S):
         models = rig_models(plan)
         self.plant = models.plant
         self.sensors = models.sensors
@@ -44,10 +51,11 @@ class EmulatedDevice:
                                ADC_RANGE, (0.0, max_volts))
         self.adc = Converter(*ADC_RANGE, ADC_BITS, signed=True)
         self.dac = Converter(0.0, max_volts, DAC_BITS, signed=False)
-        self.watchdog_ticks = watchdog_ticks
+        self.watchdog_ticks = max(1, round(watchdog_s * plan.control_rate_hz))
         self.tick = 0
         self.truth = None
         self._since_command = 0
+        self._answered = 0            # commands in time in a row, up to ARM_COMMANDS (then armed)
         self._advanced = False
         self.held = list(self.plant.body.coil_volts)
 
@@ -72,18 +80,21 @@ class EmulatedDevice:
         body.advance(self.held, (1.0 - fraction) * period)
         self._advanced = True
         self._since_command = 0
+        self._answered += 1
 
     def switch_off(self):
-        """Coils to 0 V from now on (STOP)."""
+        """Coils to 0 V from now on (STOP); the watchdog waits for the next first command."""
         self.held = [0.0] * self.coils
+        self._answered = 0
 
     def advance(self):
         """Go to the next tick: the plant is already there if a command came in time (:meth:`command`),
         else it is integrated over the whole period on the held command (0 V once the watchdog has
-        expired)."""
+        expired: it is armed once :data:`ARM_COMMANDS` commands came in time in a row)."""
         if not self._advanced:
             self._since_command += 1
-            if self._since_command >= self.watchdog_ticks:   # that many ticks in a row without a command
+            self._answered = self._answered if self._answered >= ARM_COMMANDS else 0
+            if self._answered >= ARM_COMMANDS and self._since_command >= self.watchdog_ticks:   # that many ticks in a row without a command
                 self.held = [0.0] * self.coils
             self.plant.body.advance(self.held, self.plant.period)
         self._advanced = False

@@ -36,7 +36,7 @@ import tty
 from maglev_common.validation import ConfigError
 from maglev_hardware import protocol as p
 
-from .device import EmulatedDevice
+from .device import WATCHDOG_S, EmulatedDevice
 from .scenario import compile_scenario
 
 
@@ -183,14 +183,15 @@ def main(argv=None):
     parser.add_argument('--link', required=True, help='path to create as a link to the device end of the pty')
     parser.add_argument('--out', help='JSON file for the per-sample timing and the true gaps')
     parser.add_argument('--duration', type=float, help='stop this many seconds after the first START')
-    parser.add_argument('--watchdog-ticks', type=int, default=20, help='ticks without a command before coils off')
+    parser.add_argument('--watchdog-s', type=float, default=WATCHDOG_S,
+                        help=f'time without a command before the coils go off, s (default {WATCHDOG_S:g})')
     for name in ('corrupt-every', 'drop-every'):
         parser.add_argument(f'--{name}', type=int, default=0)
     for name in ('silent-after', 'disconnect-after'):
         parser.add_argument(f'--{name}', type=float)
     args = parser.parse_args(argv)
     try:
-        device = EmulatedDevice(compile_scenario(args.scenario), args.watchdog_ticks)
+        device = EmulatedDevice(compile_scenario(args.scenario), args.watchdog_s)
     except ConfigError as error:
         print(f'device_emulator: invalid scenario {args.scenario}: {error}', file=sys.stderr)
         return 2

@@ -101,8 +101,7 @@ def _emulator_command(scenario, link, log_path, faults):
 
 def _watch_loop(node, plan, result, streaming):
     """Subscribe ``node`` to what a wall-clock run judges by: the driver's diagnostics into
-    ``result.diagnostics``, every safe state reported while the loop runs (after the first sample,
-    before the landing) into ``result.safe_states``, and the time of the first sample into
+    ``result.diagnostics``, every safe state reported before the landing into ``result.safe_states``, and the time of the first sample into
     ``streaming`` (the subscription then goes: a reader outside the graph's container costs it a
     DDS publish)."""
     def on_diagnostics(msg):
@@ -110,8 +109,8 @@ def _watch_loop(node, plan, result, streaming):
             name = status.name.rsplit('/', 1)[-1]
             if name == DRIVER:
                 result.diagnostics.append((status.level, status.message, {kv.key: kv.value for kv in status.values}))
-            if result.landing_s is None and streaming and ('safe state' in status.message
-                                                           or 'safe command sent' in status.message):
+            if result.landing_s is None and ('safe state' in status.message
+                                             or 'safe command sent' in status.message):
                 result.safe_states.append(f'{name}: {status.message}')
     node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 100)
 

@@ -22,7 +22,8 @@ class Landing:
     lowest_gap: float        # the smallest true magnet gap from the fault on
     reached_rail: bool       # a magnet on its rail stop after the fault
     landed: bool             # every magnet on its pads by the end of the log
-    touchdown_speed: float   # the largest gap rate of a magnet as it reached its pads (m/s; the beam: rad/s)
+    touchdown_speed: float   # the largest gap rate of a magnet over the tick in which it reached its pads
+    #                          (m/s; the beam: rad/s): the mean of that period, the truth being sampled
 
 
 def landing(log, fault_wall_s, stops, safe_volts, tolerance_v=1e-3):
@@ -57,9 +58,9 @@ def landing(log, fault_wall_s, stops, safe_volts, tolerance_v=1e-3):
     speeds = []
     for magnet in range(gaps.shape[1]):
         touched = np.flatnonzero(on_pads[:, magnet])
-        if touched.size and touched[0] >= 2:
+        if touched.size and first + touched[0] >= 1:
             k = first + int(touched[0])
-            speeds.append((gaps[k - 1, magnet] - gaps[k - 2, magnet]) / (time_s[k - 1] - time_s[k - 2]))
+            speeds.append((gaps[k, magnet] - gaps[k - 1, magnet]) / (time_s[k] - time_s[k - 1]))
     return Landing(safe_after_s=float(wall[safe] - fault_wall_s) if safe < wall.size else None,
                    safe_after_periods=safe - first if safe < wall.size else None,
                    lowest_gap=float(after.min()), reached_rail=bool(on_rail.any()),

@@ -18,10 +18,11 @@ DRIVER_PARAMETERS = [
     P('channel_topics', ['gap_sensors/volts'] * 4 + ['accelerometers/volts'] * 4,
       'SensorSample topic of each channel (channels of one topic are published together, in order)'),
     P('coils', 4, 'D/A channels (coils) the device must have', '', 1, 64),
-    P('command_timeout_periods', 20, 'periods without a coil command after which the driver holds the '
-      'safe state (latched until deactivated)', '', 1, 100000),
-    P('device_timeout_periods', 20, 'periods without a sample frame after which the device is reported '
-      'silent and the safe state is held', '', 1, 100000),
+    P('command_timeout_s', 0.03, 'wall time without a coil command after which the driver holds the safe '
+      'state (latched until deactivated); short against the rig\'s open-loop instability: an EMS gap '
+      'left on a held command diverges with a time constant of tens of ms', 's', 1e-4, 60.0),
+    P('device_timeout_s', 0.03, 'wall time without a sample frame after which the device is reported '
+      'silent and the safe state is held', 's', 1e-4, 60.0),
     P('safe_volts', [0.0, 0.0, 0.0, 0.0], 'command of the safe state, one per coil', 'V', 0.0, 1000.0),
     P('landing_volts', [0.0, 0.0, 0.0, 0.0], 'command held while landing on deactivate (seed 001: a level '
       'that lowers the vehicle onto its pads), one per coil', 'V', 0.0, 1000.0),

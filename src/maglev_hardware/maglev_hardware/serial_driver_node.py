@@ -10,10 +10,10 @@ A lifecycle node (rclpy.lifecycle; contract: docs/hardware.md):
   the device's clock, also published on ``/clock``), one message per topic of
   ``channel_topics``; each ``coil_command`` for the current tick goes back as a
   COMMAND frame.
-* **watchdog**: no command for ``command_timeout_periods`` periods (armed by
-  the first command: until the graph answers, the device keeps its start-up
-  state, e.g. coils off with the vehicle on its pads), a device
-  that stops sending for ``device_timeout_periods``, a reader of the driver's own
+* **watchdog** (armed after the first ``ARM_COMMANDS`` commands: until the graph
+  answers, the device keeps its start-up state, e.g. coils off with the vehicle on its
+  pads, and a graph's first messages are slow): no command for ``command_timeout_s``, a device
+  that stops sending for ``device_timeout_s``, a reader of the driver's own
   that was not scheduled for as long (the process stopped or starved: named as
   the driver's stall), or a disconnect latch the
   safe state (``safe_volts`` sent every period while the device still listens),
@@ -45,6 +45,7 @@ from .config import DRIVER_PARAMETERS, check_driver
 
 READ_TIMEOUT_S = 0.01   # a read of the port returns after this long without data
 STALL_READS = 5         # the reader is stalled once this many read time-outs (or the device's) pass without it
+ARM_COMMANDS = 25       # the watchdogs are armed after this many commands (a graph's first are slow)
 
 
 class SerialDriverNode(LifecycleNode):
@@ -231,8 +232,8 @@ class SerialDriverNode(LifecycleNode):
     # -- streaming ------------------------------------------------------------------
     def _read_loop(self):
         """Reader thread: frames to messages; the watchdogs."""
-        commands_limit = self.values['command_timeout_periods'] * self._period
-        device_limit = self.values['device_timeout_periods'] * self._period
+        commands_limit = self.values['command_timeout_s']
+        device_limit = self.values['device_timeout_s']
         stall_limit = max(device_limit, STALL_READS * READ_TIMEOUT_S)   # above a read that waited in vain
         awake = time.monotonic()
         while self._streaming:
@@ -241,22 +242,22 @@ class SerialDriverNode(LifecycleNode):
             except (serial.SerialException, OSError, TypeError, AttributeError):
                 self._enter_safe('device disconnected', disconnected=True)
                 return
-            # A reader that was not scheduled for longer than the device's time-out (the process
-            # stopped or starved) is the driver's own stall, not a silent device: it says so.
-            stalled, awake = time.monotonic() - awake, time.monotonic()
-            if stalled > stall_limit and self._safe_reason is None and self._landing is None:
-                self._enter_safe(f'{self.get_name()} stalled: its reader was not scheduled for '
-                                 f'{stalled * 1e3:.0f} ms')
             before = vars(self._decoder.stats).copy()
             for frame in self._decoder.feed(data):
                 if frame.kind == p.SAMPLES:
                     self._on_samples(frame)
             self._report_link(before)
+            # An iteration of the reader that took longer than the device's time-out (the process
+            # stopped or starved) is the driver's own stall, not a silent device: it says so.
             now = time.monotonic()
-            if self._safe_reason is None and self._landing is None:
-                if now - self._last_sample_at > device_limit:
+            stalled, awake = now - awake, now
+            if self._safe_reason is None and self._landing is None and self._counts['commands'] >= ARM_COMMANDS:
+                if stalled > stall_limit:
+                    self._enter_safe(f'{self.get_name()} stalled: its reader was not scheduled for '
+                                     f'{stalled * 1e3:.0f} ms')
+                elif now - self._last_sample_at > device_limit:
                     self._enter_safe(f'device stopped answering: no sample for {device_limit * 1e3:.0f} ms')
-                elif self._counts['commands'] and now - self._last_command_at > commands_limit:
+                elif now - self._last_command_at > commands_limit:
                     self._enter_safe(f'no coil command for {commands_limit * 1e3:.0f} ms')
 
     def _on_samples(self, frame):
