@@ -32,6 +32,7 @@ from maglev_bringup.hil import DRIVER, realtime_stability, run_hil
 from maglev_bringup.landing import landing
 from maglev_bringup.plan import SIMULATED_ROLES, Role
 from maglev_bringup.scenario import compile_scenario
+from maglev_common.validation import ConfigError
 
 RIGS = {'ball': 'config/scenarios/mota_ball_redesign.yaml', 'vehicle': 'config/scenarios/costa_realtime.yaml'}
 STOPS_S = (0.2, 0.5, 2.0)
@@ -91,8 +92,12 @@ def measure(rigs, modes, at_s, quick):
                     out = os.path.join(tmp, f'{rig}_{int(composed)}_{i}')
                     os.makedirs(out)
                     scenario = scenario_variant(RIGS[rig], changes, out)
-                    result = run_hil(scenario, out, duration=at_s + WATCH_S, composed=composed, after_landing_s=1.0,
-                                     **options)
+                    try:
+                        result = run_hil(scenario, out, duration=at_s + WATCH_S, composed=composed,
+                                         after_landing_s=1.0, **options)
+                    except ConfigError as error:      # a fault this rig's scenarios cannot state
+                        rows.append((rig, composed, label, f'not available: {error}', None))
+                        continue
                     if not result.log.get('wall_s'):
                         rows.append((rig, composed, label, result.failure or 'no device log', None))
                         continue

@@ -1,0 +1,67 @@
+"""Long runs on the wall clock: memory, latency and late rate over time, nothing lost.
+
+The ball at 100 Hz and the vehicle at 250 Hz through the emulated device, composed, each for
+``--minutes`` (default 30) with its bag (:func:`maglev_bringup.soak.soak`): resident memory of
+every process, the bag's size, the late-command rate and the latency p99 sampled every minute,
+the slope of each, and the record's completeness (published = recorded on every topic).
+``--write docs/reliability.md`` replaces its section there::
+
+    source ./env.sh && python scripts/soak.py --write docs/reliability.md
+"""
+
+import argparse
+import datetime
+import os
+import tempfile
+
+from maglev_bringup.bench import machine, write_section
+from maglev_bringup.soak import slopes, soak
+
+SCENARIOS = ('config/scenarios/mota_ball_redesign.yaml', 'config/scenarios/costa_realtime.yaml')
+BEGIN, END = '<!-- soak: begin -->', '<!-- soak: end -->'
+
+
+def section(results, minutes, load):
+    lines = [f'## Long runs ({datetime.date.today().isoformat()})', '',
+             f'`python scripts/soak.py --minutes {minutes:g}` on {machine()}, load average {load:.1f} at the start; '
+             'composed, through the emulated device, bag recorded; slopes are least-squares fits per minute '
+             'after the first minute.', '',
+             '| scenario | rate [Hz] | minutes | record | lost | levitating | late (first / last minute) | '
+             'p99 [ms] (first / last) | late slope [/min] | p99 slope [ms/min] | bag [MB] | bag B/msg |',
+             '|---|---|---|---|---|---|---|---|---|---|---|---|']
+    for r in results:
+        s = slopes(r)
+        lines.append(f"| {r.scenario} | {r.rate_hz:g} | {r.duration_s / 60:g} | "
+                     f"{'complete' if not r.failure else r.failure[:80]} | {r.lost} | "
+                     f"{'yes' if r.stable else '**no**: ' + r.stability[:60]} | "
+                     f"{r.late_rate[0]:.2%} / {r.late_rate[-1]:.2%} | "
+                     f"{r.latency_p99_ms[0]:.2f} / {r.latency_p99_ms[-1]:.2f} | {s['late rate']:.2e} | "
+                     f"{s['latency p99']:.3f} | {r.bag_mb[-1]:.1f} | {r.bag_bytes_per_message:.0f} |")
+    lines += ['', '| scenario | process | RSS first [MB] | RSS last [MB] | slope [MB/min] |', '|---|---|---|---|---|']
+    for r in results:
+        s = slopes(r)
+        for name, values in sorted(r.rss_mb.items()):
+            lines.append(f'| {r.scenario} | {name} | {values[0]:.0f} | {values[-1]:.0f} | {s["rss " + name]:.2f} |')
+    return '\n'.join(lines) + '\n'
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('--minutes', type=float, default=30.0)
+    parser.add_argument('--scenario', action='append', help='scenario file (default: the ball and the vehicle)')
+    parser.add_argument('--write', metavar='FILE', help='replace the section in FILE (docs/reliability.md)')
+    args = parser.parse_args()
+    load = os.getloadavg()[0]
+    results = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for i, scenario in enumerate(args.scenario or SCENARIOS):
+            results.append(soak(scenario, args.minutes * 60.0, os.path.join(tmp, str(i))))
+            print(results[-1].scenario, results[-1].failure, results[-1].stable, slopes(results[-1]), flush=True)
+    text = section(results, args.minutes, load)
+    print(text)
+    if args.write:
+        write_section(args.write, text, BEGIN, END)
+
+
+if __name__ == '__main__':
+    main()

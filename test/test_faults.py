@@ -1,0 +1,35 @@
+"""A subset of the wall-clock fault campaign (scripts/fault_campaign.py) in CI: each fault is named
+by the run, the coils are at the safe level within a few periods, and the ball comes down on its
+support without touching the coil."""
+
+import pytest
+
+from maglev_bringup.fault_injection import Fault
+from maglev_bringup.hil import realtime_stability, run_hil
+from maglev_bringup.landing import landing
+from maglev_bringup.scenario import compile_scenario
+
+pytestmark = pytest.mark.realtime
+
+BALL = 'config/scenarios/mota_ball_redesign.yaml'
+AT_S = 2.0
+WATCHDOG_PERIODS = 3 + 2       # 30 ms at 100 Hz, and the tick the fault falls in and the next
+
+
+@pytest.mark.parametrize('fault, named', [
+    (Fault('kill', 'heave_state_feedback', AT_S), 'heave_state_feedback exited with status -9'),
+    (Fault('stop', 'allocation_node', AT_S, 0.5), 'no coil command for 30 ms'),
+    (Fault('stop', 'serial_driver_node', AT_S, 0.5), 'serial_driver_node stalled'),
+    (Fault('nan', 'heave_state_feedback', AT_S), 'no coil command for 30 ms'),
+], ids=['SIGKILL controller', 'SIGSTOP allocation 0.5 s', 'SIGSTOP driver 0.5 s', 'controller NaN'])
+def test_a_fault_is_named_and_the_ball_lands_clear_of_its_coil(tmp_path, fault, named):
+    plan = compile_scenario(BALL)
+    result = run_hil(BALL, str(tmp_path / 'run'), duration=AT_S + 2.0, inject=fault, after_landing_s=1.0)
+    stable, reason = realtime_stability(plan, result.log, result.landing_s, result.safe_states)
+    assert not stable
+    said = result.failure + ' ' + reason
+    assert named in said, said
+    figures = landing(result.log, result.fault_at_s, plan.gap_stops, plan.allocation().parameters['safe_volts'])
+    assert figures.safe_after_periods is not None and figures.safe_after_periods <= WATCHDOG_PERIODS, figures
+    assert not figures.reached_rail and figures.lowest_gap > plan.gap_stops[0] + 5e-3, figures
+    assert figures.landed, figures
