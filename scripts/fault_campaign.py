@@ -10,18 +10,27 @@ time), ``--at`` s after the first sample:
 - a sensor stuck and a sensor dropped out (the scenario's ``sensor_faults``);
 - the device disconnecting, and the device going silent mid-stream.
 
+The first run of each rig and mode has no fault: the baseline (does the loop hold the rig here at all).
 Per fault: the run's failure (it must name the node or the cause), the time from the fault to the
 first tick from which the coil command stays at the safe level (``safe_volts``, the coils off)
-in periods, the lowest true magnet gap after the fault (against the rail stop), whether the rig
+in periods, whether the rig was levitating in the 0.5 s before the fault (if not, the row shows a
+loop already lost, not the fault's effect), the lowest true magnet gap after the fault (against the rail stop), whether the rig
 ended on its pads, and the largest gap rate of a magnet as it touched them.  ``--write
 docs/reliability.md`` replaces its section there; ``--quick`` runs a few faults of the ball only::
 
     source ./env.sh && python scripts/fault_campaign.py --write docs/reliability.md
+
+Every case runs in a process of its own, DDS over UDP only (``FASTDDS_BUILTIN_TRANSPORTS=UDPv4``): a
+process killed while it holds a Fast DDS shared-memory port leaves its segment behind for the next
+run to trip over.
 """
 
 import argparse
 import datetime
 import os
+import pickle
+import subprocess
+import sys
 import tempfile
 
 import yaml
@@ -38,13 +47,14 @@ RIGS = {'ball': 'config/scenarios/mota_ball_redesign.yaml', 'vehicle': 'config/s
 STOPS_S = (0.2, 0.5, 2.0)
 WATCH_S = 2.5           # the run goes on this long after the fault (the landing is in the log)
 BEGIN, END = '<!-- fault campaign: begin -->', '<!-- fault campaign: end -->'
+os.environ['FASTDDS_BUILTIN_TRANSPORTS'] = 'UDPv4'
 
 
 def faults(plan, composed, at_s):
     """``(label, run_hil options, scenario changes)`` of every fault of the campaign for ``plan``."""
     processes = ['container'] if composed else [DRIVER] + [n.name for n in plan.nodes
                                                            if n.role not in SIMULATED_ROLES]
-    cases = []
+    cases = [('no fault (the baseline)', {}, {})]
     for name in processes:
         cases.append((f'SIGKILL {name}', {'inject': Fault('kill', name, at_s)}, {}))
         for stop in STOPS_S:
@@ -72,40 +82,57 @@ def scenario_variant(path, changes, out):
 
 def fault_time(result, at_s):
     """When the fault acted, on the device log's clock: the injector's time, else (device and sensor
-    faults) ``at_s`` into the device's stream."""
+    faults, and the baseline's figures from the same instant) ``at_s`` into the device's stream."""
     if result.fault_at_s is not None:
         return result.fault_at_s
     return result.log['wall_s'][0] + at_s
 
 
-def measure(rigs, modes, at_s, quick):
+def run_case(rig, composed, index, at_s, out):
+    """Run case ``index`` of ``rig``'s campaign into ``out``; its row (rig, composed, label, failure,
+    :class:`~maglev_bringup.landing.Landing` or None)."""
+    plan = compile_scenario(RIGS[rig])
+    label, options, changes = faults(plan, composed, at_s)[index]
+    os.makedirs(out, exist_ok=True)
+    scenario = scenario_variant(RIGS[rig], changes, out)
+    try:
+        result = run_hil(scenario, out, duration=at_s + WATCH_S, composed=composed, after_landing_s=1.0, **options)
+    except ConfigError as error:      # a fault this rig's scenarios cannot state
+        return rig, composed, label, f'not available: {error}', None
+    if not result.log.get('wall_s'):
+        return rig, composed, label, result.failure or 'no device log', None
+    # What `maglev run --realtime` would report: the run's failure, else the verdict.
+    stable, reason = realtime_stability(plan, result.log, result.landing_s, result.safe_states)
+    failure = result.failure or ('' if stable else f'not levitating: {reason}')
+    figures = landing(result.log, fault_time(result, at_s), plan.gap_stops,
+                      plan.allocation().parameters['safe_volts'])
+    return rig, composed, label, failure, figures
+
+
+def measure(rigs, modes, at_s, quick, keep=None):
+    """Every case in a process of its own (``--case``): a fault that takes the runner down with it
+    is that case's row, not the end of the campaign."""
     rows = []
-    with tempfile.TemporaryDirectory() as tmp:
+    with tempfile.TemporaryDirectory() as scratch:
+        tmp = keep or scratch
         for rig in rigs:
             plan = compile_scenario(RIGS[rig])
-            safe = plan.allocation().parameters['safe_volts']
             for composed in modes:
                 cases = faults(plan, composed, at_s)
-                if quick:
-                    cases = [c for c in cases if c[0].startswith(('SIGKILL', 'SIGSTOP'))][:3] + cases[-2:]
-                for i, (label, options, changes) in enumerate(cases):
+                indices = list(range(len(cases)))
+                indices = indices[:4] + indices[-2:] if quick else indices
+                for i in indices:
                     out = os.path.join(tmp, f'{rig}_{int(composed)}_{i}')
-                    os.makedirs(out)
-                    scenario = scenario_variant(RIGS[rig], changes, out)
-                    try:
-                        result = run_hil(scenario, out, duration=at_s + WATCH_S, composed=composed,
-                                         after_landing_s=1.0, **options)
-                    except ConfigError as error:      # a fault this rig's scenarios cannot state
-                        rows.append((rig, composed, label, f'not available: {error}', None))
-                        continue
-                    if not result.log.get('wall_s'):
-                        rows.append((rig, composed, label, result.failure or 'no device log', None))
-                        continue
-                    # What `maglev run --realtime` would report: the run's failure, else the verdict.
-                    stable, reason = realtime_stability(plan, result.log, result.landing_s, result.safe_states)
-                    failure = result.failure or ('' if stable else f'not levitating: {reason}')
-                    figures = landing(result.log, fault_time(result, at_s), plan.gap_stops, safe)
-                    rows.append((rig, composed, label, failure, figures))
+                    row_file = os.path.join(out, 'row.pickle')
+                    done = subprocess.run([sys.executable, __file__, '--case', rig, str(int(composed)), str(i),
+                                           '--at', str(at_s), '--out', out], capture_output=True, text=True)
+                    if done.returncode == 0 and os.path.exists(row_file):
+                        with open(row_file, 'rb') as stream:
+                            rows.append(pickle.load(stream))
+                    else:
+                        rows.append((rig, composed, cases[i][0],
+                                     f'the runner died with status {done.returncode}: {done.stderr.strip()[-200:]}',
+                                     None))
                     print(rows[-1], flush=True)
     return rows, {rig: compile_scenario(RIGS[rig]) for rig in rigs}
 
@@ -116,15 +143,16 @@ def _cell(text, width=90):
 
 
 def table(rows, plans):
-    lines = ['| rig | mode | fault | failure (as the run names it) | safe after [periods] | lowest gap [mm] | '
-             'rail | on pads | touchdown [m/s] |', '|---|---|---|---|---|---|---|---|---|']
+    lines = ['| rig | mode | fault | levitating before it | failure (as the run names it) | safe after [periods] | '
+             'lowest gap [mm] | rail | on pads | touchdown [m/s] |', '|---|---|---|---|---|---|---|---|---|---|']
     for rig, composed, label, failure, f in rows:
         mode = 'composed' if composed else 'one process per node'
         if f is None:
-            lines.append(f'| {rig} | {mode} | {label} | {_cell(failure)} | | | | | |')
+            lines.append(f'| {rig} | {mode} | {label} | | {_cell(failure)} | | | | | |')
             continue
         rail = plans[rig].gap_stops[0]
-        lines.append(f'| {rig} | {mode} | {label} | {_cell(failure) or "**none**"} | '
+        lines.append(f'| {rig} | {mode} | {label} | {"yes" if f.levitating_before else "**no**"} | '
+                     f'{_cell(failure) or "**none**"} | '
                      f'{f.safe_after_periods if f.safe_after_periods is not None else "**never**"} | '
                      f'{f.lowest_gap * 1e3:.2f} (rail {rail * 1e3:g}) | {"**yes**" if f.reached_rail else "no"} | '
                      f'{"yes" if f.landed else "**no**"} | '
@@ -138,11 +166,20 @@ def main():
     parser.add_argument('--mode', choices=('composed', 'nodes', 'both'), default='both')
     parser.add_argument('--at', type=float, default=2.5, help='fault time after the first sample, s')
     parser.add_argument('--quick', action='store_true', help='a few faults only')
+    parser.add_argument('--keep', metavar='DIR', help='keep every run\'s directory (logs, device.json) under DIR')
     parser.add_argument('--write', metavar='FILE', help='replace the section in FILE (docs/reliability.md)')
+    parser.add_argument('--case', nargs=3, metavar=('RIG', 'COMPOSED', 'INDEX'), help=argparse.SUPPRESS)
+    parser.add_argument('--out', help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.case:
+        rig, composed, index = args.case
+        row = run_case(rig, composed == '1', int(index), args.at, args.out)
+        with open(os.path.join(args.out, 'row.pickle'), 'wb') as stream:
+            pickle.dump(row, stream)
+        return
     modes = {'composed': (True,), 'nodes': (False,), 'both': (False, True)}[args.mode]
     load = os.getloadavg()[0]
-    rows, plans = measure(args.rig or sorted(RIGS), modes, args.at, args.quick)
+    rows, plans = measure(args.rig or sorted(RIGS), modes, args.at, args.quick, args.keep)
     section = (f'## Fault campaign ({datetime.date.today().isoformat()})\n\n'
                f'`python scripts/fault_campaign.py` on {machine()}, load average {load:.1f} at the start; each '
                f'fault {args.at:g} s after the first sample, the run watched for {WATCH_S:g} s after it, then '

@@ -340,7 +340,8 @@ def test_a_node_killed_during_a_wall_clock_run_fails_the_run_naming_it(tmp_path)
         assert run.poll() is None, run.stdout.read()
         time.sleep(0.1)
     assert 'streaming from' in driver_log.read_text()
-    killed = subprocess.run(['pkill', '-KILL', '-f', '__node:=heave_state_feedback'])
+    # This run's controller only (its params file is in this run's directory): not another run's on the machine.
+    killed = subprocess.run(['pkill', '-KILL', '-f', str(out / 'params' / 'heave_state_feedback.yaml')])
     assert killed.returncode == 0
     output, _ = run.communicate(timeout=120)
     assert run.returncode == 1, output

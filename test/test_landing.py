@@ -24,6 +24,7 @@ def test_a_fall_onto_the_pads_gives_the_safe_time_the_lowest_gap_and_the_touchdo
     volts = [3.0] * 15 + [0.0] * 21
     figures = landing(_log(gaps, volts), 100.0 + 10 / 250.0, STOPS, [0.0])
     assert figures.safe_after_periods == 5 and figures.safe_after_s == pytest.approx(5 / 250.0)
+    assert figures.levitating_before
     assert figures.lowest_gap == pytest.approx(5e-3) and not figures.reached_rail
     assert figures.landed and figures.touchdown_speed == pytest.approx(0.5e-3 * 250)   # 7.0 -> 7.5 mm
 
@@ -34,6 +35,8 @@ def test_a_magnet_on_its_rail_and_a_command_never_safe_are_reported():
     assert figures.reached_rail and figures.lowest_gap == pytest.approx(0.5e-3)
     assert figures.safe_after_periods is None and figures.safe_after_s is None
     assert not figures.landed and figures.touchdown_speed is None
+    late = landing(_log(gaps, [3.0] * 9), 100.0 + 8 / 250.0, STOPS, [0.0])
+    assert not late.levitating_before        # on the rail already when the fault came
 
 
 def test_every_magnet_counts_the_fastest_touchdown_wins():
@@ -41,6 +44,7 @@ def test_every_magnet_counts_the_fastest_touchdown_wins():
     b = [5e-3] * 4 + [5.5e-3, 6e-3, 6.5e-3, 7.5e-3]         # 1 mm: 0.25 m/s
     figures = landing(_log(np.column_stack([a, b]), np.zeros((8, 2))), 100.0, STOPS, [0.0, 0.0])
     assert figures.touchdown_speed == pytest.approx(0.25) and figures.landed and figures.safe_after_periods == 0
+    assert not figures.levitating_before     # nothing before the fault: the log starts with it
 
 
 def test_a_fault_after_the_log_is_refused():

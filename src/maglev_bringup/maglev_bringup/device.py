@@ -8,10 +8,11 @@ arrives (zero-order hold from the arrival on: the plant is integrated with the
 previous command up to that instant and with the new one after it, at once, so
 that the next sample is ready on time); a command
 that misses its period is late and the previous one is held.  Like real
-firmware it has its own watchdog: once the loop is closed (:data:`ARM_COMMANDS` commands
-in time in a row: a graph's first messages are slow, and a real rig sits on its pads
-until then), without a command for ``watchdog_s`` (at least a tick) the coils go to 0 V.  It is short (30 ms by default) against the open-loop
-instability of a levitated gap: held on its last command, an EMS gap diverges with a
+firmware it has its own watchdog: once the loop has answered (:data:`ARM_COMMANDS` commands
+in time: a graph's first messages are slow, and a real rig sits on its pads until
+then; counted in total, so that a loop that is often late arms it too), without a
+command for ``watchdog_s`` (at least a tick) the coils go to 0 V.  It is short (30 ms by
+default) against the open-loop instability of a levitated gap: held on its last command, an EMS gap diverges with a
 time constant of tens of ms (the ball's sqrt(x0 / 2 g) ~ 25 ms at 12 mm, the vehicle's
 ~16 ms at 5 mm), and a command that pulled the rig up pulls it into the rail.
 """
@@ -24,7 +25,7 @@ from .closed_loop import rig_models
 #: vehicle's ideal gap sensors reach ~12.4 V at 8.5 mm); 16-bit D/A from 0 V to the allocation's limit.
 ADC_RANGE = (-20.0, 20.0)
 WATCHDOG_S = 0.03           # the firmware's watchdog, s (see the module's docstring)
-ARM_COMMANDS = 25           # commands in time in a row that arm it
+ARM_COMMANDS = 25           # commands in time that arm it
 ADC_BITS = 16
 DAC_BITS = 16
 
@@ -55,7 +56,7 @@ class EmulatedDevice:
         self.tick = 0
         self.truth = None
         self._since_command = 0
-        self._answered = 0            # commands in time in a row, up to ARM_COMMANDS (then armed)
+        self._answered = 0            # commands in time since START (armed from ARM_COMMANDS on)
         self._advanced = False
         self.held = list(self.plant.body.coil_volts)
 
@@ -90,10 +91,9 @@ class EmulatedDevice:
     def advance(self):
         """Go to the next tick: the plant is already there if a command came in time (:meth:`command`),
         else it is integrated over the whole period on the held command (0 V once the watchdog has
-        expired: it is armed once :data:`ARM_COMMANDS` commands came in time in a row)."""
+        expired: it is armed once :data:`ARM_COMMANDS` commands have come in time)."""
         if not self._advanced:
             self._since_command += 1
-            self._answered = self._answered if self._answered >= ARM_COMMANDS else 0
             if self._answered >= ARM_COMMANDS and self._since_command >= self.watchdog_ticks:   # that many ticks in a row without a command
                 self.held = [0.0] * self.coils
             self.plant.body.advance(self.held, self.plant.period)

@@ -17,6 +17,7 @@ import numpy as np
 class Landing:
     """What the rig did from a fault on (SI units; ``None`` where it did not happen)."""
 
+    levitating_before: bool  # every magnet off both stops over the ``before_s`` before the fault
     safe_after_s: float      # fault to the first tick from which every command stays at or below the safe level
     safe_after_periods: int
     lowest_gap: float        # the smallest true magnet gap from the fault on
@@ -26,7 +27,7 @@ class Landing:
     #                          (m/s; the beam: rad/s): the mean of that period, the truth being sampled
 
 
-def landing(log, fault_wall_s, stops, safe_volts, tolerance_v=1e-3):
+def landing(log, fault_wall_s, stops, safe_volts, tolerance_v=1e-3, before_s=0.5):
     """The :class:`Landing` of ``log`` after a fault at ``fault_wall_s``.
 
     Parameters
@@ -40,6 +41,9 @@ def landing(log, fault_wall_s, stops, safe_volts, tolerance_v=1e-3):
     safe_volts : sequence of float
         The safe level, per coil (V): the command is safe from the first tick after which it
         never exceeds it (by more than ``tolerance_v``) again.
+    before_s : float
+        The window before the fault in which the rig must have been levitating (off its stops)
+        for the fault to be the cause of what follows, s.
     """
     wall = np.asarray(log['wall_s'], dtype=float)
     volts = np.asarray(log['volts'], dtype=float)
@@ -61,7 +65,8 @@ def landing(log, fault_wall_s, stops, safe_volts, tolerance_v=1e-3):
         if touched.size and first + touched[0] >= 1:
             k = first + int(touched[0])
             speeds.append((gaps[k, magnet] - gaps[k - 1, magnet]) / (time_s[k] - time_s[k - 1]))
-    return Landing(safe_after_s=float(wall[safe] - fault_wall_s) if safe < wall.size else None,
+    window = at_stop[int(np.searchsorted(wall, fault_wall_s - before_s)):first]
+    return Landing(levitating_before=bool(window.size) and not bool(window.any()), safe_after_s=float(wall[safe] - fault_wall_s) if safe < wall.size else None,
                    safe_after_periods=safe - first if safe < wall.size else None,
                    lowest_gap=float(after.min()), reached_rail=bool(on_rail.any()),
                    landed=bool(on_pads[-1].all()), touchdown_speed=float(max(speeds)) if speeds else None)
