@@ -12,7 +12,8 @@ import pandas as pd
 import pytest
 import yaml
 
-from maglev_bringup.sweep import Point, load_sweep, parse_path, run_point
+from maglev_bringup.scenario import load_yaml
+from maglev_bringup.sweep import Point, load_sweep, point_documents, run_point
 from maglev_common.validation import ConfigError
 
 SMALL = 'config/sweeps/costa_robustness_small.yaml'
@@ -32,16 +33,6 @@ def test_the_small_robustness_sweep_is_the_grid_product():
     assert len(sweep.points) == 6
 
 
-def test_paths_name_their_document():
-    assert parse_path('p', 'rig.plant.stiffness[3]') == ('rig', ['plant', 'stiffness', 3])
-    assert parse_path('p', 'controller_set.controllers.heave.inverse_rho') == \
-        ('controller_set', ['controllers', 'heave', 'inverse_rho'])
-    assert parse_path('p', 'disturbances.added_mass[0].value_kg') == \
-        ('scenario', ['disturbances', 'added_mass', 0, 'value_kg'])
-    with pytest.raises(ConfigError, match="p: 'rig.plant.k v': 'k v' is not a key"):
-        parse_path('p', 'rig.plant.k v')
-
-
 def _sweep_file(tmp_path, **spec):
     path = tmp_path / 'sweep.yaml'
     path.write_text(yaml.safe_dump(dict({'scenario': 'costa_payload_step'}, **spec)))
@@ -50,7 +41,7 @@ def _sweep_file(tmp_path, **spec):
 
 @pytest.mark.parametrize('spec, message', [
     ({'grid': [{'path': 'rig.plant.nope', 'scale': [1.0]}]},
-     r"sweep point 0: rig.plant.nope: 'nope' is not set in the base scenario: a scale needs a base value"),
+     r'sweep point 0 \(rig.plant.nope = x1\): rig.plant.nope: is not set: a scale needs a base value'),
     ({'grid': [{'path': 'rig.plant.mass', 'values': [-1.0]}]},
      r'sweep point 0 \(rig.plant.mass = -1\): plant_node.mass: -1 is outside the allowed range \[0, 100000\] kg'),
     ({'grid': [{'path': 'rig.plant.mass'}]}, r'sweep.grid\[0\]: needs one of values or scale'),
@@ -143,10 +134,7 @@ def test_a_point_naming_another_controller_set_takes_that_set(tmp_path):
     sweep = load_sweep(_sweep_file(tmp_path, scenario='costa_sensor_offset_rigid', grid=[
         {'path': 'controllers', 'values': ['costa_rlq_rigid', 'costa_hinf_rigid']},
         {'path': 'controller_set.controllers.heave.inertia', 'values': [97.6]}]))
-    from maglev_bringup.sweep import point_documents
-    from maglev_bringup.scenario import scenario_documents
-    from maglev_bringup.scenario import load_yaml
-    base = scenario_documents(load_yaml(sweep.scenario, 'scenario'))
+    base = load_yaml(sweep.scenario, 'scenario')
     kinds = [[n.executable for n in point_documents(base, p, 'x')[0].controller_nodes()] for p in sweep.points]
     assert kinds == [['rlq_node'] * 3, ['hinf_node'] * 3]
     with pytest.raises(ConfigError, match=r"sweep point 0 \(controllers = nope\): controllers: "):
@@ -157,8 +145,6 @@ def test_an_aliased_yaml_entry_is_edited_only_where_the_path_points(tmp_path):
     # dasilva_plate_lead.yaml writes gap_2 and gap_3 as aliases of gap_1 (*point).
     sweep = load_sweep(_sweep_file(tmp_path, scenario='dasilva_plate_three_leads', grid=[
         {'path': 'controller_set.controllers.gap_1.gain', 'values': [-925.0]}]))
-    from maglev_bringup.scenario import load_yaml, scenario_documents
-    from maglev_bringup.sweep import point_documents
-    base = scenario_documents(load_yaml(sweep.scenario, 'scenario'))
+    base = load_yaml(sweep.scenario, 'scenario')
     plan, _ = point_documents(base, sweep.points[0], 'x')
     assert [n.parameters['gain'] for n in plan.controller_nodes()] == [-925.0, -3000.0, -3000.0]

@@ -8,6 +8,10 @@
     The same nodes in one container process on one lean executor.
 ``maglev run ... --no-ros``
     The same closed loop in one Python process without ROS (same models).
+``maglev run ... --set PATH=VALUE [--set ...]``
+    A value of the scenario, its rig or its controller set set by dotted path
+    (``control_rate_hz=5000``, ``rig.plant.mass=90.0``), validated as the file is and
+    recorded in ``<dir>/scenario.yaml``; also for ``maglev compare`` and ``maglev sweep``.
 ``maglev compare <experiment.yaml> --out <dir>``
     Run one experiment under several controller sets and tabulate them side by
     side with the seed's figures (seed 001 Table 6.1), with overlay figures.
@@ -37,6 +41,7 @@ import sys
 
 from maglev_common.validation import ConfigError
 
+from .overrides import parse_assignment
 from .runs import run_mode, run_scenario
 
 def command_run(args):
@@ -48,10 +53,11 @@ def command_run(args):
             if args.no_ros:
                 raise ConfigError('--realtime', 'runs the graph on the wall clock; it cannot be --no-ros')
             from .hil import run_realtime
-            failure = run_realtime(args.scenario, args.out, args.composed, not args.no_bag, args.domain_id)['failure']
+            failure = run_realtime(args.scenario, args.out, args.composed, not args.no_bag, args.domain_id,
+                                   overrides=args.overrides)['failure']
         else:
             failure = run_scenario(args.scenario, args.out, run_mode(args.no_ros, args.composed), not args.no_bag,
-                                   args.domain_id).failure
+                                   args.domain_id, overrides=args.overrides).failure
     except ConfigError as error:
         what = 'invalid option' if error.field.startswith('--') else f'invalid scenario {args.scenario}'
         print(f'maglev run: {what}: {error}', file=sys.stderr)
@@ -73,7 +79,7 @@ def _split_run(args):
     if args.realtime:
         from .hil import run_realtime
         failure = run_realtime(args.scenario, args.out, args.composed, not args.no_bag, args.domain_id,
-                               args.nodes)['failure']
+                               args.nodes, overrides=args.overrides)['failure']
         if failure:
             return 1
         if args.nodes == 'control':
@@ -81,14 +87,14 @@ def _split_run(args):
         return 0
     if args.nodes == 'control':
         failure = run_scenario(args.scenario, args.out, run_mode(False, args.composed), not args.no_bag,
-                               args.domain_id, nodes='control').failure
+                               args.domain_id, nodes='control', overrides=args.overrides).failure
         if failure:
             return 1
         print(f"wrote {os.path.join(args.out, 'metrics.json')}")
         return 0
     from .graph import local_nodes, run_rig
     from .scenario import compile_scenario
-    plan = compile_scenario(args.scenario)
+    plan = compile_scenario(args.scenario, args.overrides)
     print(f'maglev run: {plan.scenario}, rig side ({", ".join(n.name for n in local_nodes(plan, "rig"))}); '
           'waiting for the control side')
     result = run_rig(plan, args.out, args.domain_id, args.composed)
@@ -115,6 +121,22 @@ def command_record(args):
     return run_node(lambda: RecorderNode(parameter_overrides=overrides), ['maglev_record'])
 
 
+def _assignment(text):
+    """A ``--set PATH=VALUE`` argument as ``(path, value)``; argparse reports a bad one (exit status 2)."""
+    try:
+        return parse_assignment(text)
+    except ConfigError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+
+
+def _set_option(parser):
+    parser.add_argument('--set', dest='overrides', action='append', type=_assignment, default=[],
+                        metavar='PATH=VALUE',
+                        help='set a value of the scenario (control_rate_hz=5000, references.heave[0].value=4.5e-3), '
+                             'its rig (rig.plant.mass=90.0) or its controller set '
+                             '(controller_set.controllers.heave.inverse_rho=700); VALUE is YAML; repeatable')
+
+
 def _run_options(parser):
     modes = parser.add_mutually_exclusive_group()
     modes.add_argument('--composed', action='store_true',
@@ -124,6 +146,7 @@ def _run_options(parser):
     parser.add_argument('--domain-id', type=int, choices=range(0, 233), metavar='[0-232]',
                         help='DDS domain of the graph (default: $ROS_DOMAIN_ID or 0); concurrent runs '
                              'need different domains')
+    _set_option(parser)
 
 
 def command_bag_recover(args):
@@ -179,6 +202,7 @@ def build_parser():
     sweep.add_argument('--workers', type=int, metavar='N', help='workers of the embedded cluster (default: cores)')
     sweep.add_argument('--graph', action='store_true',
                        help='run each point as the node graph (its own DDS domain) instead of --no-ros')
+    _set_option(sweep)
     sweep.set_defaults(func=_command('sweep', 'command_sweep'))
     record = sub.add_parser('record', help='record a running graph into a rosbag2 bag until Ctrl-C')
     record.add_argument('--out', required=True, help='bag directory to create')

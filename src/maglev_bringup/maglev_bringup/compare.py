@@ -3,8 +3,9 @@
 An experiment file (``config/experiments/<name>.yaml``) names a base scenario
 and a list of runs, each a controller set with a label and, optionally, the
 seed's figures for it (``seed.stable``, ``seed.rms`` in SI units).  Every run
-is the base scenario with its ``controllers`` replaced, run like ``maglev run``
-into ``<out>/<controllers>/``.  The comparison writes ``comparison.md`` (the
+is the base scenario with its ``controllers`` replaced (and the ``--set``
+values of ``maglev compare --set PATH=VALUE``), run like ``maglev run`` into
+``<out>/<controllers>/``.  The comparison writes ``comparison.md`` (the
 Table 6.1 layout: RMS deviation of z1..z4, z, phi, theta, xi per set, ours next to
 the seed's, "unstable" for a set that lost levitation; then the step and
 disturbance metrics the scenario asks for), ``comparison.json`` and the overlay
@@ -42,15 +43,18 @@ RESPONSE_ROWS = (('reference_step', 'rise_time_s', 't_r', 1.0, 's'),
                  ('disturbance', 'settling_time_s', 't_p', 1.0, 's'))
 
 
-def load_experiment(path):
-    """The validated experiment: ``{'name', 'description', 'scenario', 'runs': [...]}``."""
+def load_experiment(path, overrides=()):
+    """The validated experiment: ``{'name', 'description', 'scenario', 'runs': [...]}``.
+
+    ``overrides``: ``[(path, value)]`` set on every run's scenario (``maglev compare --set``).
+    """
     spec = load_yaml(path, 'experiment')
     known_keys('experiment', spec, ('name', 'description', 'scenario', 'runs'))
     for key in ('scenario', 'runs'):
         if key not in spec:
             raise ConfigError(f'experiment.{key}', 'is required')
     scenario = os.path.join(config_dir(), 'scenarios', f'{spec["scenario"]}.yaml')
-    plan = compile_scenario(scenario)
+    plan = compile_scenario(scenario, overrides)
     signals = tuple(plan.gaps) + tuple(plan.dofs)
     if not isinstance(spec['runs'], list) or not spec['runs']:
         raise ConfigError('experiment.runs', 'must be a non-empty list of {label, controllers[, seed]}')
@@ -80,7 +84,7 @@ def load_experiment(path):
             with open(variant, 'w', encoding='utf-8') as stream:
                 yaml.safe_dump(run_spec(base, run['controllers']), stream)
             try:
-                compile_scenario(variant)
+                compile_scenario(variant, overrides)
             except ConfigError as error:
                 raise ConfigError(f'experiment.runs[{i}] ({run["controllers"]})', str(error)) from None
     return {'name': spec.get('name', os.path.splitext(os.path.basename(path))[0]),
@@ -156,7 +160,7 @@ def _response(metrics, spec):
 def command_compare(args):
     """``maglev compare``."""
     try:
-        experiment = load_experiment(args.experiment)
+        experiment = load_experiment(args.experiment, args.overrides)
         with open(experiment['scenario'], encoding='utf-8') as stream:
             base = yaml.safe_load(stream)
     except (ConfigError, OSError) as error:
@@ -172,7 +176,7 @@ def command_compare(args):
         with open(path, 'w', encoding='utf-8') as stream:
             yaml.safe_dump(scenario, stream, sort_keys=False)
         try:
-            outcome = run_scenario(path, out, mode, not args.no_bag, args.domain_id)
+            outcome = run_scenario(path, out, mode, not args.no_bag, args.domain_id, overrides=args.overrides)
         except ConfigError as error:
             print(f'maglev compare: {entry["label"]}: invalid scenario: {error}', file=sys.stderr)
             return 2

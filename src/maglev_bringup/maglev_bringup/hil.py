@@ -43,7 +43,7 @@ from .metrics import (ANGLE_TOLERANCE_RAD, FINAL_WINDOW_S, HEAVE_TOLERANCE_M, co
 from .plan import SIMULATED_ROLES, NodeLaunch, Role
 from .realtime_report import latency_figure
 from .runs import write_metrics
-from .scenario import compile_scenario
+from .scenario import compile_scenario, write_scenario_record
 
 DRIVER = 'serial_driver_node'
 DISCOVERY_TIMEOUT_S = 60.0
@@ -455,10 +455,12 @@ def settled_offset(plan):
     return np.mean(twin['true_position'][final] - nominal[final], axis=0)
 
 
-def run_realtime(scenario, out, composed=False, bag=True, domain_id=None, nodes='all'):
+def run_realtime(scenario, out, composed=False, bag=True, domain_id=None, nodes='all', overrides=()):
     """``maglev run --realtime``: the scenario on the wall clock through the emulated device.
 
-    Writes ``scenario.yaml`` (the scenario as run), ``metrics.json`` (stability from the emulator's
+    ``overrides``: ``[(path, value)]`` set on the scenario (``--set``).
+    Writes ``scenario.yaml`` (the scenario as run, with its overrides: what the nodes and the
+    emulator are started from), ``metrics.json`` (stability from the emulator's
     truth, the loop timing: late-command count and rate, sensor-to-command latency p50/p99/max, the
     closed-loop window), ``latency.png`` (histogram), ``device.json`` (the emulator's per-sample
     log), ``bag/``; returns the metrics.  ``maglev report <out>`` draws them again
@@ -466,9 +468,11 @@ def run_realtime(scenario, out, composed=False, bag=True, domain_id=None, nodes=
 
     ``nodes='control'`` runs the control side of a run split across two hosts (the device's log
     comes from the rig side, the latency is the device's, measured on the rig host);
-    ``nodes='rig'`` is :func:`run_device_side` (it writes ``device.json`` only).
+    ``nodes='rig'`` is :func:`run_device_side` (it writes ``device.json`` and the ``scenario.yaml`` it ran).
     """
-    plan = compile_scenario(scenario)
+    plan = compile_scenario(scenario, overrides)
+    os.makedirs(out, exist_ok=True)
+    scenario = write_scenario_record(scenario, overrides, out)
     if nodes == 'rig':
         print(f'maglev run: {plan.scenario}, rig side of a wall-clock run (device_emulator, {DRIVER}); '
               'waiting for the control side')
@@ -480,9 +484,6 @@ def run_realtime(scenario, out, composed=False, bag=True, domain_id=None, nodes=
         mode += ', control side'
     print(f'maglev run: {plan.scenario} ({plan.rig}, {plan.controller}), {plan.duration_s:g} s at '
           f'{plan.control_rate_hz:g} Hz on the wall clock through the emulated device ({mode})')
-    os.makedirs(out, exist_ok=True)
-    if os.path.abspath(scenario) != os.path.abspath(os.path.join(out, 'scenario.yaml')):
-        shutil.copyfile(scenario, os.path.join(out, 'scenario.yaml'))
     bag_path = os.path.join(out, 'bag') if bag else None
     if bag_path and os.path.exists(bag_path):
         shutil.rmtree(bag_path)     # the output directory belongs to this run

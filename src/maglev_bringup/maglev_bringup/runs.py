@@ -16,7 +16,7 @@ import time
 from typing import NamedTuple
 
 from .metrics import compute_metrics
-from .scenario import compile_scenario
+from .scenario import compile_scenario, write_scenario_record
 
 
 class RunOutcome(NamedTuple):
@@ -81,21 +81,20 @@ def write_metrics(path, metrics):
         json.dump(json_safe(metrics), stream, indent=2, allow_nan=False)
 
 
-def run_scenario(scenario, out, mode='graph', bag=True, domain_id=None, nodes='all'):
+def run_scenario(scenario, out, mode='graph', bag=True, domain_id=None, nodes='all', overrides=()):
     """Run a scenario file into ``out``; returns its :class:`RunOutcome`.
 
     ``mode`` is ``graph`` (one process per node), ``composed`` or ``no-ros``; ``nodes``
     ``control`` runs only the control side here, with the rig side on another host
-    (:func:`~maglev_bringup.graph.run_graph`).
-    Writes ``out/scenario.yaml`` (what ``maglev report`` recomputes from),
-    ``out/metrics.json`` and, for the graph modes, ``out/bag`` unless ``bag`` is
+    (:func:`~maglev_bringup.graph.run_graph`); ``overrides``: ``[(path, value)]`` set on the
+    scenario (``--set``).
+    Writes ``out/scenario.yaml`` (the scenario with its overrides: what ``maglev report``
+    recomputes from), ``out/metrics.json`` and, for the graph modes, ``out/bag`` unless ``bag`` is
     false.  Raises :class:`ConfigError` for a bad scenario.
     """
-    plan = compile_scenario(scenario)
+    plan = compile_scenario(scenario, overrides)
     os.makedirs(out, exist_ok=True)
-    scenario_copy = os.path.join(out, 'scenario.yaml')
-    if os.path.abspath(scenario) != os.path.abspath(scenario_copy):
-        shutil.copyfile(scenario, scenario_copy)
+    write_scenario_record(scenario, overrides, out)
     print(f'maglev run: {plan.scenario} ({plan.rig}, {plan.controller}), {plan.duration_s:g} s at '
           f'{plan.control_rate_hz:g} Hz, {mode}' + ('' if nodes == 'all' else f', {nodes} side'))
     progress = progress_printer(sys.stderr)

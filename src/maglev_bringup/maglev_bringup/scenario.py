@@ -7,9 +7,13 @@ disturbances and the metrics to compute.  :func:`compile_scenario` turns it
 into a :class:`GraphPlan`: the nodes of the graph in data-flow order, each with
 its complete, validated parameter values.  Every value is checked before
 anything starts, and errors name the field (``disturbances.added_mass[0].time_s``).
+A scenario's ``overrides`` (and ``maglev run --set``) set values of the
+scenario, the rig or the controller set by dotted path (:mod:`.overrides`)
+before it is compiled.
 """
 
 import os
+import shutil
 
 import yaml
 
@@ -19,13 +23,14 @@ from maglev_controllers.config import ALLOCATION_PARAMETERS, CONTROLLER_TYPES
 
 from .closed_loop import ClosedLoop
 from .metrics import RMS_PERIOD_S, RMS_POINTS
+from .overrides import DOCUMENT_PREFIXES, apply_edits, unaliased
 from .plan import GraphPlan, NodeLaunch, Role, RunSettings
 from .rigs import DEFAULT_KIND, rig_kind
 from .scenario_fields import RIG_HEADER, section, steps
 
 SCENARIO_KEYS = ('name', 'description', 'rig', 'controllers', 'duration_s', 'control_rate_hz',
                  'sensors', 'noise_seed', 'initial', 'references', 'disturbances', 'sensor_faults',
-                 'coil_kv', 'metrics', 'timeouts')
+                 'coil_kv', 'metrics', 'timeouts', 'overrides')
 
 
 def config_dir():
@@ -73,26 +78,105 @@ def load_rig(name, _seen=()):
     return merged
 
 
-def compile_scenario(path):
-    """Load ``path`` and return its :class:`GraphPlan` (raises :class:`ConfigError`)."""
-    spec = load_yaml(path, 'scenario')
-    return compile_documents(*scenario_documents(spec), os.path.splitext(os.path.basename(path))[0])
+def compile_scenario(path, overrides=()):
+    """Load ``path`` and return its :class:`GraphPlan` (raises :class:`ConfigError`).
+
+    ``overrides``: ``[(path, value)]`` set after the file's own ``overrides`` (``maglev run --set``;
+    paths as in :mod:`.overrides`); an error that one of them causes is named by it
+    (``--set rig.plant.mass: plant_node.mass: -1 is outside the allowed range [0, 100000] kg``).
+    """
+    return compile_spec(load_yaml(path, 'scenario'), os.path.splitext(os.path.basename(path))[0],
+                        [(f'--set {p}', p, v) for p, v in overrides])
 
 
-def scenario_documents(spec):
-    """``(scenario, rig, controller set)``: the scenario mapping and the two files it names, loaded
-    (the rig with its ``extends`` merged); what :func:`compile_documents` takes."""
+def compile_spec(spec, default_name, edits=()):
+    """The :class:`GraphPlan` of a scenario mapping with its ``overrides`` and then ``edits`` applied
+    (:func:`scenario_documents`); ``default_name`` names the scenario if it has no ``name``.
+
+    An error that an override or edit causes is named by the first one after which the scenario no
+    longer compiles.
+    """
+    spec, edits = _split_overrides(spec, edits)
+    try:
+        return compile_documents(*scenario_documents(spec, edits), default_name)
+    except ConfigError as error:
+        if not edits:
+            raise
+        raise _blamed(error, spec, edits, default_name) from None
+
+
+def _split_overrides(spec, edits):
+    """``(spec without its overrides, its overrides as edits followed by edits)``."""
+    overrides = spec.get('overrides')
+    overrides = {} if overrides is None else overrides
+    if not isinstance(overrides, dict):
+        raise ConfigError('overrides', 'must be a mapping of dotted paths to values (e.g. rig.plant.mass: 90.0)')
+    own = [(f'overrides.{path}', path, value) for path, value in overrides.items()]
+    return {k: v for k, v in spec.items() if k != 'overrides'}, own + list(edits)
+
+
+def _blamed(error, spec, edits, default_name):
+    """``error`` named by the first of ``edits`` with which ``spec`` no longer compiles, with the error that
+    edit brings; ``error`` as it is if ``spec`` fails without any edit."""
+    for count in range(len(edits)):
+        try:
+            compile_documents(*scenario_documents(spec, edits[:count]), default_name)
+        except ConfigError as failure:
+            return error if count == 0 else _named_by(edits[count - 1], failure)
+    return _named_by(edits[-1], error)
+
+
+def _named_by(edit, error):
+    field_name, path, _ = edit
+    if error.field in (field_name, path):
+        return ConfigError(field_name, error.message)
+    return ConfigError(field_name, f'{error.field}: {error.message}')
+
+
+def scenario_documents(spec, edits=()):
+    """``(scenario, rig, controller set)``: the scenario mapping and the two files it names, loaded (the
+    rig with its ``extends`` merged), with the scenario's ``overrides`` and then ``edits`` applied (edits
+    as :func:`~maglev_bringup.overrides.apply_edits` takes them); what :func:`compile_documents` takes.
+
+    The scenario's own values are set first: an edit of ``rig`` or ``controllers`` changes the documents
+    the other edits reach.  The documents are copies (YAML aliases too): editing them changes no file.
+    """
     known_keys('', spec, SCENARIO_KEYS)
+    spec, edits = _split_overrides(spec, edits)
+    documents = {'scenario': unaliased(spec)}
+    apply_edits(documents, edits, 'scenario')
+    spec = documents['scenario']
     for key in ('rig', 'controllers', 'duration_s'):
         if key not in spec:
             raise ConfigError(key, 'is required')
-    return spec, load_rig(spec['rig']), _named_config('controllers', spec['controllers'])
+    documents.update(rig=unaliased(load_rig(spec['rig'])),
+                     controller_set=unaliased(_named_config('controllers', spec['controllers'])))
+    for document in DOCUMENT_PREFIXES:
+        apply_edits(documents, edits, document)
+    return spec, documents['rig'], documents['controller_set']
+
+
+def write_scenario_record(scenario, overrides, out):
+    """Write ``out/scenario.yaml``, the scenario as run, and return its path: a copy of the file
+    ``scenario``, with ``overrides`` (``[(path, value)]``, ``--set``) added to its own ``overrides`` (one
+    that sets a path the file overrides takes its place), so that ``maglev report`` and a rerun of the
+    record compile the same plan."""
+    record = os.path.join(out, 'scenario.yaml')
+    if overrides:
+        spec = load_yaml(scenario, 'scenario')
+        given = dict(overrides)
+        merged = {p: v for p, v in (spec.get('overrides') or {}).items() if p not in given}
+        merged.update(given)
+        with open(record, 'w', encoding='utf-8') as stream:
+            yaml.safe_dump(dict(spec, overrides=merged), stream, sort_keys=False)
+    elif os.path.abspath(scenario) != os.path.abspath(record):
+        shutil.copyfile(scenario, record)
+    return record
 
 
 def compile_documents(spec, rig, ctrl, default_name):
     """The :class:`GraphPlan` of a scenario mapping, its merged rig and its controller set (dicts, as
-    :func:`scenario_documents` loads them, possibly edited: a sweep point); ``default_name`` names the
-    scenario if it has no ``name``."""
+    :func:`scenario_documents` returns them); ``default_name`` names the scenario if it has no ``name``."""
     known_keys('', spec, SCENARIO_KEYS)
     known_keys('controllers', ctrl, ('name', 'description', 'dofs', 'controllers', 'allocation'))
 

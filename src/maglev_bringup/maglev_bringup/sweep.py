@@ -1,8 +1,8 @@
 """Parameter sweeps: one scenario run per point of a grid or a Monte Carlo sample, on Dask.
 
 A sweep file (``config/sweeps/<name>.yaml``) names a base scenario and the
-values to vary, each by a dotted path into one of the three documents a
-scenario is made of:
+values to vary, each by a dotted path (:mod:`.overrides`) into one of the
+three documents a scenario is made of:
 
 * ``rig.<section>.<key>`` (``rig.plant.magnet_kv``, ``rig.plant.stiffness[3]``): the rig file,
 * ``controller_set.<key>...`` (``controller_set.controllers.heave.inverse_rho``): the controller set,
@@ -13,8 +13,9 @@ element by element for a list).  ``grid`` is a list of axes whose product is
 run; an axis with several ``paths`` varies them together (``values`` then holds
 one list per point).  ``monte_carlo`` draws ``samples`` points from
 ``uniform: [low, high]``, ``normal: [mean, sd]``, ``integers: [low, high]``
-or ``scale_uniform: [low, high]`` per path, from ``seed``.  Every point is
-compiled (validated) before anything runs.
+or ``scale_uniform: [low, high]`` per path, from ``seed``.  ``maglev sweep
+--set PATH=VALUE`` sets a value of the base scenario for every point.  Every
+point is compiled (validated) before anything runs.
 
 Each point is one run (``no-ros`` by default, or the node graph in a DDS domain
 of its own) executed as a Dask task: on an embedded ``LocalCluster``, or on the
@@ -22,7 +23,7 @@ cluster of ``--scheduler tcp://host:port``.  Out: ``results.csv`` and
 ``results.parquet`` (the point's parameters, stable, every metric, the error of a
 failed point), ``points/<index>.json`` (what makes a rerun skip finished
 points), figures (a stability map over a 2-D grid, metric against parameter
-over a 1-D one) and ``sweep.json`` (timing).  The table is the same whatever
+over a 1-D one) and ``sweep.json`` (timing, the ``--set`` values).  The table is the same whatever
 the number of workers: it is ordered by point and holds no timing.
 """
 
@@ -31,7 +32,6 @@ import itertools
 import json
 import math
 import os
-import re
 import sys
 import time
 from dataclasses import dataclass
@@ -40,27 +40,31 @@ import numpy as np
 
 from maglev_common.validation import ConfigError, choice, known_keys
 
+from .overrides import get_value, parse_path
 from .runs import json_safe
-from .scenario import compile_documents, config_dir, load_yaml, scenario_documents
+from .scenario import compile_documents, compile_scenario, config_dir, load_yaml, scenario_documents
 
 SWEEP_KEYS = ('name', 'description', 'scenario', 'mode', 'grid', 'monte_carlo', 'figure_metric')
 MODES = ('no-ros', 'graph')
 DISTRIBUTIONS = ('uniform', 'normal', 'integers', 'scale_uniform')
-_SEGMENT = re.compile(r'^([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)$')
 #: DDS domains of graph-mode points: 100 + index % 100 (the test suite uses 1-100).
 GRAPH_DOMAIN_BASE = 100
 
 
 @dataclass(frozen=True)
 class Point:
-    """One run of a sweep: its index and the value set at each path (a path -> value mapping)."""
+    """One run of a sweep: its index, the value set at each path (a path -> value mapping) and the values
+    the sweep sets on its base scenario for every point (``maglev sweep --set``: ``((path, value), ...)``)."""
 
     index: int
     values: dict
+    overrides: tuple = ()
 
     def key(self):
-        """A digest of the point's values: a finished point is reused only if it is the same point."""
-        return hashlib.sha256(json.dumps(self.values, sort_keys=True).encode()).hexdigest()[:16]
+        """A digest of the point's values and overrides: a finished point is reused only if it is the same
+        point."""
+        identity = dict(self.values, **{f'--set {path}': value for path, value in self.overrides})
+        return hashlib.sha256(json.dumps(identity, sort_keys=True).encode()).hexdigest()[:16]
 
 
 @dataclass
@@ -75,65 +79,7 @@ class Sweep:
     paths: list              # the varied paths, in the order of the table's columns
     axes: list               # grid: [(label, [values of the axis' first path])]; monte carlo: []
     figure_metric: str
-
-
-def parse_path(field_name, path):
-    """``(document, [segments])`` of a dotted path; a segment is a key or an index (int)."""
-    if not isinstance(path, str) or not path:
-        raise ConfigError(field_name, f'{path!r} must be a dotted path (e.g. rig.plant.magnet_kv)')
-    segments = []
-    for part in path.split('.'):
-        match = _SEGMENT.match(part)
-        if not match:
-            raise ConfigError(field_name, f'{path!r}: {part!r} is not a key or key[index]')
-        segments.append(match.group(1))
-        segments += [int(i) for i in re.findall(r'\[(\d+)\]', match.group(2))]
-    if segments[0] in ('rig', 'controller_set'):
-        if len(segments) < 2:
-            raise ConfigError(field_name, f'{path!r} names the whole {segments[0]}: give a key in it')
-        return segments[0], segments[1:]
-    return 'scenario', segments
-
-
-def _container(field_name, document, segments, create):
-    """The mapping or list holding the last segment, and that segment."""
-    node = document
-    for depth, segment in enumerate(segments[:-1]):
-        following = segments[depth + 1]
-        if isinstance(segment, int):
-            if not isinstance(node, list) or segment >= len(node):
-                raise ConfigError(field_name, f'has no element [{segment}] in the base scenario')
-            node = node[segment]
-        else:
-            if not isinstance(node, dict):
-                raise ConfigError(field_name, f'{segment!r} is not inside a mapping in the base scenario')
-            if segment not in node:
-                if not create or isinstance(following, int):
-                    raise ConfigError(field_name, f'{segment!r} is not in the base scenario')
-                node[segment] = {}
-            node = node[segment]
-    return node, segments[-1]
-
-
-def get_value(field_name, document, segments):
-    """The value at ``segments`` (an error naming the field if it is not there)."""
-    node, last = _container(field_name, document, segments, create=False)
-    try:
-        return node[last]
-    except (KeyError, IndexError, TypeError):
-        raise ConfigError(field_name, f'{last!r} is not set in the base scenario: a scale needs a base value '
-                                      '(give values instead)') from None
-
-
-def set_value(field_name, document, segments, value):
-    """Set ``segments`` to ``value``; missing mappings on the way are created (not list elements)."""
-    node, last = _container(field_name, document, segments, create=True)
-    if isinstance(last, int):
-        if not isinstance(node, list) or last >= len(node):
-            raise ConfigError(field_name, f'has no element [{last}] in the base scenario')
-    elif not isinstance(node, dict):
-        raise ConfigError(field_name, f'{last!r} is not inside a mapping in the base scenario')
-    node[last] = value
+    overrides: tuple = ()    # ((path, value), ...) set on the base scenario (--set)
 
 
 def _scaled(field_name, base, factor):
@@ -142,6 +88,18 @@ def _scaled(field_name, base, factor):
     if isinstance(base, list):
         return [_scaled(field_name, b, factor) for b in base]
     return float(base) * float(factor)
+
+
+def _scale(factor):
+    """The edit value (:func:`~maglev_bringup.overrides.apply_edits`) that is the value there times ``factor``."""
+    def value(field_name, documents, path):
+        try:
+            base = get_value(field_name, documents, path)
+        except ConfigError as error:
+            raise ConfigError(error.field, f'{error.message}: a scale needs a base value (give values instead)') \
+                from None
+        return _scaled(field_name, base, factor)
+    return value
 
 
 def _number(field_name, value):
@@ -225,8 +183,12 @@ def _monte_carlo(spec):
     return paths, [list(row) for row in zip(*columns)], kinds
 
 
-def load_sweep(path):
-    """The validated :class:`Sweep` of a sweep file: every point compiles before anything runs."""
+def load_sweep(path, overrides=()):
+    """The validated :class:`Sweep` of a sweep file: every point compiles before anything runs.
+
+    ``overrides``: ``[(path, value)]`` set on the base scenario for every point, before the point's own
+    values (``maglev sweep --set``; an error names the ``--set`` that causes it).
+    """
     spec = load_yaml(path, 'sweep')
     known_keys('sweep', spec, SWEEP_KEYS)
     if 'scenario' not in spec:
@@ -235,7 +197,9 @@ def load_sweep(path):
         raise ConfigError('sweep', 'needs one of grid or monte_carlo')
     mode = choice('sweep.mode', spec.get('mode', 'no-ros'), MODES)
     scenario = os.path.join(config_dir(), 'scenarios', f'{spec["scenario"]}.yaml')
-    base = scenario_documents(load_yaml(scenario, 'sweep.scenario'))
+    overrides = tuple(overrides)
+    compile_scenario(scenario, overrides)
+    base = load_yaml(scenario, 'sweep.scenario')
     if 'grid' in spec:
         axes = _grid_axes(spec['grid'])
         paths = [p for axis_paths, _, _ in axes for p in axis_paths]
@@ -253,7 +217,7 @@ def load_sweep(path):
         values = {}
         for path, kind, value in zip(paths, kinds, row):
             values[path] = {'scale': value} if kind == 'scale' else value
-        point = Point(index, values)
+        point = Point(index, values, overrides)
         point_documents(base, point, spec['scenario'])    # validates: named errors before anything runs
         points.append(point)
     figure_metric = spec.get('figure_metric', 'stable')
@@ -261,50 +225,20 @@ def load_sweep(path):
         raise ConfigError('sweep.figure_metric', 'must be a metric column name (e.g. heave.rms_deviation)')
     return Sweep(name=spec.get('name', os.path.splitext(os.path.basename(path))[0]),
                  description=spec.get('description', ''), scenario=scenario, mode=mode, points=points,
-                 paths=paths, axes=labels, figure_metric=figure_metric)
+                 paths=paths, axes=labels, figure_metric=figure_metric, overrides=overrides)
 
 
-def unaliased(value):
-    """A copy of a YAML document in which no two places share an object: a YAML alias
-    (``gap_2: *point``) becomes a copy, so that a path edits only the place it names."""
-    if isinstance(value, dict):
-        return {k: unaliased(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [unaliased(v) for v in value]
-    return value
-
-
-def point_documents(base, point, name):
-    """``(plan, documents)`` of ``point`` applied to the base ``(scenario, rig, controller set)``."""
-    spec = unaliased(base[0])
-    documents = {'scenario': spec}
-    # The scenario's own values first: a point that names another rig or controller set (the
-    # scenario keys rig, controllers) changes the documents its other paths edit.
-    edits = [(path, value, *parse_path(f'sweep point {point.index}: {path}', path))
-             for path, value in point.values.items()]
-    for stage in ('scenario', 'documents'):
-        if stage == 'documents':
-            if spec.get('rig') == base[0].get('rig') and spec.get('controllers') == base[0].get('controllers'):
-                documents.update(rig=unaliased(base[1]), controller_set=unaliased(base[2]))
-            else:
-                try:
-                    _, rig, controller_set = scenario_documents(spec)
-                    documents.update(rig=unaliased(rig), controller_set=unaliased(controller_set))
-                except ConfigError as error:
-                    raise ConfigError(f'sweep point {point.index} ({_describe(point)}): {error.field}',
-                                      error.message) from None
-        for path, value, document, segments in edits:
-            if (document == 'scenario') != (stage == 'scenario'):
-                continue
-            field_name = f'sweep point {point.index}: {path}'
-            if isinstance(value, dict):   # a scale of the base value
-                value = _scaled(field_name, get_value(field_name, documents[document], segments), value['scale'])
-            set_value(field_name, documents[document], segments, value)
+def point_documents(spec, point, name):
+    """``(plan, (scenario, rig, controller set))`` of ``point`` applied to the base scenario mapping ``spec``
+    (after its ``overrides`` and the sweep's ``--set``); ``name`` names the scenario if it has no ``name``."""
+    edits = [(f'--set {path}', path, value) for path, value in point.overrides]
+    edits += [(path, path, _scale(value['scale']) if isinstance(value, dict) else value)
+              for path, value in point.values.items()]
     try:
-        plan = compile_documents(documents['scenario'], documents['rig'], documents['controller_set'], name)
+        documents = scenario_documents(spec, edits)
+        return compile_documents(*documents, name), documents
     except ConfigError as error:
         raise ConfigError(f'sweep point {point.index} ({_describe(point)}): {error.field}', error.message) from None
-    return plan, documents
 
 
 def _describe(point):
@@ -325,8 +259,8 @@ def run_point(scenario, mode, point):
     from .metrics import compute_metrics
     row = {'index': point.index, 'key': point.key()}
     try:
-        base = scenario_documents(load_yaml(scenario, 'sweep.scenario'))
-        plan, _ = point_documents(base, point, os.path.splitext(os.path.basename(scenario))[0])
+        plan, _ = point_documents(load_yaml(scenario, 'sweep.scenario'), point,
+                                  os.path.splitext(os.path.basename(scenario))[0])
         if mode == 'no-ros':
             loop = ClosedLoop(plan)
             record, failure = loop.run(), loop.failure
@@ -403,7 +337,7 @@ def run_sweep(sweep, out, scheduler=None, workers=None, progress=None):
     summary = {'sweep': sweep.name, 'mode': sweep.mode, 'points': len(sweep.points), 'run': len(todo),
                'reused': len(sweep.points) - len(todo), 'workers': workers_used,
                'scheduler': scheduler or 'embedded LocalCluster', 'wall_time_s': time.monotonic() - start,
-               'failed': sum(1 for r in rows.values() if r.get('error'))}
+               'failed': sum(1 for r in rows.values() if r.get('error')), 'overrides': dict(sweep.overrides)}
     return [rows[p.index] for p in sweep.points], summary
 
 
@@ -495,7 +429,7 @@ def write_figures(sweep, frame, out):
 def command_sweep(args):
     """``maglev sweep``."""
     try:
-        sweep = load_sweep(args.sweep)
+        sweep = load_sweep(args.sweep, args.overrides)
     except ConfigError as error:
         print(f'maglev sweep: invalid sweep {args.sweep}: {error}', file=sys.stderr)
         return 2
