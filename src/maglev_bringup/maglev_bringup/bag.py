@@ -109,6 +109,22 @@ class Recovery:
     truncated: bool        # the file ended inside a record (what followed the last complete one is lost)
     damaged: str           # where the damaged original was moved
 
+    def __str__(self):
+        return (f'its writer did not close it (the run was killed); rebuilt from its {self.messages} complete '
+                f'messages, the original kept in {self.damaged}')
+
+
+def bag_of(path):
+    """The bag of ``path``: a run directory's ``bag/``, or ``path`` itself (a bag directory)."""
+    return os.path.join(path, 'bag') if os.path.isdir(os.path.join(path, 'bag')) else path
+
+
+def readable_bag(path):
+    """``(bag, recovery)``: the bag of ``path`` (:func:`bag_of`), first rebuilt by :func:`recover` if its
+    writer was killed (``recovery``: the :class:`Recovery`, or None)."""
+    bag = bag_of(path)
+    return bag, (recover(bag) if needs_recovery(bag) else None)
+
 
 def needs_recovery(path):
     """True for a bag directory holding an MCAP file but no metadata.yaml (its writer did not close it)."""

@@ -26,6 +26,9 @@
     complete messages; ``maglev report`` does it by itself.
 ``maglev report <run> [--compare <run> ...]``
     Recompute the metrics from the bag of a run, draw the figures, write report.md.
+``maglev export <run> --format mat|csv|parquet --out PATH``
+    The run's bag as one table per topic (time in s, SI units in the column names): a MATLAB
+    file of structs, or a directory of CSV or Parquet files.
 ``maglev bench [--duration S] [--write BENCHMARKS.md]``
     Lockstep cost of the graph at 1 and 5 kHz against the no-ROS floor.
 
@@ -151,8 +154,8 @@ def _run_options(parser):
 
 def command_bag_recover(args):
     """``maglev bag recover``."""
-    from .bag import needs_recovery, recover
-    bag = os.path.join(args.bag, 'bag') if os.path.isdir(os.path.join(args.bag, 'bag')) else args.bag
+    from .bag import bag_of, needs_recovery, recover
+    bag = bag_of(args.bag)
     if not needs_recovery(bag):
         print(f'maglev bag recover: {bag} has its metadata.yaml (or no MCAP file): nothing to recover',
               file=sys.stderr)
@@ -220,6 +223,12 @@ def build_parser():
     report.add_argument('--scenario', help='scenario of the first run if it is a bare bag')
     report.add_argument('--out', help='report directory (default <run>/report)')
     report.set_defaults(func=_command('report', 'command_report'))
+    export = sub.add_parser('export', help='a run\'s bag as one table per topic: MATLAB, CSV or Parquet')
+    export.add_argument('run', help='run directory (with bag/ and scenario.yaml) or a bag')
+    export.add_argument('--format', required=True, choices=('mat', 'csv', 'parquet'))
+    export.add_argument('--out', required=True, help='the .mat file, or the directory of CSV or Parquet files')
+    export.add_argument('--scenario', help='scenario of the run if it is a bare bag (it gives the units)')
+    export.set_defaults(func=_command('export', 'command_export'))
     bench = sub.add_parser('bench', help='lockstep cost: graph against the no-ROS closed loop')
     bench.add_argument('--duration', type=float, default=1.0, help='simulated seconds per run')
     bench.add_argument('--write', metavar='FILE', help='also write the table to FILE (BENCHMARKS.md)')

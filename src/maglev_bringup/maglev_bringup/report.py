@@ -27,7 +27,7 @@ import matplotlib.pyplot as plt  # noqa: E402  (backend first)
 import numpy as np  # noqa: E402
 
 from .accounting import TopicLedger, audit, clock_period_samples, stamp_sample  # noqa: E402
-from .bag import needs_recovery, read_messages, recover  # noqa: E402
+from .bag import read_messages, readable_bag  # noqa: E402
 from .metrics import compute_metrics, nominal_signals  # noqa: E402
 from .realtime_report import is_realtime_run, write_realtime_report  # noqa: E402
 from .record import RecordBuilder  # noqa: E402
@@ -80,17 +80,14 @@ class Run:
     @classmethod
     def read(cls, path, scenario=None, progress=None):
         """A run read back from its directory (bag/, scenario.yaml, metrics.json) or a bare bag."""
-        bag = os.path.join(path, 'bag') if os.path.isdir(os.path.join(path, 'bag')) else path
         scenario = scenario or os.path.join(path, 'scenario.yaml')
         if not os.path.exists(scenario):
             raise FileNotFoundError(f'{scenario}: the scenario of the run is needed for its metrics '
                                     f'(pass --scenario)')
         plan = compile_scenario(scenario)
-        if needs_recovery(bag):
-            recovery = recover(bag)
-            print(f'  {bag}: its writer did not close it (the run was killed); rebuilt from its '
-                  f'{recovery.messages} complete messages, the original kept in {recovery.damaged}',
-                  file=sys.stderr)
+        bag, recovery = readable_bag(path)
+        if recovery:
+            print(f'  {bag}: {recovery}', file=sys.stderr)
         builder = RecordBuilder(plan.dofs, plan.gaps, plan.controlled)
         rate = plan.control_rate_hz
         clock_every = clock_period_samples(plan)
