@@ -9,7 +9,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from maglev_msgs.msg import CoilCommand, DofEffort, DofState
 from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterType, ParameterValue
-from rcl_interfaces.srv import SetParameters
+from rcl_interfaces.srv import DescribeParameters, SetParameters
 
 from maglev_bringup.launcher import executable_path
 from maglev_common.node import SAMPLE_QOS
@@ -168,12 +168,40 @@ def _set(node, spin_until, target, name, value):
     raise AssertionError(f'{target}/set_parameters never answered')
 
 
+def _describe(node, spin_until, target, names):
+    client = node.create_client(DescribeParameters, f'{target}/describe_parameters')
+    assert spin_until(client.service_is_ready)
+    for _ in range(5):
+        future = client.call_async(DescribeParameters.Request(names=names))
+        if spin_until(future.done, timeout=2.0):
+            return {d.name: d for d in future.result().descriptors}
+    raise AssertionError(f'{target}/describe_parameters never answered')
+
+
 def test_parameters_are_validated_on_change(ros):
     node, start, spin_until = ros
     start('maglev_controllers', 'rlq_node')
     result = _set(node, spin_until, '/maglev/rlq_node', 'reference', 2.0)
     assert not result.successful
+    # The node's own check answers before ROS's range check: node, parameter, range and unit.
     assert result.reason == 'rlq_node.reference: 2 is outside the allowed range [-1, 1] m or rad'
     assert _set(node, spin_until, '/maglev/rlq_node', 'reference', 4.0e-3).successful
+    assert _set(node, spin_until, '/maglev/rlq_node', 'reference', 1.0).successful         # the range is inclusive
+    # Inside ROS's tolerance at the bound (rel. 1e-6) but outside the range: still refused.
+    edge = _set(node, spin_until, '/maglev/rlq_node', 'reference', 1.0000001)
+    assert not edge.successful
+    assert edge.reason == 'rlq_node.reference: 1.0000001 is outside the allowed range [-1, 1] m or rad'
     read_only = _set(node, spin_until, '/maglev/rlq_node', 'inverse_rho', 1000.0)
     assert not read_only.successful and 'read-only' in read_only.reason
+
+
+def test_parameter_ranges_are_described_as_ros_ranges(ros):
+    node, start, spin_until = ros
+    start('maglev_controllers', 'rlq_node')
+    described = _describe(node, spin_until, '/maglev/rlq_node', ['reference', 'inverse_rho', 'gains'])
+    (reference,) = described['reference'].floating_point_range
+    assert (reference.from_value, reference.to_value, reference.step) == (-1.0, 1.0, 0.0)
+    assert described['reference'].additional_constraints == '[-1, 1] m or rad'
+    (inverse_rho,) = described['inverse_rho'].floating_point_range
+    assert (inverse_rho.from_value, inverse_rho.to_value) == (1e-12, 1e15) and described['inverse_rho'].read_only
+    assert not described['gains'].floating_point_range     # a list: its element range is text only

@@ -29,6 +29,7 @@ compare what it holds with what was sent.
 """
 
 import json
+import math
 import os
 import signal
 import sys
@@ -37,10 +38,11 @@ import time
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.exceptions import InvalidParameterTypeException, ParameterUninitializedException
+from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
+                              ParameterUninitializedException)
 from rclpy.parameter import Parameter
 from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -70,6 +72,9 @@ FLUSH_TIMEOUT_S = 5.0
 DIAGNOSTICS_PERIOD_S = 1.0
 SWITCH_INTERVAL_S = 0.25e-3
 
+#: The limits of a ROS IntegerRange (int64).
+INT64 = (-2 ** 63, 2 ** 63 - 1)
+
 _TYPES = {
     'bool': Parameter.Type.BOOL,
     'int': Parameter.Type.INTEGER,
@@ -80,8 +85,48 @@ _TYPES = {
 }
 
 
+def parameter_descriptor(spec, ranged=True):
+    """The ``ParameterDescriptor`` of a :class:`~maglev_common.parameters.ParameterSpec`.
+
+    Type, read-only, the description with its unit, the allowed range as text in
+    ``additional_constraints`` (also a list's per-element range and a string's choices) and, for a
+    number with ``ranged``, as ROS's ``FloatingPointRange`` or ``IntegerRange``, which ``ros2 param
+    describe`` and parameter GUIs show: the spec's inclusive ``[low, high]`` (an integer range rounded
+    inward), step 0.  An infinite bound becomes the largest double (an integer's: the int64 limit), so
+    that every value the spec accepts is inside.  A strict bound a model needs beyond the spec (a mass
+    above 0) is that model's check, not the range's.
+    """
+    descriptor = ParameterDescriptor(
+        name=spec.name, type=_TYPES[spec.kind].value, read_only=spec.read_only,
+        description=f'{spec.description} ({spec.unit})' if spec.unit else spec.description,
+        additional_constraints=spec.range_text())
+    if ranged and spec.kind == 'float':
+        descriptor.floating_point_range = [FloatingPointRange(
+            from_value=max(spec.low, -sys.float_info.max), to_value=min(spec.high, sys.float_info.max), step=0.0)]
+    elif ranged and spec.kind == 'int':
+        low = INT64[0] if math.isinf(spec.low) else max(math.ceil(spec.low), INT64[0])
+        high = INT64[1] if math.isinf(spec.high) else min(math.floor(spec.high), INT64[1])
+        descriptor.integer_range = [IntegerRange(from_value=low, to_value=high, step=0)]
+    return descriptor
+
+
+def _declare(node, spec, descriptor):
+    if spec.kind in ('floats', 'strs') and not spec.default:
+        # An empty list has no type in rclpy: declare the type, default to [].
+        node.declare_parameter(spec.name, _TYPES[spec.kind], descriptor)
+    else:
+        default = list(spec.default) if isinstance(spec.default, tuple) else spec.default
+        node.declare_parameter(spec.name, default, descriptor)
+
+
 def declare_parameters(node, specs, on_change=None):
-    """Declare ``specs`` on ``node`` with descriptors and return the validated values.
+    """Declare ``specs`` on ``node`` with descriptors (:func:`parameter_descriptor`) and return the
+    validated values.
+
+    Every value is checked by its spec, whose message names the node, the parameter, the range and
+    the unit: at start-up, and at run time before ROS's own range check (which runs first in rclpy
+    and says less), through the node's ``set_parameters_atomically``, which the parameter services
+    (``ros2 param set``) call.
 
     Parameters
     ----------
@@ -97,21 +142,15 @@ def declare_parameters(node, specs, on_change=None):
         A value from the command line or a params file is invalid.
     """
     by_name = {s.name: s for s in specs}
-    # Ranges go in additional_constraints, not in rcl's range fields: the checks
-    # below then report every violation the same way, naming field and range.
     for spec in specs:
-        descriptor = ParameterDescriptor(
-            name=spec.name, type=_TYPES[spec.kind].value, read_only=spec.read_only,
-            description=f'{spec.description} ({spec.unit})' if spec.unit else spec.description,
-            additional_constraints=spec.range_text())
         field = f'{node.get_name()}.{spec.name}'
         try:
-            if spec.kind in ('floats', 'strs') and not spec.default:
-                # An empty list has no type in rclpy: declare the type, default to [].
-                node.declare_parameter(spec.name, _TYPES[spec.kind], descriptor)
-            else:
-                default = list(spec.default) if isinstance(spec.default, tuple) else spec.default
-                node.declare_parameter(spec.name, default, descriptor)
+            try:
+                _declare(node, spec, parameter_descriptor(spec))
+            except InvalidParameterValueException:
+                # Outside the ROS range: declared without it, so that the check below refuses the value
+                # with the spec's message.
+                _declare(node, spec, parameter_descriptor(spec, ranged=False))
         except InvalidParameterTypeException:
             raise ConfigError(field, f'must be of type {_TYPES[spec.kind].name.lower()}'
                                      f'{" in " + spec.range_text() if spec.range_text() else ""}') from None
@@ -142,6 +181,14 @@ def declare_parameters(node, specs, on_change=None):
             if spec is not None and on_change is not None:
                 on_change(parameter.name, spec.check(parameter.value))
 
+    ros_set = node.set_parameters_atomically
+
+    def set_parameters_atomically(parameters):
+        # Read-only parameters are left to ROS, which refuses them as read-only.
+        result = validate([p for p in parameters if p.name in by_name and not by_name[p.name].read_only])
+        return ros_set(parameters) if result.successful else result
+
+    node.set_parameters_atomically = set_parameters_atomically
     node.add_on_set_parameters_callback(validate)
     node.add_post_set_parameters_callback(apply)
     return values

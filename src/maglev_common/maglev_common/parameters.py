@@ -13,7 +13,7 @@ same list is used
 import math
 from dataclasses import dataclass
 
-from .validation import ConfigError, finite
+from .validation import ConfigError, finite, shown
 
 
 @dataclass(frozen=True)
@@ -114,7 +114,7 @@ class ParameterSpec:
     def _number(self, field, value):
         value = finite(field, value, self.unit)
         if value < self.low or value > self.high:
-            raise ConfigError(field, f'{value:g} is outside the allowed range {self.range_text()}')
+            raise ConfigError(field, f'{shown(value)} is outside the allowed range {self.range_text()}')
         return value
 
 

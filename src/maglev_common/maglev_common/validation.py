@@ -26,6 +26,13 @@ class ConfigError(ValueError):
         super().__init__(f'{field}: {message}')
 
 
+def shown(value):
+    """A number as messages show it: ``%g`` (``1e+06``, ``0.0045``), or every digit where ``%g`` would
+    round it (``1.0000001``: not ``1``, which would read as inside a range that ends at 1)."""
+    text = f'{value:g}'
+    return text if float(text) == value else repr(float(value))
+
+
 def _describe_range(low, high, low_open, high_open, unit):
     left = '(' if low_open else '['
     right = ')' if high_open else ']'
@@ -51,7 +58,7 @@ def in_range(field, value, low=-math.inf, high=math.inf, *, low_open=False,
     above = value >= high if high_open else value > high
     if below or above:
         allowed = _describe_range(low, high, low_open, high_open, unit)
-        raise ConfigError(field, f'{value:g} is outside the allowed range {allowed}')
+        raise ConfigError(field, f'{shown(value)} is outside the allowed range {allowed}')
     return value
 
 
