@@ -59,6 +59,14 @@ def test_a_recording_stopped_mid_run_reads_back_every_message(tmp_path, stop):
     # Reliable, in order, nothing dropped between the first and the last message received.
     assert samples == list(range(samples[0], samples[0] + len(samples)))
     assert gap_states[10][1].position[0] == pytest.approx(samples[10] * 1e-6)
+    # The topic lists the profile its publisher offers, as discovery reports it (no history: ros2 bag
+    # record writes the same), so that ros2 bag play publishes reliable and volatile again.
+    import yaml
+    info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    (offered,) = next(t['topic_metadata']['offered_qos_profiles'] for t in info['topics_with_message_count']
+                      if t['topic_metadata']['name'] == '/maglev/gap_state')
+    assert (offered['reliability'], offered['durability'], offered['history'], offered['depth']) == \
+        ('reliable', 'volatile', 'unknown', 0)
 
 
 def test_an_existing_bag_directory_is_refused(tmp_path):

@@ -13,13 +13,19 @@ A bag whose writer was killed (``kill -9`` of a run) has an MCAP file without
 its summary and no metadata.yaml, which no reader opens; :func:`recover` (``maglev
 bag recover``, and ``maglev report`` by itself) rebuilds it from the complete
 records in the file, as ``ros2 bag reindex`` does for rosbag2's own bags.
+
+Every topic carries the QoS profiles its publishers offer (``offered_qos_profiles``,
+:func:`offered_qos`), so that ``ros2 bag play`` publishes with their reliability and
+durability.
 """
 
 import glob
 import os
 from dataclasses import dataclass
 
+from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 MAGLEV_MSGS = 'maglev_msgs'
@@ -45,6 +51,19 @@ def typestore():
     return store
 
 
+def offered_qos(profile):
+    """The rosbags ``Qos`` of an rclpy ``QoSProfile``, as ``offered_qos_profiles`` hold it: each policy by
+    name, each duration in s and ns (an infinite one as rosbag2 writes it, 9223372036 s 854775807 ns)."""
+    def time(duration):
+        return QosTime(*divmod(duration.nanoseconds, 1_000_000_000))
+    return Qos(history=QosHistory[profile.history.name], depth=profile.depth,
+               reliability=QosReliability[profile.reliability.name], durability=QosDurability[profile.durability.name],
+               deadline=time(profile.deadline), lifespan=time(profile.lifespan),
+               liveliness=QosLiveliness[profile.liveliness.name],
+               liveliness_lease_duration=time(profile.liveliness_lease_duration),
+               avoid_ros_namespace_conventions=profile.avoid_ros_namespace_conventions)
+
+
 class BagWriter:
     """Append raw (CDR) messages to a new rosbag2 bag.
 
@@ -62,10 +81,16 @@ class BagWriter:
         self._connections = {}
         self.count = 0
 
-    def add_topic(self, topic, msgtype):
-        """Register ``topic`` of ``msgtype`` (e.g. ``maglev_msgs/msg/PlantTruth``) once."""
+    def add_topic(self, topic, msgtype, qos=()):
+        """Register ``topic`` of ``msgtype`` (e.g. ``maglev_msgs/msg/PlantTruth``) once.
+
+        ``qos``: the profiles its publishers offer (rosbags ``Qos``, :func:`offered_qos`), written as the
+        topic's ``offered_qos_profiles`` in metadata.yaml and the MCAP channel, from which ``ros2 bag
+        play`` takes the publishers' reliability and durability.
+        """
         if topic not in self._connections:
-            self._connections[topic] = self._writer.add_connection(topic, msgtype, typestore=self.store)
+            self._connections[topic] = self._writer.add_connection(topic, msgtype, typestore=self.store,
+                                                                   offered_qos_profiles=list(qos))
 
     @property
     def topics(self):
@@ -157,10 +182,11 @@ def recover(path):
                         if isinstance(record, Schema):
                             schemas[record.id] = record.name
                         elif isinstance(record, Channel):
-                            channels[record.id] = (record.topic, schemas[record.schema_id])
+                            channels[record.id] = (record.topic, schemas[record.schema_id],
+                                                   parse_qos(record.metadata.get('offered_qos_profiles', '[]')))
                         elif isinstance(record, Message) and record.channel_id in channels:
-                            topic, msgtype = channels[record.channel_id]
-                            writer.add_topic(topic, msgtype)
+                            topic, msgtype, qos = channels[record.channel_id]
+                            writer.add_topic(topic, msgtype, qos)
                             writer.write(topic, record.log_time, record.data)
                 except (McapError, EOFError, ValueError, KeyError):
                     truncated = True   # the writer died inside a record: the rest of the file is not whole

@@ -22,11 +22,11 @@ from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 
 from maglev_common.executor import make_executor, spin_until
-from maglev_common.node import SAMPLE_QOS
+from maglev_common.node import CLOCK_QOS, DIAGNOSTICS_QOS, SAMPLE_QOS
 from maglev_plant.plant_node import EXIT_COMMAND_TIMEOUT, EXIT_DIVERGED, EXIT_RECORDER_TIMEOUT, EXIT_UNPHYSICAL
 
 from .accounting import TopicLedger, audit, cdr_sample, clock_period_samples, clock_sample
-from .bag import BagWriter
+from .bag import BagWriter, offered_qos
 from .launcher import (NAMESPACE, container_command, container_spec, node_command, node_environment, stage_topic,
                        start_process, stop_processes, write_params_file)
 from .plan import SIMULATED_ROLES, Role
@@ -154,12 +154,13 @@ class GraphMonitor:
         handlers = dict(self.builder.handlers, **{f'{NAMESPACE}/truth': self._on_truth})
         for topic, msg_type in types.items():
             if bag is not None:
-                bag.add_topic(topic, _type_name(msg_type))
+                publishers = CLOCK_QOS if topic == '/clock' else SAMPLE_QOS    # what the stages publish with
+                bag.add_topic(topic, _type_name(msg_type), [offered_qos(publishers)])
             number = (lambda data: clock_sample(data, rate)) if topic == '/clock' else cdr_sample
             node.create_subscription(msg_type, topic, self._raw_callback(topic, msg_type, handlers.get(topic), number),
                                      SAMPLE_QOS, raw=True)
         if bag is not None:
-            bag.add_topic('/diagnostics', _type_name(DiagnosticArray))
+            bag.add_topic('/diagnostics', _type_name(DiagnosticArray), [offered_qos(DIAGNOSTICS_QOS)])
         node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics_raw, SAMPLE_QOS, raw=True)
         self.complete_through = -1
         self._progress = None

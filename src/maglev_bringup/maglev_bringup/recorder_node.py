@@ -3,7 +3,9 @@
 Subscribes raw (the CDR bytes as received, nothing is re-serialised) to every
 topic it discovers, or to ``topics`` only, minus ``exclude``, and appends each
 message to ``output`` with its receive time.  The subscription QoS follows the
-publishers' (reliable if they all are).  Ctrl-C or SIGTERM closes the bag
+publishers' (reliable if they all are), and the bag lists the profiles they offer
+as DDS discovery reports them (as ``ros2 bag record`` does: history ``unknown``,
+depth 0, which discovery does not carry).  Ctrl-C or SIGTERM closes the bag
 cleanly: metadata.yaml is written and every message received is in it.
 
     ros2 run maglev_bringup recorder_node --ros-args -p output:=runs/bag1
@@ -20,7 +22,7 @@ from maglev_common.node import StageDiagnostics, declare_parameters, run_node
 from maglev_common.parameters import ParameterSpec as P
 from maglev_common.validation import ConfigError
 
-from .bag import BagWriter
+from .bag import BagWriter, offered_qos
 
 RECORDER_PARAMETERS = [
     P('output', '', 'bag directory to create (must not exist)'),
@@ -77,7 +79,7 @@ class RecorderNode(Node):
             qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                              reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
                              durability=DurabilityPolicy.VOLATILE)
-            self.bag.add_topic(topic, types[0])
+            self.bag.add_topic(topic, types[0], [offered_qos(p.qos_profile) for p in publishers])
             self.create_subscription(message_class(types[0]), topic,
                                      lambda data, topic=topic: self._on_message(topic, data), qos, raw=True)
             self._subscribed.add(topic)

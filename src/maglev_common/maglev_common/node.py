@@ -66,6 +66,11 @@ SAMPLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
 CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                        reliability=ReliabilityPolicy.RELIABLE)
 
+#: /diagnostics of every node: reliable, volatile, keep-last 10 (rclpy's default profile); one status a
+#: second needs no history.
+DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.VOLATILE)
+
 #: Longest wall time a node waits at shutdown for its readers to acknowledge what it published.
 FLUSH_TIMEOUT_S = 5.0
 
@@ -205,7 +210,7 @@ class StageDiagnostics:
 
     def __init__(self, node, hardware_id='simulation'):
         self._node = node
-        self._publisher = node.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self._publisher = node.create_publisher(DiagnosticArray, '/diagnostics', DIAGNOSTICS_QOS)
         self._name = node.get_fully_qualified_name()
         self._hardware_id = hardware_id
         self.level = DiagnosticStatus.OK
