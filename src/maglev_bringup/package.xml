@@ -23,6 +23,7 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-psutil</exec_depend>
 
   <!-- python-control, numba, rosbags, mcap, dask/distributed, pandas and pyarrow have no rosdep keys here: they are pinned in requirements-python.txt (setup.sh installs it). -->
 

@@ -8,13 +8,14 @@ arrives (zero-order hold from the arrival on: the plant is integrated with the
 previous command up to that instant and with the new one after it, at once, so
 that the next sample is ready on time); a command
 that misses its period is late and the previous one is held.  Like real
-firmware it has its own watchdog: once the loop has answered (:data:`ARM_COMMANDS` commands
-in time: a graph's first messages are slow, and a real rig sits on its pads until
-then; counted in total, so that a loop that is often late arms it too), without a
-command for ``watchdog_s`` (at least a tick) the coils go to 0 V.  It is short (30 ms by
-default) against the open-loop instability of a levitated gap: held on its last command, an EMS gap diverges with a
-time constant of tens of ms (the ball's sqrt(x0 / 2 g) ~ 25 ms at 12 mm, the vehicle's
-~16 ms at 5 mm), and a command that pulled the rig up pulls it into the rail.
+firmware it has its own watchdog: without a command for ``watchdog_s`` (at least a tick)
+the coils go to 0 V; until the loop has answered (:data:`ARM_COMMANDS` commands in time,
+counted in total, so that a loop that is often late gets there too) the allowance is the
+longer :data:`STARTUP_WATCHDOG_S`, for a graph's slow first messages.  It is short (30 ms
+by default) against the open-loop instability of a levitated gap: held on its last command,
+an EMS gap diverges with a time constant of tens of ms (the ball's sqrt(x0 / 2 g) ~ 25 ms
+at 12 mm, the vehicle's ~16 ms at 5 mm), and a command that pulled the rig up pulls it into
+the rail.
 """
 
 from maglev_hardware.protocol import VERSION, Converter, DeviceInfo
@@ -26,6 +27,7 @@ from .closed_loop import rig_models
 ADC_RANGE = (-20.0, 20.0)
 WATCHDOG_S = 0.03           # the firmware's watchdog, s (see the module's docstring)
 ARM_COMMANDS = 25           # commands in time that arm it
+STARTUP_WATCHDOG_S = 0.25   # until then, the longer allowance for a graph's slow first commands
 ADC_BITS = 16
 DAC_BITS = 16
 
@@ -53,6 +55,7 @@ class EmulatedDevice:
         self.adc = Converter(*ADC_RANGE, ADC_BITS, signed=True)
         self.dac = Converter(0.0, max_volts, DAC_BITS, signed=False)
         self.watchdog_ticks = max(1, round(watchdog_s * plan.control_rate_hz))
+        self.startup_ticks = max(self.watchdog_ticks, round(STARTUP_WATCHDOG_S * plan.control_rate_hz))
         self.tick = 0
         self.truth = None
         self._since_command = 0
@@ -84,17 +87,19 @@ class EmulatedDevice:
         self._answered += 1
 
     def switch_off(self):
-        """Coils to 0 V from now on (STOP); the watchdog waits for the next first command."""
+        """Coils to 0 V from now on (STOP); the watchdog's start-up allowance holds again."""
         self.held = [0.0] * self.coils
         self._answered = 0
 
     def advance(self):
         """Go to the next tick: the plant is already there if a command came in time (:meth:`command`),
         else it is integrated over the whole period on the held command (0 V once the watchdog has
-        expired: it is armed once :data:`ARM_COMMANDS` commands have come in time)."""
+        expired: :data:`STARTUP_WATCHDOG_S` until :data:`ARM_COMMANDS` commands have come in time,
+        ``watchdog_s`` from then on)."""
         if not self._advanced:
             self._since_command += 1
-            if self._answered >= ARM_COMMANDS and self._since_command >= self.watchdog_ticks:   # that many ticks in a row without a command
+            limit = self.watchdog_ticks if self._answered >= ARM_COMMANDS else self.startup_ticks
+            if self._since_command >= limit:   # that many ticks in a row without a command
                 self.held = [0.0] * self.coils
             self.plant.body.advance(self.held, self.plant.period)
         self._advanced = False

@@ -151,7 +151,9 @@ class GraphMonitor:
             types.update({f'{NAMESPACE}/{topic}': SensorSample for topic in plan.sensor_topics})
         clock_every = clock_period_samples(plan)
         self.ledgers = {topic: TopicLedger(topic, clock_every if topic == '/clock' else 1) for topic in types}
-        handlers = dict(self.builder.handlers, **{f'{NAMESPACE}/truth': self._on_truth})
+        # A driver's run is judged by the device's log, not by a record: its messages are only counted
+        # and written to the bag (held in memory, the record would grow with every sample).
+        handlers = {} if hardware else dict(self.builder.handlers, **{f'{NAMESPACE}/truth': self._on_truth})
         for topic, msg_type in types.items():
             if bag is not None:
                 publishers = CLOCK_QOS if topic == '/clock' else SAMPLE_QOS    # what the stages publish with

@@ -132,6 +132,8 @@ def soak(scenario, duration_s, out_dir, every_s=60.0, composed=True):
     if run.log.get('wall_s'):
         result.stable, result.stability = realtime_stability(plan, run.log, run.landing_s, run.safe_states)
         result.late_rate, result.latency_p99_ms = _per_interval(run.log, run.landing_s, every_s)
+    if not result.stable and not result.failure:     # as `maglev run --realtime` reports it
+        result.failure = f'not levitating: {result.stability or "no device log"}'
     return result
 
 

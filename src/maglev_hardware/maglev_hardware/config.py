@@ -26,7 +26,9 @@ DRIVER_PARAMETERS = [
     P('safe_volts', [0.0, 0.0, 0.0, 0.0], 'command of the safe state, one per coil', 'V', 0.0, 1000.0),
     P('landing_volts', [0.0, 0.0, 0.0, 0.0], 'command held while landing on deactivate (seed 001: a level '
       'that lowers the vehicle onto its pads), one per coil', 'V', 0.0, 1000.0),
-    P('landing_ramp_s', 0.5, 'ramp from the last command to landing_volts on deactivate', 's', 0.0, 60.0),
+    P('landing_ramp_s', 0.0, 'ramp from the last command to landing_volts on deactivate (0: a step; a '
+      'ramp is open loop near the hover command, where an unstable rig tilts: the vehicle\'s corners 2 '
+      'and 3 reached the rail during a 0.5 s ramp while 1 and 4 fell to the pads)', 's', 0.0, 60.0),
     P('landing_hold_s', 1.0, 'time landing_volts is held before the coils are switched off', 's', 0.0, 600.0),
     P('configure_timeout_s', 2.0, 'wall time the device has to answer HELLO at configure', 's', 0.01, 60.0),
     P('publish_clock', True, 'publish /clock from the device ticks (t_k = k / control_rate_hz): the graph '
