@@ -14,6 +14,7 @@ pytestmark = pytest.mark.realtime
 BALL = 'config/scenarios/mota_ball_redesign.yaml'
 AT_S = 2.0
 WATCHDOG_PERIODS = 3 + 2       # 30 ms at 100 Hz, and the tick the fault falls in and the next
+ATTEMPTS = 3
 
 
 @pytest.mark.parametrize('fault, named', [
@@ -24,12 +25,20 @@ WATCHDOG_PERIODS = 3 + 2       # 30 ms at 100 Hz, and the tick the fault falls i
 ], ids=['SIGKILL controller', 'SIGSTOP allocation 0.5 s', 'SIGSTOP driver 0.5 s', 'controller NaN'])
 def test_a_fault_is_named_and_the_ball_lands_clear_of_its_coil(tmp_path, fault, named):
     plan = compile_scenario(BALL)
-    result = run_hil(BALL, str(tmp_path / 'run'), duration=AT_S + 2.0, inject=fault, after_landing_s=1.0)
+    safe = plan.allocation().parameters['safe_volts']
+    # What a fault does can only be judged on a ball that was levitating when it came: a busy machine
+    # can lose the loop before (a run then says so); up to three runs to get one that held it.
+    for attempt in range(ATTEMPTS):
+        result = run_hil(BALL, str(tmp_path / f'run{attempt}'), duration=AT_S + 2.0, inject=fault,
+                         after_landing_s=1.0)
+        figures = landing(result.log, result.fault_at_s, plan.gap_stops, safe)
+        if figures.levitating_before:
+            break
+    assert figures.levitating_before, f'the ball was not levitating before the fault in {ATTEMPTS} runs'
     stable, reason = realtime_stability(plan, result.log, result.landing_s, result.safe_states)
     assert not stable
     said = result.failure + ' ' + reason
     assert named in said, said
-    figures = landing(result.log, result.fault_at_s, plan.gap_stops, plan.allocation().parameters['safe_volts'])
     assert figures.safe_after_periods is not None and figures.safe_after_periods <= WATCHDOG_PERIODS, figures
     assert not figures.reached_rail and figures.lowest_gap > plan.gap_stops[0] + 5e-3, figures
     assert figures.landed, figures

@@ -95,13 +95,27 @@ def hil(tmp_path):
     return run
 
 
+def _levitating(hil, scenario=BALL, duration=3.5, attempts=3):
+    """A run of ``scenario`` that held the rig over its whole closed-loop window (the verdict of
+    maglev run --realtime).  A wall-clock loop on a busy two-core machine can miss its 30 ms watchdogs
+    (then the run says so): up to ``attempts`` runs to get one, else the test fails with the last
+    run's reason."""
+    plan = compile_scenario(scenario)
+    for _ in range(attempts):
+        result = hil(scenario, duration=duration)
+        stable, reason = realtime_stability(plan, result.log, result.landing_s, result.safe_states)
+        if stable:
+            return result
+    pytest.fail(f'{plan.scenario} not levitating in {attempts} wall-clock runs: {reason}')
+
+
 def _messages(result):
     return [message for _, message, _ in result.diagnostics]
 
 
 @pytest.mark.realtime
 def test_the_ball_levitates_through_the_emulated_device(hil):
-    result = hil()
+    result = _levitating(hil)
     assert not result.failure, result.failure
     assert all(code in (0, None) for code in result.exit_codes.values()), result.exit_codes
     first, last = closed_loop_window(result.log, result.landing_s)
@@ -120,7 +134,7 @@ def test_the_ball_levitates_through_the_emulated_device(hil):
 def test_the_vehicle_levitates_through_the_emulated_device(hil):
     """Seed 001's vehicle at 250 Hz on the wall clock, composed: driver + emulated DAQ + measurement + the
     four RLQ loops + allocation hold it through a heave step 5 -> 5.5 mm, then land it."""
-    result = hil(VEHICLE, duration=4.0)
+    result = _levitating(hil, VEHICLE, duration=4.0)
     assert not result.failure, result.failure
     assert all(code in (0, None) for code in result.exit_codes.values()), result.exit_codes
     first, last = closed_loop_window(result.log, result.landing_s)

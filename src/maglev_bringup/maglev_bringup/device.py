@@ -11,7 +11,9 @@ that misses its period is late and the previous one is held.  Like real
 firmware it has its own watchdog: without a command for ``watchdog_s`` (at least a tick)
 the coils go to 0 V; until the loop has answered (:data:`ARM_COMMANDS` commands in time,
 counted in total, so that a loop that is often late gets there too) the allowance is the
-longer :data:`STARTUP_WATCHDOG_S`, for a graph's slow first messages.  It is short (30 ms
+longer :data:`STARTUP_WATCHDOG_S`, for a graph's slow first messages.  Once tripped it holds
+the coils off until STOP (a rig that has dropped is not lifted again by the next command of a
+loop that wound up meanwhile; the next START starts afresh).  It is short (30 ms
 by default) against the open-loop instability of a levitated gap: held on its last command,
 an EMS gap diverges with a time constant of tens of ms (the ball's sqrt(x0 / 2 g) ~ 25 ms
 at 12 mm, the vehicle's ~16 ms at 5 mm), and a command that pulled the rig up pulls it into
@@ -60,6 +62,7 @@ class EmulatedDevice:
         self.truth = None
         self._since_command = 0
         self._answered = 0            # commands in time since START (armed from ARM_COMMANDS on)
+        self.tripped_at = None        # s, device time at which the watchdog switched the coils off (latched)
         self._advanced = False
         self.held = list(self.plant.body.coil_volts)
 
@@ -74,8 +77,9 @@ class EmulatedDevice:
         """Apply the D/A command of the current tick, arrived ``fraction`` (0..1) of a period after its
         sample: the plant is integrated at once to the next tick, with the held command up to the
         arrival and the new one after it, so that the next tick's sample is ready when it is due
-        (the device's own delay stays that of its sensor models, as on a DAQ)."""
-        volts = [self.dac.to_volts(c) for c in codes]
+        (the device's own delay stays that of its sensor models, as on a DAQ).  Once the watchdog has
+        tripped the coils stay off whatever comes (:attr:`tripped_at`), until STOP."""
+        volts = [self.dac.to_volts(c) for c in codes] if self.tripped_at is None else [0.0] * self.coils
         fraction = min(max(fraction, 0.0), 1.0)
         body, period = self.plant.body, self.plant.period
         if fraction > 0.0:
@@ -90,6 +94,7 @@ class EmulatedDevice:
         """Coils to 0 V from now on (STOP); the watchdog's start-up allowance holds again."""
         self.held = [0.0] * self.coils
         self._answered = 0
+        self.tripped_at = None
 
     def advance(self):
         """Go to the next tick: the plant is already there if a command came in time (:meth:`command`),
@@ -99,8 +104,9 @@ class EmulatedDevice:
         if not self._advanced:
             self._since_command += 1
             limit = self.watchdog_ticks if self._answered >= ARM_COMMANDS else self.startup_ticks
-            if self._since_command >= limit:   # that many ticks in a row without a command
+            if self._since_command >= limit and self.tripped_at is None:   # that many ticks without a command
                 self.held = [0.0] * self.coils
+                self.tripped_at = self.plant.time(self.tick)
             self.plant.body.advance(self.held, self.plant.period)
         self._advanced = False
         self.tick += 1

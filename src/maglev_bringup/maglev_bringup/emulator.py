@@ -11,7 +11,8 @@ and the latency of every command from its SAMPLES frame (late ones included), an
 with the plant's true state (``true_gaps`` at the sensors, ``true_position`` of every coordinate,
 ``magnet_gaps`` and ``at_stop`` of every magnet) and the coil command in force at every tick
 (``volts``) to ``--out`` (JSON) when it stops (SIGINT/SIGTERM, ``--duration``,
-the plant's state overflowing: ``diverged_at_s``, or leaving the physical range: ``unphysical``).  Like a DAQ on a rig, its clock and its
+the plant's state overflowing: ``diverged_at_s``, or leaving the physical range: ``unphysical``;
+``watchdog_at_s``: when the device's watchdog switched the coils off).  Like a DAQ on a rig, its clock and its
 plant run from the first START on: STOP switches the coils off and stops the stream, and the
 plant goes on under 0 V (the vehicle settles on its pads) until the next START (a driver's
 deactivate then activate); the ticks between are logged as late (no command was due).
@@ -169,6 +170,8 @@ class Emulator:
         self.log['magnet_gaps'].append(list(device.truth.magnet_gaps))
         self.log['at_stop'].append([bool(x) for x in device.truth.at_stop])
         self.log['volts'].append(list(device.held))     # the coil command in force as the tick begins
+        if device.tripped_at is not None and 'watchdog_at_s' not in self.log:
+            self.log['watchdog_at_s'] = device.tripped_at
         self.log['time_s'].append(device.plant.time(device.tick))
         self.log['wall_s'].append(now)          # CLOCK_MONOTONIC: comparable with the runner's
         if self.streaming and (self.faults['silent_after'] is None or elapsed < self.faults['silent_after']):

@@ -405,8 +405,9 @@ def realtime_stability(plan, log, landing_s=None, safe_states=()):
     controlled magnet clear of its stops, :func:`~maglev_bringup.metrics.contact_verdict`) and after lift-off never touched a stop (rail or pads) and kept
     every true gap inside the sensors' range; over the window's last :data:`FINAL_WINDOW_S` every
     coordinate's mean is within tolerance (heave 0.2 mm, angles 2 mrad) of where its reference holds
-    it (:func:`settled_offset`: the step response settled); and no node fell back to a safe state (``safe_states``: the driver's latch, the
-    allocation's safe command) while the loop ran.
+    it (:func:`settled_offset`: the step response settled); no node fell back to a safe state
+    (``safe_states``: the driver's latch, the allocation's safe command) and the device's watchdog
+    did not switch the coils off while the loop ran.
     """
     if 'unphysical' in log:
         return False, f'the plant left the physical range at t = {log["unphysical"]["at_s"]:.3f} s: ' \
@@ -415,6 +416,10 @@ def realtime_stability(plan, log, landing_s=None, safe_states=()):
         return False, f'the plant diverged at t = {log["diverged_at_s"]:.3f} s'
     if safe_states:
         return False, f'a safe state while the loop ran ({safe_states[0]})'
+    tripped = log.get('watchdog_at_s')
+    if tripped is not None and (landing_s is None or not log.get('wall_s')
+                                or tripped < _device_time_at(log, landing_s)):
+        return False, f'the device\'s watchdog switched the coils off at t = {tripped:.3f} s (no command in time)'
     first, last = closed_loop_window(log, landing_s)
     if last - first < 2:
         return False, 'the loop never closed (no command answered in time)'
@@ -438,6 +443,12 @@ def realtime_stability(plan, log, landing_s=None, safe_states=()):
                           f'(tolerance {tolerance:g})'
     return True, ('levitating over the whole closed-loop window: off the stops after lift-off, gaps in range, '
                   'within tolerance of the reference at the end, no safe state')
+
+
+def _device_time_at(log, wall_s):
+    """The device's time (s) at the monotonic wall time ``wall_s`` of its log."""
+    k = min(int(np.searchsorted(np.asarray(log['wall_s']), wall_s)), len(log['time_s']) - 1)
+    return log['time_s'][k]
 
 
 def settled_offset(plan):
