@@ -115,12 +115,12 @@ def _messages(result):
 
 @pytest.mark.realtime
 def test_the_ball_levitates_through_the_emulated_device(hil):
-    result = _levitating(hil)
+    result = _levitating(hil, BALL, duration=7.0)      # the whole scenario: judged settled at its end
     assert not result.failure, result.failure
     assert all(code in (0, None) for code in result.exit_codes.values()), result.exit_codes
     first, last = closed_loop_window(result.log, result.landing_s)
     gaps = np.array(result.log['true_gaps'])[first:last]
-    assert last - first > 300                                              # 3.5 s at 100 Hz, loop closed
+    assert last - first > 600                                              # 7 s at 100 Hz, loop closed
     assert np.all((gaps > 10.0e-3) & (gaps < 14.0e-3))                     # levitating through 12 -> 13 -> 11 mm
     assert gaps[-1, 0] == pytest.approx(11e-3, abs=0.5e-3)
     stats = summary(result.log, result.landing_s)       # figures: BENCHMARKS.md, not asserted here
