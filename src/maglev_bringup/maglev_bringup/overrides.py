@@ -56,15 +56,10 @@ def _container(field_name, documents, path, create):
     name, segments = parse_path(field_name, path)
     node = documents[name]
     for depth, segment in enumerate(segments[:-1]):
-        where = dotted(name, segments[:depth])
-        if isinstance(segment, int):
-            if not isinstance(node, list):
-                raise ConfigError(field_name, f'{where} is not a list')
-            if segment >= len(node):
-                raise ConfigError(field_name, f'{where} has no element [{segment}] (it has {len(node)})')
-        elif not isinstance(node, dict):
-            raise ConfigError(field_name, f'{where} is not a mapping')
-        elif segment not in node:
+        problem = _step_problem(dotted(name, segments[:depth]), node, segment)
+        if problem:
+            raise ConfigError(field_name, problem)
+        if not isinstance(segment, int) and segment not in node:
             if not create or isinstance(segments[depth + 1], int):
                 raise ConfigError(field_name, f'{dotted(name, segments[:depth + 1])} is not set')
             node[segment] = {}
@@ -86,15 +81,22 @@ def set_value(field_name, documents, path, value):
     """Set ``path`` in ``documents`` (``{name: mapping}``) to ``value``; missing mappings on the way are
     created, list elements are not (an index must be inside the list)."""
     name, segments, node = _container(field_name, documents, path, create=True)
-    where, last = dotted(name, segments[:-1]), segments[-1]
-    if isinstance(last, int):
+    problem = _step_problem(dotted(name, segments[:-1]), node, segments[-1])
+    if problem:
+        raise ConfigError(field_name, problem)
+    node[segments[-1]] = value
+
+
+def _step_problem(where, node, segment):
+    """'' if ``segment`` (an index or a key) can be taken in ``node`` (at ``where``), else why not."""
+    if isinstance(segment, int):
         if not isinstance(node, list):
-            raise ConfigError(field_name, f'{where} is not a list')
-        if last >= len(node):
-            raise ConfigError(field_name, f'{where} has no element [{last}] (it has {len(node)})')
+            return f'{where} is not a list'
+        if segment >= len(node):
+            return f'{where} has no element [{segment}] (it has {len(node)})'
     elif not isinstance(node, dict):
-        raise ConfigError(field_name, f'{where} is not a mapping')
-    node[last] = value
+        return f'{where} is not a mapping'
+    return ''
 
 
 def unaliased(value):
