@@ -184,7 +184,7 @@ class GraphMonitor:
         commands = msg_type is CoilCommand
 
         def on_raw(data):
-            msg = deserialize_message(data, msg_type) if handler is not None else None
+            msg = deserialize_message(data, msg_type) if handler is not None or commands else None
             if commands and msg.safe_state:
                 # The allocation's fallback, not the sample's answer: in the bag as sent, not in the record.
                 if bag is not None:
