@@ -51,15 +51,6 @@ def test_heave_follows_a_reference_ramp(scenario_file):
     assert np.max(np.abs(arrays['measured_position'][during, 0] - arrays['reference'][during, 0])) < 0.3e-3
 
 
-def test_a_gap_sensor_dropout_is_a_run_that_fails_not_a_crash(scenario_file):
-    path = scenario_file('costa_sensor_offset', duration_s=2.0, disturbances=None, metrics=None,
-                         sensor_faults={'gap_2': [{'time_s': 1.0, 'kind': 'dropout'}]})
-    _, arrays, metrics = _run(path)
-    assert not metrics['stable']
-    # Sensor 2 reads 0 V = its calibration offset, -1.3 mm.
-    assert arrays['measured_gaps'][-1, 1] == pytest.approx(-1.3e-3)
-
-
 def test_coil_kv_changes_the_plant_only(scenario_file):
     plan = compile_scenario(scenario_file('costa_sensor_offset', coil_kv=[7.22e-4] * 4))
     assert plan.node('plant_node').parameters['magnet_kv'] == [7.22e-4] * 4

@@ -43,7 +43,8 @@ class ClosedLoop:
         """Run to the plan's duration; returns the filled :class:`RunRecord`.
 
         A diverged (non-finite) state ends the record early, a result; a state that
-        leaves the physical range ends it with :attr:`failure` set.
+        leaves the physical range, or a sensor-channel fault found by the measurement (whose
+        node then publishes nothing more), ends it with :attr:`failure` set.
         """
         self.failure = ''
         record = record or RunRecord(self.dofs, self.gap_names, list(self.plan.controlled))
@@ -53,6 +54,9 @@ class ClosedLoop:
             t = stamp_seconds(*split_ns(sample_stamp_ns(k, rate)))
             truth = self.plant.sample(k)
             state = self._measure(t, truth)
+            if state.fault:
+                self.failure = f'the measurement found a sensor fault at sample {k}: {state.fault}'
+                break
             positions = dict(zip(self.dofs, state.dof_position))
             positions.update(zip(self.gap_names, state.gap_position))
             rates = dict(zip(self.dofs, state.dof_velocity))

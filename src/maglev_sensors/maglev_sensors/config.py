@@ -14,6 +14,7 @@ from maglev_plant.body import four_corner_geometry
 from .accelerometer import AccelerometerArray
 from .adc import AdcChannel
 from .barrier_sensor import LightBarrierArray
+from .channel_health import ChannelHealth
 from .faults import ChannelFaults
 from .gap_sensor import GapSensorArray
 from .hall_sensor import HallSensor
@@ -86,6 +87,16 @@ MEASUREMENT_PARAMETERS = [
     P('gravity', 9.807, 'gravitational acceleration', 'm/s^2', 0.0, 100.0),
     P('input_timeout_s', 0.5, 'wall time an input may lag the other before it is reported lost', 's',
       0.001, 60.0),
+    P('gap_dead_volts', 0.05, 'a gap-sensor reading at or below this is a dead channel (a lost signal)', 'V',
+      -100.0, 100.0),
+    P('gap_clipped_volts', 9.99, 'a gap-sensor reading at or above this is clipped by the A/D, never frozen '
+      '(the 0-10 V, 12-bit top code reads 9.9976 V)', 'V', -100.0, 100.0),
+    P('accel_dead_volts', 0.05, 'an accelerometer reading at or below this is a dead channel', 'V',
+      -100.0, 100.0),
+    P('accel_clipped_volts', 4.99, 'an accelerometer reading at or above this is clipped by the A/D '
+      '(the 0-5 V, 12-bit top code reads 4.9988 V)', 'V', -100.0, 100.0),
+    P('frozen_samples', 20, 'identical readings in a row that make a frozen channel (0: no check; '
+      'noise-free sensors give no evidence)', 'samples', 0, 1000000),
 ] + [p for ch in GAP_CHANNELS for p in (
     P(f'gap_offset.{ch}.times_s', [], f'instants of the {ch} measurement offset steps', 's', 0.0, 1e6),
     P(f'gap_offset.{ch}.values_m', [], f'offset added to the measured {ch} from each instant on', 'm',
@@ -142,10 +153,13 @@ def build_measurement(values):
         if values.get(key):
             schedules[i] = StepSchedule(f'measurement_node.gap_offset.{ch}', 0.0, values[key],
                                         values[f'gap_offset.{ch}.values_m'])
+    health = [ChannelHealth(values[f'{kind}_channel_ids'], values[f'{kind}_dead_volts'],
+                            values[f'{kind}_clipped_volts'], values['frozen_samples'], f'measurement_node.{kind}_')
+              for kind in ('gap', 'accel')]
     return MeasurementProcessor(
         values['gap_slopes'], values['gap_offsets'], values['accel_sensitivities'], geometry,
         values['control_rate_hz'], values['cutoff_rad_s'], max(values['reference_time_s'], 1e-9),
-        values['gravity'], schedules)
+        values['gravity'], schedules, *health)
 
 
 #: Light barrier of the ball rig (seed 002 gives no characteristic: assumed values).

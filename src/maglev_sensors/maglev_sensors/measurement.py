@@ -14,6 +14,10 @@ Per sample, from raw sensor volts to the state the per-DOF controllers use:
    integrator);
 5. gap-to-DOF transform ``T`` for positions and rates (eqs. 3.42-3.56).
 
+Not in the seed: every raw reading first passes a dead/frozen channel check
+(:mod:`maglev_sensors.channel_health`); the first fault found is latched in
+:attr:`MeasuredState.fault`, and the stage's users stop the loop on it.
+
 ``T`` is computed as the pseudo-inverse of the sensor geometry ``S``
 (``s = S q``).  Because the columns of ``S`` are orthogonal, this gives
 exactly the seed's matrix: rows ``1/4``, ``±1/(2b)``, ``±1/(2l)``, for the
@@ -44,6 +48,7 @@ class MeasuredState:
     gap_position: list
     gap_velocity: list
     calibrating: bool
+    fault: str = ''   # the latched sensor-channel fault ('' while every channel is healthy)
 
 
 class MeasurementProcessor:
@@ -68,11 +73,14 @@ class MeasurementProcessor:
         m/s^2.
     gap_offsets_schedule : dict of int to StepSchedule, optional
         Offset added to the measured gap of channel ``i`` (0-based), m.
+    gap_health, accel_health : ChannelHealth, optional
+        Dead/frozen checks of the raw gap and accelerometer readings (none: every reading is
+        taken at its word, as in the seed).
     """
 
     def __init__(self, gap_slopes, gap_offsets, accel_sensitivities, sensor_geometry,
                  sample_rate_hz, cutoff_rad_s=8.0, reference_time_s=0.2, gravity=9.807,
-                 gap_offsets_schedule=None):
+                 gap_offsets_schedule=None, gap_health=None, accel_health=None):
         self.gap_slopes = vector('measurement.gap_slopes', gap_slopes, check=positive, unit='m/V')
         n = len(self.gap_slopes)
         self.gap_offsets = vector('measurement.gap_offsets', gap_offsets, n)
@@ -94,6 +102,7 @@ class MeasurementProcessor:
         self._velocity_filters = [DiscreteFilter.from_continuous(velocity_tf, rate) for _ in range(n)]
         self.reference_volts = [0.0] * n
         self._samples_averaged = 0
+        self.gap_health, self.accel_health = gap_health, accel_health
 
     @property
     def calibrating(self):
@@ -128,6 +137,10 @@ class MeasurementProcessor:
             raise ConfigError('measurement.inputs',
                               f'expected {n} gap and {n} accelerometer channels, '
                               f'got {len(gap_volts)} and {len(accel_volts)}')
+        fault = ''
+        for health, volts in ((self.gap_health, gap_volts), (self.accel_health, accel_volts)):
+            if health is not None:
+                fault = fault or health.check(volts, t)
         gaps = self.gaps_from_volts(gap_volts, t)
         calibrating = self.calibrating
         corner_velocities = self._corner_velocities(accel_volts)
@@ -137,4 +150,5 @@ class MeasurementProcessor:
             gap_position=gaps,
             gap_velocity=corner_velocities,
             calibrating=calibrating,
+            fault=fault,
         )

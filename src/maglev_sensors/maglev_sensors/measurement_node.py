@@ -11,6 +11,11 @@ Subscribes ``gap_sensors/volts`` and ``accelerometers/volts``
 
 If one input lags the other by more than ``input_timeout_s`` (wall time) the
 node reports the missing input on /diagnostics.
+
+A dead or frozen sensor channel (:mod:`maglev_sensors.channel_health`) latches the
+node's safe state: it reports the channel at ERROR on /diagnostics and publishes no
+more state, so the controllers stop and the driver lands the rig on its command
+watchdog (fail silent: a state computed from a dead sensor would steer the loop).
 """
 
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -66,6 +71,12 @@ class MeasurementNode(Node):
             state = self.processor.update(t, gaps.volts, accels.volts)
         except ConfigError as error:
             self._reject(msg.sample, str(error))
+            return
+        if state.fault:
+            if self.diagnostics.level != DiagnosticStatus.ERROR:
+                self.get_logger().error(f'sensor fault at sample {msg.sample}: {state.fault}')
+            self.diagnostics.set(DiagnosticStatus.ERROR, f'safe state: sensor fault, state no longer '
+                                 f'published: {state.fault}', last_sample=self._cache.sample)
             return
         dof = DofState(header=gaps.header, sample=msg.sample, names=self._dof_names,
                        position=state.dof_position, velocity=state.dof_velocity)

@@ -23,6 +23,7 @@ class PositionState:
     dof_velocity: list
     gap_position: list
     gap_velocity: list
+    fault: str = ''   # no channel checks on these rigs (their scenarios have no sensor faults)
 
 
 class PositionMeasurement:

@@ -52,6 +52,8 @@ def stages(spec, rig, settings):
         # The seed's sec. 5.8 simulations feed back exact velocities: integrate the
         # ideal accelerometers without the high-pass.
         measurement['cutoff_rad_s'] = 0.0
+        # A noise-free reading repeats itself whenever the body is still: no frozen-channel evidence.
+        measurement['frozen_samples'] = 0
     offsets = known_keys('disturbances.gap_offset', disturbances.get('gap_offset', {}), CORNER_GAPS)
     for gap, entries in offsets.items():
         times, values = steps(f'disturbances.gap_offset.{gap}', entries, 'value_m')

@@ -1,0 +1,74 @@
+"""Sensor channel health: dead and frozen channels found from the readings alone.
+
+The seed-001 processing takes every reading at its word; a broken wire or a frozen A/D
+channel then steers the loop: a dropped-out gap sensor reads 0 V (its calibration offset,
+a corner apparently on the rail, so the loop pulls that corner down), a stuck one holds
+its last value while the corner moves.  Two checks, per channel, per sample:
+
+* **dead**: a reading at or below ``dead_volts``.  The inductive gap sensors output
+  ``(gap - offset) / slope``, at least ~0.6 V at any gap the rail stop allows; the
+  accelerometers sit at ~2.5 V under 1 g and would need ~2.8 g upward to reach 0 V.
+  0 V is a lost signal.
+* **frozen**: ``frozen_samples`` bit-identical readings in a row strictly between
+  ``dead_volts`` and ``clipped_volts``.  A sensor with noise of about two codes through a
+  12-bit converter repeats a code in consecutive samples with probability ~0.14, twenty in
+  a row ~1e-17; a reading at the converter's top is clipped, not frozen (the seed's gap
+  sensor 2 clips above 6.6 mm, at the 7.5 mm operating gap).  Ideal (noise-free) sensors
+  give no such evidence: ``frozen_samples = 0`` turns the check off.
+
+A fault latches: the first one found is the array's verdict until :meth:`ChannelHealth.reset`.
+"""
+
+from maglev_common.validation import ConfigError, finite, integer
+
+
+class ChannelHealth:
+    """Dead- and frozen-channel checks of one sensor array (see the module docstring).
+
+    Parameters
+    ----------
+    names : sequence of str
+        Channel ids, in reading order (named in the fault).
+    dead_volts : float
+        A reading at or below this is a dead channel, V.
+    clipped_volts : float
+        A reading at or above this is clipped (never counted as frozen), V.
+    frozen_samples : int
+        Identical readings in a row that make a frozen channel (0: no frozen check).
+    field : str
+        Prefix of the parameter names in error messages (``<field>dead_volts``...).
+    """
+
+    def __init__(self, names, dead_volts, clipped_volts, frozen_samples, field='health.'):
+        self.names = list(names)
+        self.dead_volts = finite(f'{field}dead_volts', dead_volts, 'V')
+        self.clipped_volts = finite(f'{field}clipped_volts', clipped_volts, 'V')
+        if self.clipped_volts <= self.dead_volts:
+            raise ConfigError(f'{field}clipped_volts', f'must be above dead_volts ({self.dead_volts:g} V)')
+        self.frozen_samples = integer(f'{field}frozen_samples', frozen_samples, 0, 1_000_000)
+        self.reset()
+
+    def reset(self):
+        """Forget the history and any latched fault."""
+        self.fault = ''
+        self._last = [None] * len(self.names)
+        self._repeats = [0] * len(self.names)
+
+    def check(self, volts, t):
+        """Feed one reading per channel (V) taken at ``t`` (s); returns the latched fault, ``''`` if none."""
+        if self.fault:
+            return self.fault
+        for i, (name, v) in enumerate(zip(self.names, volts)):
+            if v <= self.dead_volts:
+                self.fault = (f'{name} dead: reads {v:.3f} V (at or below {self.dead_volts:g} V: a lost signal, '
+                              f'or a corner beyond the sensor\'s range) '
+                              f'at t = {t:.3f} s')
+                return self.fault
+            repeated = v == self._last[i] and v < self.clipped_volts
+            self._repeats[i] = self._repeats[i] + 1 if repeated else 1
+            self._last[i] = v
+            if self.frozen_samples and self._repeats[i] >= self.frozen_samples:
+                self.fault = (f'{name} frozen: {self._repeats[i]} identical readings of {v:.4f} V '
+                              f'in a row at t = {t:.3f} s')
+                return self.fault
+        return ''
