@@ -144,39 +144,7 @@ printf '%s\n' "$ROS_DISTRO_PATH" >"$VENV/.maglev-ros-distro"   # read by env.sh
 # prefix's numpy include dir).  CMake refuses to generate while those paths do not exist,
 # so point them at this interpreter's dirs.  Idempotent: rewritten files no longer match.
 if [ "$MODE" = wheels ]; then
-  "$VPY" - "$VENV" <<'PYEOF'
-import glob, os, re, sys, sysconfig
-import numpy
-venv = sys.argv[1]
-py_inc = sysconfig.get_paths()['include']
-np_inc = numpy.get_include()
-if not os.path.isfile(os.path.join(py_inc, 'Python.h')):
-    sys.exit(f'[setup] ERROR: {py_inc}/Python.h missing: install the Python development headers '
-             f'(e.g. apt-get install python3-dev) or use another interpreter (PYTHON=...)')
-rules = [
-    # numpy first: its build path also starts with /opt/python/cp3XX-cp3XX/
-    (re.compile(r'/opt/python/cp3\d+-cp3\d+/lib/python3\.\d+/site-packages/numpy/(?:_core/|core/)?include'), np_inc),
-    (re.compile(r'/opt/python/cp3\d+-cp3\d+/include/python3\.\d+'), py_inc),
-]
-changed = 0
-seen = set()
-for path in sorted(glob.glob(os.path.join(venv, 'share', '*', 'cmake', '*.cmake'))):
-    with open(path, encoding='utf-8') as f:
-        text = f.read()
-    new = text
-    for rx, repl in rules:
-        seen.update(rx.findall(new))
-        new = rx.sub(lambda m, r=repl: r, new)
-    if new != text:
-        with open(path, 'w', encoding='utf-8') as f:
-            f.write(new)
-        changed += 1
-if changed:
-    print(f'[setup] CMake include fix: rewrote {changed} files: '
-          + ', '.join(sorted(seen)) + f' -> {py_inc}, {np_inc}')
-else:
-    print('[setup] CMake include fix: nothing to rewrite (already done)')
-PYEOF
+  "$VPY" "$ROOT/scripts/fix_wheel_cmake.py" "$VENV"
 fi
 
 # ---------------------------------------------------------------- colcon build
@@ -194,7 +162,7 @@ COLCON_ARGS=(build --base-paths src --event-handlers console_cohesion+
 # (sources under src/, config/, the installed requirements, the colcon arguments).
 BUILD_STAMP="$ROOT/build/.maglev-build.sha256"
 BUILD_NOW="$( { echo "$STAMP_NOW ${COLCON_ARGS[*]}";
-                find src config -type f ! -path '*/__pycache__/*' ! -name '*.pyc' -print0 2>/dev/null \
+                find src -type f ! -path '*/__pycache__/*' ! -name '*.pyc' -print0 2>/dev/null \
                   | LC_ALL=C sort -z | xargs -0 -r sha256sum; } | sha256sum | cut -d' ' -f1)"
 if [ "${MAGLEV_FORCE_BUILD:-0}" != 1 ] && [ -f "$BUILD_STAMP" ] && [ -f "$ROOT/install/setup.bash" ] \
    && [ "$(cat "$BUILD_STAMP")" = "$BUILD_NOW" ]; then

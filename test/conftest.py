@@ -17,9 +17,9 @@ os.chdir(REPO)
 
 
 def pytest_collection_modifyitems(items):
-    """A test that is not ``graph``, ``realtime`` or ``distributed`` is ``unit`` (pytest.ini)."""
+    """A test that is not ``graph``, ``realtime``, ``distributed`` or ``install`` is ``unit`` (pytest.ini)."""
     for item in items:
-        if not any(item.get_closest_marker(m) for m in ('graph', 'realtime', 'distributed')):
+        if not any(item.get_closest_marker(m) for m in ('graph', 'realtime', 'distributed', 'install')):
             item.add_marker(pytest.mark.unit)
 
 

@@ -24,8 +24,13 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-psutil</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>python-control-pip</exec_depend>
+  <exec_depend>python3-rosbags-pip</exec_depend>
+  <exec_depend>python3-pandas</exec_depend>
 
-  <!-- python-control, numba, rosbags, mcap, dask/distributed, pandas and pyarrow have no rosdep keys here: they are pinned in requirements-python.txt (setup.sh installs it). -->
+  <!-- mcap (bag recovery), dask/distributed (distributed sweeps) and pyarrow (Parquet export) have
+       no rosdep keys: they are imported only by those features and pinned in requirements-python.txt. -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -7,23 +7,16 @@ package_name = 'maglev_bringup'
 
 
 def _config_data_files():
-    """Install the repository's config/ tree into share/<pkg>/config/.
+    """This package's config/ tree (rigs, controllers, scenarios, ...) into share/<pkg>/config/.
 
-    Paths are relative to this setup.py (colcon runs it from this directory).
-    A missing config/ directory simply installs nothing.
+    Paths are relative to this setup.py, which colcon runs from this directory; the
+    repository's top-level ``config`` is a link to this tree.
     """
-    here = os.path.dirname(os.path.abspath(__file__))
-    config_rel = os.path.join('..', '..', 'config')
     entries = {}
-    pattern = os.path.join(here, config_rel, '**', '*')
-    for path in sorted(glob.glob(pattern, recursive=True)):
-        if not os.path.isfile(path):
-            continue
-        rel_to_config = os.path.relpath(path, os.path.join(here, config_rel))
-        dest = os.path.join('share', package_name, 'config',
-                            os.path.dirname(rel_to_config)).rstrip(os.sep)
-        entries.setdefault(dest, []).append(
-            os.path.join(config_rel, rel_to_config))
+    for path in sorted(glob.glob(os.path.join('config', '**', '*'), recursive=True)):
+        if os.path.isfile(path):
+            dest = os.path.join('share', package_name, os.path.dirname(path))
+            entries.setdefault(dest, []).append(path)
     return sorted(entries.items())
 
 

@@ -17,8 +17,7 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
-
-  <!-- python-control, numba and rosbags have no rosdep keys: they are pinned in requirements-python.txt (setup.sh installs it). -->
+  <exec_depend>python-control-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -28,6 +28,8 @@ from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
+from maglev_common.validation import require_module
+
 MAGLEV_MSGS = 'maglev_msgs'
 
 
@@ -163,9 +165,10 @@ def recover(path):
     The damaged directory is kept beside it as ``<path>.damaged``; the rebuilt bag (metadata.yaml
     and a complete MCAP file) takes its place, with every complete message in its order.
     """
-    from mcap.exceptions import McapError
-    from mcap.records import Channel, Message, Schema
-    from mcap.stream_reader import StreamReader
+    McapError = require_module('mcap.exceptions', 'bag recover').McapError
+    records = require_module('mcap.records', 'bag recover')
+    Channel, Message, Schema = records.Channel, records.Message, records.Schema
+    StreamReader = require_module('mcap.stream_reader', 'bag recover').StreamReader
     if not needs_recovery(path):
         raise ValueError(f'{path} is not a bag that needs recovery (no MCAP file, or metadata.yaml present)')
     damaged = os.path.normpath(path) + '.damaged'

@@ -256,6 +256,9 @@ def main(argv=None):
         signal.signal(signal.SIGHUP, _interrupt)
     try:
         return args.func(args)
+    except ConfigError as error:   # what a command does not name itself (e.g. an optional package missing)
+        print(f'maglev {args.command}: {error}', file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print('maglev: interrupted; node processes stopped', file=sys.stderr)
         return 130

@@ -36,7 +36,7 @@ import sys
 import numpy as np
 
 from maglev_common.timebase import stamp_seconds
-from maglev_common.validation import ConfigError
+from maglev_common.validation import ConfigError, require_module
 
 from .bag import read_messages, readable_bag
 from .scenario import compile_scenario
@@ -236,7 +236,9 @@ def write_mat(tables, path):
 
 def write_frames(tables, directory, extension):
     """One ``<name>.<extension>`` (csv or parquet) per topic into ``directory``."""
-    import pandas as pd
+    pd = require_module('pandas', 'export.format')
+    if extension == 'parquet':
+        require_module('pyarrow', 'export.format')
     os.makedirs(directory, exist_ok=True)
     for table in tables:
         frame = pd.DataFrame(table.columns)

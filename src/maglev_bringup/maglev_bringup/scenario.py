@@ -34,14 +34,20 @@ SCENARIO_KEYS = ('name', 'description', 'rig', 'controllers', 'duration_s', 'con
 
 
 def config_dir():
-    """The repository's ``config/`` (or the installed share/maglev_bringup/config)."""
-    here = os.path.dirname(os.path.abspath(__file__))
-    for candidate in (os.environ.get('MAGLEV_CONFIG_DIR'),
-                      os.path.join(here, '..', '..', '..', 'config'),
-                      os.path.join(here, '..', '..', '..', '..', 'share', 'maglev_bringup', 'config')):
+    """The rigs, controllers and scenarios: ``MAGLEV_CONFIG_DIR``, else the installed
+    ``share/maglev_bringup/config`` (found through the ament index), else this source tree's."""
+    candidates = [os.environ.get('MAGLEV_CONFIG_DIR')]
+    try:
+        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+        candidates.append(os.path.join(get_package_share_directory('maglev_bringup'), 'config'))
+    except (ImportError, PackageNotFoundError):
+        pass
+    candidates.append(os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', 'config'))
+    for candidate in candidates:
         if candidate and os.path.isdir(os.path.join(candidate, 'rigs')):
             return os.path.abspath(candidate)
-    raise ConfigError('config', 'cannot find the config/ directory; set MAGLEV_CONFIG_DIR')
+    raise ConfigError('config', 'cannot find the config/ directory (no share/maglev_bringup/config in '
+                                'AMENT_PREFIX_PATH); set MAGLEV_CONFIG_DIR')
 
 
 def load_yaml(path, field_name):

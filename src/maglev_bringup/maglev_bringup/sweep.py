@@ -38,7 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from maglev_common.validation import ConfigError, choice, known_keys
+from maglev_common.validation import ConfigError, choice, known_keys, require_module
 
 from .overrides import get_value, parse_path
 from .runs import json_safe
@@ -298,7 +298,8 @@ def run_sweep(sweep, out, scheduler=None, workers=None, progress=None):
     ``scheduler``: the address of a running Dask scheduler (``tcp://host:port``); without it an
     embedded ``LocalCluster`` of ``workers`` processes (default: the machine's cores) runs them.
     """
-    from dask.distributed import Client, LocalCluster, as_completed
+    distributed = require_module('dask.distributed', 'sweep.workers', 'distributed')
+    Client, LocalCluster, as_completed = distributed.Client, distributed.LocalCluster, distributed.as_completed
     points_dir = os.path.join(out, 'points')
     os.makedirs(points_dir, exist_ok=True)
     rows, todo = {}, []

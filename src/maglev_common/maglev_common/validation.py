@@ -118,3 +118,17 @@ def known_keys(field, mapping, allowed):
         raise ConfigError(f'{prefix}{unknown[0]}',
                           f'unknown key; allowed keys are {", ".join(sorted(allowed))}')
     return mapping
+
+
+def require_module(module, field, package=None):
+    """Import ``module`` for the optional feature ``field`` (e.g. ``export.format``), or refuse it by name.
+
+    mcap, dask and pyarrow are imported only by the one feature that needs them and have no rosdep
+    key; a standard ROS install may lack them.
+    """
+    import importlib
+    try:
+        return importlib.import_module(module)
+    except ImportError as error:
+        raise ConfigError(field, f'needs the Python package {package or module.split(".")[0]} ({error}); '
+                                 'install it, e.g. pip install -r requirements-python.txt') from None
