@@ -21,8 +21,16 @@ def test_a_channel_at_zero_volts_is_dead_and_the_fault_latches():
     health = _health()
     assert health.check([6.0, 7.0], 0.0) == ''
     fault = health.check([6.0, 0.0], 0.004)
-    assert fault.startswith('gap_2 dead: reads 0.000 V') and 't = 0.004 s' in fault
+    assert fault.startswith('gap_2 dead: 1 reading(s) in a row at or below 0.05 V') and 't = 0.004 s' in fault
     assert health.check([6.0, 7.0], 0.008) == fault   # latched: a recovered reading does not clear it
+
+
+def test_an_impact_that_rails_an_accelerometer_briefly_is_not_a_dead_channel():
+    health = ChannelHealth(['accel_1'], 0.05, 4.99, 20, dead_samples=5)
+    readings = [2.5, 0.0, 0.0, 2.6, 2.4] + [0.0] * 4 + [2.5] + [0.0] * 5
+    faults = [health.check([v], k * 1e-3) for k, v in enumerate(readings)]
+    assert faults[:-1] == [''] * (len(readings) - 1)   # four railed readings in a row are not yet five
+    assert faults[-1].startswith('accel_1 dead: 5 reading(s) in a row')
 
 
 def test_a_repeated_reading_is_frozen_at_the_count_and_not_before():
@@ -42,7 +50,7 @@ def test_a_clipped_reading_is_never_frozen_and_zero_turns_the_check_off():
 
 def test_thresholds_out_of_order_are_refused_by_name():
     with pytest.raises(ConfigError, match='measurement_node.gap_clipped_volts: must be above dead_volts'):
-        ChannelHealth(['gap_1'], 1.0, 0.5, 20, 'measurement_node.gap_')
+        ChannelHealth(['gap_1'], 1.0, 0.5, 20, field='measurement_node.gap_')
 
 
 @settings(max_examples=30, deadline=None)
@@ -57,10 +65,12 @@ def test_a_healthy_noisy_channel_through_the_12_bit_converter_never_trips(seed, 
 
 @pytest.mark.parametrize('channel, kind, detected, named', [
     ('gap_1', 'dropout', 1000, 'gap_1 dead'), ('gap_2', 'stuck', 1018, 'gap_2 frozen'),
-    ('accel_3', 'dropout', 1000, 'accel_3 dead'), ('accel_4', 'stuck', 1018, 'accel_4 frozen')])
+    ('accel_3', 'dropout', 1019, 'accel_3 dead'), ('accel_4', 'stuck', 1018, 'accel_4 frozen')])
 def test_a_sensor_fault_ends_the_run_naming_the_channel(scenario_file, channel, kind, detected, named):
-    """The fault is injected at 1 s (sample 1000 at 1 kHz); a stuck channel repeats the reading of
-    sample 999, so its 20th identical reading is sample 1018.  The record holds the samples before."""
+    """The fault is injected at 1 s (sample 1000 at 1 kHz).  A dead gap sensor is found on its first
+    reading, a dead accelerometer after 20 ms (its 20th reading at 0 V, sample 1019); a stuck channel
+    repeats the reading of sample 999, so its 20th identical reading is sample 1018.  The record
+    holds the samples before."""
     plan = compile_scenario(scenario_file('costa_sensor_offset', duration_s=2.0, disturbances=None, metrics=None,
                                           sensor_faults={channel: [{'time_s': 1.0, 'kind': kind}]}))
     loop = ClosedLoop(plan)

@@ -5,10 +5,11 @@ channel then steers the loop: a dropped-out gap sensor reads 0 V (its calibratio
 a corner apparently on the rail, so the loop pulls that corner down), a stuck one holds
 its last value while the corner moves.  Two checks, per channel, per sample:
 
-* **dead**: a reading at or below ``dead_volts``.  The inductive gap sensors output
-  ``(gap - offset) / slope``, at least ~0.6 V at any gap the rail stop allows; the
-  accelerometers sit at ~2.5 V under 1 g and would need ~2.8 g upward to reach 0 V.
-  0 V is a lost signal.
+* **dead**: ``dead_samples`` readings in a row at or below ``dead_volts``.  The inductive gap
+  sensors output ``(gap - offset) / slope``, at least ~0.6 V at any gap the rail stop allows,
+  so one reading of 0 V is a lost signal.  The accelerometers sit at ~2.5 V under 1 g and reach
+  0 V at ~2.8 g upward: an impact on the stops does that for one sample (the contact transient
+  is shorter than a millisecond), a lost signal for good, so their count spans 20 ms.
 * **frozen**: ``frozen_samples`` bit-identical readings in a row strictly between
   ``dead_volts`` and ``clipped_volts``.  A sensor with noise of about two codes through a
   12-bit converter repeats a code in consecutive samples with probability ~0.14, twenty in
@@ -35,17 +36,20 @@ class ChannelHealth:
         A reading at or above this is clipped (never counted as frozen), V.
     frozen_samples : int
         Identical readings in a row that make a frozen channel (0: no frozen check).
+    dead_samples : int
+        Readings in a row at or below ``dead_volts`` that make a dead channel (>= 1).
     field : str
         Prefix of the parameter names in error messages (``<field>dead_volts``...).
     """
 
-    def __init__(self, names, dead_volts, clipped_volts, frozen_samples, field='health.'):
+    def __init__(self, names, dead_volts, clipped_volts, frozen_samples, dead_samples=1, field='health.'):
         self.names = list(names)
         self.dead_volts = finite(f'{field}dead_volts', dead_volts, 'V')
         self.clipped_volts = finite(f'{field}clipped_volts', clipped_volts, 'V')
         if self.clipped_volts <= self.dead_volts:
             raise ConfigError(f'{field}clipped_volts', f'must be above dead_volts ({self.dead_volts:g} V)')
         self.frozen_samples = integer(f'{field}frozen_samples', frozen_samples, 0, 1_000_000)
+        self.dead_samples = integer(f'{field}dead_samples', dead_samples, 1, 1_000_000)
         self.reset()
 
     def reset(self):
@@ -53,6 +57,7 @@ class ChannelHealth:
         self.fault = ''
         self._last = [None] * len(self.names)
         self._repeats = [0] * len(self.names)
+        self._low = [0] * len(self.names)
 
     def check(self, volts, t):
         """Feed one reading per channel (V) taken at ``t`` (s); returns the latched fault, ``''`` if none."""
@@ -60,10 +65,15 @@ class ChannelHealth:
             return self.fault
         for i, (name, v) in enumerate(zip(self.names, volts)):
             if v <= self.dead_volts:
-                self.fault = (f'{name} dead: reads {v:.3f} V (at or below {self.dead_volts:g} V: a lost signal, '
-                              f'or a corner beyond the sensor\'s range) '
-                              f'at t = {t:.3f} s')
-                return self.fault
+                self._low[i] += 1
+                if self._low[i] >= self.dead_samples:
+                    self.fault = (f'{name} dead: {self._low[i]} reading(s) in a row at or below {self.dead_volts:g} V '
+                                  f'(last {v:.3f} V: a lost signal, or a corner beyond the sensor\'s range) '
+                                  f'at t = {t:.3f} s')
+                    return self.fault
+                self._repeats[i], self._last[i] = 0, None   # railed low: the dead check's, never frozen
+                continue
+            self._low[i] = 0
             repeated = v == self._last[i] and v < self.clipped_volts
             self._repeats[i] = self._repeats[i] + 1 if repeated else 1
             self._last[i] = v
