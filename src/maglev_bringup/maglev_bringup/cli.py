@@ -49,6 +49,7 @@ from .runs import run_mode, run_scenario
 
 def command_run(args):
     """``maglev run``."""
+    live_port = args.live_port if args.live else None
     try:
         if args.nodes != 'all':
             return _split_run(args)
@@ -57,10 +58,10 @@ def command_run(args):
                 raise ConfigError('--realtime', 'runs the graph on the wall clock; it cannot be --no-ros')
             from .hil import run_realtime
             failure = run_realtime(args.scenario, args.out, args.composed, not args.no_bag, args.domain_id,
-                                   overrides=args.overrides)['failure']
+                                   overrides=args.overrides, live_port=live_port)['failure']
         else:
             failure = run_scenario(args.scenario, args.out, run_mode(args.no_ros, args.composed), not args.no_bag,
-                                   args.domain_id, overrides=args.overrides).failure
+                                   args.domain_id, overrides=args.overrides, live_port=live_port).failure
     except ConfigError as error:
         what = 'invalid option' if error.field.startswith('--') else f'invalid scenario {args.scenario}'
         print(f'maglev run: {what}: {error}', file=sys.stderr)
@@ -76,13 +77,16 @@ def _split_run(args):
     from .launcher import split_run_problem
     if args.no_ros:
         raise ConfigError('--nodes', 'splits the node graph; it cannot be --no-ros')
+    if args.live and args.nodes == 'rig':
+        raise ConfigError('--live', 'is served by the side that records: use it with --nodes control')
+    live_port = args.live_port if args.live else None
     problem = split_run_problem(args.domain_id)
     if problem:
         raise ConfigError('--nodes', problem)
     if args.realtime:
         from .hil import run_realtime
         failure = run_realtime(args.scenario, args.out, args.composed, not args.no_bag, args.domain_id,
-                               args.nodes, overrides=args.overrides)['failure']
+                               args.nodes, overrides=args.overrides, live_port=live_port)['failure']
         if failure:
             return 1
         if args.nodes == 'control':
@@ -90,7 +94,8 @@ def _split_run(args):
         return 0
     if args.nodes == 'control':
         failure = run_scenario(args.scenario, args.out, run_mode(False, args.composed), not args.no_bag,
-                               args.domain_id, nodes='control', overrides=args.overrides).failure
+                               args.domain_id, nodes='control', overrides=args.overrides,
+                               live_port=live_port).failure
         if failure:
             return 1
         print(f"wrote {os.path.join(args.out, 'metrics.json')}")
@@ -186,6 +191,10 @@ def build_parser():
                           '--realtime: the emulated device and serial_driver_node); '
                           'control: measurement, controllers, allocation, the recorder and metrics.json (the '
                           'other side on another host: needs --domain-id or ROS_DOMAIN_ID and ROS_STATIC_PEERS)')
+    run.add_argument('--live', action='store_true',
+                     help='serve every topic of the graph to Foxglove while it runs (foxglove.sdk.v1; '
+                          'layouts in config/foxglove/); a slow viewer drops frames, the run drops nothing')
+    run.add_argument('--live-port', type=int, default=8765, metavar='PORT', help='port of --live (default 8765)')
     run.add_argument('--realtime', action='store_true',
                      help='on the wall clock: the plant and sensor models run in the device emulator behind '
                           'serial_driver_node, holding the last command; writes the loop timing')

@@ -27,6 +27,7 @@ from maglev_plant.plant_node import EXIT_COMMAND_TIMEOUT, EXIT_DIVERGED, EXIT_RE
 
 from .accounting import TopicLedger, audit, cdr_sample, clock_period_samples, clock_sample
 from .bag import BagWriter, offered_qos
+from .live_view import live_view, message_sink
 from .launcher import (NAMESPACE, container_command, container_spec, node_command, node_environment, stage_topic,
                        start_process, stop_processes, write_params_file)
 from .plan import SIMULATED_ROLES, Role
@@ -326,12 +327,14 @@ def start_logged(commands, logs_dir, env, processes, logs):
         processes[name] = start_process(command, log, env)
 
 
-def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_path=None, nodes='all'):
+def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_path=None, nodes='all',
+              live_port=None):
     """Run ``plan`` as a node graph; returns a :class:`GraphResult`.
 
     One process per node, or with ``composed`` every node in one ``container``
     process on one lean executor (still one rclpy Node each).  With ``bag_path``
-    every topic of the graph is recorded there as a rosbag2 MCAP bag.
+    every topic of the graph is recorded there as a rosbag2 MCAP bag; with ``live_port`` every
+    topic is also served live to Foxglove on that port (:mod:`~maglev_bringup.live_view`).
 
     The run ends on content: once the plant has finished, the runner reads until it
     holds the plant's last sample on every recorded topic (else the run fails naming
@@ -364,7 +367,8 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
         node = rclpy.create_node('maglev_run', namespace=NAMESPACE, context=context)
         executor = make_executor(context, logger=node.get_logger())
         executor.add_node(node)
-        bag = BagWriter(bag_path) if bag_path else None
+        live = live_view(live_port)
+        bag = message_sink(BagWriter(bag_path) if bag_path else None, live)
         monitor = GraphMonitor(node, plan, bag)
 
         # Every process at once (their start-up is most of a short run's wall time): the plant

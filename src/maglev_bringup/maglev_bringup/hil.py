@@ -34,6 +34,7 @@ from maglev_common.executor import make_executor, spin_until
 
 from .accounting import audit
 from .bag import BagWriter
+from .live_view import live_view, message_sink
 from .closed_loop import ClosedLoop
 from .fault_injection import FaultInjector
 from .graph import FINALS_TIMEOUT_S, GraphMonitor, launch_commands, start_logged
@@ -121,11 +122,12 @@ def _watch_loop(node, plan, result, streaming):
 
 
 def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domain_id=None, bag_path=None,
-            nodes='all', inject=None, after_landing_s=0.5):
+            nodes='all', inject=None, after_landing_s=0.5, live_port=None):
     """Run ``scenario`` (path) through the emulated device for ``duration`` s of wall clock (default: its own).
 
     With ``bag_path`` every topic of the graph is recorded there (rosbag2, MCAP), as ``maglev run`` does,
-    and accounted for: what each node says it published must all be in the bag.
+    and accounted for: what each node says it published must all be in the bag.  With ``live_port``
+    every topic is also served live to Foxglove (:mod:`~maglev_bringup.live_view`).
 
     A node that exits or goes silent (no /diagnostics for :data:`SILENT_S`) while the loop runs is a
     failure naming it; the driver is then still asked to land.
@@ -150,12 +152,13 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
     commands, logs_dir = launch_commands(plan, control if nodes == 'control' else [driver_launch(plan, link)] + control,
                                out_dir, composed)
     processes, logs, result = {}, [], HilResult(log={})
+    live = live_view(live_port)   # refused (port in use, no foxglove-sdk) before anything starts
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=int(env.get('ROS_DOMAIN_ID', '0') or 0))
     node = rclpy.create_node('maglev_hil', namespace=NAMESPACE, context=context)
     executor = make_executor(context, logger=node.get_logger())
     executor.add_node(node)
-    bag = BagWriter(bag_path) if bag_path else None
+    bag = message_sink(BagWriter(bag_path) if bag_path else None, live)
     monitor = GraphMonitor(node, plan, bag, hardware=True)
     streaming, device_log = [], []
     _watch_loop(node, plan, result, streaming)
@@ -285,6 +288,7 @@ def run_device_side(scenario, out_dir, faults=None, domain_id=None, progress=Non
     env = node_environment(domain_id)
     commands, logs_dir = launch_commands(plan, [driver_launch(plan, link)], out_dir, composed=False)
     processes, logs, result = {}, [], HilResult(log={})
+    live = live_view(live_port)   # refused (port in use, no foxglove-sdk) before anything starts
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=int(env.get('ROS_DOMAIN_ID', '0') or 0))
     node = rclpy.create_node(RIG_SIDE, namespace=NAMESPACE, context=context)
@@ -466,7 +470,7 @@ def settled_offset(plan):
     return np.mean(twin['true_position'][final] - nominal[final], axis=0)
 
 
-def run_realtime(scenario, out, composed=False, bag=True, domain_id=None, nodes='all', overrides=()):
+def run_realtime(scenario, out, composed=False, bag=True, domain_id=None, nodes='all', overrides=(), live_port=None):
     """``maglev run --realtime``: the scenario on the wall clock through the emulated device.
 
     ``overrides``: ``[(path, value)]`` set on the scenario (``--set``).
@@ -498,7 +502,8 @@ def run_realtime(scenario, out, composed=False, bag=True, domain_id=None, nodes=
     bag_path = os.path.join(out, 'bag') if bag else None
     if bag_path and os.path.exists(bag_path):
         shutil.rmtree(bag_path)     # the output directory belongs to this run
-    result = run_hil(scenario, out, composed=composed, domain_id=domain_id, bag_path=bag_path, nodes=nodes)
+    result = run_hil(scenario, out, composed=composed, domain_id=domain_id, bag_path=bag_path, nodes=nodes,
+                     live_port=live_port)
     stable, reason = realtime_stability(plan, result.log, result.landing_s, result.safe_states)
     stable = stable and not result.failure
     failure = result.failure or ('' if stable else f'not levitating: {reason}')

@@ -15,6 +15,8 @@ import sys
 import time
 from typing import NamedTuple
 
+from maglev_common.validation import ConfigError
+
 from .metrics import compute_metrics
 from .scenario import compile_scenario, write_scenario_record
 
@@ -81,18 +83,21 @@ def write_metrics(path, metrics):
         json.dump(json_safe(metrics), stream, indent=2, allow_nan=False)
 
 
-def run_scenario(scenario, out, mode='graph', bag=True, domain_id=None, nodes='all', overrides=()):
+def run_scenario(scenario, out, mode='graph', bag=True, domain_id=None, nodes='all', overrides=(), live_port=None):
     """Run a scenario file into ``out``; returns its :class:`RunOutcome`.
 
     ``mode`` is ``graph`` (one process per node), ``composed`` or ``no-ros``; ``nodes``
     ``control`` runs only the control side here, with the rig side on another host
     (:func:`~maglev_bringup.graph.run_graph`); ``overrides``: ``[(path, value)]`` set on the
-    scenario (``--set``).
+    scenario (``--set``); ``live_port``: serve the graph's topics to Foxglove on that port
+    (:mod:`~maglev_bringup.live_view`).
     Writes ``out/scenario.yaml`` (the scenario with its overrides: what ``maglev report``
     recomputes from), ``out/metrics.json`` and, for the graph modes, ``out/bag`` unless ``bag`` is
     false.  Raises :class:`ConfigError` for a bad scenario.
     """
     plan = compile_scenario(scenario, overrides)
+    if mode == 'no-ros' and live_port is not None:
+        raise ConfigError('--live', 'serves the node graph\'s topics; a --no-ros run has none')
     os.makedirs(out, exist_ok=True)
     write_scenario_record(scenario, overrides, out)
     print(f'maglev run: {plan.scenario} ({plan.rig}, {plan.controller}), {plan.duration_s:g} s at '
@@ -112,7 +117,7 @@ def run_scenario(scenario, out, mode='graph', bag=True, domain_id=None, nodes='a
         if bag_path and os.path.exists(bag_path):
             shutil.rmtree(bag_path)   # the output directory belongs to this run
         result = run_graph(plan, out, progress=progress, domain_id=domain_id,
-                           composed=mode == 'composed', bag_path=bag_path, nodes=nodes)
+                           composed=mode == 'composed', bag_path=bag_path, nodes=nodes, live_port=live_port)
         record, completed, failure = result.record, result.completed, result.failure
         wall, exit_codes, messages = result.wall_time_s, result.node_exit_codes, result.messages
         startup = result.startup_s
