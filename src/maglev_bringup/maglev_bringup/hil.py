@@ -288,7 +288,6 @@ def run_device_side(scenario, out_dir, faults=None, domain_id=None, progress=Non
     env = node_environment(domain_id)
     commands, logs_dir = launch_commands(plan, [driver_launch(plan, link)], out_dir, composed=False)
     processes, logs, result = {}, [], HilResult(log={})
-    live = live_view(live_port)   # refused (port in use, no foxglove-sdk) before anything starts
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=int(env.get('ROS_DOMAIN_ID', '0') or 0))
     node = rclpy.create_node(RIG_SIDE, namespace=NAMESPACE, context=context)
