@@ -177,9 +177,10 @@ else
   say "colcon build took $((SECONDS - BUILD_START)) s"
   echo "$BUILD_NOW" >"$BUILD_STAMP"
 fi
-# The plant's numba kernels compile once into numba's cache beside the installed module (~2 s),
-# here rather than in the first run; a no-op when the cache is current.
+# The plant's numba kernels and the vehicle's compiled loop compile once into numba's cache beside
+# the installed modules (~2 s and ~10 s), here rather than in the first run; a no-op when current.
 ( source_lax "$ROOT/env.sh"
-  run_logged "$LOGDIR/compile-kernels.log" "$VPY" -c 'from maglev_plant.body import compile_kernels; compile_kernels()' )
+  run_logged "$LOGDIR/compile-kernels.log" "$VPY" -c 'from maglev_plant.body import compile_kernels; compile_kernels()'
+  run_logged "$LOGDIR/compile-loop.log" "$VPY" -c 'from maglev_bringup.compiled_loop import compile_kernels; compile_kernels()' )
 say "setup done in $((SECONDS - START)) s"
 say "next: source ./env.sh"

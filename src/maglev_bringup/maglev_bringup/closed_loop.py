@@ -4,7 +4,9 @@ The same model objects as the nodes, built by the same factories from the same
 parameter values, stepped in the graph's data-flow order.  It is the floor
 that the graph's speed is compared with, and the reference that a graph run
 must match sample for sample (messages carry float64, so nothing is rounded
-on the way).
+on the way).  The vehicle with RLQ controllers runs compiled whole
+(:mod:`~maglev_bringup.compiled_loop`, identical sample for sample); every other plan
+steps the Python objects here.
 """
 
 from maglev_common.timebase import sample_stamp_ns, split_ns, stamp_seconds
@@ -23,8 +25,9 @@ def rig_models(plan):
 class ClosedLoop:
     """Every stage of a :class:`~maglev_bringup.plan.GraphPlan`, as plain objects."""
 
-    def __init__(self, plan):
+    def __init__(self, plan, compiled=True):
         self.plan = plan
+        self.compiled = compiled   # run the compiled chain where it covers the plan
         self.dofs = list(plan.dofs)
         self.gap_names = list(plan.gaps)
         models = rig_models(plan)
@@ -47,6 +50,13 @@ class ClosedLoop:
         node then publishes nothing more), ends it with :attr:`failure` set.
         """
         self.failure = ''
+        if record is None and self.compiled:
+            from .compiled_loop import compiled_loop   # numba: compiled into its cache by ./setup.sh
+            loop = compiled_loop(self.plan)
+            if loop is not None:
+                record = loop.run(progress)
+                self.failure = loop.failure
+                return record
         record = record or RunRecord(self.dofs, self.gap_names, list(self.plan.controlled))
         rate = self.plan.control_rate_hz
         last = round(self.plan.duration_s * rate)

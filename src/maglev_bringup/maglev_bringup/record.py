@@ -37,10 +37,16 @@ class RunRecord:
     gap_names: list
     controlled: list
     rows: dict = field(default_factory=dict)
+    columns: dict = None    # whole columns (:meth:`from_arrays`) instead of rows
 
     COLUMNS = ('time', 'true_position', 'true_velocity', 'true_sensor_gaps', 'magnet_gaps', 'at_stop',
                'coil_currents',                'measured_position', 'measured_velocity', 'measured_gaps', 'reference', 'effort',
                'coil_volts')
+
+    @classmethod
+    def from_arrays(cls, dof_names, gap_names, controlled, columns):
+        """A record of whole columns, ``{column: (N, ...) array}`` for samples ``0..N-1`` (a compiled loop's)."""
+        return cls(dof_names, gap_names, controlled, columns=dict(columns))
 
     def add(self, sample, column, value):
         """Store ``value`` for ``sample`` (a repeat of a sample overwrites it with the same data)."""
@@ -52,6 +58,9 @@ class RunRecord:
 
     def arrays(self):
         """Dict of numpy arrays over the complete samples."""
+        if self.columns is not None:
+            size = len(self.columns['time'])
+            return {'sample': np.arange(size, dtype=np.int64), **{c: self.columns[c] for c in self.COLUMNS}}
         samples = self.complete_samples()
         out = {'sample': np.array(samples, dtype=np.int64)}
         for column in self.COLUMNS:

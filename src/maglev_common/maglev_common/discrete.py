@@ -73,6 +73,11 @@ class DiscreteFilter:
             state[i] = self.b[i + 1] * input_value - self.a[i + 1] * output + following
         self._state = state
 
+    @property
+    def state(self):
+        """The transposed DF-II state ``(s_0, ..., s_{n-1})``."""
+        return tuple(self._state)
+
     def step(self, u):
         """Feed one input sample and return the output sample."""
         b, a, s = self.b, self.a, self._state

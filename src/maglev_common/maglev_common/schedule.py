@@ -8,6 +8,8 @@ of ``(time_s, value, ramp_s)`` breakpoints and answers ``value_at(t)``.
 
 import bisect
 
+import numpy as np
+
 from .validation import ConfigError, finite, non_negative, vector
 
 
@@ -54,6 +56,27 @@ class StepSchedule:
             return target
         start = self.initial if i == 1 else self.values[i - 2]
         return start + (target - start) * max(elapsed, 0.0) / ramp
+
+    def values_at(self, times):
+        """:meth:`value_at` of every time in ``times`` (s), as a float array: the same arithmetic, element by
+        element, so the values are identical."""
+        t = np.asarray(times, dtype=float)
+        out = np.full(t.shape, self.initial)
+        if not self.times_s:
+            return out
+        steps = np.array(self.times_s)
+        i = np.searchsorted(steps, t + 1e-12, side='right')
+        for j in range(len(steps)):   # breakpoint j is in effect where i == j + 1
+            held = i == j + 1
+            target, ramp = self.values[j], self.ramps_s[j]
+            elapsed = t[held] - steps[j]
+            if ramp <= 0.0:
+                out[held] = target
+                continue
+            start = self.initial if j == 0 else self.values[j - 1]
+            ramped = start + (target - start) * np.maximum(elapsed, 0.0) / ramp
+            out[held] = np.where(elapsed >= ramp, target, ramped)
+        return out
 
     def __bool__(self):
         return bool(self.times_s) or self.initial != 0.0

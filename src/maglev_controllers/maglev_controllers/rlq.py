@@ -120,13 +120,13 @@ class RlqController:
             raise ConfigError('controller.gains', f'has {len(gains)} elements, 3 are required')
         self.gains = tuple(finite(f'controller.gains[{i}]', k) for i, k in enumerate(gains))
         rate = positive('controller.sample_rate_hz', sample_rate_hz, 'Hz')
-        self._integral = DiscreteFilter.from_continuous(control.tf([self.gains[2]], [1.0, 0.0]), rate)
-        self._integral.reset(output=-finite('controller.initial_effort', initial_effort))
+        self.integral = DiscreteFilter.from_continuous(control.tf([self.gains[2]], [1.0, 0.0]), rate)
+        self.integral.reset(output=-finite('controller.initial_effort', initial_effort))
 
     def update(self, error, rate):
         """Effort for this sample from the error ``ref - y`` and the rate ``ydot``."""
         k1, k2, _ = self.gains
-        return -(self._integral.step(error) + k1 * error + k2 * rate)
+        return -(self.integral.step(error) + k1 * error + k2 * rate)
 
     def step(self, reference, position, rate):
         """Effort for this sample from the reference, position and rate (the nodes' interface)."""

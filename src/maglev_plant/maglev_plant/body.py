@@ -448,6 +448,15 @@ class MagnetSuspendedBody:
             self._kv, self._contact, self.p.mass + self.added_mass, self.p.gravity, self._inertias,
             self._stiffness, self._damping, self.torques, self._model, self._coil, self._kf)
 
+    def kernel_constants(self):
+        """The constant arguments of :func:`advance_rk4` and :func:`measure` for this body, by name
+        (``geometry``, ``sensors``, ``kv``, ``contact``, ``gravity``, ``inertias``, ``stiffness``,
+        ``damping``, ``model``, ``coil``, ``kf``, ``substeps``): for loops compiled around the kernels."""
+        return dict(geometry=self._geometry, sensors=self._sensors, kv=self._kv, contact=self._contact,
+                    gravity=self.p.gravity, inertias=self._inertias, stiffness=self._stiffness,
+                    damping=self._damping, model=self._model, coil=self._coil, kf=self._kf,
+                    substeps=self.p.substeps)
+
     def is_finite(self):
         """False once the state has overflowed (a diverged simulation)."""
         return finite_state(self.position, self.velocity)

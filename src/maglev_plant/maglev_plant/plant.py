@@ -42,6 +42,11 @@ class Plant:
                 raise ConfigError(f'plant.torques.{name}', f'unknown coordinate; the body has {", ".join(names)}')
             self._torques.append((names.index(name), schedule))
 
+    @property
+    def torque_schedules(self):
+        """``[(coordinate index, StepSchedule)]`` of the disturbance torques."""
+        return list(self._torques)
+
     def time(self, k):
         """Time of sample ``k``, s."""
         return k / self.rate

@@ -63,6 +63,12 @@ class AccelerometerArray:
         self._rng = np.random.default_rng(seed)
         self.faults = faults or ChannelFaults('accelerometers.fault')
 
+    def noise_draws(self, samples):
+        """The standard normal draws of the next ``samples`` calls of :meth:`measure` at once,
+        ``(samples, channels)``, from this array's generator in the order :meth:`measure` draws them
+        (``measure`` scales them by the noise level); the generator moves on past them."""
+        return self._rng.standard_normal((samples, len(self.sensitivities)))
+
     def measure(self, accelerations, t=0.0):
         """Output voltages (V) for the corner accelerations (m/s^2, positive downward) at ``t`` (s)."""
         if len(accelerations) != len(self.sensitivities):

@@ -17,7 +17,7 @@ class AdcChannel:
             raise ConfigError(f'{field}.high', f'must be above {field}.low ({self.low:g} V)')
         self.bits = integer(f'{field}.bits', bits, 0, 24)
         self.lsb = (self.high - self.low) / 2 ** self.bits if self.bits else 0.0
-        self._top_code = 2 ** self.bits - 1
+        self.top_code = 2 ** self.bits - 1
 
     def convert(self, volts):
         """Volts as the converter reports them."""
@@ -25,5 +25,5 @@ class AdcChannel:
         if not self.lsb:
             return v
         code = round((v - self.low) / self.lsb)
-        code = self._top_code if code > self._top_code else code
+        code = self.top_code if code > self.top_code else code
         return self.low + code * self.lsb

@@ -22,6 +22,8 @@ A fault latches: the first one found is the array's verdict until :meth:`Channel
 
 from maglev_common.validation import ConfigError, finite, integer
 
+DEAD, FROZEN = 1, 2   # fault kinds (:meth:`ChannelHealth.fault_message`)
+
 
 class ChannelHealth:
     """Dead- and frozen-channel checks of one sensor array (see the module docstring).
@@ -59,17 +61,24 @@ class ChannelHealth:
         self._repeats = [0] * len(self.names)
         self._low = [0] * len(self.names)
 
+    def fault_message(self, kind, channel, count, volts, t):
+        """The fault as :meth:`check` names it: ``kind`` :data:`DEAD` or :data:`FROZEN` of channel index
+        ``channel`` after ``count`` readings, the last ``volts`` (V), at ``t`` (s)."""
+        name = self.names[channel]
+        if kind == DEAD:
+            return (f'{name} dead: {count} reading(s) in a row at or below {self.dead_volts:g} V '
+                    f'(last {volts:.3f} V: a lost signal, or a corner beyond the sensor\'s range) at t = {t:.3f} s')
+        return f'{name} frozen: {count} identical readings of {volts:.4f} V in a row at t = {t:.3f} s'
+
     def check(self, volts, t):
         """Feed one reading per channel (V) taken at ``t`` (s); returns the latched fault, ``''`` if none."""
         if self.fault:
             return self.fault
-        for i, (name, v) in enumerate(zip(self.names, volts)):
+        for i, v in enumerate(volts):
             if v <= self.dead_volts:
                 self._low[i] += 1
                 if self._low[i] >= self.dead_samples:
-                    self.fault = (f'{name} dead: {self._low[i]} reading(s) in a row at or below {self.dead_volts:g} V '
-                                  f'(last {v:.3f} V: a lost signal, or a corner beyond the sensor\'s range) '
-                                  f'at t = {t:.3f} s')
+                    self.fault = self.fault_message(DEAD, i, self._low[i], v, t)
                     return self.fault
                 self._repeats[i], self._last[i] = 0, None   # railed low: the dead check's, never frozen
                 continue
@@ -78,7 +87,6 @@ class ChannelHealth:
             self._repeats[i] = self._repeats[i] + 1 if repeated else 1
             self._last[i] = v
             if self.frozen_samples and self._repeats[i] >= self.frozen_samples:
-                self.fault = (f'{name} frozen: {self._repeats[i]} identical readings of {v:.4f} V '
-                              f'in a row at t = {t:.3f} s')
+                self.fault = self.fault_message(FROZEN, i, self._repeats[i], v, t)
                 return self.fault
         return ''

@@ -7,6 +7,8 @@ Scheduled per channel as ``(time_s, kind)`` steps with kind ``ok``, ``stuck``
 
 import bisect
 
+import numpy as np
+
 from maglev_common.validation import ConfigError, choice, vector
 
 KINDS = ('ok', 'stuck', 'dropout')
@@ -41,6 +43,17 @@ class ChannelFaults:
         times, kinds = self._schedules.get(channel, ((), ()))
         i = bisect.bisect_right(times, t + 1e-12)
         return 'ok' if i == 0 else kinds[i - 1]
+
+    def kinds_over(self, times, channels):
+        """``(len(times), channels)`` int array of the fault kind of each channel at each time (the
+        index into :data:`KINDS`), as :meth:`kind_at` gives them."""
+        t = np.asarray(times, dtype=float)
+        out = np.zeros((t.size, channels), dtype=np.int64)
+        for channel, (steps, kinds) in self._schedules.items():
+            i = np.searchsorted(np.array(steps), t + 1e-12, side='right')
+            codes = np.array([0] + [KINDS.index(kind) for kind in kinds])
+            out[:, channel] = codes[i]
+        return out
 
     def apply(self, t, volts):
         """The readings of all channels at time ``t`` with the faults in effect (V)."""

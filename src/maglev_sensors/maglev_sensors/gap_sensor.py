@@ -47,6 +47,12 @@ class GapSensorArray:
         self._rng = np.random.default_rng(seed)
         self.faults = faults or ChannelFaults('gap_sensors.fault')
 
+    def noise_draws(self, samples):
+        """The standard normal draws of the next ``samples`` calls of :meth:`measure` at once,
+        ``(samples, channels)``, from this array's generator in the order :meth:`measure` draws them
+        (``measure`` scales them by the noise level); the generator moves on past them."""
+        return self._rng.standard_normal((samples, len(self.slopes)))
+
     def measure(self, gaps, t=0.0):
         """Output voltages (V) for the true gaps (m) at the sensors at time ``t`` (s)."""
         if len(gaps) != len(self.slopes):

@@ -97,9 +97,9 @@ class MeasurementProcessor:
         for channel in (gap_offsets_schedule or {}):
             if not 0 <= channel < n:
                 raise ConfigError('measurement.gap_offsets_schedule', f'channel {channel} is not in 0..{n - 1}')
-        self._offset_schedules = sorted((gap_offsets_schedule or {}).items())
+        self.offset_schedules = sorted((gap_offsets_schedule or {}).items())
         velocity_tf = control.tf([1.0], [1.0, self.cutoff])
-        self._velocity_filters = [DiscreteFilter.from_continuous(velocity_tf, rate) for _ in range(n)]
+        self.velocity_filters = [DiscreteFilter.from_continuous(velocity_tf, rate) for _ in range(n)]
         self.reference_volts = [0.0] * n
         self._samples_averaged = 0
         self.gap_health, self.accel_health = gap_health, accel_health
@@ -112,7 +112,7 @@ class MeasurementProcessor:
     def gaps_from_volts(self, volts, t):
         """Measured gaps (m) from gap-sensor volts at time ``t`` (offsets applied)."""
         gaps = [k * v + c for k, v, c in zip(self.gap_slopes, volts, self.gap_offsets)]
-        for channel, schedule in self._offset_schedules:
+        for channel, schedule in self.offset_schedules:
             gaps[channel] += schedule.value_at(t)
         return gaps
 
@@ -125,7 +125,7 @@ class MeasurementProcessor:
         g = self.gravity
         accelerations = [(r - u) * g / s for r, u, s in
                          zip(self.reference_volts, accel_volts, self.accel_sensitivities)]
-        return [f.step(a) for f, a in zip(self._velocity_filters, accelerations)]
+        return [f.step(a) for f, a in zip(self.velocity_filters, accelerations)]
 
     def _apply_transform(self, values):
         return [sum(t * v for t, v in zip(row, values)) for row in self.transform]
