@@ -28,6 +28,7 @@
   <exec_depend>python-control-pip</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
   <exec_depend>python3-pandas</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
 
   <!-- mcap (bag recovery), dask/distributed (distributed sweeps) and pyarrow (Parquet export) have
        no rosdep keys: they are imported only by those features and pinned in requirements-python.txt. -->

@@ -20,12 +20,12 @@ rigs and controller types), and the Python loop runs it.
 """
 
 import math
-import os
 
 import numpy as np
 from numba import njit
 
-from maglev_controllers.allocation import ExactInverseAllocation, MinMaxAllocation
+from maglev_controllers.allocation import (ExactInverseAllocation, MinMaxAllocation, admissible_rigid_efforts,
+                                           min_max_forces)
 from maglev_controllers.config import CONTROLLER_TYPES, build_allocation
 from maglev_plant.body import STATIC_STAGE, advance_rk4, finite_state, measure, rows_dot
 from maglev_plant.config import build_plant
@@ -96,23 +96,6 @@ def _product(matrix, values):
             total += matrix[i, j] * values[j]
         out[i] = total
     return out
-
-
-@njit(cache=True)
-def _min_max_forces(fz, mx, my, lateral, longitudinal):
-    """:func:`maglev_controllers.allocation.admissible_rigid_efforts` then :func:`min_max_forces`."""
-    fz = fz if fz > 0.0 else 0.0
-    limit_x, limit_y = fz * lateral, fz * longitudinal
-    mx = -limit_x if mx < -limit_x else limit_x if mx > limit_x else mx
-    my = -limit_y if my < -limit_y else limit_y if my > limit_y else my
-    u, w = mx / lateral, my / longitudinal
-    a1 = 0.5 * (fz - w)
-    a2 = 0.5 * (u + w)
-    a3 = 0.5 * (fz - u)
-    b1, b2 = max(0.0, -a2), min(a1, a3)
-    b3, b4 = max(a1, a3), min(0.0, -a2)
-    f4 = min(max(0.5 * (b3 + b4), b1), b2)
-    return np.array([a1 - f4, a2 + f4, a3 - f4, f4])
 
 
 @njit(cache=True)
@@ -202,7 +185,8 @@ def _run(first, end, last, inputs, body, sensors, processing, control, state, ou
         if allocation == EXACT:
             forces = _product(matrix, efforts)
         elif allocation == MIN_MAX:
-            forces = _min_max_forces(efforts[0], efforts[1], efforts[2], b_l[0], b_l[1])
+            fz, mx, my = admissible_rigid_efforts(efforts[0], efforts[1], efforts[2], b_l[0], b_l[1])
+            forces = np.array(min_max_forces(fz, mx, my, b_l[0], b_l[1]))
         else:
             forces = efforts.copy()
         command = np.empty(alloc_kv.size)
@@ -363,9 +347,10 @@ class CompiledLoop:
         return RunRecord.from_arrays(list(plan.dofs), list(plan.gaps), list(plan.controlled), columns)
 
 
-def compile_kernels():
-    """Compile :func:`_run` into numba's cache (``./setup.sh`` calls it after each build: the first run
-    of a machine would otherwise spend ~10 s compiling) by running 10 ms of the shipped vehicle scenario."""
-    from .scenario import compile_scenario, config_dir
-    path = os.path.join(config_dir(), 'scenarios', 'costa_sensor_offset.yaml')
-    CompiledLoop(compile_scenario(path, [('duration_s', 0.01), ('metrics', {}), ('disturbances', {})])).run()
+def compile_kernels(plan):
+    """Compile :func:`_run` into numba's cache by running 10 ms of ``plan`` (a vehicle plan with RLQ
+    controllers), and the allocation's compiled min-max functions as the allocation node calls them.
+    ``./setup.sh`` calls it after each build with the shipped ``costa_sensor_offset``: the first run
+    of a machine would otherwise spend ~10 s compiling."""
+    min_max_forces(*admissible_rigid_efforts(957.0, 1.0, 1.0, 0.1575, 0.2565), 0.1575, 0.2565)
+    CompiledLoop(plan).run()
