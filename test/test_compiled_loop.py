@@ -64,3 +64,10 @@ def test_sample_times_are_the_stamps_seconds():
 def test_other_rigs_and_controllers_run_the_python_loop():
     for scenario in ('mota_ball_redesign', 'costa_sensor_offset_hinf', 'dasilva_plate_decoupled'):
         assert compiled_loop(compile_scenario(f'config/scenarios/{scenario}.yaml')) is None
+
+
+def test_a_compiled_record_answers_as_a_row_record():
+    plan = compile_scenario('config/scenarios/costa_sensor_offset.yaml', [('duration_s', 0.5), ('metrics', {}),
+                                                                      ('disturbances', {})])
+    python, compiled = ClosedLoop(plan, compiled=False).run(), ClosedLoop(plan).run()
+    assert compiled.complete_samples() == python.complete_samples() == list(range(501))

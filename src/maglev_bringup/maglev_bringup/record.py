@@ -54,6 +54,8 @@ class RunRecord:
 
     def complete_samples(self):
         """Sample indices that have every column, in order."""
+        if self.columns is not None:
+            return list(range(len(self.columns['time'])))
         return [k for k in sorted(self.rows) if len(self.rows[k]) == len(self.COLUMNS)]
 
     def arrays(self):
