@@ -236,8 +236,9 @@ def format_realtime(rows):
     lines = ['| rate | mode | samples | late commands | late rate | latency p50 [ms] | p99 [ms] | max [ms] '
              '| levitating |', '|---|---|---|---|---|---|---|---|---|']
     for rate, mode, s, verdict in rows:
+        late = f'{s["late_rate"]:.1%}' if s['samples'] else '-'   # no closed-loop sample: no rate
         lines.append(f'| {rate / 1000:g} kHz | {mode} | {s["samples"]} | {s["late_commands"]} | '
-                     f'{s["late_rate"]:.1%} | {s["latency_p50_s"] * 1e3:.2f} | {s["latency_p99_s"] * 1e3:.2f} | '
+                     f'{late} | {s["latency_p50_s"] * 1e3:.2f} | {s["latency_p99_s"] * 1e3:.2f} | '
                      f'{s["latency_max_s"] * 1e3:.2f} | {verdict} |')
     return '\n'.join(lines)
 

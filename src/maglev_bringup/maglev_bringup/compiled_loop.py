@@ -24,8 +24,8 @@ import math
 import numpy as np
 from numba import njit
 
-from maglev_controllers.allocation import (ExactInverseAllocation, MinMaxAllocation, admissible_rigid_efforts,
-                                           min_max_forces)
+from maglev_controllers import allocation
+from maglev_controllers.allocation import ExactInverseAllocation, MinMaxAllocation
 from maglev_controllers.config import CONTROLLER_TYPES, build_allocation
 from maglev_plant.body import STATIC_STAGE, advance_rk4, finite_state, measure, rows_dot
 from maglev_plant.config import build_plant
@@ -37,6 +37,10 @@ RUNNING, DIVERGED, UNPHYSICAL, SENSOR_FAULT = 0, 1, 2, 3
 EXACT, MIN_MAX, PASS_THROUGH = 0, 1, 2
 OK, STUCK, DROPOUT = 0, 1, 2          # maglev_sensors.faults.KINDS
 CHUNK = 2000                          # samples per compiled call (progress is reported between them)
+# The allocation's own min-max functions, compiled here (the allocation node runs them as plain Python
+# and does not import numba: it would add ~0.5 s to the start of every controller process).
+admissible_rigid_efforts = njit(cache=True)(allocation.admissible_rigid_efforts)
+min_max_forces = njit(cache=True)(allocation.min_max_forces)
 
 
 @njit(cache=True)
@@ -349,8 +353,7 @@ class CompiledLoop:
 
 def compile_kernels(plan):
     """Compile :func:`_run` into numba's cache by running 10 ms of ``plan`` (a vehicle plan with RLQ
-    controllers), and the allocation's compiled min-max functions as the allocation node calls them.
+    controllers).
     ``./setup.sh`` calls it after each build with the shipped ``costa_sensor_offset``: the first run
     of a machine would otherwise spend ~10 s compiling."""
-    min_max_forces(*admissible_rigid_efforts(957.0, 1.0, 1.0, 0.1575, 0.2565), 0.1575, 0.2565)
     CompiledLoop(plan).run()

@@ -30,7 +30,6 @@ offers the code's behaviour as ``negative_force='abs'``.
 import math
 
 import numpy as np
-from numba import njit
 
 from maglev_common.validation import ConfigError, choice, positive, vector
 
@@ -181,15 +180,14 @@ class DirectVoltage:
         return out
 
 
-@njit(cache=True)
 def min_max_forces(fz, mx, my, lateral, longitudinal):
     """Rigid-body allocation of sec. 3.3.2: the four forces with the smallest maximum.
 
     Solves ``F1+F2+F3+F4 = Fz``, ``(F1+F2-F3-F4) B = Mx``, ``(-F1+F2+F3-F4) L = My``,
     ``F_i >= 0`` for the free force ``F4`` that minimises ``max F_i`` (eqs.
     3.17-3.34, Fig. 3.8): ``F4 = clip((b3 + b4) / 2, b1, b2)``.  The request must
-    be admissible (:func:`admissible_rigid_efforts`).  Compiled (numba), so that the vehicle's
-    compiled loop (``maglev_bringup.compiled_loop``) runs this very function.
+    be admissible (:func:`admissible_rigid_efforts`).  Plain Python that numba can compile:
+    the vehicle's compiled loop (``maglev_bringup.compiled_loop``) runs this very function.
     """
     u, w = mx / lateral, my / longitudinal
     a1 = 0.5 * (fz - w)
@@ -201,7 +199,6 @@ def min_max_forces(fz, mx, my, lateral, longitudinal):
     return a1 - f4, a2 + f4, a3 - f4, f4
 
 
-@njit(cache=True)
 def admissible_rigid_efforts(fz, mx, my, lateral, longitudinal):
     """The nearest efforts that four attraction-only magnets can produce (the seed's limit functions).
 
