@@ -27,9 +27,9 @@ from maglev_plant.plant_node import EXIT_COMMAND_TIMEOUT, EXIT_DIVERGED, EXIT_RE
 
 from .accounting import TopicLedger, audit, cdr_sample, clock_period_samples, clock_sample
 from .bag import BagWriter, offered_qos
-from .live_view import live_view, message_sink
 from .launcher import (NAMESPACE, container_command, container_spec, node_command, node_environment, stage_topic,
                        start_process, stop_processes, write_params_file)
+from .live_view import live_view, message_sink
 from .plan import SIMULATED_ROLES, Role
 from .record import RecordBuilder, RunRecord
 #: Samples the plant may run ahead of the monitor (below the publishers' history depth of 1000).

@@ -34,11 +34,11 @@ from maglev_common.executor import make_executor, spin_until
 
 from .accounting import audit
 from .bag import BagWriter
-from .live_view import live_view, message_sink
 from .closed_loop import ClosedLoop
 from .fault_injection import FaultInjector
 from .graph import FINALS_TIMEOUT_S, GraphMonitor, launch_commands, start_logged
 from .launcher import NAMESPACE, executable_path, node_environment, stage_topic, stop_processes
+from .live_view import live_view, message_sink
 from .metrics import (ANGLE_TOLERANCE_RAD, FINAL_WINDOW_S, HEAVE_TOLERANCE_M, contact_verdict, judged,
                       nominal_signals)
 from .plan import SIMULATED_ROLES, NodeLaunch, Role
