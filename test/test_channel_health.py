@@ -25,6 +25,17 @@ def test_a_channel_at_zero_volts_is_dead_and_the_fault_latches():
     assert health.check([6.0, 7.0], 0.008) == fault   # latched: a recovered reading does not clear it
 
 
+def test_a_corner_driven_past_its_sensors_range_is_railed_and_a_drop_to_zero_is_dead():
+    """A lost signal drops to 0 V at once; a corner driven past the range gets there through the readings
+    in between (at most ~2 V a sample), and stays there without being called dead."""
+    health = ChannelHealth(['gap_1', 'gap_2'], 0.05, 9.99, 20, dead_step_volts=3.0)
+    readings = [6.0, 4.5, 3.0, 1.4, 0.0, 0.0, 0.0, 0.0, 0.6, 2.0, 4.0, 6.0]
+    for k, v in enumerate(readings):
+        assert health.check([v, 6.0 + 0.01 * k], k * 4e-3) == ''
+    fault = health.check([0.0, 5.9], 0.048)   # 6.0 V to 0 V in one sample
+    assert fault.startswith('gap_1 dead: 1 reading(s) in a row') and 't = 0.048 s' in fault
+
+
 def test_an_impact_that_rails_an_accelerometer_briefly_is_not_a_dead_channel():
     health = ChannelHealth(['accel_1'], 0.05, 4.99, 20, dead_samples=5)
     readings = [2.5, 0.0, 0.0, 2.6, 2.4] + [0.0] * 4 + [2.5] + [0.0] * 5

@@ -69,18 +69,25 @@ def _faults(volts, kinds, healthy, has_healthy):
 
 
 @njit(cache=True)
-def _health(volts, dead, clipped, frozen, dead_samples, last, has_last, repeats, low):
+def _health(volts, dead, clipped, frozen, dead_samples, dead_step, last, has_last, repeats, low, railed, previous,
+            has_previous):
     """:meth:`maglev_sensors.channel_health.ChannelHealth.check`: ``(kind, channel, count)``, kind 0 if healthy."""
     for i in range(volts.size):
         v = volts[i]
+        before, had_before = previous[i], has_previous[i]
+        previous[i], has_previous[i] = v, True
         if v <= dead:
-            low[i] += 1
-            if low[i] >= dead_samples:
-                return 1, i, low[i]
+            if low[i] == 0 and not railed[i]:
+                railed[i] = had_before and before - v < dead_step
+            if not railed[i]:
+                low[i] += 1
+                if low[i] >= dead_samples:
+                    return 1, i, low[i]
             repeats[i] = 0
             has_last[i] = False
             continue
         low[i] = 0
+        railed[i] = False
         repeated = has_last[i] and v == last[i] and v < clipped
         repeats[i] = repeats[i] + 1 if repeated else 1
         last[i] = v
@@ -115,7 +122,8 @@ def _run(first, end, last, inputs, body, sensors, processing, control, state, ou
      health_n) = processing
     (gains, int_b, int_a, sources, from_gaps, allocation, matrix, b_l, alloc_kv, max_volts, clamp) = control
     (q, qd, c, volts, held_mass, held_torques, gap_healthy, gap_has, accel_healthy, accel_has, reference_volts,
-     averaged, vel_state, int_state, h_last, h_has, h_repeats, h_low, fault) = state
+     averaged, vel_state, int_state, h_last, h_has, h_repeats, h_low, h_railed, h_previous, h_has_previous,
+     fault) = state
     (o_time, o_q, o_qd, o_sensor_gaps, o_magnet_gaps, o_at_stop, o_currents, o_pos, o_vel, o_gaps, o_ref,
      o_effort, o_volts) = out
     n_gap = gap_slopes.size
@@ -153,8 +161,9 @@ def _run(first, end, last, inputs, body, sensors, processing, control, state, ou
             readings = gap_volts if array == 0 else accel_volts
             if health_n[array, 0] >= 0:
                 kind, channel, count = _health(readings, health_v[array, 0], health_v[array, 1], health_n[array, 0],
-                                               health_n[array, 1], h_last[array], h_has[array], h_repeats[array],
-                                               h_low[array])
+                                               health_n[array, 1], health_v[array, 2], h_last[array], h_has[array],
+                                               h_repeats[array], h_low[array], h_railed[array], h_previous[array],
+                                               h_has_previous[array])
                 if kind:
                     fault[0], fault[1], fault[2], fault[3], fault[4] = kind, array, channel, count, readings[channel]
                     return SENSOR_FAULT, k
@@ -291,7 +300,8 @@ class CompiledLoop:
         m = self.measurement
         velocity = m.velocity_filters[0]
         health = [m.gap_health, m.accel_health]
-        health_v = np.array([[h.dead_volts, h.clipped_volts] if h else [0.0, 0.0] for h in health])
+        health_v = np.array([[h.dead_volts, h.clipped_volts, h.dead_step_volts] if h else [0.0, 0.0, 0.0]
+                             for h in health])
         health_n = np.array([[h.frozen_samples, h.dead_samples] if h else [-1, 1] for h in health], dtype=np.int64)
         processing = (np.array(m.gap_slopes), np.array(m.gap_offsets), np.array(m.accel_sensitivities),
                       np.array(m.transform), m.gravity, m.reference_samples, np.array(velocity.b), np.array(velocity.a),
@@ -326,7 +336,8 @@ class CompiledLoop:
                  np.array([built.law.integral.state[0] for _, built in self.controllers]),
                  np.zeros((2, channels)), np.zeros((2, channels), dtype=np.bool_),
                  np.zeros((2, channels), dtype=np.int64), np.zeros((2, channels), dtype=np.int64),
-                 np.zeros(5))
+                 np.zeros((2, channels), dtype=np.bool_), np.zeros((2, channels)),
+                 np.zeros((2, channels), dtype=np.bool_), np.zeros(5))
         out = (np.zeros(samples), np.zeros((samples, n)), np.zeros((samples, n)), np.zeros((samples, channels)),
                np.zeros((samples, channels)), np.zeros((samples, channels), dtype=np.bool_),
                np.zeros((samples, channels)), np.zeros((samples, n)), np.zeros((samples, n)),

@@ -5,9 +5,12 @@ channel then steers the loop: a dropped-out gap sensor reads 0 V (its calibratio
 a corner apparently on the rail, so the loop pulls that corner down), a stuck one holds
 its last value while the corner moves.  Two checks, per channel, per sample:
 
-* **dead**: ``dead_samples`` readings in a row at or below ``dead_volts``.  The inductive gap
-  sensors output ``(gap - offset) / slope``, at least ~0.6 V at any gap the rail stop allows,
-  so one reading of 0 V is a lost signal.  The accelerometers sit at ~2.5 V under 1 g and reach
+* **dead**: ``dead_samples`` readings in a row at or below ``dead_volts``, reached by a drop of at
+  least ``dead_step_volts`` in one sample (or from the first reading on).  The inductive gap
+  sensors output ``(gap - offset) / slope``, ~5-9 V while levitating, so a lost signal drops
+  to 0 V at once; a corner driven beyond its sensor's range (the sensors sit further out than
+  the magnets: a vehicle rolled onto its stops) gets there through the readings in between, at
+  most ~2 V a sample at 200 Hz and 0.35 m/s, and is railed, not dead.  The accelerometers sit at ~2.5 V under 1 g and reach
   0 V at ~2.8 g upward: an impact on the stops does that for one sample (the contact transient
   is shorter than a millisecond), a lost signal for good, so their count spans 20 ms.
 * **frozen**: ``frozen_samples`` bit-identical readings in a row strictly between
@@ -40,11 +43,14 @@ class ChannelHealth:
         Identical readings in a row that make a frozen channel (0: no frozen check).
     dead_samples : int
         Readings in a row at or below ``dead_volts`` that make a dead channel (>= 1).
+    dead_step_volts : float
+        The least one-sample drop into the dead band that is a lost signal, V (0: any).
     field : str
         Prefix of the parameter names in error messages (``<field>dead_volts``...).
     """
 
-    def __init__(self, names, dead_volts, clipped_volts, frozen_samples, dead_samples=1, field='health.'):
+    def __init__(self, names, dead_volts, clipped_volts, frozen_samples, dead_samples=1, dead_step_volts=0.0,
+                 field='health.'):
         self.names = list(names)
         self.dead_volts = finite(f'{field}dead_volts', dead_volts, 'V')
         self.clipped_volts = finite(f'{field}clipped_volts', clipped_volts, 'V')
@@ -52,6 +58,7 @@ class ChannelHealth:
             raise ConfigError(f'{field}clipped_volts', f'must be above dead_volts ({self.dead_volts:g} V)')
         self.frozen_samples = integer(f'{field}frozen_samples', frozen_samples, 0, 1_000_000)
         self.dead_samples = integer(f'{field}dead_samples', dead_samples, 1, 1_000_000)
+        self.dead_step_volts = finite(f'{field}dead_step_volts', dead_step_volts, 'V')
         self.reset()
 
     def reset(self):
@@ -60,6 +67,8 @@ class ChannelHealth:
         self._last = [None] * len(self.names)
         self._repeats = [0] * len(self.names)
         self._low = [0] * len(self.names)
+        self._railed = [False] * len(self.names)
+        self._previous = [None] * len(self.names)
 
     def fault_message(self, kind, channel, count, volts, t):
         """The fault as :meth:`check` names it: ``kind`` :data:`DEAD` or :data:`FROZEN` of channel index
@@ -75,14 +84,18 @@ class ChannelHealth:
         if self.fault:
             return self.fault
         for i, v in enumerate(volts):
+            previous, self._previous[i] = self._previous[i], v
             if v <= self.dead_volts:
-                self._low[i] += 1
-                if self._low[i] >= self.dead_samples:
-                    self.fault = self.fault_message(DEAD, i, self._low[i], v, t)
-                    return self.fault
-                self._repeats[i], self._last[i] = 0, None   # railed low: the dead check's, never frozen
+                if not self._low[i] and not self._railed[i]:   # entering the dead band
+                    self._railed[i] = previous is not None and previous - v < self.dead_step_volts
+                if not self._railed[i]:
+                    self._low[i] += 1
+                    if self._low[i] >= self.dead_samples:
+                        self.fault = self.fault_message(DEAD, i, self._low[i], v, t)
+                        return self.fault
+                self._repeats[i], self._last[i] = 0, None   # low: the dead check's, never frozen
                 continue
-            self._low[i] = 0
+            self._low[i], self._railed[i] = 0, False
             repeated = v == self._last[i] and v < self.clipped_volts
             self._repeats[i] = self._repeats[i] + 1 if repeated else 1
             self._last[i] = v

@@ -93,12 +93,16 @@ MEASUREMENT_PARAMETERS = [
       -100.0, 100.0),
     P('gap_dead_time_s', 0.0, 'how long gap readings stay at or below gap_dead_volts before the channel is '
       'dead (0: the first one)', 's', 0.0, 60.0),
+    P('gap_dead_step_volts', 3.0, 'the least one-sample drop into the dead band that is a lost signal (a corner '
+      'driven past its sensor\'s range gets there gradually)', 'V', 0.0, 100.0),
     P('gap_clipped_volts', 9.99, 'a gap-sensor reading at or above this is clipped by the A/D, never frozen '
       '(the 0-10 V, 12-bit top code reads 9.9976 V)', 'V', -100.0, 100.0),
     P('accel_dead_volts', 0.05, 'an accelerometer reading at or below this is a dead channel', 'V',
       -100.0, 100.0),
     P('accel_dead_time_s', 0.02, 'how long accelerometer readings stay at or below accel_dead_volts before the '
       'channel is dead (an impact on the stops rails them for one sample)', 's', 0.0, 60.0),
+    P('accel_dead_step_volts', 0.0, 'the least one-sample drop into the dead band that is a lost signal', 'V',
+      0.0, 100.0),
     P('accel_clipped_volts', 4.99, 'an accelerometer reading at or above this is clipped by the A/D '
       '(the 0-5 V, 12-bit top code reads 4.9988 V)', 'V', -100.0, 100.0),
     P('frozen_samples', 20, 'identical readings in a row that make a frozen channel (0: no check; '
@@ -162,7 +166,7 @@ def build_measurement(values):
     health = [ChannelHealth(values[f'{kind}_channel_ids'], values[f'{kind}_dead_volts'],
                             values[f'{kind}_clipped_volts'], values['frozen_samples'],
                             max(1, math.ceil(values[f'{kind}_dead_time_s'] * values['control_rate_hz'] - 1e-9)),
-                            f'measurement_node.{kind}_')
+                            values[f'{kind}_dead_step_volts'], f'measurement_node.{kind}_')
               for kind in ('gap', 'accel')]
     return MeasurementProcessor(
         values['gap_slopes'], values['gap_offsets'], values['accel_sensitivities'], geometry,
