@@ -183,7 +183,7 @@ fi
   run_logged "$LOGDIR/compile-kernels.log" "$VPY" -c 'from maglev_plant.body import compile_kernels; compile_kernels()'
   run_logged "$LOGDIR/compile-loop.log" "$VPY" -c '
 import os
-from maglev_bringup.compiled_loop import compile_kernels
+from maglev_bringup.closed_loop import compile_kernels
 from maglev_bringup.scenario import compile_scenario, config_dir
 compile_kernels(compile_scenario(os.path.join(config_dir(), "scenarios", "costa_sensor_offset.yaml"),
                                  [("duration_s", 0.01), ("metrics", {}), ("disturbances", {})]))' )

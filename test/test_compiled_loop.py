@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from maglev_bringup.closed_loop import ClosedLoop
-from maglev_bringup.compiled_loop import compiled_loop, sample_times
+from maglev_bringup.closed_loop import ClosedLoop, compile_kernels
+from maglev_bringup.compiled_loop import sample_times
 from maglev_bringup.scenario import compile_scenario
 from maglev_common.timebase import sample_stamp_ns, split_ns, stamp_seconds
 
@@ -63,7 +63,10 @@ def test_sample_times_are_the_stamps_seconds():
 
 def test_other_rigs_and_controllers_run_the_python_loop():
     for scenario in ('mota_ball_redesign', 'costa_sensor_offset_hinf', 'dasilva_plate_decoupled'):
-        assert compiled_loop(compile_scenario(f'config/scenarios/{scenario}.yaml')) is None
+        plan = compile_scenario(f'config/scenarios/{scenario}.yaml')
+        assert ClosedLoop(plan).compiled_loop() is None
+        with pytest.raises(ValueError, match=f"scenario '{scenario}' .* is not a vehicle plan with RLQ"):
+            compile_kernels(plan)
 
 
 def test_a_compiled_record_answers_as_a_row_record():

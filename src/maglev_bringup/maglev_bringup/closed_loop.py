@@ -10,7 +10,7 @@ steps the Python objects here.
 """
 
 from maglev_common.timebase import sample_stamp_ns, split_ns, stamp_seconds
-from maglev_controllers.config import CONTROLLER_TYPES, build_allocation
+from maglev_controllers.config import build_allocation, build_controller
 from maglev_plant.plant import UnphysicalState
 
 from .record import RunRecord
@@ -30,17 +30,22 @@ class ClosedLoop:
         self.compiled = compiled   # run the compiled chain where it covers the plan
         self.dofs = list(plan.dofs)
         self.gap_names = list(plan.gaps)
-        models = rig_models(plan)
-        self.plant = models.plant
-        sensors, process = models.sensors, models.process
+        self.models = rig_models(plan)
+        self.plant = self.models.plant
+        sensors, process = self.models.sensors, self.models.process
 
         def measure(t, truth):
             return process(t, [stage.measure(t, truth) for stage in sensors])
         self._measure = measure
-        builders = {t.plugin: t.build for t in CONTROLLER_TYPES.values()}
-        self.controllers = [(n.dof, builders[n.plugin](n.parameters)) for n in plan.controller_nodes()]
+        self.controllers = [(n.dof, build_controller(n.plugin, n.parameters)) for n in plan.controller_nodes()]
         self.allocation = build_allocation(plan.allocation().parameters)
         self.failure = ''   # why the last run failed ('' if it did not)
+
+    def compiled_loop(self):
+        """The :class:`~maglev_bringup.compiled_loop.CompiledLoop` over these stages, or ``None`` where
+        it does not cover the plan."""
+        from .compiled_loop import compiled_loop   # numba: compiled into its cache by ./setup.sh
+        return compiled_loop(self.plan, self.models, self.controllers, self.allocation)
 
     def run(self, record=None, progress=None):
         """Run to the plan's duration; returns the filled :class:`RunRecord`.
@@ -51,8 +56,7 @@ class ClosedLoop:
         """
         self.failure = ''
         if record is None and self.compiled:
-            from .compiled_loop import compiled_loop   # numba: compiled into its cache by ./setup.sh
-            loop = compiled_loop(self.plan)
+            loop = self.compiled_loop()
             if loop is not None:
                 record = loop.run(progress)
                 self.failure = loop.failure
@@ -97,3 +101,15 @@ class ClosedLoop:
             if progress is not None:
                 progress(k, last)
         return record
+
+
+def compile_kernels(plan):
+    """Compile the vehicle's :mod:`~maglev_bringup.compiled_loop` into numba's cache by running
+    ``plan``, a vehicle plan with RLQ controllers (10 ms is enough).  ``./setup.sh`` calls it after
+    each build with the shipped ``costa_sensor_offset``: the first run of a machine would otherwise
+    spend ~10 s compiling."""
+    loop = ClosedLoop(plan).compiled_loop()
+    if loop is None:
+        raise ValueError(f'compile_kernels: scenario {plan.scenario!r} ({plan.rig}, {plan.controller}) '
+                         'is not a vehicle plan with RLQ controllers')
+    loop.run()

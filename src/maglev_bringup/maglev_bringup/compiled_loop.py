@@ -26,10 +26,8 @@ from numba import njit
 
 from maglev_controllers import allocation
 from maglev_controllers.allocation import ExactInverseAllocation, MinMaxAllocation
-from maglev_controllers.config import CONTROLLER_TYPES, build_allocation
+from maglev_controllers.config import CONTROLLER_TYPES
 from maglev_plant.body import STATIC_STAGE, advance_rk4, finite_state, measure, rows_dot
-from maglev_plant.config import build_plant
-from maglev_sensors.config import build_accelerometers, build_gap_sensors, build_measurement
 
 from .record import RunRecord
 
@@ -235,29 +233,40 @@ def sample_times(samples, rate):
     return (ns // 1_000_000_000).astype(float) + (ns % 1_000_000_000).astype(float) * 1e-9
 
 
-def compiled_loop(plan):
-    """A :class:`CompiledLoop` of ``plan``, or ``None`` if it is not the vehicle with RLQ controllers."""
+def compiled_loop(plan, models, controllers, allocation):
+    """A :class:`CompiledLoop` of ``plan`` over the stages a
+    :class:`~maglev_bringup.closed_loop.ClosedLoop` built, or ``None`` if the plan is not the vehicle
+    with RLQ controllers."""
     if plan.kind != 'ems_vehicle':
         return None
     if any(n.plugin != CONTROLLER_TYPES['rlq'].plugin for n in plan.controller_nodes()):
         return None
-    return CompiledLoop(plan)
+    return CompiledLoop(plan, models, controllers, allocation)
 
 
 class CompiledLoop:
-    """The vehicle's stages as the nodes build them, run by :func:`_run` (see the module docstring)."""
+    """The vehicle's stages, run by :func:`_run` (see the module docstring).
 
-    def __init__(self, plan):
+    Parameters
+    ----------
+    plan : GraphPlan
+        The vehicle's plan (its rate, duration, DOFs and gaps).
+    models : RigModels
+        The plant, the gap sensors and accelerometers (the sensor stages' models, in that order) and the
+        measurement, as :func:`~maglev_bringup.closed_loop.rig_models` builds them.
+    controllers : list of (str, BuiltController)
+        The RLQ laws and references, one per controlled DOF or gap, in the plan's order.
+    allocation : object
+        The allocation (:func:`maglev_controllers.config.build_allocation`).
+    """
+
+    def __init__(self, plan, models, controllers, allocation):
         self.plan = plan
-        params = {n: plan.node(n).parameters for n in ('plant_node', 'gap_sensor_node', 'accelerometer_node',
-                                                      'measurement_node')}
-        self.plant = build_plant(params['plant_node'])
-        self.gaps = build_gap_sensors(params['gap_sensor_node'])
-        self.accels = build_accelerometers(params['accelerometer_node'])
-        self.measurement = build_measurement(params['measurement_node'])
-        builders = {t.plugin: t.build for t in CONTROLLER_TYPES.values()}
-        self.controllers = [(n.dof, builders[n.plugin](n.parameters)) for n in plan.controller_nodes()]
-        self.allocation = build_allocation(plan.allocation().parameters)
+        self.plant = models.plant
+        self.gaps, self.accels = (stage.model for stage in models.sensors)
+        self.measurement = models.measurement
+        self.controllers = controllers
+        self.allocation = allocation
         self.failure = ''
 
     def _inputs(self, samples):
@@ -361,10 +370,3 @@ class CompiledLoop:
         columns = dict(zip(RunRecord.COLUMNS, (column[:kept] for column in out)))
         return RunRecord.from_arrays(list(plan.dofs), list(plan.gaps), list(plan.controlled), columns)
 
-
-def compile_kernels(plan):
-    """Compile :func:`_run` into numba's cache by running 10 ms of ``plan`` (a vehicle plan with RLQ
-    controllers).
-    ``./setup.sh`` calls it after each build with the shipped ``costa_sensor_offset``: the first run
-    of a machine would otherwise spend ~10 s compiling."""
-    CompiledLoop(plan).run()

@@ -129,6 +129,7 @@ class SensorStage:
 
     channel_ids: list
     measure: Callable       # measure(t, truth) -> volts, one per channel
+    model: object           # the node's sensor model (what ``measure`` reads)
 
 
 @dataclass
@@ -138,6 +139,7 @@ class RigModels:
     plant: object
     sensors: list           # SensorStage, in the order of the plan's sensor nodes
     process: Callable       # process(t, [volts of each sensor stage]) -> measurement state
+    measurement: object     # the measurement node's model (what ``process`` updates)
 
 
 @dataclass(frozen=True)

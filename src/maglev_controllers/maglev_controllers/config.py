@@ -349,3 +349,12 @@ CONTROLLER_TYPES = {
     'pid': ControllerType('pid_node', 'maglev_controllers.pid_node:PidNode', PID_PARAMETERS, build_pid),
     'lead': ControllerType('lead_node', 'maglev_controllers.lead_node:LeadNode', LEAD_PARAMETERS, build_lead),
 }
+
+
+def build_controller(plugin, values):
+    """The :class:`BuiltController` of the controller node ``plugin`` ('module:Class', as in
+    :data:`CONTROLLER_TYPES`) from its validated parameter ``values``."""
+    for controller_type in CONTROLLER_TYPES.values():
+        if controller_type.plugin == plugin:
+            return controller_type.build(values)
+    raise ValueError(f'no controller type has the node {plugin!r}; the types are {sorted(CONTROLLER_TYPES)}')

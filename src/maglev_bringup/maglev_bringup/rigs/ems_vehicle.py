@@ -94,10 +94,11 @@ def models(plan):
     measurement = build_measurement(measurement_node)
     return RigModels(
         plant=build_plant(plant),
-        sensors=[SensorStage(list(gap_node['channel_ids']), lambda t, truth: gaps.measure(truth.sensor_gaps, t)),
+        sensors=[SensorStage(list(gap_node['channel_ids']), lambda t, truth: gaps.measure(truth.sensor_gaps, t),
+                             gaps),
                  SensorStage(list(accel_node['channel_ids']),
-                             lambda t, truth: accels.measure(truth.sensor_accelerations, t))],
-        process=lambda t, volts: measurement.update(t, *volts))
+                             lambda t, truth: accels.measure(truth.sensor_accelerations, t), accels)],
+        process=lambda t, volts: measurement.update(t, *volts), measurement=measurement)
 
 
 RIG_KIND = RigKind('ems_vehicle', SECTIONS, stages, models)

@@ -105,8 +105,8 @@ def position_sensor_models(plan, build_plant, build_sensor, measure):
     position = build_position_measurement(plan.role(Role.MEASUREMENT)[0].parameters)
     return RigModels(plant=build_plant(plan.plant().parameters),
                      sensors=[SensorStage(list(sensor_node['channel_ids']),
-                                          lambda t, truth: measure(sensor, t, truth))],
-                     process=lambda t, volts: position.update(volts[0]))
+                                          lambda t, truth: measure(sensor, t, truth), sensor)],
+                     process=lambda t, volts: position.update(volts[0]), measurement=position)
 
 
 def single_coil_models(plan, parts):
