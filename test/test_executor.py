@@ -12,6 +12,7 @@ import rclpy
 from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.serialization import serialize_message
 from std_msgs.msg import Float64
 
 from maglev_common import executor as lean
@@ -111,33 +112,68 @@ def test_a_guard_condition_is_served(spinning):
 
 def test_in_process_delivery_hands_over_the_object_once_and_still_publishes_on_dds():
     """Composed mode: the subscriber in the same executor gets the publisher's object itself,
-    exactly once (its DDS copy is not taken), while another process's reader (here: a raw
-    subscription, which stays on DDS) still receives every message."""
-    context = rclpy.Context()
+    exactly once (its DDS copy is not taken); a raw subscriber in the same executor (a recorder)
+    gets the message's CDR bytes, as DDS would give them; a reader in another process (here:
+    another context) still receives every message over DDS."""
+    context, outside = rclpy.Context(), rclpy.Context()
     rclpy.init(context=context)
+    rclpy.init(context=outside)
     try:
         sender = rclpy.create_node('sender', context=context)
         receiver = rclpy.create_node('receiver', context=context)
         publisher = sender.create_publisher(Float64, 'x', 10)
-        objects, raw = [], []
+        objects, raw, remote = [], [], []
         receiver.create_subscription(Float64, 'x', objects.append, 10)
         receiver.create_subscription(Float64, 'x', raw.append, 10, raw=True)
+        other = rclpy.create_node('other', context=outside)
+        other.create_subscription(Float64, 'x', remote.append, 10, raw=True)
+        outside_executor = SingleThreadedExecutor(context=outside)
+        outside_executor.add_node(other)
         executor = lean.LeanExecutor(context, intra_process=True)
         executor.add_node(sender)
         executor.add_node(receiver)
         sent = []
 
         def tick():
-            if len(sent) < 5:
+            if len(sent) < 5 and publisher.get_subscription_count() >= 3:
                 sent.append(Float64(data=float(len(sent))))
                 publisher.publish(sent[-1])
+            outside_executor.spin_once(timeout_sec=0)
         sender.create_timer(0.02, tick)
         deadline = time.monotonic() + 5.0
-        executor.spin(until=lambda: (len(raw) >= 5 and len(objects) >= 5) or time.monotonic() > deadline)
+        executor.spin(until=lambda: len(remote) >= 5 or time.monotonic() > deadline)
         settle = time.monotonic() + 0.3
         executor.spin(until=lambda: time.monotonic() > settle)   # any late duplicate would arrive now
         assert len(objects) == 5 and all(a is b for a, b in zip(objects, sent))
-        assert len(raw) == 5 and all(isinstance(r, bytes) for r in raw)
+        assert raw == [serialize_message(m) for m in sent]
+        assert remote == raw
+        executor.shutdown()
+        outside_executor.shutdown()
+    finally:
+        rclpy.shutdown(context=context)
+        rclpy.shutdown(context=outside)
+
+
+def test_a_removed_node_gets_nothing_more_and_its_readers_go_back_to_dds():
+    """``remove_node`` (the composed graph's end): what was queued for the removed node's callbacks
+    is dropped, what it published is still delivered, and a reader it fed in-process is back on DDS."""
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        sender, receiver, executor = _pair(context)
+        to_receiver = sender.create_publisher(Float64, 'x', 10)
+        to_sender = receiver.create_publisher(Float64, 'y', 10)
+        got_receiver, got_sender = [], []
+        receiver.create_subscription(Float64, 'x', got_receiver.append, 10)
+        sender.create_subscription(Float64, 'y', got_sender.append, 10)
+        _one_pass(executor)                          # routes both topics in-process
+        assert not list(receiver.subscriptions) and not list(sender.subscriptions)
+        to_receiver.publish(Float64(data=1.0))       # queued for the receiver, which stays
+        to_sender.publish(Float64(data=2.0))         # queued for the sender, which is removed
+        executor.remove_node(sender)
+        _one_pass(executor)
+        assert [m.data for m in got_receiver] == [1.0] and got_sender == []
+        assert len(list(receiver.subscriptions)) == 1   # its publisher's node is gone: back on DDS
         executor.shutdown()
     finally:
         rclpy.shutdown(context=context)

@@ -138,12 +138,41 @@ def test_a_crashed_stage_is_named(scenario_file, tmp_path):
         (tmp_path / 'logs' / 'accelerometer_node.log').read_text()
 
 
-def test_a_silent_stage_is_named_and_the_run_does_not_hang(scenario_file, tmp_path):
+def test_a_composed_node_with_a_bad_parameter_is_named(scenario_file, tmp_path):
+    plan = _short_offset_plan(scenario_file)
+    plan.node('accelerometer_node').parameters['adc_bits'] = 99
+    result = run_graph(plan, str(tmp_path), composed=True, bag_path=str(tmp_path / 'bag'))
+    assert not result.completed
+    assert result.failure == 'invalid parameter accelerometer_node.adc_bits: 99 is outside the allowed range [0, 24] bit'
+
+
+def test_a_composed_node_that_raises_ends_the_run_naming_the_error(scenario_file, tmp_path, monkeypatch):
+    """Composed, the nodes run in the runner's process: a callback's exception ends the graph as it
+    would end a container process, with the traceback in logs/container.log, and the bag closed."""
+    from maglev_controllers.allocation_node import AllocationNode
+    command = AllocationNode._command
+
+    def failing(self, *args, **kwargs):
+        if args[1] >= 100:   # (header, sample, volts)
+            raise RuntimeError('allocation fault injected by the test')
+        return command(self, *args, **kwargs)
+    monkeypatch.setattr(AllocationNode, '_command', failing)
+    result = run_graph(_short_offset_plan(scenario_file), str(tmp_path), composed=True, bag_path=str(tmp_path / 'bag'))
+    assert not result.completed
+    assert result.failure == ('a node of the composed graph raised RuntimeError: allocation fault injected by the '
+                              'test (traceback in logs/container.log)')
+    assert 'in failing' in (tmp_path / 'logs' / 'container.log').read_text()
+    assert (tmp_path / 'bag' / 'metadata.yaml').exists()
+    assert 95 <= len(result.record.complete_samples()) <= 102
+
+
+@pytest.mark.parametrize('composed', [False, True], ids=['one process per node', 'composed'])
+def test_a_silent_stage_is_named_and_the_run_does_not_hang(scenario_file, tmp_path, composed):
     plan = _short_offset_plan(scenario_file)
     plan.node('plant_node').parameters['startup_timeout_s'] = 8.0
     # The measurement node now rejects every accelerometer sample: it never publishes.
     plan.node('measurement_node').parameters['accel_channel_ids'] = ['a', 'b', 'c', 'd']
-    result = run_graph(plan, str(tmp_path))
+    result = run_graph(plan, str(tmp_path), composed=composed)
     assert not result.completed
     assert result.failure.startswith('lockstep stalled at sample 0: measurement (measurement_node) went '
                                      'silent after sample -1')

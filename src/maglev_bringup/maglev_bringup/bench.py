@@ -9,8 +9,8 @@ answered it, so the answer to sample 0 and the truth of sample 1 are on their wa
 last truth sample (process start-up and shut-down excluded): ``samples - 2`` control periods.
 
 Beside each graph mode, the same process shape with no physics (:mod:`maglev_bringup.shape_bench`: the
-graph's nodes exchanging its messages in lockstep, computing nothing; ten processes, or the nine nodes in
-one and the monitor in another) bounds what that mode can reach on the machine.
+graph's nodes exchanging its messages in lockstep, computing nothing; ten processes, or the nine nodes and
+the monitor in one) bounds what that mode can reach on the machine.
 
 ``--end-to-end`` adds what a user waits for: the shipped ``costa_sensor_offset`` (1 kHz, 6 s) and
 ``costa_heave_step`` (5 kHz, 5 s) through ``maglev run``'s own path (:func:`~maglev_bringup.runs.run_scenario`)

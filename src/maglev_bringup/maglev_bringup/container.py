@@ -23,8 +23,9 @@ import sys
 from maglev_common.node import run_nodes
 
 
-def node_factory(spec, namespace):
-    """A callable building the node described by ``<module>:<Class>:<node name>:<params file>``."""
+def node_factory(spec, namespace, context=None):
+    """A callable building the node described by ``<module>:<Class>:<node name>:<params file>`` (in
+    ``context``, default rclpy's global one)."""
     try:
         module_name, class_name, name, params_file = spec.split(':', 3)
     except ValueError:
@@ -38,7 +39,7 @@ def node_factory(spec, namespace):
                 '--params-file', params_file, '-p', 'use_sim_time:=true']
 
     def build():
-        return node_class(cli_args=cli_args)
+        return node_class(cli_args=cli_args) if context is None else node_class(cli_args=cli_args, context=context)
     build.__name__ = name
     return build
 

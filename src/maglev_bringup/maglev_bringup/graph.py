@@ -1,8 +1,10 @@
-"""Run a compiled scenario as a ROS 2 node graph, one process per node.
+"""Run a compiled scenario as a ROS 2 node graph, one process per node or composed.
 
 :func:`run_graph` writes one ROS params file per node, starts every node
 executable with ``--ros-args --params-file`` in namespace ``/maglev`` with
-``use_sim_time``, records the graph's topics in a monitor node of its own,
+``use_sim_time`` (composed: builds every node from the same arguments in the
+runner's own process, :class:`ComposedGraph`), records the graph's topics in a
+monitor node of its own,
 waits for the plant to finish and for every sample on every recorded topic,
 stops everything with SIGINT (then SIGTERM, then SIGKILL), and audits the
 record against what each node says it published.  If the lockstep stalls, the
@@ -12,6 +14,7 @@ from which processes died.
 
 import os
 import time
+import traceback
 from dataclasses import dataclass
 
 import rclpy
@@ -22,11 +25,14 @@ from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 
 from maglev_common.executor import make_executor, spin_until
-from maglev_common.node import CLOCK_QOS, DIAGNOSTICS_QOS, SAMPLE_QOS
+from maglev_common.node import (CLOCK_QOS, DIAGNOSTICS_QOS, SAMPLE_QOS, StopNode, profiling,
+                                write_callback_profile)
+from maglev_common.validation import ConfigError
 from maglev_plant.plant_node import EXIT_COMMAND_TIMEOUT, EXIT_DIVERGED, EXIT_RECORDER_TIMEOUT, EXIT_UNPHYSICAL
 
 from .accounting import TopicLedger, audit, cdr_sample, clock_period_samples, clock_sample
 from .bag import BagWriter, offered_qos
+from .container import node_factory
 from .launcher import (NAMESPACE, container_command, container_spec, node_command, node_environment, stage_topic,
                        start_process, stop_processes, write_params_file)
 from .live_view import live_view, message_sink
@@ -87,6 +93,67 @@ class RemotePlant:
             self.silent = True
             return -1
         return None
+
+    wait = poll
+
+
+class ComposedGraph:
+    """The graph's nodes composed into the runner's own process, on the monitor's executor.
+
+    Every message between them, and from them to the monitor and the bag, is delivered in-process
+    (:mod:`maglev_common.executor`; the bag's raw reader gets the CDR bytes): nothing of a sample
+    crosses a process boundary, which is what bounds a composed graph whose monitor is another
+    process (BENCHMARKS.md).  It answers as the container's process would (:meth:`poll`,
+    :meth:`wait`): when the plant ends its run (``StopNode``), or a node's callback raises, every node
+    publishes its final status (its counts, the plant's exit status) and is taken off the executor,
+    as the container does when it exits; the exit status is the plant's, 1 for an exception (its
+    traceback in ``log_path``).
+    """
+
+    def __init__(self, specs, context, executor, log_path):
+        self.returncode = None
+        self.error = ''
+        self._executor, self._log_path = executor, log_path
+        self.nodes = []
+        for spec in specs:
+            self.nodes.append(node_factory(spec, NAMESPACE, context)())
+            executor.add_node(self.nodes[-1])
+
+    def spin_until(self, until):
+        """Spin the executor until ``until()`` or the graph's end."""
+        try:
+            spin_until(self._executor, lambda: self.returncode is not None or until())
+        except StopNode:
+            self.end(next((n.exit_status for n in self.nodes if getattr(n, 'exit_status', 0)), 0))
+        except Exception as error:   # noqa: BLE001 - a node's bug ends the graph as it ends a container
+            if isinstance(error.__cause__ or error.__context__, KeyboardInterrupt):
+                raise KeyboardInterrupt from None   # Ctrl-C inside a compiled kernel (numba's SystemError)
+            with open(self._log_path, 'a', encoding='utf-8') as log:
+                traceback.print_exc(file=log)
+            self.error = f'{type(error).__name__}: {error}'
+            self.end(1)
+
+    def end(self, status):
+        """Every node's final status, then off the executor (the monitor takes what they sent)."""
+        if self.returncode is not None:
+            return
+        self.returncode = status
+        for node in self.nodes:
+            diagnostics = getattr(node, 'diagnostics', None)
+            if diagnostics is not None and self._executor.context.ok():   # (not after Ctrl-C)
+                diagnostics.publish_final(getattr(node, 'exit_status', 0))
+        for node in self.nodes:
+            self._executor.remove_node(node)
+
+    def destroy(self):
+        """Destroy the nodes (the run is over)."""
+        self.end(self.returncode or 0)
+        for node in self.nodes:
+            node.destroy_node()
+        self.nodes = []
+
+    def poll(self):
+        return self.returncode
 
     wait = poll
 
@@ -298,24 +365,28 @@ def _silent_stage(plan, monitor, exit_codes, stalled_sample):
     return 'every stage reported the sample; the coil command did not reach the plant'
 
 
-def launch_commands(plan, launches, out_dir, composed):
-    """The commands that start ``launches`` (by process name) and the directory for their logs.
-
-    Writes each node's params file to ``out_dir/params/<node>.yaml``; one command per node, or
-    with ``composed`` one ``container`` command holding them all.
-    """
+def write_node_params(plan, launches, out_dir):
+    """Write each node's params file to ``out_dir/params/<node>.yaml``; returns
+    ``[(launch, params file)]`` and the directory for the logs (``out_dir/logs``, made)."""
     params_dir, logs_dir = os.path.join(out_dir, 'params'), os.path.join(out_dir, 'logs')
     os.makedirs(params_dir, exist_ok=True)
     os.makedirs(logs_dir, exist_ok=True)
-    commands, specs = {}, []
+    written = []
     for launch in launches:
         params_file = os.path.join(params_dir, f'{launch.name}.yaml')
         write_params_file(params_file, launch.name, node_parameters(plan, launch))
-        commands[launch.name] = node_command(launch, params_file)
-        specs.append(container_spec(launch, params_file))
+        written.append((launch, params_file))
+    return written, logs_dir
+
+
+def launch_commands(plan, launches, out_dir, composed):
+    """The commands that start ``launches`` (by process name) and the directory for their logs
+    (:func:`write_node_params`): one command per node, or with ``composed`` one ``container``
+    command holding them all."""
+    written, logs_dir = write_node_params(plan, launches, out_dir)
     if composed:
-        return {'container': container_command(specs)}, logs_dir
-    return commands, logs_dir
+        return {'container': container_command([container_spec(*w) for w in written])}, logs_dir
+    return {launch.name: node_command(launch, params_file) for launch, params_file in written}, logs_dir
 
 
 def start_logged(commands, logs_dir, env, processes, logs):
@@ -331,8 +402,10 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
               live_port=None):
     """Run ``plan`` as a node graph; returns a :class:`GraphResult`.
 
-    One process per node, or with ``composed`` every node in one ``container``
-    process on one lean executor (still one rclpy Node each).  With ``bag_path``
+    One process per node, or with ``composed`` every node in the runner's own process, on the
+    monitor's lean executor (still one rclpy Node each, with its own name, parameters and topics:
+    :class:`ComposedGraph`; the rig or control side of a split run, in one ``container`` process).
+    With ``bag_path``
     every topic of the graph is recorded there as a rosbag2 MCAP bag; with ``live_port`` every
     topic is also served live to Foxglove on that port (:mod:`~maglev_bringup.live_view`).
 
@@ -352,12 +425,17 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
     and exit status come from its final /diagnostics status.
     """
     plant_name = plan.plant().name
-    commands, logs_dir = launch_commands(plan, local_nodes(plan, nodes), out_dir, composed)
+    in_process = composed and nodes == 'all'
+    if in_process:
+        written, logs_dir = write_node_params(plan, local_nodes(plan, nodes), out_dir)
+        specs = [container_spec(*w) for w in written]
+    else:
+        commands, logs_dir = launch_commands(plan, local_nodes(plan, nodes), out_dir, composed)
 
     env = node_environment(domain_id)
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=int(env.get('ROS_DOMAIN_ID', '0') or 0))
-    node = executor = bag = monitor = None
+    node = executor = bag = monitor = graph = plant = None
     processes, logs = {}, []
     exit_codes = {}
     failure = ''
@@ -365,7 +443,8 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
     start = time.monotonic()
     try:
         node = rclpy.create_node('maglev_run', namespace=NAMESPACE, context=context)
-        executor = make_executor(context, logger=node.get_logger())
+        executor = make_executor(context, logger=node.get_logger(), intra_process=in_process,
+                                 profile=in_process and profiling())
         executor.add_node(node)
         live = live_view(live_port)
         bag = message_sink(BagWriter(bag_path) if bag_path else None, live)
@@ -374,13 +453,20 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
         # Every process at once (their start-up is most of a short run's wall time): the plant
         # re-sends sample 0 until the monitor holds it on every topic, so a stage that comes up
         # late still gets it; a stage that exits or never comes up fails the run.  Composed, the
-        # plant in the one container starts sample 0 once its truth readers are matched.
-        start_logged(commands, logs_dir, env, processes, logs)
+        # nodes are built here, and the plant starts sample 0 once its truth readers are matched.
+        if in_process:
+            try:
+                graph = plant = ComposedGraph(specs, context, executor,
+                                              os.path.join(logs_dir, 'container.log'))
+            except ConfigError as error:
+                failure = f'invalid parameter {error}'
+        else:
+            start_logged(commands, logs_dir, env, processes, logs)
         if nodes != 'all':
             plant = RemotePlant(monitor, plant_name)
-        else:
-            plant = processes['container' if composed else plant_name]
-        if not (composed and nodes == 'all'):
+        elif not in_process:
+            plant = processes[plant_name]
+        if not in_process:
             failure = _wait_for_stages(plan, node, executor, processes, exit_codes)
         last = round(plan.duration_s * plan.control_rate_hz)
 
@@ -395,12 +481,12 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
             return bool(exit_codes)
 
         if not failure:
-            spin_until(executor, finished)
+            (graph.spin_until if graph is not None else lambda until: spin_until(executor, until))(finished)
         if exit_codes and not failure:
             name, code = next(iter(exit_codes.items()))
             failure = f'{plan.node(name).stage} ({name}) exited with status {code}'
         plant_code = plant.wait() if plant is not None and not failure else None
-        plant_status = 'container (all nodes)' if composed and nodes == 'all' else f'plant ({plant_name})'
+        plant_status = 'the composed graph' if in_process else f'plant ({plant_name})'
         if isinstance(plant, RemotePlant) and plant.silent:
             failure = (f'the rig side went silent: plant ({plant_name}) not heard on /diagnostics for '
                        f'{REMOTE_SILENT_S:g} s (last sample {monitor.last_truth})')
@@ -411,6 +497,8 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
         elif plant_code in (EXIT_UNPHYSICAL, EXIT_RECORDER_TIMEOUT):
             _wait_for_finals(executor, monitor, [plant_name])
             failure = f'{plant_status} exited with status {plant_code}: {monitor.heartbeats.get(plant_name, ("", "?"))[1]}'
+        elif graph is not None and graph.error:
+            failure = f'a node of the composed graph raised {graph.error} (traceback in logs/container.log)'
         elif plant_code not in (0, EXIT_DIVERGED, None):   # diverged: a result, the record ends early
             failure = f'{plant_status} exited with status {plant_code}'
         if plant_code in (0, EXIT_DIVERGED):
@@ -429,6 +517,8 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
                 failure = 'incomplete record: ' + '; '.join(problems)
     finally:
         stop_processes(processes, executor)
+        if graph is not None:
+            graph.destroy()
         wall = time.monotonic() - start
         if bag is not None:
             bag.close()
@@ -438,6 +528,7 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
             log.close()
         if executor is not None:
             executor.shutdown()
+            write_callback_profile(executor)
         if node is not None:
             node.destroy_node()
         rclpy.shutdown(context=context)

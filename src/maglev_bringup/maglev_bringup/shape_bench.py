@@ -9,7 +9,7 @@ what the graph can reach one process per node on this machine with this executor
 and ``maglev bench`` prints it beside the graph's figure.
 
 ``python -m maglev_bringup.shape_bench`` prints that rate, and that of the composed shape (the nine
-graph nodes in one process, the monitor in another), for each executor
+graph nodes and the monitor in one process, as ``maglev run --composed`` runs them), for each executor
 (``lean``: :class:`~maglev_common.executor.LeanExecutor`; ``events``:
 ``rclpy.experimental.EventsExecutor``; ``stock``: ``SingleThreadedExecutor``).
 """
@@ -164,14 +164,14 @@ def _serve(names, executor_kind):
 
 def measure(executor_kind='lean', composed=False, domain_id=None):
     """Samples per second of the shape with ``executor_kind`` over :data:`SAMPLES` lockstep samples: one
-    process per node, or ``composed`` (every graph node in one process, the monitor in another)."""
+    process per node, or ``composed`` (every node and the monitor in one process)."""
     env = dict(os.environ)
     env['ROS_DOMAIN_ID'] = str(domain_id if domain_id is not None else
                                90 + 2 * EXECUTORS.index(executor_kind) + int(composed))
     command = [sys.executable, '-m', 'maglev_bringup.shape_bench', '--serve']
     stages = [name for name, _, _ in STAGES if name != 'monitor']
-    # The plant's process (first) prints the rate; composed, it holds every stage too.
-    plant_group, others = (['plant_node,' + ','.join(stages)], ['monitor']) if composed else \
+    # The plant's process (first) prints the rate; composed, it holds every stage and the monitor too.
+    plant_group, others = (['plant_node,' + ','.join(stages + ['monitor'])], []) if composed else \
         (['plant_node'], stages + ['monitor'])
     relays = [subprocess.Popen(command + [group, executor_kind], env=env, start_new_session=True,
                                stdout=subprocess.DEVNULL) for group in others]
@@ -208,7 +208,7 @@ def main(argv=None):
         _serve(*args.serve)
         return 0
     for kind in args.executor or EXECUTORS:
-        for composed, shape in ((False, 'ten processes'), (True, 'nine nodes in one process, the monitor in another')):
+        for composed, shape in ((False, 'ten processes'), (True, 'the ten nodes in one process')):
             print(f'{kind}: {measure(kind, composed):,.0f} samples/s ({shape}, no physics, {SAMPLES} samples)',
                   flush=True)
     return 0

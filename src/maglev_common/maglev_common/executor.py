@@ -21,9 +21,10 @@ In-process delivery (``intra_process=True``, the composed container): a message
 published by one of the executor's nodes on a topic that another of its nodes
 subscribes is handed to that subscription's callback as the same Python
 object, through a FIFO served by the loop, without serialisation or a DDS
-round trip (as rclcpp's intra-process communication).  It is published on DDS
-too whenever a reader outside the executor is matched (monitor, recorder,
-``ros2 topic echo``), and not otherwise.  The subscriptions served in-process
+round trip (as rclcpp's intra-process communication); a raw subscription
+there (a recorder's) is handed the message's CDR bytes, serialised once.  It is
+published on DDS too whenever a reader outside the executor is matched
+(another process's node, ``ros2 topic echo``), and not otherwise.  The subscriptions served in-process
 are taken over for the nodes' lifetime: their DDS readers are destroyed (Fast
 DDS would otherwise deliver every DDS copy to them, ~11 us per reader and
 message, only for it to be dropped), and a routed publisher's
@@ -36,8 +37,9 @@ cannot destroy a subscription the executor has taken over (its callback stays
 served).  The publishers keep their wrappers between spins (what is published
 meanwhile is queued for the next spin) until :meth:`LeanExecutor.shutdown`;
 what a node publishes before the first spin, while its subscribers still have
-DDS readers, is lost with those readers.  "Outside the executor" includes a raw
-subscription of one of its nodes (the runner's recorder is one).
+DDS readers, is lost with those readers.  :meth:`LeanExecutor.remove_node`
+drops what is queued for the removed node's subscriptions and rebuilds the
+routes at the next spin.
 Subscribers must not modify a received message, and publishers must be called as
 ``publisher.publish(msg)`` at publish time: the executor wraps that method when
 it starts, so a bound ``publish`` stored earlier would bypass in-process
@@ -67,6 +69,7 @@ from ament_index_python.packages import PackageNotFoundError, get_package_share_
 from rclpy.executors import (ConditionReachedException, ExternalShutdownException, ShutdownException,
                              SingleThreadedExecutor, TimeoutException)
 from rclpy.guard_condition import GuardCondition
+from rclpy.serialization import serialize_message
 from rclpy.subscription import Subscription
 from rclpy.timer import Timer
 from rclpy.utilities import get_default_context
@@ -135,7 +138,15 @@ class _Absorbed:
     qos: object
     callback_group: object
     node_callback: object
-    callback: object   # node_callback, timed when profiling
+    callback: object   # node_callback (given the CDR bytes if raw), timed when profiling
+    raw: bool
+
+
+def _serialising(raw_callback):
+    """The in-process callback of a raw reader (a recorder): it gets the message's CDR bytes, as from DDS."""
+    def callback(msg):
+        return raw_callback(serialize_message(msg))
+    return callback
 
 
 class LeanExecutor:
@@ -178,6 +189,18 @@ class LeanExecutor:
         self._nodes.append(node)
         return self._stock.add_node(node)
 
+    def remove_node(self, node):
+        """Stop serving ``node`` (as rclpy's executors): its in-process subscriptions go, with what is
+        queued for them; the routes are rebuilt at the next spin (a reader it fed in-process gets its
+        DDS reader back)."""
+        self._nodes.remove(node)
+        self._stock.remove_node(node)
+        gone = {id(e.callback) for e in self._absorbed if e.node is node}
+        self._absorbed = [e for e in self._absorbed if e.node is not node]
+        kept = [item for item in self._queue if id(item[0]) not in gone]
+        self._queue.clear()          # (in place: the routed publishers hold this deque)
+        self._queue.extend(kept)
+
     def _subscriptions(self):
         return [s for node in self._nodes for s in node.subscriptions]
 
@@ -206,8 +229,7 @@ class LeanExecutor:
             for publisher in node.publishers:
                 publishers.setdefault(publisher.topic_name, []).append(publisher)
         for s in subscriptions:
-            if (s.topic_name in publishers and s._callback_type is Subscription.CallbackType.MessageOnly
-                    and not s.raw):
+            if s.topic_name in publishers and s._callback_type is Subscription.CallbackType.MessageOnly:
                 self._absorb(s)
         for entry in [e for e in self._absorbed if e.topic not in publishers]:
             self._restore(entry)   # its in-process publisher has gone: back to DDS
@@ -229,14 +251,15 @@ class LeanExecutor:
         message published to it in DDS would otherwise be delivered to it (and never taken)."""
         node = next(n for n in self._nodes if subscription in n.subscriptions)
         key = f'{node.get_fully_qualified_name()} <- {subscription.topic_name}'
+        callback = _serialising(subscription.callback) if subscription.raw else subscription.callback
         self._absorbed.append(_Absorbed(node, subscription.topic_name, subscription.msg_type,
                                         subscription.qos_profile, subscription.callback_group,
-                                        subscription.callback, self._callback(key, subscription.callback)))
+                                        subscription.callback, self._callback(key, callback), subscription.raw))
         node.destroy_subscription(subscription)
 
     def _restore(self, entry):
         entry.node.create_subscription(entry.msg_type, entry.topic, entry.node_callback, entry.qos,
-                                       callback_group=entry.callback_group)
+                                       callback_group=entry.callback_group, raw=entry.raw)
         self._absorbed.remove(entry)
 
     def _publisher(self, dds_publish, dds_count, targets):

@@ -417,11 +417,10 @@ def spin_nodes(nodes, context=None, intra_process=False, stop=None):
     """
     switch_interval = sys.getswitchinterval()
     sys.setswitchinterval(SWITCH_INTERVAL_S)
-    profile_dir = os.environ.get('MAGLEV_PROFILE_DIR')
     if os.environ.get('MAGLEV_EXECUTOR') == 'stock':
         executor = SingleThreadedExecutor(context=context)
     else:
-        executor = make_executor(context, logger=nodes[0].get_logger(), profile=bool(profile_dir),
+        executor = make_executor(context, logger=nodes[0].get_logger(), profile=profiling(),
                                  intra_process=intra_process and os.environ.get('MAGLEV_INTRA_PROCESS') != '0')
     for node in nodes:
         executor.add_node(node)
@@ -432,10 +431,22 @@ def spin_nodes(nodes, context=None, intra_process=False, stop=None):
     finally:
         sys.setswitchinterval(switch_interval)
         executor.shutdown()
-        if profile_dir and getattr(executor, 'profile', None):
-            path = os.path.join(profile_dir, f'callbacks-{os.getpid()}.json')
-            with open(path, 'w', encoding='utf-8') as stream:
-                json.dump(executor.profile, stream)
+        write_callback_profile(executor)
+
+
+def profiling():
+    """True when ``MAGLEV_PROFILE_DIR`` asks for the callbacks to be timed."""
+    return bool(os.environ.get('MAGLEV_PROFILE_DIR'))
+
+
+def write_callback_profile(executor):
+    """Write a profiling lean executor's callback times to ``$MAGLEV_PROFILE_DIR/callbacks-<pid>.json``
+    (``{"<node> <- <topic>": [calls, seconds]}``); nothing when not profiling."""
+    profile_dir = os.environ.get('MAGLEV_PROFILE_DIR')
+    if profile_dir and getattr(executor, 'profile', None):
+        path = os.path.join(profile_dir, f'callbacks-{os.getpid()}.json')
+        with open(path, 'w', encoding='utf-8') as stream:
+            json.dump(executor.profile, stream)
 
 
 def wall_time():
