@@ -21,7 +21,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from maglev_msgs.msg import CoilCommand, DofEffort, DofState, PlantTruth, RecordProgress, SensorSample
 from rclpy.clock import Clock as RosClock, ClockType
-from rclpy.serialization import deserialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 
 from maglev_common.executor import make_executor, spin_until
@@ -30,7 +30,7 @@ from maglev_common.node import (CLOCK_QOS, DIAGNOSTICS_QOS, SAMPLE_QOS, StopNode
 from maglev_common.validation import ConfigError
 from maglev_plant.plant_node import EXIT_COMMAND_TIMEOUT, EXIT_DIVERGED, EXIT_RECORDER_TIMEOUT, EXIT_UNPHYSICAL
 
-from .accounting import TopicLedger, audit, cdr_sample, clock_period_samples, clock_sample
+from .accounting import TopicLedger, audit, cdr_sample, clock_period_samples, clock_sample, stamp_sample
 from .bag import BagWriter, offered_qos
 from .container import node_factory
 from .launcher import (NAMESPACE, container_command, container_spec, node_command, node_environment, stage_topic,
@@ -192,9 +192,13 @@ class GraphMonitor:
 
     ``hardware``: the graph of a driver (no truth topic, no lockstep to hold back:
     no flow control), whose sample topics are subscribed only to fill the ``bag``.
+
+    ``in_process``: the graph's nodes share the monitor's executor (:class:`ComposedGraph`), which
+    hands it their message objects: the record takes them as they are, and only the bag's copy is
+    serialised (raw subscriptions would cost a serialisation and a deserialisation per message).
     """
 
-    def __init__(self, node, plan, bag=None, flow_control=True, hardware=False):
+    def __init__(self, node, plan, bag=None, flow_control=True, hardware=False, in_process=False):
         self.builder = RecordBuilder(plan.dofs, plan.gaps, plan.controlled, NAMESPACE)
         self.record = self.builder.record
         self.heartbeats = {}    # node name -> (level, message, last sample)
@@ -226,12 +230,20 @@ class GraphMonitor:
             if bag is not None:
                 publishers = CLOCK_QOS if topic == '/clock' else SAMPLE_QOS    # what the stages publish with
                 bag.add_topic(topic, _type_name(msg_type), [offered_qos(publishers)])
-            number = (lambda data: clock_sample(data, rate)) if topic == '/clock' else cdr_sample
-            node.create_subscription(msg_type, topic, self._raw_callback(topic, msg_type, handlers.get(topic), number),
-                                     SAMPLE_QOS, raw=True)
+            if in_process:
+                number = (lambda msg: stamp_sample(msg.clock.sec * 1_000_000_000 + msg.clock.nanosec, rate)) \
+                    if topic == '/clock' else (lambda msg: msg.sample)
+            else:
+                number = (lambda data: clock_sample(data, rate)) if topic == '/clock' else cdr_sample
+            node.create_subscription(msg_type, topic, self._callback(topic, msg_type, handlers.get(topic), number,
+                                                                     raw=not in_process),
+                                     SAMPLE_QOS, raw=not in_process)
         if bag is not None:
             bag.add_topic('/diagnostics', _type_name(DiagnosticArray), [offered_qos(DIAGNOSTICS_QOS)])
-        node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics_raw, SAMPLE_QOS, raw=True)
+        if in_process:
+            node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics_message, SAMPLE_QOS)
+        else:
+            node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics_raw, SAMPLE_QOS, raw=True)
         self.complete_through = -1
         self._progress = None
         self._published_progress = -2
@@ -247,26 +259,30 @@ class GraphMonitor:
         """Highest truth sample received."""
         return self.builder.last_truth
 
-    def _raw_callback(self, topic, msg_type, handler, number):
+    def _callback(self, topic, msg_type, handler, number, raw):
+        """The subscription callback of ``topic``: given the CDR bytes (``raw``, from DDS) or the message
+        object (in-process); ``number(data)`` is the sample it holds."""
         bag, clock, ledger = self._bag, self._clock, self.ledgers[topic]
         commands = msg_type is CoilCommand
+        decode = (lambda data: deserialize_message(data, msg_type)) if raw else (lambda msg: msg)
+        encode = (lambda data: data) if raw else serialize_message
 
-        def on_raw(data):
-            msg = deserialize_message(data, msg_type) if handler is not None or commands else None
+        def on_sample(data):
+            msg = decode(data) if handler is not None or commands else None
             if commands and msg.safe_state:
                 # The allocation's fallback, not the sample's answer: in the bag as sent, not in the record.
                 if bag is not None:
-                    bag.write(topic, clock.now().nanoseconds, data)
+                    bag.write(topic, clock.now().nanoseconds, encode(data))
                 return
             if not ledger.add(number(data)):
                 return    # a repeat (the plant re-sent a sample): held already
             if bag is not None:
-                bag.write(topic, clock.now().nanoseconds, data)
+                bag.write(topic, clock.now().nanoseconds, encode(data))
             if handler is not None:
                 handler(msg)
             if ledger.complete_through > self.complete_through:
                 self._advance()
-        return on_raw
+        return on_sample
 
     def _advance(self):
         self.complete_through = min(ledger.complete_through for ledger in self.ledgers.values())
@@ -290,7 +306,15 @@ class GraphMonitor:
     def _on_diagnostics_raw(self, data):
         if self._bag is not None:
             self._bag.write('/diagnostics', self._clock.now().nanoseconds, data)
-        for status in deserialize_message(data, DiagnosticArray).status:
+        self._on_diagnostics(deserialize_message(data, DiagnosticArray))
+
+    def _on_diagnostics_message(self, msg):
+        if self._bag is not None:
+            self._bag.write('/diagnostics', self._clock.now().nanoseconds, serialize_message(msg))
+        self._on_diagnostics(msg)
+
+    def _on_diagnostics(self, msg):
+        for status in msg.status:
             values = {kv.key: kv.value for kv in status.values}
             name = status.name.rsplit('/', 1)[-1]
             self.heartbeats[name] = (status.level, status.message, int(values.get('last_sample', -1)))
@@ -448,7 +472,7 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
         executor.add_node(node)
         live = live_view(live_port)
         bag = message_sink(BagWriter(bag_path) if bag_path else None, live)
-        monitor = GraphMonitor(node, plan, bag)
+        monitor = GraphMonitor(node, plan, bag, in_process=in_process)
 
         # Every process at once (their start-up is most of a short run's wall time): the plant
         # re-sends sample 0 until the monitor holds it on every topic, so a stage that comes up
