@@ -29,14 +29,16 @@ def section(results, minutes, load):
              '| scenario | rate [Hz] | minutes | record | lost | levitating | late (first / last minute) | '
              'p99 [ms] (first / last) | late slope [/min] | p99 slope [ms/min] | bag [MB] | bag B/msg |',
              '|---|---|---|---|---|---|---|---|---|---|---|---|']
+    def ends(series, form):
+        return f'{form.format(series[0])} / {form.format(series[-1])}' if series else '-'
     for r in results:
         s = slopes(r)
         lines.append(f"| {r.scenario} | {r.rate_hz:g} | {r.duration_s / 60:g} | "
                      f"{'complete' if not r.failure else r.failure[:80]} | {r.lost} | "
                      f"{'yes' if r.stable else '**no**: ' + r.stability[:60]} | "
-                     f"{r.late_rate[0]:.2%} / {r.late_rate[-1]:.2%} | "
-                     f"{r.latency_p99_ms[0]:.2f} / {r.latency_p99_ms[-1]:.2f} | {s['late rate']:.2e} | "
-                     f"{s['latency p99']:.3f} | {r.bag_mb[-1]:.1f} | {r.bag_bytes_per_message:.0f} |")
+                     f"{ends(r.late_rate, '{:.2%}')} | {ends(r.latency_p99_ms, '{:.2f}')} | {s['late rate']:.2e} | "
+                     f"{s['latency p99']:.3f} | {r.bag_mb[-1] if r.bag_mb else float('nan'):.1f} | "
+                     f"{r.bag_bytes_per_message:.0f} |")
     lines += ['', '| scenario | process | RSS first [MB] | RSS last [MB] | slope [MB/min] |', '|---|---|---|---|---|']
     for r in results:
         s = slopes(r)

@@ -220,9 +220,11 @@ def main(argv=None):
             os.close(master)
         os.close(slave)
         os.unlink(args.link)
-        if args.out:
-            with open(args.out, 'w', encoding='utf-8') as stream:
+        if args.out:   # whole or not at all: a writer killed half-way leaves no truncated log
+            partial = args.out + '.partial'
+            with open(partial, 'w', encoding='utf-8') as stream:
                 json.dump(dict(emulator.log, link=vars(emulator.decoder.stats)), stream)
+            os.replace(partial, args.out)
     return 0
 
 

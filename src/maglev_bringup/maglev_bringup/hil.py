@@ -55,6 +55,10 @@ DEVICE_LOG_TOPIC = f'{NAMESPACE}/device_log'   # the device's log, rig side to c
 DEVICE_LOG_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
 DEVICE_LOG_TIMEOUT_S = 30.0     # the wait for the device log to cross, after the landing
+#: The device emulator writes its whole per-sample log when it is stopped: 30 minutes of the vehicle at
+#: 250 Hz are ~190 MB of JSON, ~11 s to write on an idle core of the BENCHMARKS.md machine (the former
+#: 5 + 5 s before SIGKILL cut a soak's log short).  It is given this long before SIGTERM and SIGKILL.
+EMULATOR_GRACE = {'device_emulator': 120.0}
 CONTROL_GRACE_S = 30.0          # the rig side's wait past the scenario's duration for the control side
 
 
@@ -219,7 +223,7 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
         end = time.monotonic() + after_landing_s
         spin_until(executor, lambda: time.monotonic() > end)
         if bag is not None and streaming:
-            stop_processes(processes, executor)
+            stop_processes(processes, executor, EMULATOR_GRACE)
             deadline = time.monotonic() + FINALS_TIMEOUT_S
             spin_until(executor, lambda: set(node_names) <= monitor.finals or time.monotonic() > deadline)
             result.messages, problems = audit(monitor.ledgers.values(), -1, monitor.published(), continuity=False)
@@ -232,7 +236,7 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
             deadline = time.monotonic() + DEVICE_LOG_TIMEOUT_S
             spin_until(executor, lambda: bool(device_log) or time.monotonic() > deadline)
     finally:
-        stop_processes(processes, executor)
+        stop_processes(processes, executor, EMULATOR_GRACE)
         for name, process in processes.items():
             result.exit_codes[name] = process.returncode
         for log in logs:
@@ -250,12 +254,21 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
                 json.dump(result.log, stream)
         if not device_log and not result.failure:
             result.failure = f'the rig side sent no device log within {DEVICE_LOG_TIMEOUT_S:g} s of the landing'
-    elif os.path.exists(log_path):
-        with open(log_path, encoding='utf-8') as stream:
-            result.log = json.load(stream)
-    elif not result.failure:
-        result.failure = 'the emulator wrote no log'
+    else:
+        result.log, problem = read_device_log(log_path)
+        result.failure = result.failure or problem
     return result
+
+
+def read_device_log(path):
+    """``(log, '')`` of the emulator's ``device.json``, or ``({}, what is wrong with it)``."""
+    if not os.path.exists(path):
+        return {}, 'the emulator wrote no log'
+    try:
+        with open(path, encoding='utf-8') as stream:
+            return json.load(stream), ''
+    except ValueError as error:
+        return {}, f'the emulator\'s log {path} is not valid JSON ({error})'
 
 
 def _start_emulator(command, out_dir, env, processes, logs):
@@ -324,14 +337,11 @@ def run_device_side(scenario, out_dir, faults=None, domain_id=None, progress=Non
         elif not landed:
             result.failure = (f'the control side did not end the run within {CONTROL_GRACE_S:g} s of its '
                               f'{plan.duration_s:g} s (the driver\'s watchdog landed the vehicle)')
-        stop_processes(processes, executor)    # the driver publishes its final counts as it stops
+        stop_processes(processes, executor, EMULATOR_GRACE)    # the driver publishes its final counts as it stops
         for name, process in processes.items():
             result.exit_codes[name] = process.returncode
-        if os.path.exists(log_path):
-            with open(log_path, encoding='utf-8') as stream:
-                result.log = json.load(stream)
-        elif not result.failure:
-            result.failure = 'the emulator wrote no log'
+        result.log, problem = read_device_log(log_path)
+        result.failure = result.failure or problem
         if result.landing_s is not None and result.log:
             result.log['landing_wall_s'] = result.landing_s    # this host's clock, as the log's wall_s
             with open(log_path, 'w', encoding='utf-8') as stream:
@@ -340,7 +350,7 @@ def run_device_side(scenario, out_dir, faults=None, domain_id=None, progress=Non
         if not log_publisher.wait_for_all_acked(Duration(seconds=DEVICE_LOG_TIMEOUT_S)) and not result.failure:
             result.failure = f'the control side did not take the device log within {DEVICE_LOG_TIMEOUT_S:g} s'
     finally:
-        stop_processes(processes, executor)
+        stop_processes(processes, executor, EMULATOR_GRACE)
         for log in logs:
             log.close()
         executor.shutdown()

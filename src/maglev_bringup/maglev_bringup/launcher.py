@@ -115,26 +115,29 @@ def start_process(command, log, env):
                             preexec_fn=_die_with_parent)
 
 
-def stop_processes(processes, executor=None):
-    """SIGINT every running process of ``processes`` ({name: Popen}), then SIGTERM, then SIGKILL after
-    the grace time; meanwhile ``executor`` is spun, so the nodes' final statuses and flushed messages
-    are taken."""
+def stop_processes(processes, executor=None, grace_s=None):
+    """SIGINT every running process of ``processes`` ({name: Popen}), then SIGTERM, then SIGKILL, each
+    after the process's grace time (``grace_s`` {name: s}, else :data:`STOP_GRACE_S`); meanwhile
+    ``executor`` is spun, so the nodes' final statuses and flushed messages are taken."""
+    grace_s = grace_s or {}
     for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
-        running = [p for p in processes.values() if p.poll() is None]
+        running = {name: p for name, p in processes.items() if p.poll() is None}
         if not running:
             return
-        for process in running:
+        for process in running.values():
             try:
                 os.killpg(process.pid, sig)
             except ProcessLookupError:
                 pass
-        deadline = time.monotonic() + STOP_GRACE_S
+        signalled = time.monotonic()
+        deadlines = {name: signalled + grace_s.get(name, STOP_GRACE_S) for name in running}
+
+        def ended():
+            now = time.monotonic()
+            return all(p.poll() is not None or now > deadlines[name] for name, p in running.items())
         if executor is not None and executor.context.ok():
-            spin_until(executor, lambda: all(p.poll() is not None for p in running) or time.monotonic() > deadline)
-        for process in running:
-            try:
-                process.wait(timeout=max(0.0, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                pass
+            spin_until(executor, ended)
+        while not ended():
+            time.sleep(0.02)
     if any(p.poll() is None for p in processes.values()):
         print('warning: some node processes did not stop', file=sys.stderr)
