@@ -101,9 +101,9 @@ class ComposedGraph:
     """The graph's nodes composed into the runner's own process, on the monitor's executor.
 
     Every message between them, and from them to the monitor and the bag, is delivered in-process
-    (:mod:`maglev_common.executor`; the bag's raw reader gets the CDR bytes): nothing of a sample
-    crosses a process boundary, which is what bounds a composed graph whose monitor is another
-    process (BENCHMARKS.md).  It answers as the container's process would (:meth:`poll`,
+    (:mod:`maglev_common.executor`; the monitor takes the message objects and serialises the bag's
+    copy): nothing of a sample crosses a process boundary, which is what bounds a composed graph
+    whose monitor is another process (BENCHMARKS.md).  It answers as the container's process would (:meth:`poll`,
     :meth:`wait`): when the plant ends its run (``StopNode``), or a node's callback raises, every node
     publishes its final status (its counts, the plant's exit status) and is taken off the executor,
     as the container does when it exits; the exit status is the plant's, 1 for an exception (its
@@ -115,9 +115,13 @@ class ComposedGraph:
         self.error = ''
         self._executor, self._log_path = executor, log_path
         self.nodes = []
-        for spec in specs:
-            self.nodes.append(node_factory(spec, NAMESPACE, context)())
-            executor.add_node(self.nodes[-1])
+        try:
+            for spec in specs:
+                self.nodes.append(node_factory(spec, NAMESPACE, context)())
+                executor.add_node(self.nodes[-1])
+        except BaseException:   # a node refused its parameters: the ones built so far go
+            self.destroy()
+            raise
 
     def spin_until(self, until):
         """Spin the executor until ``until()`` or the graph's end."""
