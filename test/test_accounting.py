@@ -1,6 +1,7 @@
 """Message accounting: sample numbers read from serialised messages, ledgers and the audit."""
 
 import pytest
+from hypothesis import given, settings, strategies as st
 from maglev_msgs.msg import CoilCommand, DofEffort, DofState, PlantTruth, SensorSample
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
@@ -64,3 +65,31 @@ def test_the_audit_names_every_shortfall_duplicate_and_gap():
     _, problems = audit([complete], 100, {})
     assert problems == ['/maglev/dof_state: no publisher reported its count']
     assert audit([complete], 100, {'/maglev/dof_state': (101, 3)})[1] == []
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.integers(0, 60), max_size=80), st.sampled_from([1, 3, 5]), st.integers(-1, 70))
+def test_a_ledger_answers_as_the_set_of_samples_it_was_given(samples, every, last):
+    """The ranges the ledger keeps (a long run costs a few entries, not one per sample) answer every
+    question as the plain set of the samples would."""
+    ledger, held = TopicLedger('/t', every), set()
+    for sample in samples:
+        assert ledger.add(sample) == (sample not in held)
+        held.add(sample)
+    assert ledger.count == len(held) and ledger.repeats == len(samples) - len(held)
+    expected = range(0, last + 1, every)
+    through = 0
+    while through in held:
+        through += every
+    assert ledger.complete_through == through - 1
+    missing = [k for k in expected if k not in held]
+    assert [k for a, b in ledger.missing(last) for k in range(a, b + 1, every)] == missing
+    assert ledger.unexpected(last) == sorted(k for k in held if k > last or k % every)
+    assert ledger.last_held == max(held, default=-1)
+
+
+def test_a_long_run_keeps_one_range_per_topic():
+    ledger = TopicLedger('/maglev/truth')
+    for k in range(450_000):      # 30 minutes at 250 Hz
+        ledger.add(k)
+    assert ledger._ranges == [[0, 449_999]] and ledger.complete_through == 449_999

@@ -14,6 +14,8 @@ every sample message of this workspace starts with a ``std_msgs/Header`` followe
 ``uint64 sample`` (:func:`cdr_sample`).
 """
 
+import bisect
+import math
 import struct
 
 _ENDIAN = {b'\x00\x00': '>', b'\x00\x01': '<', b'\x00\x02': '>', b'\x00\x03': '<'}
@@ -52,56 +54,90 @@ def clock_sample(data, rate_hz):
 
 
 class TopicLedger:
-    """The sample numbers held of one topic.
+    """The sample numbers held of one topic, as ranges (a run of any length costs a few entries).
 
     Parameters
     ----------
     topic : str
     every : int
         The topic carries samples ``0, every, 2 every, ...`` (1: every sample).
+
+    The samples on the topic's period are kept as sorted, disjoint ranges of their index
+    ``k // every`` (``[first, last]``); samples off the period (which a run should not have) in a set.
     """
 
     def __init__(self, topic, every=1):
         self.topic = topic
         self.every = every
-        self.samples = set()
+        self.count = 0            # distinct samples held
         self.repeats = 0
-        self._next = 0
+        self._ranges = []
+        self._off_period = set()
 
     def add(self, sample):
         """Hold ``sample``; False if it was already held (a repeat, to drop)."""
-        if sample in self.samples:
+        if sample % self.every:
+            if sample in self._off_period:
+                self.repeats += 1
+                return False
+            self._off_period.add(sample)
+            self.count += 1
+            return True
+        i, ranges = sample // self.every, self._ranges
+        j = len(ranges) - 1
+        if j >= 0 and ranges[j][0] > i:           # (in order, the common case, skips the search)
+            j = bisect.bisect_right(ranges, [i, math.inf]) - 1
+        if j >= 0 and ranges[j][1] >= i:
             self.repeats += 1
             return False
-        self.samples.add(sample)
-        while self._next in self.samples:
-            self._next += self.every
+        self.count += 1
+        joins_left = j >= 0 and ranges[j][1] == i - 1
+        joins_right = j + 1 < len(ranges) and ranges[j + 1][0] == i + 1
+        if joins_left and joins_right:
+            ranges[j][1] = ranges[j + 1][1]
+            del ranges[j + 1]
+        elif joins_left:
+            ranges[j][1] = i
+        elif joins_right:
+            ranges[j + 1][0] = i
+        else:
+            ranges.insert(j + 1, [i, i])
         return True
 
     @property
     def complete_through(self):
         """Highest control sample ``k`` such that every sample of this topic up to ``k`` is held (-1: none)."""
-        return self._next - 1
+        if not self._ranges or self._ranges[0][0] != 0:
+            return -1
+        return (self._ranges[0][1] + 1) * self.every - 1
+
+    @property
+    def last_held(self):
+        """The highest sample held (-1: none)."""
+        on_period = self._ranges[-1][1] * self.every if self._ranges else -1
+        return max([on_period, *self._off_period])
 
     def missing(self, last):
         """Ranges ``(first, last)`` of the samples up to ``last`` not held."""
-        expected = range(0, last + 1, self.every)
-        ranges, start, previous = [], None, None
-        for k in expected:
-            if k in self.samples:
-                if start is not None:
-                    ranges.append((start, previous))
-                    start = None
-            elif start is None:
-                start = k
-            previous = k
-        if start is not None:
-            ranges.append((start, previous))
-        return ranges
+        if last < 0:
+            return []
+        end, cursor, gaps = last // self.every, 0, []
+        for first, final in self._ranges:
+            if first > end:
+                break
+            if first > cursor:
+                gaps.append((cursor, first - 1))
+            cursor = max(cursor, final + 1)
+        if cursor <= end:
+            gaps.append((cursor, end))
+        return [(a * self.every, b * self.every) for a, b in gaps]
 
     def unexpected(self, last):
         """Samples held that the run should not have (past ``last``, or off the topic's period)."""
-        return sorted(k for k in self.samples if k > last or k % self.every)
+        beyond = [i * self.every for first, final in self._ranges
+                  for i in range(max(first, last // self.every + 1 if last >= 0 else 0), final + 1)
+                  if i * self.every > last]
+        return sorted(beyond + list(self._off_period))
 
 
 def _ranges_text(ranges, limit=4):
@@ -137,7 +173,7 @@ def audit(ledgers, last, published=None, continuity=True):
     for ledger in ledgers:
         topic = ledger.topic
         sent, resent = (published or {}).get(topic, (None, None))
-        messages[topic] = {'published': sent, 'republished': resent, 'recorded': len(ledger.samples),
+        messages[topic] = {'published': sent, 'republished': resent, 'recorded': ledger.count,
                            'repeats_dropped': ledger.repeats}
         if continuity:
             gaps = ledger.missing(last)
@@ -150,11 +186,11 @@ def audit(ledgers, last, published=None, continuity=True):
         if published is not None:
             if sent is None:
                 problems.append(f'{topic}: no publisher reported its count')
-            elif sent > len(ledger.samples):
+            elif sent > ledger.count:
                 what = 'duplicate publications' if continuity and not ledger.missing(last) else 'not recorded'
-                problems.append(f'{topic}: {sent} published, {len(ledger.samples)} recorded ({what})')
-            elif sent < len(ledger.samples):
-                problems.append(f'{topic}: {sent} published but {len(ledger.samples)} recorded')
+                problems.append(f'{topic}: {sent} published, {ledger.count} recorded ({what})')
+            elif sent < ledger.count:
+                problems.append(f'{topic}: {sent} published but {ledger.count} recorded')
     return messages, problems
 
 

@@ -143,10 +143,10 @@ def record_problems(ledgers, saved=None):
     ``ledgers`` with a message must hold samples 0 to the last sample any topic holds, each once;
     with the run's metrics.json (``saved``) its published counts must match too.  A topic the bag
     does not have at all (a bag recorded without the sensor topics) is not checked."""
-    present = [ledger for ledger in ledgers.values() if ledger.samples]
+    present = [ledger for ledger in ledgers.values() if ledger.count]
     if not present:
         return ['the bag holds no sample topic']
-    last = max(max(ledger.samples) for ledger in present)
+    last = max(ledger.last_held for ledger in present)
     published = None
     if saved and saved.get('messages'):
         published = {topic: (entry['published'], entry.get('republished'))
