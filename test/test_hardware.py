@@ -141,7 +141,9 @@ def test_the_vehicle_levitates_through_the_emulated_device(hil):
     gaps = np.array(result.log['true_gaps'])[first:last]
     assert last - first > 800                                              # 4 s at 250 Hz, loop closed
     assert np.all((gaps > 4.0e-3) & (gaps < 6.5e-3))                       # off the pads (7.5 mm) and the rail
-    assert np.allclose(gaps[-1], 5.5e-3, atol=0.4e-3)
+    time_s = np.array(result.log['time_s'])[first:last]
+    final = gaps[time_s >= time_s[-1] - 0.5]                                # the last 0.5 s, not one sample:
+    assert np.allclose(final.mean(axis=0), 5.5e-3, atol=0.4e-3)              # a wall-clock stall moves a sample
     assert 'landed, coils off' in _messages(result)
     assert np.array(result.log['true_gaps'])[-1] == pytest.approx([7.5e-3] * 4, abs=0.2e-3)   # on its pads
 
