@@ -292,3 +292,68 @@ def _wait(condition, timeout=5.0):
     while not condition() and time.monotonic() < deadline:
         time.sleep(0.02)
     return condition()
+
+
+def test_a_background_reader_gets_every_message_in_order_once_the_loop_is_idle():
+    """A reader in a BackgroundCallbackGroup (a recorder's) is served after the in-process chain its
+    messages start has run to the end (the sample's answer is never held up by its record), in order;
+    ``flush`` delivers what is still queued for it."""
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        sender, receiver, executor = _pair(context)
+        recorder = rclpy.create_node('recorder', context=context)
+        executor.add_node(recorder)
+        publisher = sender.create_publisher(Float64, 'x', 10)
+        answer = receiver.create_publisher(Float64, 'y', 10)
+        events = []
+        receiver.create_subscription(Float64, 'x', lambda m: (events.append(('stage', m.data)), answer.publish(m)), 10)
+        sender.create_subscription(Float64, 'y', lambda m: events.append(('answer', m.data)), 10)
+        group = lean.BackgroundCallbackGroup()
+        for topic in ('x', 'y'):
+            recorder.create_subscription(Float64, topic, lambda m, topic=topic: events.append((f'record {topic}', m.data)),
+                                         10, callback_group=group)
+        _one_pass(executor)
+        for value in (1.0, 2.0, 3.0):
+            publisher.publish(Float64(data=value))
+        deadline = time.monotonic() + 5.0
+        executor.spin(until=lambda: len(events) == 12 or time.monotonic() > deadline)
+        kinds = [kind for kind, _ in events]
+        assert kinds[:6] == ['stage'] * 3 + ['answer'] * 3            # the chain first, whole
+        assert sorted(kinds[6:]) == ['record x'] * 3 + ['record y'] * 3  # then every record
+        for topic in ('x', 'y'):
+            assert [v for kind, v in events if kind == f'record {topic}'] == [1.0, 2.0, 3.0]
+        events.clear()
+        publisher.publish(Float64(data=4.0))       # between spins: queued, then flushed whole
+        assert executor.flush() == 0
+        assert sorted(events) == [('answer', 4.0), ('record x', 4.0), ('record y', 4.0), ('stage', 4.0)]
+        executor.shutdown()
+    finally:
+        rclpy.shutdown(context=context)
+
+
+def test_a_loop_that_is_never_idle_still_serves_its_background_reader(monkeypatch):
+    """Past the background limit the background reader is served with the rest: an endless
+    in-process chain does not starve its recorder nor grow its queue without bound."""
+    monkeypatch.setattr(lean, '_BACKGROUND_LIMIT', 50)
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    ping = rclpy.create_node('ping', context=context)
+    pong = rclpy.create_node('pong', context=context)
+    to_pong = ping.create_publisher(Float64, 'ping', 10)
+    to_ping = pong.create_publisher(Float64, 'pong', 10)
+    ping.create_subscription(Float64, 'pong', lambda m: to_pong.publish(Float64(data=m.data + 1.0)), 10)
+    pong.create_subscription(Float64, 'ping', lambda m: to_ping.publish(m), 10)
+    recorded = []
+    pong.create_subscription(Float64, 'pong', lambda m: recorded.append(m.data), 10,
+                             callback_group=lean.BackgroundCallbackGroup())
+    ping.create_timer(0.02, lambda: not recorded and to_pong.publish(Float64()))
+    executor = lean.LeanExecutor(context, intra_process=True)
+    executor.add_node(ping)
+    executor.add_node(pong)
+    waits = []
+    executor.spin(until=lambda: waits.append(1) or len(recorded) > 500)
+    assert recorded[:500] == [float(i) for i in range(500)]
+    assert len(executor._background) <= lean._BACKGROUND_LIMIT + lean._DRAIN_BUDGET
+    executor.shutdown()
+    rclpy.shutdown(context=context)

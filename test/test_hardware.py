@@ -16,8 +16,10 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.parameter import Parameter
 
+from maglev_bringup.bag import read_messages
 from maglev_bringup.closed_loop import ClosedLoop, rig_models
 from maglev_bringup.device import EmulatedDevice
+from maglev_bringup.fault_injection import Fault
 from maglev_bringup.hil import closed_loop_window, realtime_stability, run_hil, summary, settled_offset
 from maglev_bringup.launcher import executable_path
 from maglev_bringup.scenario import compile_scenario
@@ -25,6 +27,7 @@ from maglev_hardware import protocol as p
 from maglev_hardware.serial_driver_node import SerialDriverNode
 
 BALL = 'config/scenarios/mota_ball_redesign.yaml'
+DRIVER_NAME = 'serial_driver_node'
 VEHICLE = 'config/scenarios/costa_realtime.yaml'
 
 
@@ -128,6 +131,40 @@ def test_the_ball_levitates_through_the_emulated_device(hil):
     assert stats['late_commands'] == int(np.sum(np.asarray(result.log['late'], dtype=bool)[first - 1:last]))
     assert stats['late_rate'] == pytest.approx(stats['late_commands'] / stats['samples'])
     assert 'landed, coils off' in _messages(result)
+
+
+@pytest.mark.realtime
+def test_a_composed_wall_clock_graph_records_in_its_container_and_loses_nothing(tmp_path):
+    """Composed, the recorder is a node of the container: the bag holds every message each node
+    says it published (the runner audits the recorder's counts), and the final status of every node,
+    the recorder's last."""
+    bag = tmp_path / 'bag'
+    result = run_hil(BALL, str(tmp_path / 'hil'), duration=2.0, composed=True, bag_path=str(bag))
+    assert not result.failure or 'not levitating' in result.failure, result.failure
+    assert {'/maglev/position_sensors/volts', '/clock', '/maglev/gap_state', '/maglev/heave/effort',
+            '/maglev/coil_command'} <= set(result.messages), result.messages
+    assert all(m['recorded'] == m['published'] for m in result.messages.values()), result.messages
+    assert result.messages['/maglev/coil_command']['recorded'] > 150        # 2 s at 100 Hz
+    in_bag, finals = {}, []
+    for topic, _, _, msg in read_messages(str(bag)):
+        in_bag[topic] = in_bag.get(topic, 0) + 1
+        if topic == '/diagnostics':
+            finals += [s.name for s in msg.status if any(kv.key == 'final' for kv in s.values)]
+    assert all(in_bag[topic] == m['recorded'] for topic, m in result.messages.items()), in_bag
+    names = [DRIVER_NAME, 'position_measurement_node', 'heave_state_feedback', 'allocation_node', 'graph_recorder']
+    assert sorted(finals) == sorted(f'/maglev/{name}' for name in names) and finals[-1] == '/maglev/graph_recorder'
+
+
+@pytest.mark.realtime
+def test_a_composed_run_whose_container_is_killed_keeps_a_bag_that_opens(tmp_path):
+    """SIGKILL of the container takes its recorder with it: the run names the exit, and the bag the
+    recorder left (no metadata.yaml) is rebuilt from its complete records, the original kept beside it."""
+    bag = tmp_path / 'bag'
+    result = run_hil(BALL, str(tmp_path / 'hil'), duration=2.0, composed=True, bag_path=str(bag),
+                     inject=Fault('kill', 'container', 1.0), after_landing_s=0.5)
+    assert 'container exited with status -9' in result.failure, result.failure
+    assert (bag / 'metadata.yaml').exists() and (tmp_path / 'bag.damaged').is_dir()
+    assert all(topic for topic, _, _, _ in read_messages(str(bag)))     # it opens (whatever was flushed)
 
 
 @pytest.mark.realtime

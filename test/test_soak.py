@@ -20,10 +20,10 @@ def test_a_minute_of_the_ball_loses_nothing_and_does_not_drift(tmp_path):
     # Six intervals of ten seconds (and the landing's part of one), each with its figures.
     assert 6 <= len(result.late_rate) <= 7 and len(result.latency_p99_ms) == len(result.late_rate)
     assert all(0.0 <= r <= 1.0 for r in result.late_rate) and np.all(np.isfinite(result.latency_p99_ms))
-    # The runner (recorder) and the graph's one process stay flat after start-up; the emulator keeps
+    # The runner and the graph's one process (with the recorder) stay flat after start-up; the emulator keeps
     # its per-sample log in memory by design (about 0.2 kB a sample: ~1.2 MB a minute at 100 Hz).
     drift = slopes(result)
-    assert {'rss runner (recorder)', 'rss container', 'rss device_emulator'} <= set(drift)
-    assert drift['rss container'] < 5.0 and drift['rss runner (recorder)'] < 10.0, drift
+    assert {'rss runner', 'rss container', 'rss device_emulator'} <= set(drift)
+    assert drift['rss container'] < 5.0 and drift['rss runner'] < 5.0, drift
     # The verdict is the whole run's (a busy machine can lose the ball: then it says so).
     assert result.stable == (not result.failure), (result.failure, result.stability)

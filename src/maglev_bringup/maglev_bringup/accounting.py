@@ -172,26 +172,51 @@ def audit(ledgers, last, published=None, continuity=True):
     messages, problems = {}, []
     for ledger in ledgers:
         topic = ledger.topic
-        sent, resent = (published or {}).get(topic, (None, None))
-        messages[topic] = {'published': sent, 'republished': resent, 'recorded': ledger.count,
-                           'repeats_dropped': ledger.repeats}
-        if continuity:
-            gaps = ledger.missing(last)
-            if gaps:
-                problems.append(f'{topic}: samples {_ranges_text(gaps)} missing')
-            extra = ledger.unexpected(last)
-            if extra:
-                problems.append(f'{topic}: samples {_ranges_text([(k, k) for k in extra])} unexpected '
-                                f'(the run ends at sample {last})')
-        if published is not None:
-            if sent is None:
-                problems.append(f'{topic}: no publisher reported its count')
-            elif sent > ledger.count:
-                what = 'duplicate publications' if continuity and not ledger.missing(last) else 'not recorded'
-                problems.append(f'{topic}: {sent} published, {ledger.count} recorded ({what})')
-            elif sent < ledger.count:
-                problems.append(f'{topic}: {sent} published but {ledger.count} recorded')
+        gaps = ledger.missing(last) if continuity else []
+        if gaps:
+            problems.append(f'{topic}: samples {_ranges_text(gaps)} missing')
+        extra = ledger.unexpected(last) if continuity else []
+        if extra:
+            problems.append(f'{topic}: samples {_ranges_text([(k, k) for k in extra])} unexpected '
+                            f'(the run ends at sample {last})')
+        messages[topic], problem = _counted(topic, ledger.count, ledger.repeats, published,
+                                            'duplicate publications' if continuity and not gaps else 'not recorded')
+        problems += problem
     return messages, problems
+
+
+def audit_counts(recorded, published):
+    """``(messages, problems)`` as :func:`audit` without continuity, from a recorder's own counts.
+
+    Parameters
+    ----------
+    recorded : dict
+        ``{topic: (recorded, repeats_dropped)}`` as a recorder in another process reports them
+        (:mod:`maglev_bringup.graph_recorder_node`).
+    published : dict
+        ``{topic: (published, republished)}`` summed over the nodes' final counts.
+    """
+    messages, problems = {}, []
+    for topic, (count, repeats) in recorded.items():
+        messages[topic], problem = _counted(topic, count, repeats, published, 'not recorded')
+        problems += problem
+    return messages, problems
+
+
+def _counted(topic, count, repeats, published, shortfall):
+    """The ``messages`` entry of ``topic`` and its problems (a list) against the nodes' counts;
+    ``shortfall`` names a count below the published one."""
+    sent, resent = (published or {}).get(topic, (None, None))
+    entry = {'published': sent, 'republished': resent, 'recorded': count, 'repeats_dropped': repeats}
+    if published is None:
+        return entry, []
+    if sent is None:
+        return entry, [f'{topic}: no publisher reported its count']
+    if sent > count:
+        return entry, [f'{topic}: {sent} published, {count} recorded ({shortfall})']
+    if sent < count:
+        return entry, [f'{topic}: {sent} published but {count} recorded']
+    return entry, []
 
 
 def clock_period_samples(plan):

@@ -197,12 +197,19 @@ class GraphMonitor:
     ``hardware``: the graph of a driver (no truth topic, no lockstep to hold back:
     no flow control), whose sample topics are subscribed only to fill the ``bag``.
 
-    ``in_process``: the graph's nodes share the monitor's executor (:class:`ComposedGraph`), which
-    hands it their message objects: the record takes them as they are, and only the bag's copy is
+    ``in_process``: the graph's nodes share the monitor's executor (:class:`ComposedGraph`, or the
+    wall-clock graph's container with :mod:`~maglev_bringup.graph_recorder_node`), which hands it
+    their message objects: the record takes them as they are, and only the bag's copy is
     serialised (raw subscriptions would cost a serialisation and a deserialisation per message).
+
+    Each message is written to the bag with its receive time on the system clock (as ``ros2 bag
+    record`` without ``--use-sim-time``), also inside a container whose nodes run on sim time.
+
+    ``callback_group``: of every subscription (a
+    :class:`~maglev_common.executor.BackgroundCallbackGroup` records when the loop is idle).
     """
 
-    def __init__(self, node, plan, bag=None, flow_control=True, hardware=False, in_process=False):
+    def __init__(self, node, plan, bag=None, flow_control=True, hardware=False, in_process=False, callback_group=None):
         self.builder = RecordBuilder(plan.dofs, plan.gaps, plan.controlled, NAMESPACE)
         self.record = self.builder.record
         self.heartbeats = {}    # node name -> (level, message, last sample)
@@ -241,13 +248,15 @@ class GraphMonitor:
                 number = (lambda data: clock_sample(data, rate)) if topic == '/clock' else cdr_sample
             node.create_subscription(msg_type, topic, self._callback(topic, msg_type, handlers.get(topic), number,
                                                                      raw=not in_process),
-                                     SAMPLE_QOS, raw=not in_process)
+                                     SAMPLE_QOS, raw=not in_process, callback_group=callback_group)
         if bag is not None:
             bag.add_topic('/diagnostics', _type_name(DiagnosticArray), [offered_qos(DIAGNOSTICS_QOS)])
         if in_process:
-            node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics_message, SAMPLE_QOS)
+            node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics_message, SAMPLE_QOS,
+                                     callback_group=callback_group)
         else:
-            node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics_raw, SAMPLE_QOS, raw=True)
+            node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics_raw, SAMPLE_QOS, raw=True,
+                                     callback_group=callback_group)
         self.complete_through = -1
         self._progress = None
         self._published_progress = -2
@@ -266,7 +275,7 @@ class GraphMonitor:
     def _callback(self, topic, msg_type, handler, number, raw):
         """The subscription callback of ``topic``: given the CDR bytes (``raw``, from DDS) or the message
         object (in-process); ``number(data)`` is the sample it holds."""
-        bag, clock, ledger = self._bag, self._clock, self.ledgers[topic]
+        bag, ledger = self._bag, self.ledgers[topic]
         commands = msg_type is CoilCommand
         decode = (lambda data: deserialize_message(data, msg_type)) if raw else (lambda msg: msg)
         encode = (lambda data: data) if raw else serialize_message
@@ -276,12 +285,12 @@ class GraphMonitor:
             if commands and msg.safe_state:
                 # The allocation's fallback, not the sample's answer: in the bag as sent, not in the record.
                 if bag is not None:
-                    bag.write(topic, clock.now().nanoseconds, encode(data))
+                    bag.write(topic, time.time_ns(), encode(data))
                 return
             if not ledger.add(number(data)):
                 return    # a repeat (the plant re-sent a sample): held already
             if bag is not None:
-                bag.write(topic, clock.now().nanoseconds, encode(data))
+                bag.write(topic, time.time_ns(), encode(data))
             if handler is not None:
                 handler(msg)
             if ledger.complete_through > self.complete_through:
@@ -309,12 +318,12 @@ class GraphMonitor:
 
     def _on_diagnostics_raw(self, data):
         if self._bag is not None:
-            self._bag.write('/diagnostics', self._clock.now().nanoseconds, data)
+            self._bag.write('/diagnostics', time.time_ns(), data)
         self._on_diagnostics(deserialize_message(data, DiagnosticArray))
 
     def _on_diagnostics_message(self, msg):
         if self._bag is not None:
-            self._bag.write('/diagnostics', self._clock.now().nanoseconds, serialize_message(msg))
+            self._bag.write('/diagnostics', time.time_ns(), serialize_message(msg))
         self._on_diagnostics(msg)
 
     def _on_diagnostics(self, msg):

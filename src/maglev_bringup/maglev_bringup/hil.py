@@ -32,11 +32,12 @@ from std_msgs.msg import String
 
 from maglev_common.executor import make_executor, spin_until
 
-from .accounting import audit
-from .bag import BagWriter
+from .accounting import audit, audit_counts
+from .bag import BagWriter, needs_recovery, recover
 from .closed_loop import ClosedLoop
 from .fault_injection import FaultInjector
 from .graph import FINALS_TIMEOUT_S, GraphMonitor, launch_commands, start_logged
+from .graph_recorder_node import NODE_NAME as RECORDER, recorded_counts
 from .launcher import NAMESPACE, executable_path, node_environment, stage_topic, stop_processes
 from .live_view import live_view, message_sink
 from .metrics import (ANGLE_TOLERANCE_RAD, FINAL_WINDOW_S, HEAVE_TOLERANCE_M, contact_verdict, judged,
@@ -89,6 +90,14 @@ def driver_parameters(plan, port):
             'landing_volts': [0.0] * coils}
 
 
+def recorder_launch(scenario, bag_path):
+    """The :mod:`~maglev_bringup.graph_recorder_node` of a composed graph recording ``scenario`` (path)
+    into ``bag_path``, as a :class:`~maglev_bringup.plan.NodeLaunch` for the container."""
+    return NodeLaunch(RECORDER, Role.RECORDER, 'maglev_bringup.graph_recorder_node:GraphRecorderNode',
+                      {'scenario': os.path.abspath(scenario), 'output': os.path.abspath(bag_path)}, 'diagnostics',
+                      'recorder')
+
+
 def driver_launch(plan, port):
     """The serial driver's :class:`~maglev_bringup.plan.NodeLaunch`, in place of the plan's plant and sensor nodes."""
     return NodeLaunch(DRIVER, Role.DRIVER, 'maglev_hardware.serial_driver_node:SerialDriverNode',
@@ -130,8 +139,10 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
     """Run ``scenario`` (path) through the emulated device for ``duration`` s of wall clock (default: its own).
 
     With ``bag_path`` every topic of the graph is recorded there (rosbag2, MCAP), as ``maglev run`` does,
-    and accounted for: what each node says it published must all be in the bag.  With ``live_port``
-    every topic is also served live to Foxglove (:mod:`~maglev_bringup.live_view`).
+    and accounted for: what each node says it published must all be in the bag.  ``composed``, the
+    recorder is a node of the graph's container (:mod:`~maglev_bringup.graph_recorder_node`: no
+    sample crosses to the runner's process), else the runner records.  With ``live_port``
+    every topic is also served live to Foxglove (:mod:`~maglev_bringup.live_view`) from the runner.
 
     A node that exits or goes silent (no /diagnostics for :data:`SILENT_S`) while the loop runs is a
     failure naming it; the driver is then still asked to land.
@@ -152,9 +163,11 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
     link, log_path = os.path.join(out_dir, 'daq'), os.path.join(out_dir, 'device.json')
     env = node_environment(domain_id)
     control = [n for n in plan.nodes if n.role not in SIMULATED_ROLES]
-    node_names = [DRIVER] + [launch.name for launch in control]
-    commands, logs_dir = launch_commands(plan, control if nodes == 'control' else [driver_launch(plan, link)] + control,
-                               out_dir, composed)
+    contained = composed and bag_path is not None     # the recorder runs in the graph's container
+    recorder = [recorder_launch(scenario, bag_path)] if contained else []
+    node_names = [DRIVER] + [launch.name for launch in control + recorder]
+    commands, logs_dir = launch_commands(
+        plan, (control if nodes == 'control' else [driver_launch(plan, link)] + control) + recorder, out_dir, composed)
     processes, logs, result = {}, [], HilResult(log={})
     live = live_view(live_port)   # refused (port in use, no foxglove-sdk) before anything starts
     context = rclpy.Context()
@@ -162,7 +175,7 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
     node = rclpy.create_node('maglev_hil', namespace=NAMESPACE, context=context)
     executor = make_executor(context, logger=node.get_logger())
     executor.add_node(node)
-    bag = message_sink(BagWriter(bag_path) if bag_path else None, live)
+    bag = message_sink(BagWriter(bag_path) if bag_path and not contained else None, live)
     monitor = GraphMonitor(node, plan, bag, hardware=True)
     streaming, device_log = [], []
     _watch_loop(node, plan, result, streaming)
@@ -188,6 +201,9 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
         # As a lifecycle manager would: once the graph is up, configure and activate the driver.
         deadline = time.monotonic() + DISCOVERY_TIMEOUT_S
         spin_until(executor, lambda: _graph_up(node, plan) or time.monotonic() > deadline or _exited(processes))
+        # The nodes' own view: every input matched to its publisher (their heartbeats say so once a second).
+        spin_until(executor, lambda: _inputs_matched(monitor, node_names) or time.monotonic() > deadline
+                   or _exited(processes))
         settle = time.monotonic() + SETTLE_S
         spin_until(executor, lambda: time.monotonic() > settle)
         for transition in (Transition.TRANSITION_CONFIGURE, Transition.TRANSITION_ACTIVATE):
@@ -222,11 +238,15 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
                 result.failure = 'the driver did not deactivate'
         end = time.monotonic() + after_landing_s
         spin_until(executor, lambda: time.monotonic() > end)
-        if bag is not None and streaming:
+        if bag_path is not None and streaming:
             stop_processes(processes, executor, EMULATOR_GRACE)
             deadline = time.monotonic() + FINALS_TIMEOUT_S
             spin_until(executor, lambda: set(node_names) <= monitor.finals or time.monotonic() > deadline)
-            result.messages, problems = audit(monitor.ledgers.values(), -1, monitor.published(), continuity=False)
+            if contained:
+                result.messages, problems = audit_counts(recorded_counts(monitor.statuses.get(RECORDER, {})),
+                                                         monitor.published())
+            else:
+                result.messages, problems = audit(monitor.ledgers.values(), -1, monitor.published(), continuity=False)
             missing = [name for name in node_names if name not in monitor.finals]
             if missing:
                 problems.append(f'no final counts from {", ".join(missing)}')
@@ -246,6 +266,12 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
         executor.shutdown()
         node.destroy_node()
         rclpy.shutdown(context=context)
+        if contained and needs_recovery(bag_path):
+            # The container died with the recorder in it: keep every complete message.
+            try:
+                recover(bag_path)
+            except ValueError as error:
+                result.failure = result.failure or f'the bag could not be recovered: {error}'
     if nodes == 'control':
         result.log = device_log[0] if device_log else {}
         result.landing_s = result.log.get('landing_wall_s')    # the landing on the rig host's clock
@@ -366,9 +392,17 @@ def _exited(processes):
 def _graph_up(node, plan):
     """True once the driver and every stage of the graph publish their output topics (publishers,
     not subscriptions: inside a container the subscriptions served in-process have no DDS reader)."""
-    topics = [f'{NAMESPACE}/{plan.sensor_topics[0]}']
+    topics = [f'{NAMESPACE}/{topic}' for topic in plan.sensor_topics]
     topics += [stage_topic(n) for n in plan.nodes if n.role not in SIMULATED_ROLES]
     return all(node.count_publishers(topic) >= 1 for topic in topics)
+
+
+def _inputs_matched(monitor, names):
+    """True once every node of ``names`` has said on /diagnostics that each of its subscriptions has a
+    publisher matched (``unmatched_inputs`` empty): DDS matches pairs of processes in its own time,
+    often more than a second after the runner sees every endpoint, and a device's first samples
+    published before are lost (its start-up watchdog then switches the coils off)."""
+    return all(monitor.statuses.get(name, {}).get('unmatched_inputs', None) == '' for name in names)
 
 
 def _transition(node, executor, transition, timeout=20.0):

@@ -22,6 +22,7 @@ class Role(enum.Enum):
     CONTROLLER = 'controller'
     ALLOCATION = 'allocation'
     DRIVER = 'driver'             # a DAQ driver standing in for the plant and the sensor models
+    RECORDER = 'recorder'         # a run's recorder loaded beside the nodes (not a stage of the loop)
 
 
 #: The roles a DAQ driver stands in for on a real rig (or through the emulated device).

@@ -2,8 +2,8 @@
 
 :func:`soak` runs a scenario for ``duration_s`` of wall clock through the emulated device
 (:func:`maglev_bringup.hil.run_hil`, the bag recorded), and every ``every_s`` samples the
-resident memory of each process of the run (the runner with its recorder, the graph's processes,
-the device emulator) and the bag's size on disk.  After the run the device log gives, per
+resident memory of each process of the run (the runner, the graph's processes: composed, the
+container, which holds the recorder; the device emulator) and the bag's size on disk.  After the run the device log gives, per
 interval, the late-command rate and the latency p99.  :func:`slopes` fits a line to each series
 (least squares, per minute), the figures that show drift.
 
@@ -59,7 +59,7 @@ def _process_name(process):
 
 def _sample_memory(runner, names):
     """{name: RSS MB} of the runner and its children (by :func:`_process_name`)."""
-    out = {'runner (recorder)': runner.memory_info().rss / 1e6}
+    out = {'runner': runner.memory_info().rss / 1e6}
     for child in runner.children(recursive=True):
         name = _process_name(child)
         if name is not None:

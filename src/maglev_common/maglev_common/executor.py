@@ -40,6 +40,12 @@ what a node publishes before the first spin, while its subscribers still have
 DDS readers, is lost with those readers.  :meth:`LeanExecutor.remove_node`
 drops what is queued for the removed node's subscriptions and rebuilds the
 routes at the next spin.
+An in-process subscription in a :class:`BackgroundCallbackGroup` (a recorder's)
+is served when the loop is otherwise idle: what is published to it waits in a
+queue of its own until nothing else is queued or ready, and is then delivered a
+few messages at a time (:data:`_BACKGROUND_SLICE`), so that it adds no latency to
+the sample it records; past :data:`_BACKGROUND_LIMIT` messages waiting (a loop
+that is never idle) it is served with the rest.  Its order per topic is kept.
 Subscribers must not modify a received message, and publishers must be called as
 ``publisher.publish(msg)`` at publish time: the executor wraps that method when
 it starts, so a bound ``publish`` stored earlier would bypass in-process
@@ -66,6 +72,7 @@ from contextlib import ExitStack
 from dataclasses import dataclass
 
 from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.executors import (ConditionReachedException, ExternalShutdownException, ShutdownException,
                              SingleThreadedExecutor, TimeoutException)
 from rclpy.guard_condition import GuardCondition
@@ -79,6 +86,8 @@ TESTED_RCLPY = ('7.1.',)
 _WAIT_TIMEOUT_NS = 10_000_000
 _DRAIN_BUDGET = 64   # in-process messages between two polls of DDS
 _HOUSEKEEPING_BUDGET = 16   # callbacks (service requests, guard conditions) served per housekeeping poll
+_BACKGROUND_SLICE = 4       # background messages delivered per idle turn (~25 us each for a recorder)
+_BACKGROUND_LIMIT = 5000    # background messages waiting beyond which they are delivered with the rest
 _WAIT_SET_CALLS = ('clear_entities', 'add_subscription', 'add_guard_condition', 'add_timer', 'wait',
                    'get_ready_entities')
 
@@ -128,6 +137,11 @@ class _Housekeeping(SingleThreadedExecutor):
         return not isinstance(entity, Subscription) and not _lean_timer(entity) and super().can_execute(entity)
 
 
+class BackgroundCallbackGroup(MutuallyExclusiveCallbackGroup):
+    """The callback group of subscriptions that a :class:`LeanExecutor` serves in-process when it is
+    otherwise idle (module docstring); to any other executor, a mutually exclusive group."""
+
+
 @dataclass
 class _Absorbed:
     """A subscription served in-process (its DDS reader destroyed), with what re-creates it."""
@@ -140,6 +154,7 @@ class _Absorbed:
     node_callback: object
     callback: object   # node_callback (given the CDR bytes if raw), timed when profiling
     raw: bool
+    background: bool   # in a BackgroundCallbackGroup: served when the loop is idle
 
 
 def _serialising(raw_callback):
@@ -172,6 +187,7 @@ class LeanExecutor:
         self._period = housekeeping_period_s
         self._intra_process = intra_process
         self._queue = deque()
+        self._background = deque()   # (callback, msg) for the background readers
         self._routed = {}   # id(publisher) -> (publisher, its own publish, its own get_subscription_count)
         self._absorbed = []  # _Absorbed subscriptions, served in-process for the nodes' lifetime
         self._wake = GuardCondition(None, None, context=self._context)
@@ -197,9 +213,10 @@ class LeanExecutor:
         self._stock.remove_node(node)
         gone = {id(e.callback) for e in self._absorbed if e.node is node}
         self._absorbed = [e for e in self._absorbed if e.node is not node]
-        kept = [item for item in self._queue if id(item[0]) not in gone]
-        self._queue.clear()          # (in place: the routed publishers hold this deque)
-        self._queue.extend(kept)
+        for queue in (self._queue, self._background):
+            kept = [item for item in queue if id(item[0]) not in gone]
+            queue.clear()            # (in place: the routed publishers hold these deques)
+            queue.extend(kept)
 
     def _subscriptions(self):
         return [s for node in self._nodes for s in node.subscriptions]
@@ -235,15 +252,17 @@ class LeanExecutor:
             self._restore(entry)   # its in-process publisher has gone: back to DDS
         targets = {}
         for entry in self._absorbed:
-            targets.setdefault(entry.topic, []).append(entry.callback)
+            foreground, background = targets.setdefault(entry.topic, ([], []))
+            (background if entry.background else foreground).append(entry.callback)
         routed = {id(p) for topic in targets for p in publishers[topic]}
         self._unroute(keep=routed)
-        for topic, callbacks in targets.items():
+        for topic, (foreground, background) in targets.items():
             for publisher in publishers[topic]:
                 # The wrappers stay between spins: what is published meanwhile waits in the queue.
                 own = self._routed.get(id(publisher), (publisher, publisher.publish, publisher.get_subscription_count))
                 self._routed[id(publisher)] = own
-                publisher.publish, publisher.get_subscription_count = self._publisher(own[1], own[2], tuple(callbacks))
+                publisher.publish, publisher.get_subscription_count = self._publisher(
+                    own[1], own[2], tuple(foreground), tuple(background))
         return self._subscriptions()
 
     def _absorb(self, subscription):
@@ -254,7 +273,8 @@ class LeanExecutor:
         callback = _serialising(subscription.callback) if subscription.raw else subscription.callback
         self._absorbed.append(_Absorbed(node, subscription.topic_name, subscription.msg_type,
                                         subscription.qos_profile, subscription.callback_group,
-                                        subscription.callback, self._callback(key, callback), subscription.raw))
+                                        subscription.callback, self._callback(key, callback), subscription.raw,
+                                        isinstance(subscription.callback_group, BackgroundCallbackGroup)))
         node.destroy_subscription(subscription)
 
     def _restore(self, entry):
@@ -262,21 +282,25 @@ class LeanExecutor:
                                        callback_group=entry.callback_group, raw=entry.raw)
         self._absorbed.remove(entry)
 
-    def _publisher(self, dds_publish, dds_count, targets):
-        """``publish`` and ``get_subscription_count`` of a publisher with in-process readers: the
-        message is queued for each of them and published on DDS only if a reader there is matched."""
-        queue, wake = self._queue, self._wake
+    def _publisher(self, dds_publish, dds_count, targets, background):
+        """``publish`` and ``get_subscription_count`` of a publisher with in-process readers (``targets``,
+        and ``background`` ones): the message is queued for each of them and published on DDS only if a
+        reader there is matched."""
+        queue, later, wake = self._queue, self._background, self._wake
+        readers = len(targets) + len(background)
 
         def publish(msg):
             for callback in targets:
                 queue.append((callback, msg))
+            for callback in background:
+                later.append((callback, msg))
             if threading.get_ident() != self._loop_thread:
                 wake.trigger()    # from another thread (the serial driver's reader): wake the loop
             if dds_count():
                 dds_publish(msg)
 
         def get_subscription_count():
-            return dds_count() + len(targets)
+            return dds_count() + readers
         return publish, get_subscription_count
 
     def _owners(self):
@@ -345,6 +369,13 @@ class LeanExecutor:
                 return not queue
         return True
 
+    def _drain_background(self, budget):
+        """Deliver up to ``budget`` messages queued for the background readers."""
+        queue = self._background
+        for _ in range(min(budget, len(queue))):
+            callback, msg = queue.popleft()
+            callback(msg)
+
     def _serve(self, wait_set, subscriptions, timers, entities):
         """The loop over one wait set: the subscriptions on DDS, the timers and the executor's wake-up
         guard condition (triggered by in-process messages from other threads), so it is never empty."""
@@ -363,15 +394,19 @@ class LeanExecutor:
                 wait_set.add_timer(handle)
             wait_set.add_guard_condition(wake)
             timeout = min(_WAIT_TIMEOUT_NS, max(0, int((next_housekeeping - time.monotonic()) * 1e9)))
-            wait_set.wait(timeout if drained and not self._queue else 0)
-            if timer_entries:
-                ready = wait_set.get_ready_entities('timer')
-                if ready:
-                    for handle, pointer, callback in timer_entries:
-                        if pointer in ready and handle.is_timer_ready():   # (an earlier callback may cancel it)
-                            handle.call_timer()
-                            callback()
+            wait_set.wait(timeout if drained and not self._queue and not self._background else 0)
+            timers_ready = wait_set.get_ready_entities('timer') if timer_entries else ()
+            if timers_ready:
+                for handle, pointer, callback in timer_entries:
+                    if pointer in timers_ready and handle.is_timer_ready():   # (an earlier callback may cancel it)
+                        handle.call_timer()
+                        callback()
             ready = wait_set.get_ready_entities('subscription') if entries else ()
+            if self._background:
+                if len(self._background) > _BACKGROUND_LIMIT:
+                    self._drain_background(len(self._background))
+                elif not (self._queue or timers_ready or ready):
+                    self._drain_background(_BACKGROUND_SLICE)    # idle: nothing else queued or ready
             if ready:
                 for handle, pointer, msg_type, raw, callback, message_only in entries:
                     if pointer in ready:
@@ -405,6 +440,21 @@ class LeanExecutor:
             if self._context.ok():
                 raise
 
+    def flush(self, budget=100_000):
+        """Deliver what is queued in-process now, outside :meth:`spin` (what the callbacks publish
+        meanwhile too, up to ``budget`` messages): a node stopping gives its in-process readers (a
+        recorder) everything it published before the routes go.  Returns the messages left."""
+        self._loop_thread = threading.get_ident()
+        try:
+            while (self._queue or self._background) and budget > 0:
+                delivered = len(self._queue) + len(self._background)
+                self._drain(float('inf'), budget)
+                self._drain_background(budget)
+                budget -= delivered
+        finally:
+            self._loop_thread = None
+        return len(self._queue) + len(self._background)
+
     def stop(self):
         """End :meth:`spin` within one wait (safe from a signal handler or another thread); the nodes,
         routes and context stay usable, so that the nodes can still publish (their final status)."""
@@ -422,6 +472,7 @@ class LeanExecutor:
             self._wake.destroy()        # (once the loop no longer holds it)
             self._unroute()
             self._queue.clear()
+            self._background.clear()
         return self._stock.shutdown(timeout_sec)
 
 

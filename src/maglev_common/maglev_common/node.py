@@ -268,8 +268,11 @@ class StageDiagnostics:
         self.publish()
 
     def publish(self):
-        """Publish the current status now."""
+        """Publish the current status now, with ``unmatched_inputs``: the node's subscriptions that have
+        no publisher matched yet (comma-separated; empty once its inputs are all discovered)."""
+        unmatched = ','.join(s.topic_name for s in list(self._node.subscriptions) if not s.get_publisher_count())
         with self._lock:
+            self.values['unmatched_inputs'] = unmatched
             status = DiagnosticStatus(level=self.level, name=self._name, message=self.message,
                                       hardware_id=self._hardware_id,
                                       values=[KeyValue(key=k, value=str(v)) for k, v in self.values.items()])
@@ -333,18 +336,28 @@ def run_nodes(node_factories, args=None, intra_process=False):
     plant's verdict), 2 for invalid parameters, else 0.
 
     SIGINT and SIGTERM end the spin, not the context: each node then publishes its
-    final status (:meth:`StageDiagnostics.publish_final`) and every publisher is
-    flushed (:func:`flush_publishers`) before the nodes are destroyed, so that
-    nothing a node published dies with its process.
+    final status (:meth:`StageDiagnostics.publish_final`, in the nodes' order, while
+    the in-process routes still stand: a recorder among them, last, takes them all)
+    and every publisher is flushed (:func:`flush_publishers`) before the nodes are
+    destroyed, so that nothing a node published dies with its process.
     """
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     nodes = []
     status = 0
     stop = _StopOnSignal()
+    finals = []
+
+    def publish_finals():
+        if rclpy.ok() and not finals:
+            finals.append(True)
+            for node in nodes:
+                diagnostics = getattr(node, 'diagnostics', None)
+                if diagnostics is not None:
+                    diagnostics.publish_final(getattr(node, 'exit_status', 0))
     try:
         for factory in node_factories:
             nodes.append(factory())
-        spin_nodes(nodes, intra_process=intra_process, stop=stop)
+        spin_nodes(nodes, intra_process=intra_process, stop=stop, finish=publish_finals)
     except ConfigError as error:
         print(f'invalid parameter {error}', file=sys.stderr)
         status = 2
@@ -352,11 +365,8 @@ def run_nodes(node_factories, args=None, intra_process=False):
         pass
     finally:
         stop.restore()
+        publish_finals()
         if rclpy.ok():
-            for node in nodes:
-                diagnostics = getattr(node, 'diagnostics', None)
-                if diagnostics is not None:
-                    diagnostics.publish_final(getattr(node, 'exit_status', 0))
             flush_publishers(nodes)
         for node in nodes:
             status = status or getattr(node, 'exit_status', 0)
@@ -400,7 +410,7 @@ class _StopOnSignal:
             signal.signal(sig, handler)
 
 
-def spin_nodes(nodes, context=None, intra_process=False, stop=None):
+def spin_nodes(nodes, context=None, intra_process=False, stop=None, finish=None):
     """Spin ``nodes`` on one lean executor (:mod:`maglev_common.executor`) until shutdown.
 
     ``MAGLEV_EXECUTOR=stock`` selects rclpy's SingleThreadedExecutor instead;
@@ -409,6 +419,9 @@ def spin_nodes(nodes, context=None, intra_process=False, stop=None):
     at shutdown.
 
     ``stop`` (from :func:`run_nodes`) gets the executor, to end the spin on a signal.
+    Once the spin has ended, what is queued in-process is delivered, then ``finish()``
+    is called (the nodes' final statuses) and what it published is delivered in turn,
+    before the executor shuts down: an in-process reader misses nothing of its publishers.
 
     The interpreter's thread switch interval is set to :data:`SWITCH_INTERVAL_S`: a
     node's own thread (the serial driver's reader) waiting for the GIL while the
@@ -426,8 +439,13 @@ def spin_nodes(nodes, context=None, intra_process=False, stop=None):
         executor.add_node(node)
     if stop is not None:
         stop.executor = executor
+    flush = getattr(executor, 'flush', lambda: 0)
     try:
         executor.spin()
+        flush()
+        if finish is not None:
+            finish()
+            flush()
     finally:
         sys.setswitchinterval(switch_interval)
         executor.shutdown()
