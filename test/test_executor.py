@@ -184,10 +184,7 @@ def test_an_endless_in_process_chain_still_serves_timers_and_ends_cleanly_on_shu
     shutdown from another thread (as rclpy's SIGTERM handler does) ends spin() without raising."""
     context = rclpy.Context()
     rclpy.init(context=context)
-    ping = rclpy.create_node('ping', context=context)
-    pong = rclpy.create_node('pong', context=context)
-    to_pong = ping.create_publisher(Float64, 'ping', 10)
-    to_ping = pong.create_publisher(Float64, 'pong', 10)
+    ping, pong, to_pong, to_ping = _ping_pong(context)
     hops = []
     ping.create_subscription(Float64, 'pong', lambda m: (hops.append(1), to_pong.publish(m)), 10)
     pong.create_subscription(Float64, 'ping', lambda m: to_ping.publish(m), 10)
@@ -200,6 +197,13 @@ def test_an_endless_in_process_chain_still_serves_timers_and_ends_cleanly_on_shu
     executor.spin()   # returns, does not raise
     assert len(hops) > 1000 and len(ticks) >= 10
     executor.shutdown()
+
+
+def _ping_pong(context):
+    """Nodes ``ping`` and ``pong`` with their publishers to each other (topics ``ping`` and ``pong``)."""
+    ping = rclpy.create_node('ping', context=context)
+    pong = rclpy.create_node('pong', context=context)
+    return ping, pong, ping.create_publisher(Float64, 'ping', 10), pong.create_publisher(Float64, 'pong', 10)
 
 
 def _pair(context):
@@ -338,10 +342,7 @@ def test_a_loop_that_is_never_idle_still_serves_its_background_reader(monkeypatc
     monkeypatch.setattr(lean, '_BACKGROUND_LIMIT', 50)
     context = rclpy.Context()
     rclpy.init(context=context)
-    ping = rclpy.create_node('ping', context=context)
-    pong = rclpy.create_node('pong', context=context)
-    to_pong = ping.create_publisher(Float64, 'ping', 10)
-    to_ping = pong.create_publisher(Float64, 'pong', 10)
+    ping, pong, to_pong, to_ping = _ping_pong(context)
     ping.create_subscription(Float64, 'pong', lambda m: to_pong.publish(Float64(data=m.data + 1.0)), 10)
     pong.create_subscription(Float64, 'ping', lambda m: to_ping.publish(m), 10)
     recorded = []
