@@ -218,6 +218,7 @@ class GraphMonitor:
         self.last_truth_wall = None   # time.monotonic() of the last truth sample's arrival
         self.closed_wall = None       # time.monotonic() when sample 0 was first held on every topic
         self._bag = bag
+        self._hardware = hardware
         self._clock = node.get_clock()
         rate = plan.control_rate_hz
         self.heard = {}         # node name -> time.monotonic() of its latest status
@@ -277,6 +278,7 @@ class GraphMonitor:
         object (in-process); ``number(data)`` is the sample it holds."""
         bag, ledger = self._bag, self.ledgers[topic]
         commands = msg_type is CoilCommand
+        lockstep = not self._hardware   # a device may skip ticks: nothing is complete through a sample
         decode = (lambda data: deserialize_message(data, msg_type)) if raw else (lambda msg: msg)
         encode = (lambda data: data) if raw else serialize_message
 
@@ -293,7 +295,7 @@ class GraphMonitor:
                 bag.write(topic, time.time_ns(), encode(data))
             if handler is not None:
                 handler(msg)
-            if ledger.complete_through > self.complete_through:
+            if lockstep and ledger.complete_through > self.complete_through:
                 self._advance()
         return on_sample
 
