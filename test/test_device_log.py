@@ -1,6 +1,8 @@
 """The device emulator's log survives a long run: it is written whole or not at all, the emulator is
-given the time it needs to write it, and a damaged log is a named failure, not a traceback."""
+given the time it needs to write it, a damaged log is a named failure, not a traceback, and keeping
+it gives the garbage collector nothing to traverse."""
 
+import gc
 import json
 import os
 import signal
@@ -8,6 +10,7 @@ import subprocess
 import sys
 
 from maglev_bringup import launcher
+from maglev_bringup.emulator import TickSeries, log_record
 from maglev_bringup.hil import read_device_log
 from maglev_bringup.launcher import executable_path, stop_processes
 
@@ -64,3 +67,22 @@ def test_the_emulator_writes_its_log_whole_when_stopped(tmp_path):
     log, problem = read_device_log(str(out))
     assert problem == '' and 'link' in log and 'time_s' in log
     assert sorted(os.listdir(tmp_path)) == ['device.json']   # no partial file, the link removed
+
+
+def test_the_device_log_gives_the_garbage_collector_no_object_per_tick():
+    """A list a tick made a 30-minute run's full collections long enough to stall the device past the
+    driver's watchdog; the series keep flat arrays, and read back as the lists device.json holds."""
+    gaps, late, stops = TickSeries(vector=True), TickSeries(boolean=True), TickSeries(vector=True, boolean=True)
+    gc.collect()
+    before = len(gc.get_objects())
+    for k in range(20000):
+        gaps.append([k * 1e-6, 0.005, 0.0051, 0.0049])
+        late.append(k % 3 == 0)
+        stops.append([False, k % 2 == 1])
+    assert len(gc.get_objects()) - before < 50
+    assert len(gaps) == len(late) == len(stops) == 20000
+    record = log_record({'true_gaps': gaps, 'late': late, 'at_stop': stops, 'watchdog_at_s': 1.5})
+    assert record['true_gaps'][2] == [2e-6, 0.005, 0.0051, 0.0049]
+    assert record['late'][:4] == [True, False, False, True] and record['at_stop'][1] == [False, True]
+    assert record['watchdog_at_s'] == 1.5 and json.loads(json.dumps(record)) == record
+    assert len(TickSeries(vector=True)) == 0 and TickSeries(vector=True).tolist() == []

@@ -15,14 +15,16 @@ from maglev_msgs.msg import SensorSample
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.parameter import Parameter
+from std_msgs.msg import Float64
 
 from maglev_bringup.bag import read_messages
 from maglev_bringup.closed_loop import ClosedLoop, rig_models
 from maglev_bringup.device import EmulatedDevice
 from maglev_bringup.fault_injection import Fault
-from maglev_bringup.hil import closed_loop_window, realtime_stability, run_hil, summary, settled_offset
+from maglev_bringup.hil import _unmatched, closed_loop_window, realtime_stability, run_hil, summary, settled_offset
 from maglev_bringup.launcher import executable_path
 from maglev_bringup.scenario import compile_scenario
+from maglev_common.node import StageDiagnostics
 from maglev_hardware import protocol as p
 from maglev_hardware.serial_driver_node import SerialDriverNode
 
@@ -89,6 +91,36 @@ def test_the_device_path_levitates_the_vehicle_and_a_half_period_of_latency_does
     assert np.all((prompt > 4.0e-3) & (prompt < 6.5e-3))
     assert np.allclose(prompt[-1], 5.5e-3, atol=0.4e-3)
     assert np.min(_device_loop(plan, 0.5)) < 0.5e-3           # lost: on the rail
+
+
+def test_a_node_says_which_inputs_are_unmatched_and_the_runner_names_them():
+    """Every heartbeat lists the node's subscriptions with no publisher matched yet: the runner activates
+    the driver only once no node lists any, and names the ones it waited for in vain."""
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        stage = rclpy.create_node('stage', namespace='/maglev', context=context)
+        stage.create_subscription(Float64, 'input', lambda msg: None, 10)
+        diagnostics = StageDiagnostics(stage)
+        diagnostics.publish()
+        assert diagnostics.values['unmatched_inputs'] == '/maglev/input'
+        source = rclpy.create_node('source', namespace='/maglev', context=context)
+        source.create_publisher(Float64, 'input', 10)
+        deadline = time.monotonic() + 5.0
+        while diagnostics.values['unmatched_inputs'] and time.monotonic() < deadline:
+            time.sleep(0.05)
+            diagnostics.publish()
+        assert diagnostics.values['unmatched_inputs'] == ''
+    finally:
+        rclpy.shutdown(context=context)
+
+    class Monitor:
+        statuses = {'measurement_node': {'unmatched_inputs': ''},
+                    'allocation_node': {'unmatched_inputs': '/maglev/heave/effort,/clock'}}
+    assert _unmatched(Monitor, ['measurement_node']) == ''
+    assert _unmatched(Monitor, ['measurement_node', 'allocation_node', DRIVER_NAME]) == (
+        'allocation_node has no publisher for /maglev/heave/effort, /clock; '
+        'serial_driver_node never reported on /diagnostics')
 
 
 @pytest.fixture

@@ -27,6 +27,7 @@ closes the port (the device runs on behind it: its watchdog switches the coils o
 
 import argparse
 import json
+from array import array
 import os
 import select
 import signal
@@ -41,6 +42,53 @@ from .device import WATCHDOG_S, EmulatedDevice
 from .scenario import compile_scenario
 
 
+class TickSeries:
+    """One per-tick series of the log, a value or a vector a tick, in one flat array.
+
+    A list a tick would give the garbage collector a container to traverse per tick and series: a
+    full collection takes ~0.1 s per million such lists on the BENCHMARKS.md machine, which after a
+    few minutes at 250 Hz stalled the device past the driver's 30 ms watchdog ("device stopped
+    answering").  An ``array`` of numbers is not tracked at all.
+
+    Parameters
+    ----------
+    vector : bool
+        A tick's value is a sequence (its length is the first one's).
+    boolean : bool
+        The values are True/False (stored as bytes).
+    """
+
+    def __init__(self, vector=False, boolean=False):
+        self._values = array('b' if boolean else 'd')
+        self._vector, self._boolean = vector, boolean
+        self._width = None
+
+    def append(self, value):
+        """Add one tick's value (a number, or a sequence of the series' width)."""
+        if not self._vector:
+            self._values.append(value)
+            return
+        if self._width is None:
+            self._width = len(value)
+        self._values.extend(value)
+
+    def __len__(self):
+        return len(self._values) // (self._width or 1) if self._vector else len(self._values)
+
+    def tolist(self):
+        """The series as JSON takes it: a list a tick (of lists for vectors; bools for a boolean series)."""
+        flat = [bool(v) for v in self._values] if self._boolean else self._values.tolist()
+        if not self._vector:
+            return flat
+        width = self._width or 1
+        return [flat[i:i + width] for i in range(0, len(flat), width)]
+
+
+def log_record(log):
+    """The emulator's ``log`` with every :class:`TickSeries` as a list (``device.json``'s content)."""
+    return {key: value.tolist() if isinstance(value, TickSeries) else value for key, value in log.items()}
+
+
 class Emulator:
     """The wall-clock loop of :class:`EmulatedDevice` on a file descriptor (the pty's master side)."""
 
@@ -53,8 +101,10 @@ class Emulator:
         self.period = 1.0 / device.info.rate_hz
         self.streaming = False
         self.seq = 0
-        self.log = {'late': [], 'latency_s': [], 'true_gaps': [], 'true_position': [], 'magnet_gaps': [],
-                    'at_stop': [], 'volts': [], 'time_s': [], 'wall_s': []}
+        self.log = {'late': TickSeries(boolean=True), 'latency_s': TickSeries(), 'true_gaps': TickSeries(vector=True),
+                    'true_position': TickSeries(vector=True), 'magnet_gaps': TickSeries(vector=True),
+                    'at_stop': TickSeries(vector=True, boolean=True), 'volts': TickSeries(vector=True),
+                    'time_s': TickSeries(), 'wall_s': TickSeries()}
         self._sent_at = {}
         self._answered = None         # the last tick whose command came in time
         self._start = None            # time.monotonic() of the first START: the device's clock runs from it
@@ -165,11 +215,11 @@ class Emulator:
                 self._stop = True
                 return
         codes = device.sample()
-        self.log['true_gaps'].append(list(device.truth.sensor_gaps))
-        self.log['true_position'].append(list(device.truth.position))
-        self.log['magnet_gaps'].append(list(device.truth.magnet_gaps))
+        self.log['true_gaps'].append(device.truth.sensor_gaps)
+        self.log['true_position'].append(device.truth.position)
+        self.log['magnet_gaps'].append(device.truth.magnet_gaps)
         self.log['at_stop'].append([bool(x) for x in device.truth.at_stop])
-        self.log['volts'].append(list(device.held))     # the coil command in force as the tick begins
+        self.log['volts'].append(device.held)     # the coil command in force as the tick begins
         if device.tripped_at is not None and 'watchdog_at_s' not in self.log:
             self.log['watchdog_at_s'] = device.tripped_at
         self.log['time_s'].append(device.plant.time(device.tick))
@@ -223,7 +273,7 @@ def main(argv=None):
         if args.out:   # whole or not at all: a writer killed half-way leaves no truncated log
             partial = args.out + '.partial'
             with open(partial, 'w', encoding='utf-8') as stream:
-                json.dump(dict(emulator.log, link=vars(emulator.decoder.stats)), stream)
+                json.dump(dict(log_record(emulator.log), link=vars(emulator.decoder.stats)), stream)
             os.replace(partial, args.out)
     return 0
 

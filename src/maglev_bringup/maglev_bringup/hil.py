@@ -202,14 +202,18 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
         deadline = time.monotonic() + DISCOVERY_TIMEOUT_S
         spin_until(executor, lambda: _graph_up(node, plan) or time.monotonic() > deadline or _exited(processes))
         # The nodes' own view: every input matched to its publisher (their heartbeats say so once a second).
-        spin_until(executor, lambda: _inputs_matched(monitor, node_names) or time.monotonic() > deadline
+        spin_until(executor, lambda: not _unmatched(monitor, node_names) or time.monotonic() > deadline
                    or _exited(processes))
+        unmatched = _unmatched(monitor, node_names)
+        if unmatched and not _exited(processes):
+            result.failure = f'the graph was not matched within {DISCOVERY_TIMEOUT_S:g} s: {unmatched}'
         settle = time.monotonic() + SETTLE_S
         spin_until(executor, lambda: time.monotonic() > settle)
         for transition in (Transition.TRANSITION_CONFIGURE, Transition.TRANSITION_ACTIVATE):
+            if result.failure:
+                break
             if not _transition(node, executor, transition):
                 result.failure = f'the driver refused transition {transition} (see logs/{DRIVER}.log)'
-                break
         if not result.failure:
             deadline = time.monotonic() + 10.0
             spin_until(executor, lambda: bool(streaming) or time.monotonic() > deadline or _exited(processes))
@@ -397,12 +401,20 @@ def _graph_up(node, plan):
     return all(node.count_publishers(topic) >= 1 for topic in topics)
 
 
-def _inputs_matched(monitor, names):
-    """True once every node of ``names`` has said on /diagnostics that each of its subscriptions has a
-    publisher matched (``unmatched_inputs`` empty): DDS matches pairs of processes in its own time,
-    often more than a second after the runner sees every endpoint, and a device's first samples
-    published before are lost (its start-up watchdog then switches the coils off)."""
-    return all(monitor.statuses.get(name, {}).get('unmatched_inputs', None) == '' for name in names)
+def _unmatched(monitor, names):
+    """'' once every node of ``names`` has said on /diagnostics that each of its subscriptions has a
+    publisher matched (``unmatched_inputs`` empty), else what is missing, by node.  DDS matches pairs
+    of processes in its own time, often more than a second after the runner sees every endpoint,
+    and a device's first samples published before are lost (its start-up watchdog then switches
+    the coils off)."""
+    missing = []
+    for name in names:
+        inputs = monitor.statuses.get(name, {}).get('unmatched_inputs')
+        if inputs is None:
+            missing.append(f'{name} never reported on /diagnostics')
+        elif inputs:
+            missing.append(f'{name} has no publisher for {inputs.replace(",", ", ")}')
+    return '; '.join(missing)
 
 
 def _transition(node, executor, transition, timeout=20.0):
