@@ -358,3 +358,17 @@ def test_a_loop_that_is_never_idle_still_serves_its_background_reader(monkeypatc
     assert len(executor._background) <= lean._BACKGROUND_LIMIT + lean._DRAIN_BUDGET
     executor.shutdown()
     rclpy.shutdown(context=context)
+
+
+def test_the_nodes_spin_with_their_start_up_heap_frozen():
+    """``spin_nodes`` freezes what start-up made (the collector's full passes skip it) and gives it back."""
+    import gc
+    from maglev_common.node import spin_nodes
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node('frozen', context=context)
+    seen = []
+    node.create_timer(0.01, lambda: seen.append(gc.get_freeze_count()) or rclpy.shutdown(context=context))
+    spin_nodes([node], context=context)
+    assert seen and seen[0] > 1000 and gc.get_freeze_count() == 0
+    node.destroy_node()

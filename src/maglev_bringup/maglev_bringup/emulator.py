@@ -26,9 +26,10 @@ closes the port (the device runs on behind it: its watchdog switches the coils o
 """
 
 import argparse
+import gc
 import json
-from array import array
 import os
+from array import array
 import select
 import signal
 import sys
@@ -263,6 +264,10 @@ def main(argv=None):
     signal.signal(signal.SIGINT, stop)
     print(f'device_emulator: {device.info.channels} channels, {device.coils} coils at '
           f'{device.info.rate_hz:g} Hz on {args.link} -> {os.ttyname(slave)}', flush=True)
+    # As the node processes do (maglev_common.node.freeze_startup_heap): the collector's full passes then
+    # traverse nothing of the start-up heap, whose stalls would be the device's.
+    gc.collect()
+    gc.freeze()
     try:
         emulator.run(args.duration)
     finally:

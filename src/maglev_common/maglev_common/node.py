@@ -28,6 +28,7 @@ until every reader has acknowledged what it published, so that a recorder can
 compare what it holds with what was sent.
 """
 
+import gc
 import json
 import math
 import os
@@ -423,7 +424,8 @@ def spin_nodes(nodes, context=None, intra_process=False, stop=None, finish=None)
     is called (the nodes' final statuses) and what it published is delivered in turn,
     before the executor shuts down: an in-process reader misses nothing of its publishers.
 
-    The interpreter's thread switch interval is set to :data:`SWITCH_INTERVAL_S`: a
+    The start-up heap is frozen for the spin (:func:`freeze_startup_heap`).  The interpreter's
+    thread switch interval is set to :data:`SWITCH_INTERVAL_S`: a
     node's own thread (the serial driver's reader) waiting for the GIL while the
     loop computes would otherwise wait up to Python's default 5 ms, a whole
     control period at 200 Hz.
@@ -440,6 +442,7 @@ def spin_nodes(nodes, context=None, intra_process=False, stop=None, finish=None)
     if stop is not None:
         stop.executor = executor
     flush = getattr(executor, 'flush', lambda: 0)
+    freeze_startup_heap()
     try:
         executor.spin()
         flush()
@@ -447,9 +450,20 @@ def spin_nodes(nodes, context=None, intra_process=False, stop=None, finish=None)
             finish()
             flush()
     finally:
+        gc.unfreeze()
         sys.setswitchinterval(switch_interval)
         executor.shutdown()
         write_callback_profile(executor)
+
+
+def freeze_startup_heap():
+    """Move every object alive now (modules, designs, the nodes) out of the garbage collector's reach
+    (``gc.freeze``): a full collection then traverses only what the loop has made since.  Python
+    collects the whole heap now and then; a container's start-up heap of several hundred thousand
+    objects took tens of ms to traverse, holding the interpreter (a 20-minute soak's driver reader
+    "was not scheduled for 55 ms").  ``gc.unfreeze`` gives them back."""
+    gc.collect()
+    gc.freeze()
 
 
 def profiling():
