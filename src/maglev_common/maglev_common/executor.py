@@ -45,7 +45,8 @@ is served when the loop is otherwise idle: what is published to it waits in a
 queue of its own until nothing else is queued or ready, and is then delivered a
 few messages at a time (:data:`_BACKGROUND_SLICE`), so that it adds no latency to
 the sample it records; past :data:`_BACKGROUND_LIMIT` messages waiting (a loop
-that is never idle) it is served with the rest.  Its order per topic is kept.
+that is never idle) it is served beside the rest, :data:`_DRAIN_BUDGET` messages
+a turn (never the whole backlog at once).  Its order per topic is kept.
 Subscribers must not modify a received message, and publishers must be called as
 ``publisher.publish(msg)`` at publish time: the executor wraps that method when
 it starts, so a bound ``publish`` stored earlier would bypass in-process
@@ -404,7 +405,7 @@ class LeanExecutor:
             ready = wait_set.get_ready_entities('subscription') if entries else ()
             if self._background:
                 if len(self._background) > _BACKGROUND_LIMIT:
-                    self._drain_background(len(self._background))
+                    self._drain_background(_DRAIN_BUDGET)    # a loop never idle: catch up by slices, not at once
                 elif not (self._queue or timers_ready or ready):
                     self._drain_background(_BACKGROUND_SLICE)    # idle: nothing else queued or ready
             if ready:
