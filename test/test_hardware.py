@@ -102,14 +102,14 @@ def test_a_node_says_which_inputs_are_unmatched_and_the_runner_names_them():
         stage = rclpy.create_node('stage', namespace='/maglev', context=context)
         stage.create_subscription(Float64, 'input', lambda msg: None, 10)
         diagnostics = StageDiagnostics(stage)
-        diagnostics.publish()
+        diagnostics.heartbeat()
         assert diagnostics.values['unmatched_inputs'] == '/maglev/input'
         source = rclpy.create_node('source', namespace='/maglev', context=context)
         source.create_publisher(Float64, 'input', 10)
         deadline = time.monotonic() + 5.0
         while diagnostics.values['unmatched_inputs'] and time.monotonic() < deadline:
             time.sleep(0.05)
-            diagnostics.publish()
+            diagnostics.heartbeat()
         assert diagnostics.values['unmatched_inputs'] == ''
     finally:
         rclpy.shutdown(context=context)

@@ -10,8 +10,9 @@ import pytest
 import rclpy
 from maglev_msgs.msg import DofState
 
-from maglev_bringup.bag import read_messages
+from maglev_bringup.bag import open_output_bag, read_messages
 from maglev_bringup.launcher import executable_path
+from maglev_common.validation import ConfigError
 from maglev_common.node import SAMPLE_QOS
 
 pytestmark = pytest.mark.graph
@@ -67,6 +68,14 @@ def test_a_recording_stopped_mid_run_reads_back_every_message(tmp_path, stop):
                       if t['topic_metadata']['name'] == '/maglev/gap_state')
     assert (offered['reliability'], offered['durability'], offered['history'], offered['depth']) == \
         ('reliable', 'volatile', 'unknown', 0)
+
+
+@pytest.mark.unit
+@pytest.mark.parametrize('path, says', [('', 'is required'), ('{tmp}', 'exists already'),
+                                        ('/proc/bag', 'No such file')])
+def test_a_bag_output_that_cannot_be_created_is_the_parameters_error(tmp_path, path, says):
+    with pytest.raises(ConfigError, match=f'graph_recorder.output.*{says}'):
+        open_output_bag('graph_recorder.output', path.format(tmp=tmp_path))
 
 
 def test_an_existing_bag_directory_is_refused(tmp_path):

@@ -24,11 +24,11 @@ import os
 from dataclasses import dataclass
 
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
-from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+from rosbags.rosbag2 import Reader, StoragePlugin, Writer, WriterError
 from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
-from maglev_common.validation import require_module
+from maglev_common.validation import ConfigError, require_module
 
 MAGLEV_MSGS = 'maglev_msgs'
 
@@ -109,6 +109,18 @@ class BagWriter:
         if self._writer is not None:
             self._writer.close()
             self._writer = None
+
+
+def open_output_bag(field, path):
+    """A :class:`BagWriter` on the ``path`` a node's parameter ``field`` names, or that field's
+    :class:`ConfigError`: the path is required, must not exist yet (rosbags' ``WriterError``) and must be
+    creatable (``OSError``)."""
+    if not path:
+        raise ConfigError(field, 'is required: the bag directory to create')
+    try:
+        return BagWriter(path)
+    except (WriterError, OSError) as error:
+        raise ConfigError(field, str(error)) from None
 
 
 def read_messages(path, topics=None, progress=None):

@@ -30,7 +30,7 @@ from maglev_common.node import StageDiagnostics, declare_parameters
 from maglev_common.parameters import ParameterSpec as P
 from maglev_common.validation import ConfigError
 
-from .bag import BagWriter
+from .bag import open_output_bag
 from .graph import GraphMonitor
 from .scenario import compile_scenario
 
@@ -72,14 +72,10 @@ class GraphRecorderNode(Node):
     def __init__(self, **node_options):
         super().__init__(NODE_NAME, **node_options)
         self.values = declare_parameters(self, GRAPH_RECORDER_PARAMETERS)
-        for spec in GRAPH_RECORDER_PARAMETERS:
-            if not self.values[spec.name]:
-                raise ConfigError(f'{NODE_NAME}.{spec.name}', f'is required: {spec.description}')
+        if not self.values['scenario']:
+            raise ConfigError(f'{NODE_NAME}.scenario', 'is required: the scenario file the graph runs')
         plan = compile_scenario(self.values['scenario'])
-        try:
-            self.bag = BagWriter(self.values['output'])
-        except Exception as error:  # noqa: BLE001 - rosbags raises WriterError for an existing directory
-            raise ConfigError(f'{NODE_NAME}.output', str(error)) from None
+        self.bag = open_output_bag(f'{NODE_NAME}.output', self.values['output'])
         # Recorded when the loop is idle (the lean executor's background readers): no sample waits for its record.
         self.monitor = GraphMonitor(self, plan, self.bag, flow_control=False, hardware=True, in_process=True,
                                     callback_group=BackgroundCallbackGroup())

@@ -20,9 +20,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from maglev_common.node import StageDiagnostics, declare_parameters, run_node
 from maglev_common.parameters import ParameterSpec as P
-from maglev_common.validation import ConfigError
 
-from .bag import BagWriter, offered_qos
+from .bag import offered_qos, open_output_bag
 
 RECORDER_PARAMETERS = [
     P('output', '', 'bag directory to create (must not exist)'),
@@ -45,12 +44,7 @@ class RecorderNode(Node):
     def __init__(self, **node_options):
         super().__init__('recorder_node', **node_options)
         self.values = declare_parameters(self, RECORDER_PARAMETERS)
-        if not self.values['output']:
-            raise ConfigError('recorder_node.output', 'is required: the bag directory to create')
-        try:
-            self.bag = BagWriter(self.values['output'])
-        except Exception as error:  # rosbags raises WriterError for an existing directory
-            raise ConfigError('recorder_node.output', str(error)) from None
+        self.bag = open_output_bag('recorder_node.output', self.values['output'])
         self._subscribed = set()
         self.diagnostics = StageDiagnostics(self)
         self.discover()

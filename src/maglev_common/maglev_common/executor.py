@@ -447,11 +447,12 @@ class LeanExecutor:
         recorder) everything it published before the routes go.  Returns the messages left."""
         self._loop_thread = threading.get_ident()
         try:
-            while (self._queue or self._background) and budget > 0:
-                delivered = len(self._queue) + len(self._background)
-                self._drain(float('inf'), budget)
-                self._drain_background(budget)
-                budget -= delivered
+            for _ in range(budget):
+                queue = self._queue or self._background     # the samples' readers first, as in spin
+                if not queue:
+                    break
+                callback, msg = queue.popleft()
+                callback(msg)
         finally:
             self._loop_thread = None
         return len(self._queue) + len(self._background)

@@ -220,7 +220,7 @@ class StageDiagnostics:
         self.rejected = 0
         self._count_keys = {}
         self._lock = threading.RLock()
-        self._timer = node.create_timer(DIAGNOSTICS_PERIOD_S, self.publish,
+        self._timer = node.create_timer(DIAGNOSTICS_PERIOD_S, self.heartbeat,
                                         clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def set(self, level, message, **values):
@@ -268,12 +268,17 @@ class StageDiagnostics:
             self.values['exit_status'] = exit_status
         self.publish()
 
-    def publish(self):
-        """Publish the current status now, with ``unmatched_inputs``: the node's subscriptions that have
-        no publisher matched yet (comma-separated; empty once its inputs are all discovered)."""
+    def heartbeat(self):
+        """The periodic status, with ``unmatched_inputs``: the node's subscriptions that have no publisher
+        matched (comma-separated; empty once its inputs are all discovered, until one goes)."""
         unmatched = ','.join(s.topic_name for s in list(self._node.subscriptions) if not s.get_publisher_count())
         with self._lock:
             self.values['unmatched_inputs'] = unmatched
+        self.publish()
+
+    def publish(self):
+        """Publish the current status now."""
+        with self._lock:
             status = DiagnosticStatus(level=self.level, name=self._name, message=self.message,
                                       hardware_id=self._hardware_id,
                                       values=[KeyValue(key=k, value=str(v)) for k, v in self.values.items()])
