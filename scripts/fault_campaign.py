@@ -137,7 +137,7 @@ def measure(rigs, modes, at_s, quick, keep=None):
     return rows, {rig: compile_scenario(RIGS[rig]) for rig in rigs}
 
 
-def _cell(text, width=90):
+def _cell(text, width=240):
     text = (text or '').replace('|', '/').replace('\n', ' ')
     return text if len(text) <= width else text[:width - 3] + '...'
 

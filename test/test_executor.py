@@ -372,3 +372,34 @@ def test_the_nodes_spin_with_their_start_up_heap_frozen():
     spin_nodes([node], context=context)
     assert seen and seen[0] > 1000 and gc.get_freeze_count() == 0
     node.destroy_node()
+
+
+def test_a_node_that_was_not_scheduled_says_so_once_it_runs_again():
+    """A turn of the loop longer than STALL_S (a SIGSTOP, a starved process, a callback that long) is
+    reported on each node's /diagnostics at WARN, without hiding an ERROR already there."""
+    from diagnostic_msgs.msg import DiagnosticStatus
+    from maglev_common.node import StageDiagnostics, spin_nodes
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    quiet, failed = rclpy.create_node('quiet', context=context), rclpy.create_node('failed', context=context)
+    quiet.diagnostics, failed.diagnostics = StageDiagnostics(quiet), StageDiagnostics(failed)
+    failed.diagnostics.set(DiagnosticStatus.ERROR, 'safe state: sensor fault')
+    ticks = []
+
+    def tick():
+        ticks.append(time.monotonic())
+        if len(ticks) == 3:
+            time.sleep(2 * lean.STALL_S)       # as if the process had been stopped
+        elif len(ticks) == 6:
+            rclpy.shutdown(context=context)
+    quiet.create_timer(0.01, tick)
+    spin_nodes([quiet, failed], context=context)
+    assert quiet.diagnostics.level == DiagnosticStatus.WARN
+    stalled_ms = quiet.diagnostics.values['last_stall_ms']
+    assert stalled_ms >= 2000 * lean.STALL_S
+    assert quiet.diagnostics.message == f'not scheduled for {stalled_ms} ms (its process stopped or starved)'
+    assert failed.diagnostics.level == DiagnosticStatus.ERROR
+    assert failed.diagnostics.message == 'safe state: sensor fault'
+    assert failed.diagnostics.values['last_stall_ms'] == quiet.diagnostics.values['last_stall_ms']
+    for node in (quiet, failed):
+        node.destroy_node()

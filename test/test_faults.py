@@ -18,10 +18,12 @@ ATTEMPTS = 3
 
 
 @pytest.mark.parametrize('fault, named', [
-    (Fault('kill', 'heave_state_feedback', AT_S), 'heave_state_feedback exited with status -9'),
-    (Fault('stop', 'allocation_node', AT_S, 0.5), 'no coil command for 30 ms'),
-    (Fault('stop', 'serial_driver_node', AT_S, 0.5), 'serial_driver_node stalled'),
-    (Fault('nan', 'heave_state_feedback', AT_S), 'no coil command for 30 ms'),
+    (Fault('kill', 'heave_state_feedback', AT_S), ['heave_state_feedback exited with status -9']),
+    (Fault('stop', 'allocation_node', AT_S, 0.5), ['no coil command for 30 ms', 'published by allocation_node',
+                                                   'with allocation_node: not scheduled for']),
+    (Fault('stop', 'serial_driver_node', AT_S, 0.5), ['serial_driver_node stalled']),
+    (Fault('nan', 'heave_state_feedback', AT_S), ['no coil command for 30 ms',
+                                                  'with allocation_node: heave is not finite: [nan]']),
 ], ids=['SIGKILL controller', 'SIGSTOP allocation 0.5 s', 'SIGSTOP driver 0.5 s', 'controller NaN'])
 def test_a_fault_is_named_and_the_ball_lands_clear_of_its_coil(tmp_path, fault, named):
     plan = compile_scenario(BALL)
@@ -38,7 +40,7 @@ def test_a_fault_is_named_and_the_ball_lands_clear_of_its_coil(tmp_path, fault, 
     stable, reason = realtime_stability(plan, result.log, result.landing_s, result.safe_states)
     assert not stable
     said = result.failure + ' ' + reason
-    assert named in said, said
+    assert all(words in said for words in named), said
     assert figures.safe_after_periods is not None and figures.safe_after_periods <= WATCHDOG_PERIODS, figures
     assert not figures.reached_rail and figures.lowest_gap > plan.gap_stops[0] + 5e-3, figures
     assert figures.landed, figures

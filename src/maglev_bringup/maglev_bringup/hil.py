@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from lifecycle_msgs.msg import State, Transition, TransitionEvent
 from lifecycle_msgs.srv import ChangeState
 from maglev_msgs.msg import SensorSample
@@ -51,6 +51,9 @@ DRIVER = 'serial_driver_node'
 DISCOVERY_TIMEOUT_S = 60.0
 SETTLE_S = 1.0
 SILENT_S = 3.0   # a node without /diagnostics this long (they come every second) has gone silent
+#: What other nodes reported from this long before a run's first safe state is named with it (a
+#: controller's NaN, refused by the allocation, is what the driver's 30 ms command watchdog answers).
+CAUSE_WINDOW_S = 1.0
 RIG_SIDE = 'maglev_rig'         # the rig side's runner node of a split wall-clock run
 DEVICE_LOG_TOPIC = f'{NAMESPACE}/device_log'   # the device's log, rig side to control side, once per run
 DEVICE_LOG_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -72,9 +75,36 @@ class HilResult:
     diagnostics: list = field(default_factory=list)   # (level, message, values) of the driver, in order
     exit_codes: dict = field(default_factory=dict)
     failure: str = ''
-    safe_states: list = field(default_factory=list)   # '<node>: <message>' of safe states while the loop ran
+    reports: list = field(default_factory=list)   # (time.monotonic(), node, message) of WARN and ERROR, once each
     messages: dict = field(default_factory=dict)      # {topic: {published, recorded, ...}} with a bag
     fault_at_s: float = None        # time.monotonic() at which the injected fault acted
+
+    @property
+    def safe_states(self):
+        """``'<node>: <message>'`` of every safe state reported while the loop ran, in order.  The first
+        comes with what the other nodes reported from :data:`CAUSE_WINDOW_S` before it until the
+        landing, the first of each (``'...; with <node>: <message>; ...'``): a driver's command
+        watchdog answers what an allocation refused, a lost input or a stage not scheduled, which
+        the stage itself says only when it runs again."""
+        safe = [(t, name, message) for t, name, message in self.reports if is_safe_state(message)]
+        if not safe:
+            return []
+        at, first, message = safe[0]
+        others = {}
+        for t, name, said in self.reports:
+            if name != first and t >= at - CAUSE_WINDOW_S and name not in others:
+                others[name] = said
+        grouped = {}
+        for name, said in others.items():
+            grouped.setdefault(said, []).append(name)
+        context = ''.join(f'; with {", ".join(names)}: {said}' for said, names in grouped.items())
+        return [f'{first}: {message}{context}'] + [f'{name}: {said}' for _, name, said in safe[1:]]
+
+
+def is_safe_state(message):
+    """True for a status message that says its node fell back to its safe state (the driver's latch,
+    the measurement's, the allocation's safe command)."""
+    return 'safe state' in message or 'safe command sent' in message
 
 
 def driver_parameters(plan, port):
@@ -115,17 +145,20 @@ def _emulator_command(scenario, link, log_path, faults):
 
 def _watch_loop(node, plan, result, streaming):
     """Subscribe ``node`` to what a wall-clock run judges by: the driver's diagnostics into
-    ``result.diagnostics``, every safe state reported before the landing into ``result.safe_states``, and the time of the first sample into
-    ``streaming`` (the subscription then goes: a reader outside the graph's container costs it a
-    DDS publish)."""
+    ``result.diagnostics``, every warning and error reported before the landing into ``result.reports``
+    (once each), and the time of the first sample into ``streaming`` (the subscription then goes: a
+    reader outside the graph's container costs it a DDS publish)."""
+    seen = set()
+
     def on_diagnostics(msg):
         for status in msg.status:
             name = status.name.rsplit('/', 1)[-1]
             if name == DRIVER:
                 result.diagnostics.append((status.level, status.message, {kv.key: kv.value for kv in status.values}))
-            if result.landing_s is None and ('safe state' in status.message
-                                             or 'safe command sent' in status.message):
-                result.safe_states.append(f'{name}: {status.message}')
+            if (result.landing_s is None and status.level >= DiagnosticStatus.WARN
+                    and (name, status.message) not in seen):
+                seen.add((name, status.message))
+                result.reports.append((time.monotonic(), name, status.message))
     node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 100)
 
     def on_first_sample(msg):

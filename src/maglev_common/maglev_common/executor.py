@@ -89,6 +89,9 @@ _DRAIN_BUDGET = 64   # in-process messages between two polls of DDS
 _HOUSEKEEPING_BUDGET = 16   # callbacks (service requests, guard conditions) served per housekeeping poll
 _BACKGROUND_SLICE = 4       # background messages delivered per idle turn (~25 us each for a recorder)
 _BACKGROUND_LIMIT = 5000    # background messages waiting beyond which they are delivered with the rest
+#: A turn of the loop longer than this (it waits at most 10 ms) is a stall: the process was stopped or
+#: starved, or a callback ran this long.  :attr:`LeanExecutor.on_stall` is told.
+STALL_S = 0.1
 _WAIT_SET_CALLS = ('clear_entities', 'add_subscription', 'add_guard_condition', 'add_timer', 'wait',
                    'get_ready_entities')
 
@@ -195,6 +198,9 @@ class LeanExecutor:
         self._loop_thread = None
         self._stopped = False
         self._stop_requested = False
+        #: ``on_stall(seconds)``, if set, is called (in the loop's thread) after a turn of the loop that
+        #: took longer than :data:`STALL_S`, with its length: how a node says it was not scheduled.
+        self.on_stall = None
 
     @property
     def context(self):
@@ -385,6 +391,7 @@ class LeanExecutor:
         wake = self._wake.handle
         next_housekeeping = 0.0
         context = self._context
+        turn = time.monotonic()
         while context.ok() and not self._stopped and not self._stop_requested:
             # In-process messages first; while any are left, poll DDS without blocking.
             drained = self._drain(next_housekeeping)
@@ -396,6 +403,10 @@ class LeanExecutor:
             wait_set.add_guard_condition(wake)
             timeout = min(_WAIT_TIMEOUT_NS, max(0, int((next_housekeeping - time.monotonic()) * 1e9)))
             wait_set.wait(timeout if drained and not self._queue and not self._background else 0)
+            woke = time.monotonic()
+            if woke - turn > STALL_S and self.on_stall is not None:
+                self.on_stall(woke - turn)      # before what waited meanwhile: the first thing it says
+            turn = woke
             timers_ready = wait_set.get_ready_entities('timer') if timer_entries else ()
             if timers_ready:
                 for handle, pointer, callback in timer_entries:

@@ -260,6 +260,18 @@ class StageDiagnostics:
         with self._lock:
             self.values[key] = self.values.get(key, 0) + 1
 
+    def stalled(self, seconds):
+        """Report that the node's loop was not scheduled for ``seconds`` (its process stopped or
+        starved, or a callback ran that long): WARN at once, unless the status is already worse
+        (then only ``last_stall_ms``); the next status the node sets replaces it."""
+        with self._lock:
+            self.values['last_stall_ms'] = round(seconds * 1e3)
+            if self.level < DiagnosticStatus.WARN:
+                self.set(DiagnosticStatus.WARN, f'not scheduled for {seconds * 1e3:.0f} ms '
+                                                f'(its process stopped or starved)')
+            else:
+                self.publish()
+
     def publish_final(self, exit_status=0):
         """Publish the last status of the node's life (``final: true``, with the final counts and the
         node's exit status: how a runner on another host learns how the plant ended)."""
@@ -446,6 +458,10 @@ def spin_nodes(nodes, context=None, intra_process=False, stop=None, finish=None)
         executor.add_node(node)
     if stop is not None:
         stop.executor = executor
+    if hasattr(executor, 'on_stall'):
+        reporters = [node.diagnostics for node in nodes if isinstance(getattr(node, 'diagnostics', None),
+                                                                      StageDiagnostics)]
+        executor.on_stall = lambda seconds: [diagnostics.stalled(seconds) for diagnostics in reporters]
     flush = getattr(executor, 'flush', lambda: 0)
     freeze_startup_heap()
     try:

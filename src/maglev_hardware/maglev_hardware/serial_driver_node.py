@@ -12,7 +12,9 @@ A lifecycle node (rclpy.lifecycle; contract: docs/hardware.md):
   COMMAND frame.
 * **watchdog** (armed after the first ``ARM_COMMANDS`` commands: until the graph
   answers, the device keeps its start-up state, e.g. coils off with the vehicle on its
-  pads, and a graph's first messages are slow): no command for ``command_timeout_s``, a device
+  pads, and a graph's first messages are slow): no command for ``command_timeout_s`` (the
+  message names the last tick commanded, the stale commands since and the nodes that publish
+  ``coil_command``: who owes the commands), a device
   that stops sending for ``device_timeout_s``, a reader of the driver's own
   that was not scheduled for as long (the process stopped or starved: named as
   the driver's stall), or a disconnect latch the
@@ -64,7 +66,7 @@ class SerialDriverNode(LifecycleNode):
             self._outputs.append((self.create_publisher(SensorSample, topic, SAMPLE_QOS),
                                   [self.values['channel_ids'][i] for i in places], places))
         self._clock_pub = self.create_publisher(ClockMsg, '/clock', CLOCK_QOS)
-        self.create_subscription(CoilCommand, 'coil_command', self._on_command, SAMPLE_QOS)
+        self._commands = self.create_subscription(CoilCommand, 'coil_command', self._on_command, SAMPLE_QOS)
         self.diagnostics = StageDiagnostics(self, hardware_id=self.values['port'])
         self._lock = threading.Lock()     # the serial port's writes and the link state
         self._serial = None
@@ -76,6 +78,8 @@ class SerialDriverNode(LifecycleNode):
         self._disconnected = False        # the port is gone: nothing can be sent to the device
         self._seq = 0
         self._tick = None                 # latest tick received
+        self._commanded_tick = None       # tick of the latest command taken
+        self._stale_since = 0             # commands for older ticks since then (a publisher behind)
         self._last_volts = list(self.values['safe_volts'])
         self._counts = dict(samples=0, commands=0, stale_commands=0)
         if self.values['autostart']:
@@ -107,7 +111,8 @@ class SerialDriverNode(LifecycleNode):
 
     def on_activate(self, state):
         """Start streaming and the reader thread."""
-        self._safe_reason, self._tick, self._landing = None, None, None
+        self._safe_reason, self._tick, self._commanded_tick, self._landing = None, None, None, None
+        self._stale_since = 0
         self._disconnected = False
         self._counts = dict(samples=0, commands=0, stale_commands=0)
         self._last_sample_at = self._last_command_at = time.monotonic()
@@ -258,7 +263,7 @@ class SerialDriverNode(LifecycleNode):
                 elif now - self._last_sample_at > device_limit:
                     self._enter_safe(f'device stopped answering: no sample for {device_limit * 1e3:.0f} ms')
                 elif now - self._last_command_at > commands_limit:
-                    self._enter_safe(f'no coil command for {commands_limit * 1e3:.0f} ms')
+                    self._enter_safe(f'no coil command for {commands_limit * 1e3:.0f} ms ({self._missing_commands()})')
 
     def _on_samples(self, frame):
         try:
@@ -297,8 +302,9 @@ class SerialDriverNode(LifecycleNode):
             return
         if msg.sample != tick:
             self._counts['stale_commands'] += 1
+            self._stale_since += 1
             return
-        self._last_command_at = time.monotonic()
+        self._last_command_at, self._commanded_tick, self._stale_since = time.monotonic(), tick, 0
         if self._safe_reason is not None:
             return      # latched: the safe command goes with every sample until deactivate
         volts = list(msg.volts)
@@ -309,6 +315,15 @@ class SerialDriverNode(LifecycleNode):
         self._last_volts = volts if not msg.safe_state else list(self.values['safe_volts'])
         self._counts['commands'] += 1
         self._send_command(self._last_volts, tick)
+
+    def _missing_commands(self):
+        """Which commands are missing and who owes them: the last tick commanded against the device's, the
+        commands for older ticks since (a publisher behind, not silent) and the nodes publishing
+        ``coil_command`` (none: its publisher is gone)."""
+        publishers = sorted({info.node_name for info in self.get_publishers_info_by_topic(self._commands.topic_name)})
+        owed = f'published by {", ".join(publishers)}' if publishers else f'{self._commands.topic_name} has no publisher'
+        return (f'the last for tick {self._commanded_tick}, the device at tick {self._tick}, '
+                f'{self._stale_since} stale since; {owed}')
 
     def _enter_safe(self, reason, disconnected=False):
         """Latch the safe state (the first reason stays); the safe volts are sent unless the port is gone."""
