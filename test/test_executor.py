@@ -331,6 +331,11 @@ def test_a_background_reader_gets_every_message_in_order_once_the_loop_is_idle()
         publisher.publish(Float64(data=4.0))       # between spins: queued, then flushed whole
         assert executor.flush() == 0
         assert sorted(events) == [('answer', 4.0), ('record x', 4.0), ('record y', 4.0), ('stage', 4.0)]
+        events.clear()
+        publisher.publish(Float64(data=5.0))       # a budget of 3: the chain first, then one record
+        assert executor.flush(budget=3) == 1
+        assert events[:2] == [('stage', 5.0), ('answer', 5.0)] and len(events) == 3
+        assert executor.flush() == 0 and len(events) == 4
         executor.shutdown()
     finally:
         rclpy.shutdown(context=context)

@@ -9,7 +9,7 @@ import time
 import numpy as np
 import pytest
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from lifecycle_msgs.msg import State
 from lifecycle_msgs.srv import GetState
 from maglev_msgs.msg import CoilCommand, SensorSample
@@ -18,8 +18,8 @@ from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64
 
-from maglev_bringup.bag import read_messages
 from maglev_bringup import hil as hil_runner
+from maglev_bringup.bag import read_messages
 from maglev_bringup.closed_loop import ClosedLoop, rig_models
 from maglev_bringup.device import EmulatedDevice
 from maglev_bringup.fault_injection import Fault
@@ -345,7 +345,7 @@ def test_the_driver_streams_again_after_deactivate_and_activate(ball_device):
 
 @pytest.mark.graph
 def test_the_command_watchdog_names_the_last_tick_commanded_and_who_publishes_the_commands(ball_device):
-    """A graph that answers 40 samples and then falls silent: the driver latches its safe state, and the
+    """A graph that answers 100 samples and then falls silent: the driver latches its safe state, and the
     reason says which tick was commanded last, where the device was, and which node owes the commands."""
     node = SerialDriverNode(parameter_overrides=ball_device)
     observer = DriverObserver(node)
@@ -354,7 +354,7 @@ def test_the_command_watchdog_names_the_last_tick_commanded_and_who_publishes_th
     answered = []
 
     def answer(msg):
-        if len(answered) < 40:
+        if len(answered) < 100:     # (the watchdog arms after 25 answered in time)
             answered.append(msg.sample)
             commands.publish(CoilCommand(sample=msg.sample, volts=[0.0]))
     allocation.create_subscription(SensorSample, 'position_sensors/volts', answer, 10)
@@ -365,7 +365,7 @@ def test_the_command_watchdog_names_the_last_tick_commanded_and_who_publishes_th
         observer.messages
     (reason, *_) = [m for m in observer.messages if m.startswith('safe state')]
     match = re.fullmatch(r'safe state: no coil command for 30 ms \(the last for tick (\d+), the device at tick '
-                         r'(\d+), 0 stale since; published by allocation_node\)', reason)
+                         r'(\d+), \d+ stale since; published by allocation_node\)', reason)
     assert match, reason
     last, device = map(int, match.groups())
     assert last in answered and device >= last + 2      # 30 ms at 100 Hz: 3 ticks, give or take one
@@ -388,30 +388,39 @@ class _Subscriber:
 @pytest.mark.unit
 def test_a_safe_state_is_named_with_what_the_other_nodes_reported_around_it(monkeypatch):
     """The driver's command watchdog answers what another stage said: the allocation refusing a NaN
-    (just before), or a stage that says it was not scheduled once it runs again (after).  The run names
-    the first safe state with the first report of each other node from CAUSE_WINDOW_S before it on;
-    older reports, repeats and the safe node's own are left out."""
+    (just before), or a stage that says it was not scheduled once it runs again (after, for as long as
+    it was stopped).  The run names the first safe state with each other node's worst report around
+    it; reports long before or after, repeats and the safe node's own safe state are left out."""
     now = [100.0]
     monkeypatch.setattr(hil_runner.time, 'monotonic', lambda: now[0])
     result = hil_runner.HilResult(log={})
     runner = _Subscriber()
     hil_runner._watch_loop(runner, compile_scenario(BALL), result, [])
 
-    def status(node, level, message, after_s=0.0):
+    def status(node, level, message, after_s=0.0, **values):
         now[0] += after_s
         runner.callbacks['/diagnostics'](DiagnosticArray(status=[DiagnosticStatus(
-            level=level, name=f'/maglev/{node}', message=message)]))
+            level=level, name=f'/maglev/{node}', message=message,
+            values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])]))
+    window = hil_runner.CAUSE_WINDOW_S
     status('heave_state_feedback', DiagnosticStatus.WARN, 'an old warning')
-    status('allocation_node', DiagnosticStatus.OK, 'running', after_s=hil_runner.CAUSE_WINDOW_S + 0.5)
-    status('allocation_node', DiagnosticStatus.ERROR, 'heave is not finite: [nan]')
+    status('allocation_node', DiagnosticStatus.WARN, 'not scheduled for 120 ms (its process stopped or starved)',
+           after_s=window + 0.5, last_stall_ms=120)
+    status('allocation_node', DiagnosticStatus.ERROR, 'heave is not finite: [nan]', after_s=0.01)
     status('allocation_node', DiagnosticStatus.ERROR, 'heave is not finite: [nan]', after_s=0.01)
     status(DRIVER_NAME, DiagnosticStatus.ERROR, 'safe state: no coil command for 30 ms', after_s=0.02)
     status(DRIVER_NAME, DiagnosticStatus.ERROR, 'safe state: no coil command for 30 ms', after_s=0.5)
-    status('measurement_node', DiagnosticStatus.WARN, 'not scheduled for 200 ms', after_s=0.1)
-    status('heave_state_feedback', DiagnosticStatus.WARN, 'not scheduled for 200 ms')
+    status('measurement_node', DiagnosticStatus.WARN, 'not scheduled for 200 ms (its process stopped or starved)',
+           after_s=0.1, last_stall_ms=200)
+    status('heave_state_feedback', DiagnosticStatus.WARN,
+           'not scheduled for 200 ms (its process stopped or starved)', last_stall_ms=200)
+    status('position_measurement_node', DiagnosticStatus.WARN,
+           'not scheduled for 2500 ms (its process stopped or starved)', after_s=2.0, last_stall_ms=2500)
+    status('recorder', DiagnosticStatus.WARN, 'a warning long after')
     assert result.safe_states == [
         f'{DRIVER_NAME}: safe state: no coil command for 30 ms; with allocation_node: heave is not finite: [nan]; '
-        'with measurement_node, heave_state_feedback: not scheduled for 200 ms']
+        'with measurement_node, heave_state_feedback: not scheduled for 200 ms (its process stopped or starved); '
+        'with position_measurement_node: not scheduled for 2500 ms (its process stopped or starved)']
     result.landing_s = now[0]
     status('measurement_node', DiagnosticStatus.ERROR, 'safe state: after the landing')
     assert len(result.safe_states) == 1

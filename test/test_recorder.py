@@ -12,8 +12,8 @@ from maglev_msgs.msg import DofState
 
 from maglev_bringup.bag import open_output_bag, read_messages
 from maglev_bringup.launcher import executable_path
-from maglev_common.validation import ConfigError
 from maglev_common.node import SAMPLE_QOS
+from maglev_common.validation import ConfigError
 
 pytestmark = pytest.mark.graph
 

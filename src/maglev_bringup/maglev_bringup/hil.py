@@ -19,6 +19,7 @@ import os
 import shutil
 import time
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 import rclpy
@@ -30,7 +31,9 @@ from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
+from maglev_common import scheduling
 from maglev_common.executor import make_executor, spin_until
+from maglev_common.node import STALLED
 
 from .accounting import audit, audit_counts
 from .bag import BagWriter, needs_recovery, recover
@@ -66,6 +69,16 @@ EMULATOR_GRACE = {'device_emulator': 120.0}
 CONTROL_GRACE_S = 30.0          # the rig side's wait past the scenario's duration for the control side
 
 
+class Report(NamedTuple):
+    """A WARN or ERROR status a node of a wall-clock run published, as the runner received it."""
+
+    at_s: float                 # time.monotonic() of its arrival
+    node: str
+    level: int                  # DiagnosticStatus level (1 WARN, 2 ERROR)
+    message: str
+    stalled_s: float = 0.0      # a node not scheduled (maglev_common.node.STALLED): for how long before
+
+
 @dataclass
 class HilResult:
     """Outcome of :func:`run_hil`."""
@@ -75,30 +88,37 @@ class HilResult:
     diagnostics: list = field(default_factory=list)   # (level, message, values) of the driver, in order
     exit_codes: dict = field(default_factory=dict)
     failure: str = ''
-    reports: list = field(default_factory=list)   # (time.monotonic(), node, message) of WARN and ERROR, once each
+    reports: list = field(default_factory=list)   # Report of every WARN and ERROR before the landing, once each
     messages: dict = field(default_factory=dict)      # {topic: {published, recorded, ...}} with a bag
     fault_at_s: float = None        # time.monotonic() at which the injected fault acted
 
     @property
     def safe_states(self):
-        """``'<node>: <message>'`` of every safe state reported while the loop ran, in order.  The first
-        comes with what the other nodes reported from :data:`CAUSE_WINDOW_S` before it until the
-        landing, the first of each (``'...; with <node>: <message>; ...'``): a driver's command
-        watchdog answers what an allocation refused, a lost input or a stage not scheduled, which
-        the stage itself says only when it runs again."""
-        safe = [(t, name, message) for t, name, message in self.reports if is_safe_state(message)]
+        """``'<node>: <message>'`` of every safe state reported before the landing, in order.
+
+        The first comes with what was said around it (``'...; with <node>: <message>; ...'``): a
+        driver's command watchdog answers what an allocation refused, a lost input, or a stage that
+        was not scheduled, which that stage says only once it runs again.  Around it means within
+        :data:`CAUSE_WINDOW_S` of it, or, for a stall, a stall that overlapped that window; for each
+        node the worst report (the earliest of equals), its own safe state left out.
+        """
+        safe = [report for report in self.reports if is_safe_state(report.message)]
         if not safe:
             return []
-        at, first, message = safe[0]
-        others = {}
-        for t, name, said in self.reports:
-            if name != first and t >= at - CAUSE_WINDOW_S and name not in others:
-                others[name] = said
+        first = safe[0]
+        chosen = {}
+        for report in self.reports:
+            if report == first or (report.node == first.node and is_safe_state(report.message)):
+                continue
+            overlaps = (report.at_s - report.stalled_s <= first.at_s + CAUSE_WINDOW_S
+                        and report.at_s >= first.at_s - CAUSE_WINDOW_S)
+            if overlaps and (report.node not in chosen or report.level > chosen[report.node].level):
+                chosen[report.node] = report
         grouped = {}
-        for name, said in others.items():
-            grouped.setdefault(said, []).append(name)
-        context = ''.join(f'; with {", ".join(names)}: {said}' for said, names in grouped.items())
-        return [f'{first}: {message}{context}'] + [f'{name}: {said}' for _, name, said in safe[1:]]
+        for report in sorted(chosen.values(), key=lambda r: r.at_s):
+            grouped.setdefault(report.message, []).append(report.node)
+        context = ''.join(f'; with {", ".join(nodes)}: {message}' for message, nodes in grouped.items())
+        return [f'{first.node}: {first.message}{context}'] + [f'{r.node}: {r.message}' for r in safe[1:]]
 
 
 def is_safe_state(message):
@@ -146,7 +166,7 @@ def _emulator_command(scenario, link, log_path, faults):
 def _watch_loop(node, plan, result, streaming):
     """Subscribe ``node`` to what a wall-clock run judges by: the driver's diagnostics into
     ``result.diagnostics``, every warning and error reported before the landing into ``result.reports``
-    (once each), and the time of the first sample into ``streaming`` (the subscription then goes: a
+    (once each: :class:`Report`), and the time of the first sample into ``streaming`` (the subscription then goes: a
     reader outside the graph's container costs it a DDS publish)."""
     seen = set()
 
@@ -158,7 +178,9 @@ def _watch_loop(node, plan, result, streaming):
             if (result.landing_s is None and status.level >= DiagnosticStatus.WARN
                     and (name, status.message) not in seen):
                 seen.add((name, status.message))
-                result.reports.append((time.monotonic(), name, status.message))
+                stalled_ms = next((kv.value for kv in status.values if kv.key == 'last_stall_ms'), 0)
+                result.reports.append(Report(time.monotonic(), name, ord(status.level), status.message,
+                                             float(stalled_ms) / 1e3 if status.message.startswith(STALLED) else 0.0))
     node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 100)
 
     def on_first_sample(msg):
@@ -168,7 +190,7 @@ def _watch_loop(node, plan, result, streaming):
 
 
 def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domain_id=None, bag_path=None,
-            nodes='all', inject=None, after_landing_s=0.5, live_port=None):
+            nodes='all', inject=None, after_landing_s=0.5, live_port=None, rt_priority=None):
     """Run ``scenario`` (path) through the emulated device for ``duration`` s of wall clock (default: its own).
 
     With ``bag_path`` every topic of the graph is recorded there (rosbag2, MCAP), as ``maglev run`` does,
@@ -187,6 +209,9 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
     injected (time.monotonic()).  ``after_landing_s``: how long the device runs on after the
     driver has landed (or failed to).
 
+    ``rt_priority``: the graph's processes and the emulator run under ``SCHED_FIFO`` at this priority
+    where permitted (:mod:`maglev_common.scheduling`; default: as ``MAGLEV_RT_PRIORITY`` says).
+
     ``nodes='control'``: the control side of a run split across two hosts; the driver and the
     device are on the other host (:func:`run_device_side`), which sends the device's log after the
     landing (``result.log``).
@@ -195,6 +220,8 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
     duration = plan.duration_s if duration is None else duration
     link, log_path = os.path.join(out_dir, 'daq'), os.path.join(out_dir, 'device.json')
     env = node_environment(domain_id)
+    if rt_priority is not None:
+        env[scheduling.ENV] = str(rt_priority)
     control = [n for n in plan.nodes if n.role not in SIMULATED_ROLES]
     contained = composed and bag_path is not None     # the recorder runs in the graph's container
     recorder = [recorder_launch(scenario, bag_path)] if contained else []

@@ -363,8 +363,8 @@ class LeanExecutor:
         finally:
             self._loop_thread = None
 
-    def _drain(self, deadline, budget=_DRAIN_BUDGET):
-        """Deliver queued in-process messages until the queue is empty, ``budget`` messages or
+    def _drain(self, deadline):
+        """Deliver queued in-process messages until the queue is empty, :data:`_DRAIN_BUDGET` messages or
         ``deadline``; True if the queue is empty (DDS input and housekeeping get their turn between)."""
         queue = self._queue
         n = 0
@@ -372,7 +372,7 @@ class LeanExecutor:
             callback, msg = queue.popleft()
             callback(msg)
             n += 1
-            if n >= budget or (not n % 16 and time.monotonic() >= deadline):
+            if n >= _DRAIN_BUDGET or (not n % 16 and time.monotonic() >= deadline):
                 return not queue
         return True
 
@@ -406,7 +406,6 @@ class LeanExecutor:
             woke = time.monotonic()
             if woke - turn > STALL_S and self.on_stall is not None:
                 self.on_stall(woke - turn)      # before what waited meanwhile: the first thing it says
-            turn = woke
             timers_ready = wait_set.get_ready_entities('timer') if timer_entries else ()
             if timers_ready:
                 for handle, pointer, callback in timer_entries:
@@ -429,11 +428,16 @@ class LeanExecutor:
                             else:
                                 callback(*taken)
             now = time.monotonic()
+            if now - woke > STALL_S and self.on_stall is not None:
+                self.on_stall(now - woke)       # (a callback that long, or stopped within one)
+            turn = now
             if now >= next_housekeeping:
                 self._housekeeping()
                 if self._entities() != entities or self._until():
                     return  # done, or an entity was added or removed: rebuild the wait set and routes
-                next_housekeeping = time.monotonic() + self._period
+                # (A service may block on purpose, a lifecycle transition: no stall of the loop's.)
+                turn = time.monotonic()
+                next_housekeeping = turn + self._period
 
     def _housekeeping(self):
         """Serve what is ready among the services, guard conditions and the rest of the stock

@@ -51,6 +51,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from .executor import make_executor
 from .parameters import resolve
+from .scheduling import schedule_from_environment
 from .validation import ConfigError
 
 #: Sample data between stages and the plant truth.  Reliable: in lockstep a lost
@@ -200,6 +201,10 @@ def declare_parameters(node, specs, on_change=None):
     return values
 
 
+#: How a node's status begins when its loop was not scheduled (:meth:`StageDiagnostics.stalled`).
+STALLED = 'not scheduled for'
+
+
 class StageDiagnostics:
     """Publishes one DiagnosticStatus for the node on /diagnostics, once per second.
 
@@ -262,15 +267,15 @@ class StageDiagnostics:
 
     def stalled(self, seconds):
         """Report that the node's loop was not scheduled for ``seconds`` (its process stopped or
-        starved, or a callback ran that long): WARN at once, unless the status is already worse
-        (then only ``last_stall_ms``); the next status the node sets replaces it."""
+        starved, or a callback ran that long): WARN :data:`STALLED` at once, published, unless the
+        status says something else at WARN or worse (then only ``last_stall_ms`` changes, published
+        too); the next status the node sets replaces it."""
         with self._lock:
             self.values['last_stall_ms'] = round(seconds * 1e3)
-            if self.level < DiagnosticStatus.WARN:
-                self.set(DiagnosticStatus.WARN, f'not scheduled for {seconds * 1e3:.0f} ms '
-                                                f'(its process stopped or starved)')
-            else:
-                self.publish()
+            if self.level < DiagnosticStatus.WARN or self.message.startswith(STALLED):
+                self.level = DiagnosticStatus.WARN
+                self.message = f'{STALLED} {seconds * 1e3:.0f} ms (its process stopped or starved)'
+            self.publish()
 
     def publish_final(self, exit_status=0):
         """Publish the last status of the node's life (``final: true``, with the final counts and the
@@ -350,8 +355,10 @@ def run_nodes(node_factories, args=None, intra_process=False):
     """Build every node from its factory and spin them all in this process.
 
     ``intra_process``: deliver messages between these nodes in-process (see
-    :mod:`maglev_common.executor`; ``MAGLEV_INTRA_PROCESS=0`` turns it off).  The exit status is the first non-zero ``exit_status`` of a node (the
-    plant's verdict), 2 for invalid parameters, else 0.
+    :mod:`maglev_common.executor`; ``MAGLEV_INTRA_PROCESS=0`` turns it off).  ``MAGLEV_RT_PRIORITY=N``
+    runs the process under ``SCHED_FIFO`` at priority ``N`` where permitted
+    (:mod:`maglev_common.scheduling`).  The exit status is the first non-zero ``exit_status`` of a
+    node (the plant's verdict), 2 for invalid parameters or environment, else 0.
 
     SIGINT and SIGTERM end the spin, not the context: each node then publishes its
     final status (:meth:`StageDiagnostics.publish_final`, in the nodes' order, while
@@ -359,6 +366,11 @@ def run_nodes(node_factories, args=None, intra_process=False):
     and every publisher is flushed (:func:`flush_publishers`) before the nodes are
     destroyed, so that nothing a node published dies with its process.
     """
+    try:    # before rclpy: the threads it starts (DDS's) inherit the policy
+        schedule_from_environment(os.path.basename(sys.argv[0]) or 'node')
+    except ConfigError as error:
+        print(f'invalid environment {error}', file=sys.stderr)
+        return 2
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     nodes = []
     status = 0

@@ -66,7 +66,9 @@ class SerialDriverNode(LifecycleNode):
             self._outputs.append((self.create_publisher(SensorSample, topic, SAMPLE_QOS),
                                   [self.values['channel_ids'][i] for i in places], places))
         self._clock_pub = self.create_publisher(ClockMsg, '/clock', CLOCK_QOS)
-        self._commands = self.create_subscription(CoilCommand, 'coil_command', self._on_command, SAMPLE_QOS)
+        # (Its name kept: a composed graph's executor serves it in-process and destroys its DDS reader.)
+        self._command_topic = self.create_subscription(CoilCommand, 'coil_command', self._on_command,
+                                                       SAMPLE_QOS).topic_name
         self.diagnostics = StageDiagnostics(self, hardware_id=self.values['port'])
         self._lock = threading.Lock()     # the serial port's writes and the link state
         self._serial = None
@@ -263,7 +265,8 @@ class SerialDriverNode(LifecycleNode):
                 elif now - self._last_sample_at > device_limit:
                     self._enter_safe(f'device stopped answering: no sample for {device_limit * 1e3:.0f} ms')
                 elif now - self._last_command_at > commands_limit:
-                    self._enter_safe(f'no coil command for {commands_limit * 1e3:.0f} ms ({self._missing_commands()})')
+                    self._enter_safe(f'no coil command for {commands_limit * 1e3:.0f} ms',
+                                     detail=self._missing_commands)
 
     def _on_samples(self, frame):
         try:
@@ -320,22 +323,28 @@ class SerialDriverNode(LifecycleNode):
         """Which commands are missing and who owes them: the last tick commanded against the device's, the
         commands for older ticks since (a publisher behind, not silent) and the nodes publishing
         ``coil_command`` (none: its publisher is gone)."""
-        publishers = sorted({info.node_name for info in self.get_publishers_info_by_topic(self._commands.topic_name)})
-        owed = f'published by {", ".join(publishers)}' if publishers else f'{self._commands.topic_name} has no publisher'
+        publishers = sorted({info.node_name for info in self.get_publishers_info_by_topic(self._command_topic)})
+        owed = f'published by {", ".join(publishers)}' if publishers else f'{self._command_topic} has no publisher'
         return (f'the last for tick {self._commanded_tick}, the device at tick {self._tick}, '
                 f'{self._stale_since} stale since; {owed}')
 
-    def _enter_safe(self, reason, disconnected=False):
-        """Latch the safe state (the first reason stays); the safe volts are sent unless the port is gone."""
+    def _enter_safe(self, reason, disconnected=False, detail=None):
+        """Latch the safe state (the first reason stays) and send the safe volts unless the port is gone;
+        then report it, with ``detail()`` in parentheses if given (what is looked up after the safe command)."""
         self._disconnected = self._disconnected or disconnected
         if self._safe_reason is not None:
             return
         self._safe_reason = reason
+        if not self._disconnected:
+            self._send_command(self.values['safe_volts'], self._tick or 0)
+        if detail is not None:
+            try:
+                self._safe_reason = reason = f'{reason} ({detail()})'
+            except Exception as error:  # noqa: BLE001 - a graph query failing must not keep the reason back
+                self._safe_reason = reason = f'{reason} (no detail: {error})'
         self.get_logger().error(f'safe state: {reason}')
         self.diagnostics.set(DiagnosticStatus.ERROR, f'safe state: {reason}', safe_state='true',
                              last_sample=self._tick if self._tick is not None else -1, **self._counts)
-        if not self._disconnected:
-            self._send_command(self.values['safe_volts'], self._tick or 0)
 
     def _report_link(self, before):
         stats = vars(self._decoder.stats)
