@@ -30,8 +30,6 @@ import datetime
 import json
 import os
 import platform
-import subprocess
-import sys
 import tempfile
 import time
 
@@ -210,17 +208,12 @@ def format_end_to_end(rows):
 
 REALTIME_SCENARIO = 'costa_realtime'
 REALTIME_RATES_HZ = (200.0, 250.0, 1000.0, 5000.0)
-#: The SCHED_FIFO priority of the wall-clock rows that use one (``maglev run --rt-priority``; ros2_control's
-#: controller manager runs its loop at 50 too).
-RT_PRIORITY = 50
 
 
 def realtime(duration=3.0, out_dir=None):
-    """Rows ``(rate, mode, timing summary, verdict)`` of the wall-clock runs (bag recorded), each mode under
-    the default policy and, where permitted, under ``SCHED_FIFO`` (:data:`RT_PRIORITY`); the verdict is
+    """Rows ``(rate, mode, timing summary, verdict)`` of the wall-clock runs (bag recorded); the verdict is
     'yes' or 'no: <why>'."""
     from .hil import realtime_stability, run_hil, summary
-    fifo = [RT_PRIORITY] if not scheduling_problem() else []
     rows = []
     with tempfile.TemporaryDirectory(dir=out_dir) as tmp:
         for rate in REALTIME_RATES_HZ:
@@ -228,25 +221,14 @@ def realtime(duration=3.0, out_dir=None):
             with open(path, 'w', encoding='utf-8') as f:
                 yaml.safe_dump(_shipped_spec(REALTIME_SCENARIO, rate, duration), f)
             for composed in (True, False):
-                for priority in [None] + fifo:
-                    run_dir = os.path.join(tmp, f'{rate:g}_{composed}_{priority}')
-                    result = run_hil(path, run_dir, composed=composed, bag_path=os.path.join(run_dir, 'bag'),
-                                     rt_priority=priority)
-                    stable, reason = realtime_stability(compile_scenario(path), result.log, result.landing_s,
-                                                        result.safe_states)
-                    verdict = f'no: {result.failure}' if result.failure else 'yes' if stable else f'no: {reason}'
-                    mode = 'composed' if composed else 'one process per node'
-                    rows.append((rate, mode if priority is None else f'{mode}, SCHED_FIFO {priority}',
-                                 summary(result.log, result.landing_s), verdict))
+                run_dir = os.path.join(tmp, f'{rate:g}_{composed}')
+                result = run_hil(path, run_dir, composed=composed, bag_path=os.path.join(run_dir, 'bag'))
+                stable, reason = realtime_stability(compile_scenario(path), result.log, result.landing_s,
+                                                    result.safe_states)
+                verdict = f'no: {result.failure}' if result.failure else 'yes' if stable else f'no: {reason}'
+                rows.append((rate, 'composed' if composed else 'one process per node',
+                             summary(result.log, result.landing_s), verdict))
     return rows
-
-
-def scheduling_problem():
-    """'' if a process here may run under SCHED_FIFO, else why not (tried in a child process)."""
-    probe = ('import sys; from maglev_common.scheduling import use_fifo_priority as u; '
-             f'sys.exit(u({RT_PRIORITY}) or None)')
-    done = subprocess.run([sys.executable, '-c', probe], capture_output=True, text=True)
-    return done.stderr.strip() if done.returncode else ''
 
 
 def format_realtime(rows):

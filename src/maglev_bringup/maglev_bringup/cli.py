@@ -42,7 +42,6 @@ import os
 import signal
 import sys
 
-from maglev_common import scheduling
 from maglev_common.validation import ConfigError
 
 from .overrides import parse_assignment
@@ -51,8 +50,6 @@ from .runs import run_mode, run_scenario
 def command_run(args):
     """``maglev run``."""
     live_port = args.live_port if args.live else None
-    if args.rt_priority is not None:    # the node processes inherit it (maglev_common.scheduling)
-        os.environ[scheduling.ENV] = str(args.rt_priority)
     try:
         if args.nodes != 'all':
             return _split_run(args)
@@ -201,9 +198,6 @@ def build_parser():
     run.add_argument('--realtime', action='store_true',
                      help='on the wall clock: the plant and sensor models run in the device emulator behind '
                           'serial_driver_node, holding the last command; writes the loop timing')
-    run.add_argument('--rt-priority', type=int, choices=range(1, 100), metavar='[1-99]',
-                     help='run the graph\'s processes (and the emulated device) under SCHED_FIFO at this priority '
-                          'where permitted (MAGLEV_RT_PRIORITY; not the runner, which records and judges)')
     _run_options(run)
     run.set_defaults(func=command_run)
     compare = sub.add_parser('compare', help='one experiment under several controller sets (Table 6.1)')

@@ -36,7 +36,6 @@ import sys
 import time
 import tty
 
-from maglev_common.scheduling import schedule_from_environment, use_default_policy
 from maglev_common.validation import ConfigError
 from maglev_hardware import protocol as p
 
@@ -250,12 +249,6 @@ def main(argv=None):
     except ConfigError as error:
         print(f'device_emulator: invalid scenario {args.scenario}: {error}', file=sys.stderr)
         return 2
-    try:
-        # The device's stand-in is as timing-critical as the loop: under MAGLEV_RT_PRIORITY as the nodes are.
-        priority = schedule_from_environment('device_emulator')
-    except ConfigError as error:
-        print(f'device_emulator: invalid environment: {error}', file=sys.stderr)
-        return 2
     master, slave = os.openpty()
     tty.setraw(slave)
     os.set_blocking(master, False)
@@ -282,8 +275,6 @@ def main(argv=None):
             os.close(master)
         os.close(slave)
         os.unlink(args.link)
-        if priority is not None:
-            use_default_policy()    # the log is no part of the loop (a 30-minute one takes ~11 s to write)
         if args.out:   # whole or not at all: a writer killed half-way leaves no truncated log
             partial = args.out + '.partial'
             with open(partial, 'w', encoding='utf-8') as stream:

@@ -31,7 +31,6 @@ from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
-from maglev_common import scheduling
 from maglev_common.executor import make_executor, spin_until
 from maglev_common.node import STALLED
 
@@ -190,7 +189,7 @@ def _watch_loop(node, plan, result, streaming):
 
 
 def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domain_id=None, bag_path=None,
-            nodes='all', inject=None, after_landing_s=0.5, live_port=None, rt_priority=None):
+            nodes='all', inject=None, after_landing_s=0.5, live_port=None):
     """Run ``scenario`` (path) through the emulated device for ``duration`` s of wall clock (default: its own).
 
     With ``bag_path`` every topic of the graph is recorded there (rosbag2, MCAP), as ``maglev run`` does,
@@ -209,9 +208,6 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
     injected (time.monotonic()).  ``after_landing_s``: how long the device runs on after the
     driver has landed (or failed to).
 
-    ``rt_priority``: the graph's processes and the emulator run under ``SCHED_FIFO`` at this priority
-    where permitted (:mod:`maglev_common.scheduling`; default: as ``MAGLEV_RT_PRIORITY`` says).
-
     ``nodes='control'``: the control side of a run split across two hosts; the driver and the
     device are on the other host (:func:`run_device_side`), which sends the device's log after the
     landing (``result.log``).
@@ -220,8 +216,6 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
     duration = plan.duration_s if duration is None else duration
     link, log_path = os.path.join(out_dir, 'daq'), os.path.join(out_dir, 'device.json')
     env = node_environment(domain_id)
-    if rt_priority is not None:
-        env[scheduling.ENV] = str(rt_priority)
     control = [n for n in plan.nodes if n.role not in SIMULATED_ROLES]
     contained = composed and bag_path is not None     # the recorder runs in the graph's container
     recorder = [recorder_launch(scenario, bag_path)] if contained else []

@@ -51,7 +51,6 @@ from rclpy.signals import SignalHandlerOptions
 
 from .executor import make_executor
 from .parameters import resolve
-from .scheduling import schedule_from_environment
 from .validation import ConfigError
 
 #: Sample data between stages and the plant truth.  Reliable: in lockstep a lost
@@ -355,10 +354,8 @@ def run_nodes(node_factories, args=None, intra_process=False):
     """Build every node from its factory and spin them all in this process.
 
     ``intra_process``: deliver messages between these nodes in-process (see
-    :mod:`maglev_common.executor`; ``MAGLEV_INTRA_PROCESS=0`` turns it off).  ``MAGLEV_RT_PRIORITY=N``
-    runs the process under ``SCHED_FIFO`` at priority ``N`` where permitted
-    (:mod:`maglev_common.scheduling`).  The exit status is the first non-zero ``exit_status`` of a
-    node (the plant's verdict), 2 for invalid parameters or environment, else 0.
+    :mod:`maglev_common.executor`; ``MAGLEV_INTRA_PROCESS=0`` turns it off).  The exit status is the
+    first non-zero ``exit_status`` of a node (the plant's verdict), 2 for invalid parameters, else 0.
 
     SIGINT and SIGTERM end the spin, not the context: each node then publishes its
     final status (:meth:`StageDiagnostics.publish_final`, in the nodes' order, while
@@ -366,11 +363,6 @@ def run_nodes(node_factories, args=None, intra_process=False):
     and every publisher is flushed (:func:`flush_publishers`) before the nodes are
     destroyed, so that nothing a node published dies with its process.
     """
-    try:    # before rclpy: the threads it starts (DDS's) inherit the policy
-        schedule_from_environment(os.path.basename(sys.argv[0]) or 'node')
-    except ConfigError as error:
-        print(f'invalid environment {error}', file=sys.stderr)
-        return 2
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     nodes = []
     status = 0
