@@ -17,6 +17,14 @@ WATCHDOG_PERIODS = 3 + 2       # 30 ms at 100 Hz, and the tick the fault falls i
 ATTEMPTS = 3
 
 
+@pytest.fixture(autouse=True)
+def udp_only(monkeypatch):
+    """DDS over UDP only, as scripts/fault_campaign.py runs: a process killed while it opens a Fast DDS
+    shared-memory port (a sender creates the port of a reader it has not reached yet) leaves an empty
+    segment, on which every later sender to that port spins for ever."""
+    monkeypatch.setenv('FASTDDS_BUILTIN_TRANSPORTS', 'UDPv4')
+
+
 @pytest.mark.parametrize('fault, named', [
     (Fault('kill', 'heave_state_feedback', AT_S), ['heave_state_feedback exited with status -9']),
     (Fault('stop', 'allocation_node', AT_S, 0.5), ['no coil command for 30 ms', 'published by allocation_node',

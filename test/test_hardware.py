@@ -190,9 +190,10 @@ def test_a_composed_wall_clock_graph_records_in_its_container_and_loses_nothing(
 
 
 @pytest.mark.realtime
-def test_a_composed_run_whose_container_is_killed_keeps_a_bag_that_opens(tmp_path):
+def test_a_composed_run_whose_container_is_killed_keeps_a_bag_that_opens(tmp_path, monkeypatch):
     """SIGKILL of the container takes its recorder with it: the run names the exit, and the bag the
     recorder left (no metadata.yaml) is rebuilt from its complete records, the original kept beside it."""
+    monkeypatch.setenv('FASTDDS_BUILTIN_TRANSPORTS', 'UDPv4')   # (as in test_faults: no half-made SHM port left)
     bag = tmp_path / 'bag'
     result = run_hil(BALL, str(tmp_path / 'hil'), duration=2.0, composed=True, bag_path=str(bag),
                      inject=Fault('kill', 'container', 1.0), after_landing_s=0.5)
