@@ -177,9 +177,10 @@ def _watch_loop(node, plan, result, streaming):
             if (result.landing_s is None and status.level >= DiagnosticStatus.WARN
                     and (name, status.message) not in seen):
                 seen.add((name, status.message))
-                stalled_ms = next((kv.value for kv in status.values if kv.key == 'last_stall_ms'), 0)
-                result.reports.append(Report(time.monotonic(), name, ord(status.level), status.message,
-                                             float(stalled_ms) / 1e3 if status.message.startswith(STALLED) else 0.0))
+                stalled_s = 0.0
+                if status.message.startswith(STALLED):
+                    stalled_s = next((float(kv.value) for kv in status.values if kv.key == 'last_stall_ms'), 0.0) / 1e3
+                result.reports.append(Report(time.monotonic(), name, ord(status.level), status.message, stalled_s))
     node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 100)
 
     def on_first_sample(msg):

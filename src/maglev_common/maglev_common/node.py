@@ -465,7 +465,11 @@ def spin_nodes(nodes, context=None, intra_process=False, stop=None, finish=None)
     if hasattr(executor, 'on_stall'):
         reporters = [node.diagnostics for node in nodes if isinstance(getattr(node, 'diagnostics', None),
                                                                       StageDiagnostics)]
-        executor.on_stall = lambda seconds: [diagnostics.stalled(seconds) for diagnostics in reporters]
+
+        def report_stall(seconds):
+            for diagnostics in reporters:
+                diagnostics.stalled(seconds)
+        executor.on_stall = report_stall
     flush = getattr(executor, 'flush', lambda: 0)
     freeze_startup_heap()
     try:
