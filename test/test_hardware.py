@@ -28,6 +28,7 @@ from maglev_bringup.launcher import executable_path
 from maglev_bringup.scenario import compile_scenario
 from maglev_common.node import StageDiagnostics
 from maglev_hardware import protocol as p
+from maglev_hardware.config import DRIVER_PARAMETERS
 from maglev_hardware.serial_driver_node import SerialDriverNode
 
 BALL = 'config/scenarios/mota_ball_redesign.yaml'
@@ -493,6 +494,20 @@ def test_the_wall_clock_verdict_comes_from_the_truth_over_the_whole_window():
         == (False, 'a safe state while the loop ran (serial_driver_node: safe state: no coil command for 80 ms)')
     unphysical = dict(log, unphysical={'at_s': 2.5, 'reason': 'magnet 1 gap -0.100 mm is outside the physical range'})
     assert realtime_stability(plan, unphysical)[1].startswith('the plant left the physical range at t = 2.500 s')
+
+
+def test_a_run_s_watchdogs_are_widened_together_in_the_driver_and_the_device():
+    """``run_hil(watchdog_s=...)`` (the soak's ``--watchdog-ms``) sets the driver's command and device
+    time-outs and the device's own watchdog alike, within the driver's allowed range."""
+    plan = compile_scenario(VEHICLE)
+    assert 'command_timeout_s' not in hil_runner.driver_parameters(plan, '/tmp/daq')    # the driver's 30 ms
+    wide = hil_runner.driver_parameters(plan, '/tmp/daq', 0.1)
+    assert wide['command_timeout_s'] == wide['device_timeout_s'] == 0.1
+    for spec in DRIVER_PARAMETERS:
+        if spec.name in wide:
+            spec.check(wide[spec.name])
+    args = hil_runner._emulator_command(VEHICLE, '/tmp/daq', '/tmp/device.json', {'watchdog_s': 0.1})
+    assert args[args.index('--watchdog-s') + 1] == '0.1'
 
 
 @pytest.mark.realtime

@@ -92,6 +92,11 @@ class HilResult:
     fault_at_s: float = None        # time.monotonic() at which the injected fault acted
 
     @property
+    def first_safe_state_s(self):
+        """time.monotonic() at which the runner heard the first safe state, or None."""
+        return next((report.at_s for report in self.reports if is_safe_state(report.message)), None)
+
+    @property
     def safe_states(self):
         """``'<node>: <message>'`` of every safe state reported before the landing, in order.
 
@@ -126,17 +131,21 @@ def is_safe_state(message):
     return 'safe state' in message or 'safe command sent' in message
 
 
-def driver_parameters(plan, port):
-    """serial_driver_node values for the plan's rig: its channels, topics, coils and rate."""
+def driver_parameters(plan, port, watchdog_s=None):
+    """serial_driver_node values for the plan's rig: its channels, topics, coils and rate; with
+    ``watchdog_s`` its command and device time-outs (s) in place of the driver's defaults."""
     channels, topics = [], []
     for sensor in plan.role(Role.SENSOR):
         channels += list(sensor.parameters['channel_ids'])
         topics += [sensor.topic] * len(sensor.parameters['channel_ids'])
     allocation = plan.allocation().parameters
     coils = len(allocation['safe_volts'])
-    return {'port': port, 'control_rate_hz': plan.control_rate_hz, 'channel_ids': channels,
-            'channel_topics': topics, 'coils': coils, 'safe_volts': list(allocation['safe_volts']),
-            'landing_volts': [0.0] * coils}
+    values = {'port': port, 'control_rate_hz': plan.control_rate_hz, 'channel_ids': channels,
+              'channel_topics': topics, 'coils': coils, 'safe_volts': list(allocation['safe_volts']),
+              'landing_volts': [0.0] * coils}
+    if watchdog_s is not None:
+        values.update(command_timeout_s=float(watchdog_s), device_timeout_s=float(watchdog_s))
+    return values
 
 
 def recorder_launch(scenario, bag_path):
@@ -147,17 +156,19 @@ def recorder_launch(scenario, bag_path):
                       'recorder')
 
 
-def driver_launch(plan, port):
+def driver_launch(plan, port, watchdog_s=None):
     """The serial driver's :class:`~maglev_bringup.plan.NodeLaunch`, in place of the plan's plant and sensor nodes."""
     return NodeLaunch(DRIVER, Role.DRIVER, 'maglev_hardware.serial_driver_node:SerialDriverNode',
-                      driver_parameters(plan, port), plan.sensor_topics[0], 'serial driver', 'maglev_hardware', DRIVER)
+                      driver_parameters(plan, port, watchdog_s), plan.sensor_topics[0], 'serial driver',
+                      'maglev_hardware', DRIVER)
 
 
-def _emulator_command(scenario, link, log_path, faults):
-    """The ``device_emulator`` command for ``scenario`` on ``link``, its log to ``log_path``."""
+def _emulator_command(scenario, link, log_path, options):
+    """The ``device_emulator`` command for ``scenario`` on ``link``, its log to ``log_path``, with
+    ``options`` (``{'drop_every': 50, 'watchdog_s': 0.1}``: its command-line options)."""
     args = [executable_path('maglev_bringup', 'device_emulator'), '--scenario', scenario, '--link', link,
             '--out', log_path]
-    for key, value in (faults or {}).items():
+    for key, value in (options or {}).items():
         args += [f'--{key.replace("_", "-")}', str(value)]
     return args
 
@@ -190,7 +201,7 @@ def _watch_loop(node, plan, result, streaming):
 
 
 def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domain_id=None, bag_path=None,
-            nodes='all', inject=None, after_landing_s=0.5, live_port=None):
+            nodes='all', inject=None, after_landing_s=0.5, live_port=None, watchdog_s=None):
     """Run ``scenario`` (path) through the emulated device for ``duration`` s of wall clock (default: its own).
 
     With ``bag_path`` every topic of the graph is recorded there (rosbag2, MCAP), as ``maglev run`` does,
@@ -207,7 +218,8 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
     run then goes on for its whole ``duration`` whatever happens (the first trouble is its
     failure) so that the device's log holds the landing, and ``result.fault_at_s`` is when it was
     injected (time.monotonic()).  ``after_landing_s``: how long the device runs on after the
-    driver has landed (or failed to).
+    driver has landed (or failed to).  ``watchdog_s``: the driver's command and device time-outs and
+    the device's own watchdog, s, in place of their 30 ms.
 
     ``nodes='control'``: the control side of a run split across two hosts; the driver and the
     device are on the other host (:func:`run_device_side`), which sends the device's log after the
@@ -222,7 +234,8 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
     recorder = [recorder_launch(scenario, bag_path)] if contained else []
     node_names = [DRIVER] + [launch.name for launch in control + recorder]
     commands, logs_dir = launch_commands(
-        plan, (control if nodes == 'control' else [driver_launch(plan, link)] + control) + recorder, out_dir, composed)
+        plan, (control if nodes == 'control' else [driver_launch(plan, link, watchdog_s)] + control) + recorder, out_dir,
+        composed)
     processes, logs, result = {}, [], HilResult(log={})
     live = live_view(live_port)   # refused (port in use, no foxglove-sdk) before anything starts
     context = rclpy.Context()
@@ -251,7 +264,8 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
 
     try:
         if nodes != 'control':
-            _start_emulator(_emulator_command(scenario, link, log_path, faults), out_dir, env, processes, logs)
+            options = dict(faults or {}, **({} if watchdog_s is None else {'watchdog_s': watchdog_s}))
+            _start_emulator(_emulator_command(scenario, link, log_path, options), out_dir, env, processes, logs)
         start_logged(commands, logs_dir, env, processes, logs)
         # As a lifecycle manager would: once the graph is up, configure and activate the driver.
         deadline = time.monotonic() + DISCOVERY_TIMEOUT_S

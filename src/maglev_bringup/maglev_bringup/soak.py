@@ -9,6 +9,13 @@ interval, the late-command rate and the latency p99.  :func:`slopes` fits a line
 
 The device emulator keeps its whole per-sample log in memory (it writes it when it stops), so its
 memory grows by design, about 0.2 kB a sample; every other process should stay flat.
+
+A :class:`~maglev_bringup.pause_probe.PauseProbe` runs beside the whole soak: the machine's own
+pauses (every process stopped at once, as a virtual machine's hypervisor does), counted against
+the watchdogs, and, if the run ended in a safe state, whether the machine paused just before it
+(:attr:`Soak.safe_state_cause`).  ``watchdog_s`` sets the driver's and the device's watchdogs
+(default 30 ms, as shipped): a soak measures drift and losses, and on a machine whose pauses
+exceed the watchdogs it can be run with wider ones, which its table then states.
 """
 
 import os
@@ -20,8 +27,12 @@ import numpy as np
 import psutil
 import yaml
 
+from .device import WATCHDOG_S
 from .hil import closed_loop_window, realtime_stability, run_hil
+from .pause_probe import PauseProbe
 from .scenario import compile_scenario
+
+CAUSE_WINDOW_S = 0.5    # a machine pause ending this long before the first safe state was heard is its cause
 
 
 @dataclass
@@ -42,6 +53,14 @@ class Soak:
     messages: dict = field(default_factory=dict)       # {topic: {published, recorded, ...}}
     lost: int = 0                                      # published - recorded, over every topic
     bag_bytes_per_message: float = float('nan')
+    watchdog_s: float = WATCHDOG_S                     # the driver's and the device's watchdogs
+    probe_fifo: bool = None                            # the pause probe ran under SCHED_FIFO (None: no probe log)
+    pauses: list = field(default_factory=list)         # the machine's pauses while the device streamed (Pause)
+    safe_state_cause: str = ''                         # what the probe saw before the first safe state, if any
+
+    def pauses_over_watchdog(self):
+        """The machine's pauses longer than the watchdogs."""
+        return [p for p in self.pauses if p.length_s > self.watchdog_s]
 
 
 def _process_name(process):
@@ -96,8 +115,9 @@ def _per_interval(log, landing_s, every_s):
     return rates, p99
 
 
-def soak(scenario, duration_s, out_dir, every_s=60.0, composed=True):
-    """Run ``scenario`` (path) for ``duration_s`` s of wall clock; returns a :class:`Soak`."""
+def soak(scenario, duration_s, out_dir, every_s=60.0, composed=True, watchdog_s=None):
+    """Run ``scenario`` (path) for ``duration_s`` s of wall clock, the watchdogs at ``watchdog_s`` (s; None:
+    the shipped 30 ms); returns a :class:`Soak`."""
     with open(scenario, encoding='utf-8') as stream:
         data = yaml.safe_load(stream)
     data['duration_s'] = float(duration_s)
@@ -106,7 +126,8 @@ def soak(scenario, duration_s, out_dir, every_s=60.0, composed=True):
     with open(path, 'w', encoding='utf-8') as stream:
         yaml.safe_dump(data, stream)
     plan = compile_scenario(path)
-    result = Soak(scenario=plan.scenario, rate_hz=plan.control_rate_hz, duration_s=float(duration_s))
+    result = Soak(scenario=plan.scenario, rate_hz=plan.control_rate_hz, duration_s=float(duration_s),
+                  watchdog_s=WATCHDOG_S if watchdog_s is None else float(watchdog_s))
     bag_path = os.path.join(out_dir, 'bag')
     runner, names, samples, done = psutil.Process(), {}, [], threading.Event()
 
@@ -117,7 +138,8 @@ def soak(scenario, duration_s, out_dir, every_s=60.0, composed=True):
     thread = threading.Thread(target=sampler, name='soak_sampler', daemon=True)
     thread.start()
     try:
-        run = run_hil(path, out_dir, composed=composed, bag_path=bag_path)
+        with PauseProbe(os.path.join(out_dir, 'pauses.json')) as probe:
+            run = run_hil(path, out_dir, composed=composed, bag_path=bag_path, watchdog_s=watchdog_s)
     finally:
         done.set()
         thread.join()
@@ -134,7 +156,29 @@ def soak(scenario, duration_s, out_dir, every_s=60.0, composed=True):
         result.late_rate, result.latency_p99_ms = _per_interval(run.log, run.landing_s, every_s)
     if not result.stable and not result.failure:     # as `maglev run --realtime` reports it
         result.failure = f'not levitating: {result.stability or "no device log"}'
+    _machine_pauses(result, probe, run)
     return result
+
+
+def _machine_pauses(result, probe, run):
+    """The probe's pauses over the device's stream into ``result``, and what it saw before the first safe state."""
+    if probe.log is None:
+        result.safe_state_cause = probe.problem
+        return
+    result.probe_fifo = probe.log.fifo
+    wall = run.log.get('wall_s') or [float('inf')]
+    result.pauses = probe.log.overlapping(wall[0], wall[-1])
+    safe_at = run.first_safe_state_s
+    if safe_at is None:
+        return
+    before = probe.log.overlapping(safe_at - CAUSE_WINDOW_S, safe_at)
+    if before:
+        worst = max(before, key=lambda p: p.length_s)
+        result.safe_state_cause = (f'the machine paused for {worst.length_s * 1e3:.0f} ms, '
+                                   f'{(safe_at - worst.end_s) * 1e3:.0f} ms before the safe state was reported')
+    else:
+        result.safe_state_cause = (f'no machine pause over {probe.log.threshold_s * 1e3:.0f} ms in the '
+                                   f'{CAUSE_WINDOW_S:g} s before it: the run\'s own')
 
 
 def slopes(result):
