@@ -30,10 +30,11 @@ def pauses_cell(r):
     """The machine's pauses over the watchdogs: how many, the longest, and the probe's scheduling."""
     if r.probe_fifo is None:
         return f'no probe log ({r.safe_state_cause})'
-    over = r.pauses_over_watchdog()
     longest = max((p.length_s for p in r.pauses), default=0.0)
     policy = 'SCHED_FIFO' if r.probe_fifo else 'default policy'
-    return f'{len(over)} over {r.watchdog_s * 1e3:g} ms, longest {longest * 1e3:.0f} ms ({policy})'
+    limits = sorted({DEFAULT_WATCHDOG_MS * 1e-3, r.watchdog_s})
+    counts = ', '.join(f'{sum(p.length_s > limit for p in r.pauses)} over {limit * 1e3:g} ms' for limit in limits)
+    return f'{counts}, longest {longest * 1e3:.0f} ms ({policy})'
 
 
 def section(results, minutes, load, watchdog_ms):

@@ -345,36 +345,63 @@ def test_the_driver_streams_again_after_deactivate_and_activate(ball_device):
     node.destroy_node()
 
 
-@pytest.mark.graph
-def test_the_command_watchdog_names_the_last_tick_commanded_and_who_publishes_the_commands(ball_device):
-    """A graph that answers 100 samples and then falls silent: the driver latches its safe state, and the
-    reason says which tick was commanded last, where the device was, and which node owes the commands."""
+def _first_safe_state(ball_device, answers):
+    """The driver on the emulated ball, beside an ``allocation_node`` that answers each sample for which
+    ``answers(sample)`` is true: the first safe-state message on the driver's /diagnostics."""
     node = SerialDriverNode(parameter_overrides=ball_device)
     observer = DriverObserver(node)
     allocation = rclpy.create_node('allocation_node')
     commands = allocation.create_publisher(CoilCommand, 'coil_command', 10)
-    answered = []
 
     def answer(msg):
-        if len(answered) < 100:     # (the watchdog arms after 25 answered in time)
-            answered.append(msg.sample)
+        if answers(msg.sample):
             commands.publish(CoilCommand(sample=msg.sample, volts=[0.0]))
     allocation.create_subscription(SensorSample, 'position_sensors/volts', answer, 10)
     observer.executor.add_node(allocation)
-    assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS
-    assert node.trigger_activate() == TransitionCallbackReturn.SUCCESS
-    assert observer.spin_until(lambda: [m for m in observer.messages if m.startswith('safe state')]), \
-        observer.messages
-    (reason, *_) = [m for m in observer.messages if m.startswith('safe state')]
+    try:
+        assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS
+        assert node.trigger_activate() == TransitionCallbackReturn.SUCCESS
+        assert observer.spin_until(lambda: [m for m in observer.messages if m.startswith('safe state')]), \
+            observer.messages
+        return next(m for m in observer.messages if m.startswith('safe state'))
+    finally:
+        node.trigger_deactivate()
+        observer.destroy()
+        allocation.destroy_node()
+        node.destroy_node()
+
+
+@pytest.mark.graph
+def test_the_command_watchdog_names_the_last_tick_commanded_and_who_publishes_the_commands(ball_device):
+    """A graph that answers 100 samples and then falls silent: the driver latches its safe state, and the
+    reason says which tick was commanded last, where the device was, and which node owes the commands."""
+    answered = []
+
+    def first_hundred(sample):
+        if len(answered) < 100:     # (the watchdog arms after 25 answered in time)
+            answered.append(sample)
+            return True
+        return False
+    reason = _first_safe_state(ball_device, first_hundred)
     match = re.fullmatch(r'safe state: no coil command for 30 ms \(the last for tick (\d+), the device at tick '
                          r'(\d+), \d+ stale since; published by allocation_node\)', reason)
     assert match, reason
     last, device = map(int, match.groups())
     assert last in answered and device >= last + 2      # 30 ms at 100 Hz: 3 ticks, give or take one
-    node.trigger_deactivate()
-    observer.destroy()
-    allocation.destroy_node()
-    node.destroy_node()
+
+
+@pytest.mark.graph
+def test_a_loop_that_misses_a_third_of_its_deadlines_is_landed_naming_the_count(ball_device):
+    """An allocation that answers two samples in three: no command stops for 30 ms, but a third of the
+    ticks hold the previous command a period longer, above max_missed_fraction (20 %) of a 0.5 s window
+    (50 ticks at 100 Hz): the driver latches its safe state and says how many it missed, and who owes them."""
+    reason = _first_safe_state(ball_device, lambda sample: sample % 3 != 0)
+    match = re.fullmatch(r'safe state: the loop missed (\d+) of its last 50 deadlines \((\d+)%, at most 20%: no '
+                         r'command for the tick before the next sample\) \(the last for tick \d+, the device at tick '
+                         r'\d+, \d+ stale since; published by allocation_node\)', reason)
+    assert match, reason
+    missed, percent = map(int, match.groups())
+    assert 11 <= missed <= 50 and percent == round(100 * missed / 50)   # just over 10, or a third: ~17
 
 
 class _Subscriber:

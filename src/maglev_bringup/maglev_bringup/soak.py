@@ -58,10 +58,6 @@ class Soak:
     pauses: list = field(default_factory=list)         # the machine's pauses while the device streamed (Pause)
     safe_state_cause: str = ''                         # what the probe saw before the first safe state, if any
 
-    def pauses_over_watchdog(self):
-        """The machine's pauses longer than the watchdogs."""
-        return [p for p in self.pauses if p.length_s > self.watchdog_s]
-
 
 def _process_name(process):
     """A short name of a process of the run: its console script or node."""

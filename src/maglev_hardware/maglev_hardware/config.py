@@ -23,6 +23,13 @@ DRIVER_PARAMETERS = [
       'left on a held command diverges with a time constant of tens of ms', 's', 1e-4, 60.0),
     P('device_timeout_s', 0.03, 'wall time without a sample frame after which the device is reported '
       'silent and the safe state is held', 's', 1e-4, 60.0),
+    P('deadline_window_s', 0.5, 'wall time over which the driver counts the ticks whose coil command did not '
+      'come before the next sample (missed deadlines: the device held the previous command a period longer)',
+      's', 0.01, 60.0),
+    P('max_missed_fraction', 0.2, 'fraction of the ticks of deadline_window_s with a missed deadline above which '
+      'the driver holds the safe state: a loop that cannot keep up stops no command, so no time-out answers it '
+      '(the vehicle levitated with up to 10 % of its commands late, composed at 500 Hz; the loops lost here '
+      'missed 21-23 %); 1 never trips', '', 0.0, 1.0),
     P('safe_volts', [0.0, 0.0, 0.0, 0.0], 'command of the safe state, one per coil', 'V', 0.0, 1000.0),
     P('landing_volts', [0.0, 0.0, 0.0, 0.0], 'command held while landing on deactivate (seed 001: a level '
       'that lowers the vehicle onto its pads), one per coil', 'V', 0.0, 1000.0),

@@ -14,7 +14,9 @@ A lifecycle node (rclpy.lifecycle; contract: docs/hardware.md):
   answers, the device keeps its start-up state, e.g. coils off with the vehicle on its
   pads, and a graph's first messages are slow): no command for ``command_timeout_s`` (the
   message names the last tick commanded, the stale commands since and the nodes that publish
-  ``coil_command``: who owes the commands), a device
+  ``coil_command``: who owes the commands), more than ``max_missed_fraction`` of the ticks of
+  ``deadline_window_s`` whose command did not come before the next sample (a loop that cannot
+  keep up: each such tick the device holds the previous command a period longer), a device
   that stops sending for ``device_timeout_s``, a reader of the driver's own
   that was not scheduled for as long (the process stopped or starved: named as
   the driver's stall), or a disconnect latch the
@@ -30,6 +32,7 @@ A lifecycle node (rclpy.lifecycle; contract: docs/hardware.md):
 import math
 import threading
 import time
+from collections import deque
 
 import serial
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -82,8 +85,10 @@ class SerialDriverNode(LifecycleNode):
         self._tick = None                 # latest tick received
         self._commanded_tick = None       # tick of the latest command taken
         self._stale_since = 0             # commands for older ticks since then (a publisher behind)
+        self._deadlines = deque(maxlen=max(1, round(self.values['deadline_window_s'] * self._rate)))
+        self._missed = 0                  # missed deadlines in self._deadlines (True: missed)
         self._last_volts = list(self.values['safe_volts'])
-        self._counts = dict(samples=0, commands=0, stale_commands=0)
+        self._counts = dict(samples=0, commands=0, stale_commands=0, missed_deadlines=0)
         if self.values['autostart']:
             if self.trigger_configure() == TransitionCallbackReturn.SUCCESS:
                 self.trigger_activate()
@@ -115,8 +120,10 @@ class SerialDriverNode(LifecycleNode):
         """Start streaming and the reader thread."""
         self._safe_reason, self._tick, self._commanded_tick, self._landing = None, None, None, None
         self._stale_since = 0
+        self._deadlines.clear()
+        self._missed = 0
         self._disconnected = False
-        self._counts = dict(samples=0, commands=0, stale_commands=0)
+        self._counts = dict(samples=0, commands=0, stale_commands=0, missed_deadlines=0)
         self._last_sample_at = self._last_command_at = time.monotonic()
         try:
             self._write(p.START)
@@ -277,6 +284,7 @@ class SerialDriverNode(LifecycleNode):
         if len(codes) != len(self.values['channel_ids']):
             self.diagnostics.set(DiagnosticStatus.WARN, f'SAMPLES with {len(codes)} channels dropped')
             return
+        self._count_deadline(tick)
         self._tick, self._last_sample_at = tick, time.monotonic()
         self._counts['samples'] += 1
         if self._counts['samples'] % 100 == 0:
@@ -298,6 +306,26 @@ class SerialDriverNode(LifecycleNode):
             self._send_command([a + (b - a) * x for a, b in zip(start, self.values['landing_volts'])], tick)
         elif self._safe_reason is not None:
             self._send_command(self.values['safe_volts'], tick)
+
+    def _count_deadline(self, tick):
+        """Before tick ``tick`` is taken: did the previous tick's command come in time?  Counted once the
+        watchdogs are armed; more than ``max_missed_fraction`` of a full window latches the safe state."""
+        previous = self._tick
+        if previous is None or tick != previous + 1 or self._safe_reason is not None or self._landing is not None \
+                or self._counts['commands'] < ARM_COMMANDS:
+            return
+        missed = self._commanded_tick != previous
+        window = self._deadlines
+        if len(window) == window.maxlen:
+            self._missed -= window[0]
+        window.append(missed)
+        self._missed += missed
+        self._counts['missed_deadlines'] += missed
+        limit = self.values['max_missed_fraction']
+        if len(window) == window.maxlen and self._missed > limit * len(window):
+            self._enter_safe(f'the loop missed {self._missed} of its last {len(window)} deadlines '
+                             f'({self._missed / len(window):.0%}, at most {limit:.0%}: no command for the tick '
+                             f'before the next sample)', detail=self._missing_commands)
 
     def _on_command(self, msg):
         tick = self._tick
