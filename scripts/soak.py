@@ -29,7 +29,7 @@ DEFAULT_WATCHDOG_MS = WATCHDOG_S * 1e3
 def pauses_cell(r):
     """The machine's pauses over the watchdogs: how many, the longest, and the probe's scheduling."""
     if r.probe_fifo is None:
-        return f'no probe log ({r.safe_state_cause})'
+        return f'no probe log ({r.probe_problem})'
     longest = max((p.length_s for p in r.pauses), default=0.0)
     policy = 'SCHED_FIFO' if r.probe_fifo else 'default policy'
     limits = sorted({DEFAULT_WATCHDOG_MS * 1e-3, r.watchdog_s})
@@ -52,7 +52,7 @@ def section(results, minutes, load, watchdog_ms):
         return f'{form.format(series[0])} / {form.format(series[-1])}' if series else '-'
     for r in results:
         s = slopes(r)
-        cause = f' ({r.safe_state_cause})' if r.safe_state_cause and r.probe_fifo is not None else ''
+        cause = f' ({r.safe_state_cause})' if r.safe_state_cause else ''
         lines.append(f"| {r.scenario} | {r.rate_hz:g} | {r.duration_s / 60:g} | "
                      f"{'complete' if not r.failure else r.failure[:240] + cause} | {r.lost} | "
                      f"{'yes' if r.stable else '**no**: ' + r.stability[:240]} | "

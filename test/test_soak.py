@@ -28,6 +28,6 @@ def test_a_minute_of_the_ball_loses_nothing_and_does_not_drift(tmp_path):
     # The verdict is the whole run's (a busy machine can lose the ball: then it says so).
     assert result.stable == (not result.failure), (result.failure, result.stability)
     # The machine's pauses were probed beside the run, and a safe state, if any, is attributed.
-    assert result.probe_fifo is not None, result.safe_state_cause
+    assert result.probe_fifo is not None, result.probe_problem
     if 'safe state' in result.failure:
         assert result.safe_state_cause, result.failure

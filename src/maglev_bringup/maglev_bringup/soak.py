@@ -55,6 +55,7 @@ class Soak:
     bag_bytes_per_message: float = float('nan')
     watchdog_s: float = WATCHDOG_S                     # the driver's and the device's watchdogs
     probe_fifo: bool = None                            # the pause probe ran under SCHED_FIFO (None: no probe log)
+    probe_problem: str = ''                            # why there is no probe log, if there is none
     pauses: list = field(default_factory=list)         # the machine's pauses while the device streamed (Pause)
     safe_state_cause: str = ''                         # what the probe saw before the first safe state, if any
 
@@ -159,7 +160,7 @@ def soak(scenario, duration_s, out_dir, every_s=60.0, composed=True, watchdog_s=
 def _machine_pauses(result, probe, run):
     """The probe's pauses over the device's stream into ``result``, and what it saw before the first safe state."""
     if probe.log is None:
-        result.safe_state_cause = probe.problem
+        result.probe_problem = probe.problem
         return
     result.probe_fifo = probe.log.fifo
     wall = run.log.get('wall_s') or [float('inf')]
