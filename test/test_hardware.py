@@ -96,6 +96,18 @@ def test_the_device_path_levitates_the_vehicle_and_a_half_period_of_latency_does
     assert np.min(_device_loop(plan, 0.5)) < 0.5e-3           # lost: on the rail
 
 
+def test_the_vehicle_at_250_hz_holds_commands_1_6_ms_into_the_period_and_is_lost_at_2_4_ms():
+    """The delay margin of the shipped 250 Hz wall-clock loop (``costa_realtime``), every command arriving
+    the same time after its sample: 1.6 ms (0.4 period) levitates, 2.4 ms (0.6 period) puts a corner on
+    the rail.  A graph one process per node answers 1.6-3.1 ms into the period (p50) and is lost
+    (docs/reliability.md)."""
+    plan = compile_scenario(VEHICLE)
+    assert plan.control_rate_hz == 250.0
+    held = _device_loop(plan, 0.4)
+    assert np.all((held > 4.0e-3) & (held < 6.5e-3))
+    assert np.min(_device_loop(plan, 0.6)) < 0.5e-3           # lost: on the rail
+
+
 def test_a_node_says_which_inputs_are_unmatched_and_the_runner_names_them():
     """Every heartbeat lists the node's subscriptions with no publisher matched yet: the runner activates
     the driver only once no node lists any, and names the ones it waited for in vain."""
