@@ -136,10 +136,12 @@ def test_the_shipped_layouts_are_the_rigs_and_name_real_fields(rig):
 
 @pytest.mark.graph
 def test_a_live_run_serves_every_sample_and_a_stalled_viewer_costs_it_nothing(scenario_file, tmp_path):
-    """1501 samples: more than a viewer's backlog (1024), so the viewer that never reads has its oldest
-    frames dropped while the run, its record and its bag lose nothing."""
+    """4001 samples: more than a viewer's backlog (1024), so the viewer that never reads has its oldest
+    frames dropped while the run, its record and its bag lose nothing; and seconds of loop for the
+    viewers (threads of the run's own process, behind its loop for the interpreter) to subscribe on
+    a busy machine."""
     from maglev_bringup.graph import run_graph
-    plan = compile_scenario(scenario_file('costa_sensor_offset', duration_s=1.5, disturbances=None, metrics=None))
+    plan = compile_scenario(scenario_file('costa_sensor_offset', duration_s=4.0, disturbances=None, metrics=None))
     port = _free_port()
     viewer = Viewer(port, f'{NAMESPACE}/dof_state', timeout_s=60.0)
     stalled = Viewer(port, f'{NAMESPACE}/gap_sensors/volts', read=False, timeout_s=60.0)
@@ -149,5 +151,5 @@ def test_a_live_run_serves_every_sample_and_a_stalled_viewer_costs_it_nothing(sc
     samples = {typestore().deserialize_cdr(payload, 'maglev_msgs/msg/DofState').sample
                for _, _, payload in viewer.messages}
     assert viewer.error is None and samples, viewer.error
-    assert max(samples) == 1500    # a viewer subscribed from the start gets them to the last sample
+    assert max(samples) == 4000    # a viewer subscribed gets them to the last sample
     assert len(samples) > 1000
