@@ -32,7 +32,7 @@ from .hil import closed_loop_window, realtime_stability, run_hil
 from .pause_probe import PauseProbe
 from .scenario import compile_scenario
 
-CAUSE_WINDOW_S = 0.5    # a machine pause ending this long before the first safe state was heard is its cause
+PAUSE_WINDOW_S = 0.5    # a machine pause ending this long before the first safe state is its cause
 
 
 @dataclass
@@ -168,14 +168,14 @@ def _machine_pauses(result, probe, run):
     safe_at = run.first_safe_state_s
     if safe_at is None:
         return
-    before = probe.log.overlapping(safe_at - CAUSE_WINDOW_S, safe_at)
+    before = probe.log.overlapping(safe_at - PAUSE_WINDOW_S, safe_at)
     if before:
         worst = max(before, key=lambda p: p.length_s)
         result.safe_state_cause = (f'the machine paused for {worst.length_s * 1e3:.0f} ms, '
                                    f'{(safe_at - worst.end_s) * 1e3:.0f} ms before the safe state was reported')
     else:
         result.safe_state_cause = (f'no machine pause over {probe.log.threshold_s * 1e3:.0f} ms in the '
-                                   f'{CAUSE_WINDOW_S:g} s before it: the run\'s own')
+                                   f'{PAUSE_WINDOW_S:g} s before it: the run\'s own')
 
 
 def slopes(result):
