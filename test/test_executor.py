@@ -154,6 +154,75 @@ def test_in_process_delivery_hands_over_the_object_once_and_still_publishes_on_d
         rclpy.shutdown(context=outside)
 
 
+def test_a_reader_matched_in_another_process_while_the_loop_runs_gets_every_message_from_then_on():
+    """A routed publisher reads its DDS match count at each housekeeping, not at every publication: a
+    reader in another process (here: another context) that matches after the routes were made, while
+    the publisher never asks for its count, still gets the messages, in order and none missing after
+    the first."""
+    context, outside = rclpy.Context(), rclpy.Context()
+    rclpy.init(context=context)
+    rclpy.init(context=outside)
+    try:
+        sender, receiver, executor = _pair(context)
+        publisher = sender.create_publisher(Float64, 'x', 10)
+        receiver.create_subscription(Float64, 'x', lambda m: None, 10)
+        _one_pass(executor)                                  # routed, with no DDS reader matched
+        other = rclpy.create_node('other', context=outside)
+        remote = []
+        other.create_subscription(Float64, 'x', lambda m: remote.append(m.data), 100)
+        outside_executor = SingleThreadedExecutor(context=outside)
+        outside_executor.add_node(other)
+        sent = []
+
+        def tick():
+            sent.append(float(len(sent)))
+            publisher.publish(Float64(data=sent[-1]))
+            outside_executor.spin_once(timeout_sec=0)
+        sender.create_timer(0.005, tick)
+        deadline = time.monotonic() + 10.0
+        executor.spin(until=lambda: len(remote) >= 20 or time.monotonic() > deadline)
+        assert len(remote) >= 20, f'the reader matched outside got {len(remote)} of {len(sent)} messages'
+        first = sent.index(remote[0])
+        assert remote == sent[first:first + len(remote)]
+        executor.shutdown()
+        outside_executor.shutdown()
+    finally:
+        rclpy.shutdown(context=context)
+        rclpy.shutdown(context=outside)
+
+
+def test_a_qos_event_is_still_served_though_its_handlers_are_polled_only_every_events_period():
+    """The QoS event handlers are left out of most housekeeping polls (they were most of a poll's
+    cost), not dropped: a subscription asking for a reliable topic that is offered best effort hears
+    of the incompatibility within ``events_period_s``."""
+    from rclpy.event_handler import SubscriptionEventCallbacks
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        node = rclpy.create_node('events', context=context)
+        heard = []
+        node.create_publisher(Float64, 'y', QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+        node.create_subscription(Float64, 'y', lambda m: None, QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE),
+                                 event_callbacks=SubscriptionEventCallbacks(incompatible_qos=heard.append))
+        executor = lean.LeanExecutor(context, events_period_s=0.5)
+        executor.add_node(node)
+        polls = []
+        stock_wait = executor._stock.wait_for_ready_callbacks
+
+        def counted(*args, **kwargs):
+            polls.append(executor._stock.events_due)
+            return stock_wait(*args, **kwargs)
+        executor._stock.wait_for_ready_callbacks = counted
+        start = time.monotonic()
+        executor.spin(until=lambda: time.monotonic() > start + 1.2)
+        assert heard and heard[0].total_count >= 1
+        assert polls.count(False) > 2 * polls.count(True)   # most polls leave the event handlers out
+        executor.shutdown()
+    finally:
+        rclpy.shutdown(context=context)
+
+
 def test_a_removed_node_gets_nothing_more_and_its_readers_go_back_to_dds():
     """``remove_node`` (the composed graph's end): what was queued for the removed node's callbacks
     is dropped, what it published is still delivered, and a reader it fed in-process is back on DDS."""

@@ -5,6 +5,7 @@ import subprocess
 import numpy as np
 import pytest
 
+from maglev_bringup.accounting import clock_period_samples
 from maglev_bringup.closed_loop import ClosedLoop
 from maglev_bringup.graph import run_graph
 from maglev_bringup.launcher import executable_path
@@ -227,8 +228,11 @@ def test_a_busy_machine_loses_nothing_and_changes_nothing(scenario_file, tmp_pat
     plan = _short_offset_plan(scenario_file, duration=0.6)
     result = run_graph(plan, str(tmp_path), composed=composed, bag_path=str(tmp_path / 'bag'))
     assert result.completed, result.failure
+    clock_every = clock_period_samples(plan)          # /clock every 5 ms of simulated time
+    assert clock_every == 5
     for topic, counts in result.messages.items():
-        assert counts['recorded'] == counts['published'] == 601, (topic, counts)
+        expected = len(range(0, 601, clock_every)) if topic == '/clock' else 601
+        assert counts['recorded'] == counts['published'] == expected, (topic, counts)
     graph, reference = result.record.arrays(), ClosedLoop(plan).run().arrays()
     assert graph['sample'].size == reference['sample'].size == 601
     for column in ('true_position', 'measured_position', 'measured_velocity', 'effort', 'coil_volts'):

@@ -289,14 +289,15 @@ class GraphMonitor:
                 if bag is not None:
                     bag.write(topic, time.time_ns(), encode(data))
                 return
+            behind = lockstep and ledger.complete_through == self.complete_through
             if not ledger.add(number(data)):
                 return    # a repeat (the plant re-sent a sample): held already
             if bag is not None:
                 bag.write(topic, time.time_ns(), encode(data))
             if handler is not None:
                 handler(msg)
-            if lockstep and ledger.complete_through > self.complete_through:
-                self._advance()
+            if behind and ledger.complete_through > self.complete_through:
+                self._advance()   # (only a topic the record was waiting for can move it on)
         return on_sample
 
     def _advance(self):

@@ -3,8 +3,8 @@
 Ten processes, one per node of ``costa_sensor_offset`` (plant, two sensor models,
 measurement, four controllers, allocation, plus the runner's monitor), exchange the
 graph's messages on the graph's topics with the graph's QoS and ``use_sim_time``
-(every node takes /clock), in lockstep, but compute nothing: a stage publishes its
-output as soon as it holds every input of a sample.  Its samples per second bound
+(every node takes /clock, as often as the plant publishes it at 1 kHz), in lockstep, but
+compute nothing: a stage publishes its output as soon as it holds every input of a sample.  Its samples per second bound
 what the graph can reach one process per node on this machine with this executor,
 and ``maglev bench`` prints it beside the graph's figure.
 
@@ -64,6 +64,14 @@ def _message(msg_type, sample, header=None):
     return msg
 
 
+def _clock_every():
+    """Samples between two /clock messages of the graph at the shape's 1 kHz (the plant's default
+    ``clock_period_s``)."""
+    from maglev_plant.config import LOCKSTEP_PARAMETERS
+    period = next(spec.default for spec in LOCKSTEP_PARAMETERS if spec.name == 'clock_period_s')
+    return max(1, round(period * 1000))
+
+
 def _node(name, inputs, outputs, plant):
     """The relay (or, with ``plant``, the loop's source) as an rclpy node."""
     from builtin_interfaces.msg import Time
@@ -74,6 +82,7 @@ def _node(name, inputs, outputs, plant):
 
     from maglev_common.node import CLOCK_QOS, SAMPLE_QOS
     types = _types()
+    clock_every = _clock_every()
 
     class Relay(Node):
         def __init__(self):
@@ -103,7 +112,8 @@ def _node(name, inputs, outputs, plant):
 
         def _publish(self):
             stamp = Time(sec=self.k // 1000, nanosec=(self.k % 1000) * 1_000_000)
-            self.clock.publish(Clock(clock=stamp))
+            if self.k % clock_every == 0:
+                self.clock.publish(Clock(clock=stamp))
             truth = _message(types['truth'], self.k)
             truth.header.stamp = stamp
             self.outputs[0][0].publish(truth)

@@ -12,10 +12,13 @@ services, guard conditions, clients, event handlers, timers with coroutine
 callbacks) is served by a stock ``SingleThreadedExecutor`` holding the same
 nodes, polled without blocking at least every ``housekeeping_period_s``
 (``ros2 param set`` answers within that), and shutdown (SIGINT, SIGTERM,
-``rclpy.shutdown``) ends :meth:`spin` within one wait timeout.  One such poll
-costs about a millisecond with a dozen nodes (the stock executor rebuilds its
-wait set over every entity), which is why it is not done on every message or
-timer.
+``rclpy.shutdown``) ends :meth:`spin` within one wait timeout.  The QoS event
+handlers of the publishers and subscriptions (incompatible QoS or type: three
+waitables per endpoint) are in that poll only every ``events_period_s``: the stock
+executor rebuilds its wait set over every entity, and they made up three quarters
+of a poll's cost (~4 ms with a dozen nodes and their endpoints on this workspace's
+benchmark machine, ~1 ms without them; BENCHMARKS.md), which is why the poll is
+not done on every message or timer either.
 
 In-process delivery (``intra_process=True``, the composed container): a message
 published by one of the executor's nodes on a topic that another of its nodes
@@ -74,6 +77,8 @@ from dataclasses import dataclass
 
 from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.event_handler import EventHandler
+from rclpy.exceptions import InvalidHandle
 from rclpy.executors import (ConditionReachedException, ExternalShutdownException, ShutdownException,
                              SingleThreadedExecutor, TimeoutException)
 from rclpy.guard_condition import GuardCondition
@@ -135,10 +140,14 @@ def _lean_timer(timer):
 
 class _Housekeeping(SingleThreadedExecutor):
     """The stock executor for everything but subscriptions and plain-function timers (the lean loop
-    owns those)."""
+    owns those); the QoS event handlers only while :attr:`events_due`."""
+
+    #: Whether this poll includes the QoS event handlers (:class:`rclpy.event_handler.EventHandler`).
+    events_due = True
 
     def can_execute(self, entity):
-        return not isinstance(entity, Subscription) and not _lean_timer(entity) and super().can_execute(entity)
+        return (not isinstance(entity, Subscription) and not _lean_timer(entity)
+                and (self.events_due or not isinstance(entity, EventHandler)) and super().can_execute(entity))
 
 
 class BackgroundCallbackGroup(MutuallyExclusiveCallbackGroup):
@@ -176,23 +185,29 @@ class LeanExecutor:
     context : rclpy.context.Context, optional
     housekeeping_period_s : float
         Longest wall time between two polls of services and guard conditions.
+    events_period_s : float
+        Longest wall time between two polls of the QoS event handlers.
     profile : bool
         Time every subscription callback (see :attr:`profile`).
     intra_process : bool
         Deliver messages between this executor's nodes in-process (module docstring).
     """
 
-    def __init__(self, context=None, housekeeping_period_s=0.05, profile=False, intra_process=False):
+    def __init__(self, context=None, housekeeping_period_s=0.05, events_period_s=1.0, profile=False,
+                 intra_process=False):
         self._context = context or get_default_context()
         #: ``{"<node> <- <topic>": [calls, seconds]}`` when profiling, else None.
         self.profile = {} if profile else None
         self._stock = _Housekeeping(context=self._context)
         self._nodes = []
         self._period = housekeeping_period_s
+        self._events_period = events_period_s
+        self._next_events = 0.0
         self._intra_process = intra_process
         self._queue = deque()
         self._background = deque()   # (callback, msg) for the background readers
         self._routed = {}   # id(publisher) -> (publisher, its own publish, its own get_subscription_count)
+        self._matches = {}  # id(publisher) -> (its own get_subscription_count, [DDS readers matched])
         self._absorbed = []  # _Absorbed subscriptions, served in-process for the nodes' lifetime
         self._wake = GuardCondition(None, None, context=self._context)
         self._loop_thread = None
@@ -242,6 +257,7 @@ class LeanExecutor:
         ``get_subscription_count`` back."""
         for key in [k for k in self._routed if k not in keep]:
             publisher, _, _ = self._routed.pop(key)
+            self._matches.pop(key, None)
             del publisher.publish, publisher.get_subscription_count
 
     def _route(self, subscriptions):
@@ -269,7 +285,7 @@ class LeanExecutor:
                 own = self._routed.get(id(publisher), (publisher, publisher.publish, publisher.get_subscription_count))
                 self._routed[id(publisher)] = own
                 publisher.publish, publisher.get_subscription_count = self._publisher(
-                    own[1], own[2], tuple(foreground), tuple(background))
+                    id(publisher), own[1], own[2], tuple(foreground), tuple(background))
         return self._subscriptions()
 
     def _absorb(self, subscription):
@@ -289,12 +305,17 @@ class LeanExecutor:
                                        callback_group=entry.callback_group, raw=entry.raw)
         self._absorbed.remove(entry)
 
-    def _publisher(self, dds_publish, dds_count, targets, background):
+    def _publisher(self, key, dds_publish, dds_count, targets, background):
         """``publish`` and ``get_subscription_count`` of a publisher with in-process readers (``targets``,
-        and ``background`` ones): the message is queued for each of them and published on DDS only if a
-        reader there is matched."""
+        and ``background`` ones): the message is queued for each of them and published on DDS only while
+        a reader there is matched.  That count is read when the route is made and at every housekeeping
+        poll (:meth:`_refresh_matches`; a C call of ~1-3 us, too dear for every publication), so a reader
+        matched in another process gets the publisher's messages within ``housekeeping_period_s`` of
+        its match: as if discovery had taken that much longer."""
         queue, later, wake = self._queue, self._background, self._wake
         readers = len(targets) + len(background)
+        matched = [dds_count()]
+        self._matches[key] = (dds_count, matched)
 
         def publish(msg):
             for callback in targets:
@@ -303,12 +324,22 @@ class LeanExecutor:
                 later.append((callback, msg))
             if threading.get_ident() != self._loop_thread:
                 wake.trigger()    # from another thread (the serial driver's reader): wake the loop
-            if dds_count():
+            if matched[0]:
                 dds_publish(msg)
 
         def get_subscription_count():
-            return dds_count() + readers
+            matched[0] = dds_count()
+            return matched[0] + readers
         return publish, get_subscription_count
+
+    def _refresh_matches(self):
+        """Read again how many DDS readers each routed publisher has matched (none once it is destroyed:
+        its route goes at the next spin)."""
+        for dds_count, matched in self._matches.values():
+            try:
+                matched[0] = dds_count()
+            except InvalidHandle:
+                matched[0] = 0
 
     def _owners(self):
         return {id(s): node.get_fully_qualified_name() for node in self._nodes for s in node.subscriptions}
@@ -442,7 +473,13 @@ class LeanExecutor:
     def _housekeeping(self):
         """Serve what is ready among the services, guard conditions and the rest of the stock
         executor's entities (up to ``_HOUSEKEEPING_BUDGET`` callbacks, without waiting); a shutdown
-        meanwhile ends quietly.  This is ``SingleThreadedExecutor.spin_once(0)`` in a loop."""
+        meanwhile ends quietly.  This is ``SingleThreadedExecutor.spin_once(0)`` in a loop; the QoS event
+        handlers are in it every ``events_period_s``."""
+        self._refresh_matches()
+        now = time.monotonic()
+        self._stock.events_due = now >= self._next_events
+        if self._stock.events_due:
+            self._next_events = now + self._events_period
         try:
             for _ in range(_HOUSEKEEPING_BUDGET):
                 try:

@@ -255,12 +255,13 @@ class StageDiagnostics:
             self.publish()
 
     def count(self, topic, kind='published'):
-        """Count one publication on ``topic``, the ``<kind> <topic>`` value: ``published`` (the first
-        publication of a sample), ``republished`` (an answer to a repeated sample) or ``fallback``
-        (a safe-state command: not the sample's answer, which may still follow)."""
+        """Count one publication on ``topic`` (its name, or the publisher), the ``<kind> <topic>`` value:
+        ``published`` (the first publication of a sample), ``republished`` (an answer to a repeated
+        sample) or ``fallback`` (a safe-state command: not the sample's answer, which may still follow)."""
         key = self._count_keys.get((kind, topic))
-        if key is None:   # (a hot path: every publication; the key is formatted once)
-            key = self._count_keys[(kind, topic)] = f'{kind} {topic}'
+        if key is None:   # (a hot path: every publication; the key is formatted once, the name read once)
+            name = topic if isinstance(topic, str) else topic.topic_name
+            key = self._count_keys[(kind, topic)] = f'{kind} {name}'
         with self._lock:
             self.values[key] = self.values.get(key, 0) + 1
 
@@ -331,14 +332,14 @@ class SampleCache:
         self.messages = messages
         for publisher, message in messages:
             publisher.publish(message)
-            self._diagnostics.count(publisher.topic_name)
+            self._diagnostics.count(publisher)
 
     def republish(self, sample):
         """Send the cached outputs again if they are for ``sample``."""
         if sample == self.sample:
             for publisher, message in self.messages:
                 publisher.publish(message)
-                self._diagnostics.count(publisher.topic_name, 'republished')
+                self._diagnostics.count(publisher, 'republished')
 
 
 def run_node(node_factory, args=None):

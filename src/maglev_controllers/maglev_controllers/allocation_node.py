@@ -85,7 +85,7 @@ class AllocationNode(Node):
         if safe_state:
             # Not the sample's answer: should its inputs still come (a lockstep re-send), the command follows.
             self._publisher.publish(out)
-            self.diagnostics.count(self._publisher.topic_name, 'fallback')
+            self.diagnostics.count(self._publisher, 'fallback')
         else:
             self._cache.publish(sample, (self._publisher, out))
 

@@ -292,13 +292,13 @@ class SerialDriverNode(LifecycleNode):
         stamp = Time(nanoseconds=sample_stamp_ns(tick, self._rate)).to_msg()
         if self.values['publish_clock']:
             self._clock_pub.publish(ClockMsg(clock=stamp))
-            self.diagnostics.count(self._clock_pub.topic_name)
+            self.diagnostics.count(self._clock_pub)
         volts = [self.adc.to_volts(c) for c in codes]
         for publisher, channel_ids, places in self._outputs:
             msg = SensorSample(sample=tick, channel_ids=channel_ids, volts=[volts[i] for i in places])
             msg.header.stamp, msg.header.frame_id = stamp, self.values['frame_id']
             publisher.publish(msg)
-            self.diagnostics.count(publisher.topic_name)
+            self.diagnostics.count(publisher)
         if self._landing is not None:
             begin, start = self._landing
             ramp = self.values['landing_ramp_s']

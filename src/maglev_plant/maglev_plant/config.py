@@ -34,8 +34,8 @@ LOCKSTEP_PARAMETERS = [
     P('record_window', 0, 'samples the plant may run ahead of the recorder (record_progress); 0: no '
       'recorder to wait for.  With a recorder, sample 0 is re-sent until it holds it on every topic, and '
       'the run ends once it holds the last sample', '', 0, 900),
-    P('clock_period_s', 1e-3, 'simulated time between /clock messages (at most one per sample)', 's',
-      0.0, 10.0),
+    P('clock_period_s', 5e-3, 'simulated time between /clock messages (at most one per sample; the data '
+      'carry their own stamps, /clock sets only the nodes\' ROS clocks)', 's', 0.0, 10.0),
     P('resend_period_s', 0.25, 'wall time after which an unanswered sample is sent again', 's', 0.001, 60.0),
 ]
 

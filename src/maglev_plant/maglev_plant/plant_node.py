@@ -119,9 +119,9 @@ class PlantNode(Node):
         """Publish the current sample's /clock (if it has one) and truth; count them."""
         if self._clock_msg is not None:
             self._clock_pub.publish(self._clock_msg)
-            self.diagnostics.count(self._clock_pub.topic_name, 'republished' if repeat else 'published')
+            self.diagnostics.count(self._clock_pub, 'republished' if repeat else 'published')
         self._truth_pub.publish(self._truth_msg)
-        self.diagnostics.count(self._truth_pub.topic_name, 'republished' if repeat else 'published')
+        self.diagnostics.count(self._truth_pub, 'republished' if repeat else 'published')
         self._sent_at = wall_time()
 
     def _recorder_has(self):
