@@ -191,36 +191,55 @@ def test_a_reader_matched_in_another_process_while_the_loop_runs_gets_every_mess
         rclpy.shutdown(context=outside)
 
 
-def test_a_qos_event_is_still_served_though_its_handlers_are_polled_only_every_events_period():
-    """The QoS event handlers are left out of most housekeeping polls (they were most of a poll's
-    cost), not dropped: a subscription asking for a reliable topic that is offered best effort hears
-    of the incompatibility within ``events_period_s``."""
+def test_the_stock_executor_is_polled_when_a_request_comes_and_otherwise_only_every_events_period():
+    """With nothing but services and the QoS event handlers left to the stock executor, it is polled
+    every ``events_period_s`` (here 0.5 s: three polls in 1.2 s, not the 24 of a 50 ms period), and a
+    QoS event (a subscription asking for a reliable topic offered best effort) is heard at one of them;
+    a parameter request is answered in the turn it arrives (well before the next such poll)."""
     from rclpy.event_handler import SubscriptionEventCallbacks
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     context = rclpy.Context()
     rclpy.init(context=context)
     try:
         node = rclpy.create_node('events', context=context)
+        node.declare_parameter('gain', 1.0)
         heard = []
         node.create_publisher(Float64, 'y', QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
-        node.create_subscription(Float64, 'y', lambda m: None, QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE),
+        node.create_subscription(Float64, 'y', lambda m: None,
+                                 QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE),
                                  event_callbacks=SubscriptionEventCallbacks(incompatible_qos=heard.append))
         executor = lean.LeanExecutor(context, events_period_s=0.5)
         executor.add_node(node)
         polls = []
-        stock_wait = executor._stock.wait_for_ready_callbacks
+        poll = executor._housekeeping
 
-        def counted(*args, **kwargs):
-            polls.append(executor._stock.events_due)
-            return stock_wait(*args, **kwargs)
-        executor._stock.wait_for_ready_callbacks = counted
+        def counted():
+            polls.append(time.monotonic())
+            poll()
+        executor._housekeeping = counted
         start = time.monotonic()
         executor.spin(until=lambda: time.monotonic() > start + 1.2)
         assert heard and heard[0].total_count >= 1
-        assert polls.count(False) > 2 * polls.count(True)   # most polls leave the event handlers out
-        executor.shutdown()
-    finally:
+        assert 2 <= len(polls) <= 4, polls
+        client_node = rclpy.create_node('asker', context=context)
+        service = client_node.create_client(SetParameters, '/events/set_parameters')
+        stock = SingleThreadedExecutor(context=context)
+        stock.add_node(client_node)
+        thread = threading.Thread(target=executor.spin, daemon=True)
+        executor._events_period = 5.0           # the next periodic poll: 5 s after this spin's first
+        thread.start()
+        assert _spin_until(stock, service.service_is_ready)
+        time.sleep(0.3)
+        asked = time.monotonic()
+        future = service.call_async(SetParameters.Request(parameters=[ParameterMsg(
+            name='gain', value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=3.0))]))
+        assert _spin_until(stock, future.done)
+        assert time.monotonic() - asked < 2.5 and node.get_parameter('gain').value == 3.0
         rclpy.shutdown(context=context)
+        thread.join(timeout=5)
+    finally:
+        if context.ok():
+            rclpy.shutdown(context=context)
 
 
 def test_a_removed_node_gets_nothing_more_and_its_readers_go_back_to_dds():

@@ -6,19 +6,22 @@ service of each node, guard conditions) on every callback, and wrap each
 callback in a task.  In a lockstep control loop with about a dozen message
 callbacks per sample that bookkeeping, not DDS, is the cost (BENCHMARKS.md).
 
-:class:`LeanExecutor` waits on the subscriptions and timers only, takes each
-ready message and calls the callbacks directly.  Everything else (parameter
-services, guard conditions, clients, event handlers, timers with coroutine
-callbacks) is served by a stock ``SingleThreadedExecutor`` holding the same
-nodes, polled without blocking at least every ``housekeeping_period_s``
-(``ros2 param set`` answers within that), and shutdown (SIGINT, SIGTERM,
-``rclpy.shutdown``) ends :meth:`spin` within one wait timeout.  The QoS event
-handlers of the publishers and subscriptions (incompatible QoS or type: three
-waitables per endpoint) are in that poll only every ``events_period_s``: the stock
-executor rebuilds its wait set over every entity, and they made up three quarters
-of a poll's cost (~4 ms with a dozen nodes and their endpoints on this workspace's
-benchmark machine, ~1 ms without them; BENCHMARKS.md), which is why the poll is
-not done on every message or timer either.
+:class:`LeanExecutor` waits on the subscriptions and timers, takes each ready
+message and calls the callbacks directly.  Everything else (parameter services,
+guard conditions, clients, event handlers, timers with coroutine callbacks) is
+served by a stock ``SingleThreadedExecutor`` holding the same nodes, polled
+without blocking, because one such poll is dear: the stock executor rebuilds its
+wait set over every entity (1.7-3.3 ms with the graph's dozen nodes on this
+workspace's benchmark machine, half of it the QoS event handlers, three waitables
+per endpoint; BENCHMARKS.md).  The lean loop's own wait set also holds
+the nodes' services, clients and stock timers, so that a request (``ros2 param
+set``), a response or a due timer has the stock executor polled in that turn; the
+rest only the stock executor can tell ready, so it is polled every
+``housekeeping_period_s`` while a node has a guard condition or a waitable other
+than the QoS event handlers, and otherwise only every ``events_period_s`` (an
+incompatible-QoS warning comes that much later).  ``until()``, a change of the
+nodes' entities and shutdown (SIGINT, SIGTERM, ``rclpy.shutdown``) end
+:meth:`spin` within ``housekeeping_period_s``.
 
 In-process delivery (``intra_process=True``, the composed container): a message
 published by one of the executor's nodes on a topic that another of its nodes
@@ -97,8 +100,8 @@ _BACKGROUND_LIMIT = 5000    # background messages waiting beyond which they are 
 #: A turn of the loop longer than this (it waits at most 10 ms) is a stall: the process was stopped or
 #: starved, or a callback ran this long.  :attr:`LeanExecutor.on_stall` is told.
 STALL_S = 0.1
-_WAIT_SET_CALLS = ('clear_entities', 'add_subscription', 'add_guard_condition', 'add_timer', 'wait',
-                   'get_ready_entities')
+_WAIT_SET_CALLS = ('clear_entities', 'add_subscription', 'add_guard_condition', 'add_timer', 'add_service',
+                   'add_client', 'wait', 'get_ready_entities')
 
 
 def _implementation():
@@ -156,6 +159,21 @@ class BackgroundCallbackGroup(MutuallyExclusiveCallbackGroup):
 
 
 @dataclass
+class _Asks:
+    """What the stock executor serves that the lean loop can tell ready by itself: a service with a
+    request, a client with a response or a stock timer (a coroutine's) that is due has the stock
+    executor polled in the same turn.  Guard conditions (a wait consumes their trigger) and waitables
+    (an action's, say) only the stock executor can tell ready: while a node has one (``only_events``
+    false), the stock executor is polled every ``housekeeping_period_s``; otherwise, with only the QoS
+    event handlers left to it, every ``events_period_s``."""
+
+    services: list
+    clients: list
+    timers: list
+    only_events: bool
+
+
+@dataclass
 class _Absorbed:
     """A subscription served in-process (its DDS reader destroyed), with what re-creates it."""
 
@@ -184,9 +202,10 @@ class LeanExecutor:
     ----------
     context : rclpy.context.Context, optional
     housekeeping_period_s : float
-        Longest wall time between two polls of services and guard conditions.
+        Longest wall time between two checks of ``until()`` and of the nodes' entities, and between two
+        polls of the stock executor while a node has guard conditions or waitables (module docstring).
     events_period_s : float
-        Longest wall time between two polls of the QoS event handlers.
+        Longest wall time between two polls of the stock executor otherwise (the QoS event handlers).
     profile : bool
         Time every subscription callback (see :attr:`profile`).
     intra_process : bool
@@ -246,11 +265,20 @@ class LeanExecutor:
     def _timers(self):
         return [t for node in self._nodes for t in node.timers if _lean_timer(t)]
 
+    def _asks(self):
+        """The nodes' :class:`_Asks` now."""
+        nodes = self._nodes
+        return _Asks([s for node in nodes for s in node.services], [c for node in nodes for c in node.clients],
+                     [t for node in nodes for t in node.timers if not _lean_timer(t)],
+                     not any(True for node in nodes for _ in node.guards)     # (node.guards is an iterator)
+                     and all(isinstance(w, EventHandler) for node in nodes for w in node.waitables))
+
     def _entities(self):
-        """Identities of the nodes' subscriptions, publishers and timers: a change means rebuilding the
-        wait set and the routes."""
+        """Identities of the nodes' entities (subscriptions, publishers, timers, services, clients, guard
+        conditions, waitables): a change means rebuilding the wait set and the routes."""
         return tuple(id(e) for node in self._nodes
-                     for e in (*node.subscriptions, *node.publishers, *node.timers))
+                     for e in (*node.subscriptions, *node.publishers, *node.timers, *node.services, *node.clients,
+                               *node.guards, *node.waitables))
 
     def _unroute(self, keep=()):
         """Give every wrapped publisher not in ``keep`` (ids) its own ``publish`` and
@@ -308,10 +336,10 @@ class LeanExecutor:
     def _publisher(self, key, dds_publish, dds_count, targets, background):
         """``publish`` and ``get_subscription_count`` of a publisher with in-process readers (``targets``,
         and ``background`` ones): the message is queued for each of them and published on DDS only while
-        a reader there is matched.  That count is read when the route is made and at every housekeeping
-        poll (:meth:`_refresh_matches`; a C call of ~1-3 us, too dear for every publication), so a reader
-        matched in another process gets the publisher's messages within ``housekeeping_period_s`` of
-        its match: as if discovery had taken that much longer."""
+        a reader there is matched.  That count is read when the route is made and every
+        ``housekeeping_period_s`` (:meth:`_refresh_matches`; a C call of ~1-3 us, too dear for every
+        publication), so a reader matched in another process gets the publisher's messages within
+        ``housekeeping_period_s`` of its match: as if discovery had taken that much longer."""
         queue, later, wake = self._queue, self._background, self._wake
         readers = len(targets) + len(background)
         matched = [dds_count()]
@@ -365,7 +393,7 @@ class LeanExecutor:
         return timed
 
     def spin(self, until=None):
-        """Run until the context shuts down or ``until()`` is true (checked at each housekeeping).
+        """Run until the context shuts down or ``until()`` is true (checked every ``housekeeping_period_s``).
 
         Unlike ``rclpy.spin``, a shutdown (SIGINT, SIGTERM) returns normally.
         Exceptions raised by callbacks propagate.
@@ -377,16 +405,18 @@ class LeanExecutor:
             while self._context.ok() and not self._stopped and not self._stop_requested and not self._until():
                 subscriptions = self._route(self._subscriptions())
                 timers = self._timers()
+                asks = self._asks()
                 entities = self._entities()
                 try:
                     with ExitStack() as stack:
-                        for entity in subscriptions + timers:
+                        for entity in subscriptions + timers + asks.services + asks.clients + asks.timers:
                             stack.enter_context(entity.handle)
                         stack.enter_context(self._wake.handle)
                         stack.enter_context(self._context.handle)
-                        wait_set = implementation.WaitSet(len(subscriptions), 1, len(timers), 0, 0, 0,
+                        wait_set = implementation.WaitSet(len(subscriptions), 1, len(timers) + len(asks.timers),
+                                                          len(asks.clients), len(asks.services), 0,
                                                           self._context.handle)
-                        self._serve(wait_set, subscriptions, timers, entities)
+                        self._serve(wait_set, subscriptions, timers, asks, entities)
                 except implementation.RCLError:
                     if self._context.ok():
                         raise
@@ -414,35 +444,50 @@ class LeanExecutor:
             callback, msg = queue.popleft()
             callback(msg)
 
-    def _serve(self, wait_set, subscriptions, timers, entities):
-        """The loop over one wait set: the subscriptions on DDS, the timers and the executor's wake-up
-        guard condition (triggered by in-process messages from other threads), so it is never empty."""
+    def _serve(self, wait_set, subscriptions, timers, asks, entities):
+        """The loop over one wait set: the subscriptions on DDS, the timers, the executor's wake-up guard
+        condition (triggered by in-process messages from other threads), so it is never empty, and the
+        services, clients and stock timers (:class:`_Asks`), which call the stock executor when ready."""
         entries = self._entries(subscriptions)
         timer_entries = [(t.handle, t.handle.pointer, t.callback) for t in timers]
+        ask_handles = [e.handle for e in asks.services + asks.clients + asks.timers]
+        ask_timers = {t.handle.pointer for t in asks.timers}
         wake = self._wake.handle
-        next_housekeeping = 0.0
+        poll_period = self._events_period if asks.only_events else self._period
+        next_check = next_poll = 0.0
         context = self._context
         turn = time.monotonic()
         while context.ok() and not self._stopped and not self._stop_requested:
             # In-process messages first; while any are left, poll DDS without blocking.
-            drained = self._drain(next_housekeeping)
+            next_turn = min(next_check, next_poll)
+            drained = self._drain(next_turn)
             wait_set.clear_entities()
             for entry in entries:
                 wait_set.add_subscription(entry[0])
             for handle, _, _ in timer_entries:
                 wait_set.add_timer(handle)
+            for service in asks.services:
+                wait_set.add_service(service.handle)
+            for client in asks.clients:
+                wait_set.add_client(client.handle)
+            for timer in asks.timers:
+                wait_set.add_timer(timer.handle)
             wait_set.add_guard_condition(wake)
-            timeout = min(_WAIT_TIMEOUT_NS, max(0, int((next_housekeeping - time.monotonic()) * 1e9)))
+            timeout = min(_WAIT_TIMEOUT_NS, max(0, int((next_turn - time.monotonic()) * 1e9)))
             wait_set.wait(timeout if drained and not self._queue and not self._background else 0)
             woke = time.monotonic()
             if woke - turn > STALL_S and self.on_stall is not None:
                 self.on_stall(woke - turn)      # before what waited meanwhile: the first thing it says
-            timers_ready = wait_set.get_ready_entities('timer') if timer_entries else ()
-            if timers_ready:
+            timers_ready = wait_set.get_ready_entities('timer') if timer_entries or ask_timers else ()
+            if timers_ready and timer_entries:
                 for handle, pointer, callback in timer_entries:
                     if pointer in timers_ready and handle.is_timer_ready():   # (an earlier callback may cancel it)
                         handle.call_timer()
                         callback()
+            asked = ask_handles and bool(
+                (asks.services and wait_set.get_ready_entities('service'))
+                or (asks.clients and wait_set.get_ready_entities('client'))
+                or (ask_timers and not ask_timers.isdisjoint(timers_ready)))
             ready = wait_set.get_ready_entities('subscription') if entries else ()
             if self._background:
                 if len(self._background) > _BACKGROUND_LIMIT:
@@ -462,20 +507,23 @@ class LeanExecutor:
             if now - woke > STALL_S and self.on_stall is not None:
                 self.on_stall(now - woke)       # (a callback that long, or stopped within one)
             turn = now
-            if now >= next_housekeeping:
+            if asked or now >= next_poll:
                 self._housekeeping()
-                if self._entities() != entities or self._until():
-                    return  # done, or an entity was added or removed: rebuild the wait set and routes
                 # (A service may block on purpose, a lifecycle transition: no stall of the loop's.)
                 turn = time.monotonic()
-                next_housekeeping = turn + self._period
+                next_poll = turn + poll_period
+            if now >= next_check:
+                self._refresh_matches()
+                if self._entities() != entities or self._until():
+                    return  # done, or an entity was added or removed: rebuild the wait set and routes
+                turn = time.monotonic()
+                next_check = turn + self._period
 
     def _housekeeping(self):
         """Serve what is ready among the services, guard conditions and the rest of the stock
         executor's entities (up to ``_HOUSEKEEPING_BUDGET`` callbacks, without waiting); a shutdown
         meanwhile ends quietly.  This is ``SingleThreadedExecutor.spin_once(0)`` in a loop; the QoS event
         handlers are in it every ``events_period_s``."""
-        self._refresh_matches()
         now = time.monotonic()
         self._stock.events_due = now >= self._next_events
         if self._stock.events_due:
