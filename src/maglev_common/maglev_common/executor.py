@@ -13,14 +13,16 @@ served by a stock ``SingleThreadedExecutor`` holding the same nodes, polled
 without blocking, because one such poll is dear: the stock executor rebuilds its
 wait set over every entity (1.7-3.3 ms with the graph's dozen nodes on this
 workspace's benchmark machine, half of it the QoS event handlers, three waitables
-per endpoint; BENCHMARKS.md).  The lean loop's own wait set also holds
-the nodes' services, clients and stock timers, so that a request (``ros2 param
-set``), a response or a due timer has the stock executor polled in that turn; the
-rest only the stock executor can tell ready, so it is polled every
-``housekeeping_period_s`` while a node has a guard condition or a waitable other
-than the QoS event handlers, and otherwise only every ``events_period_s`` (an
-incompatible-QoS warning comes that much later).  ``until()``, a change of the
-nodes' entities and shutdown (SIGINT, SIGTERM, ``rclpy.shutdown``) end
+per endpoint; BENCHMARKS.md).  Every ``housekeeping_period_s`` a wait set of the
+nodes' services, clients and stock timers alone (a few hundred microseconds)
+tells whether a request (``ros2 param set``), a response or a due timer is
+waiting, and only then is the stock executor polled; the rest only the stock
+executor can tell ready, so it is also polled every ``housekeeping_period_s``
+while a node has a guard condition or a waitable other than the QoS event
+handlers, and otherwise only every ``events_period_s`` (an incompatible-QoS
+warning comes that much later).  (The services are not in the lean loop's own
+wait set: adding them costs ~2 us each on every turn.)  ``until()``, a change
+of the nodes' entities and shutdown (SIGINT, SIGTERM, ``rclpy.shutdown``) end
 :meth:`spin` within ``housekeeping_period_s``.
 
 In-process delivery (``intra_process=True``, the composed container): a message
@@ -160,17 +162,35 @@ class BackgroundCallbackGroup(MutuallyExclusiveCallbackGroup):
 
 @dataclass
 class _Asks:
-    """What the stock executor serves that the lean loop can tell ready by itself: a service with a
-    request, a client with a response or a stock timer (a coroutine's) that is due has the stock
-    executor polled in the same turn.  Guard conditions (a wait consumes their trigger) and waitables
-    (an action's, say) only the stock executor can tell ready: while a node has one (``only_events``
-    false), the stock executor is polled every ``housekeeping_period_s``; otherwise, with only the QoS
-    event handlers left to it, every ``events_period_s``."""
+    """What the stock executor serves that a wait set of its own can tell ready cheaply: a service with
+    a request, a client with a response, a stock timer (a coroutine's) that is due.  Guard conditions
+    (a wait consumes their trigger) and waitables (an action's, say) only the stock executor can tell
+    ready: while a node has one (``only_events`` false), the stock executor is polled every
+    ``housekeeping_period_s``; otherwise, with only the QoS event handlers left to it, every
+    ``events_period_s``, and whenever :meth:`ready`."""
 
     services: list
     clients: list
     timers: list
     only_events: bool
+    wait_set: object = None
+
+    def ready(self):
+        """True if a service, client or stock timer is ready now (a wait without blocking)."""
+        if not (self.services or self.clients or self.timers):
+            return False
+        wait_set = self.wait_set
+        wait_set.clear_entities()
+        for service in self.services:
+            wait_set.add_service(service.handle)
+        for client in self.clients:
+            wait_set.add_client(client.handle)
+        for timer in self.timers:
+            wait_set.add_timer(timer.handle)
+        wait_set.wait(0)
+        return bool((self.services and wait_set.get_ready_entities('service'))
+                    or (self.clients and wait_set.get_ready_entities('client'))
+                    or (self.timers and wait_set.get_ready_entities('timer')))
 
 
 @dataclass
@@ -413,9 +433,10 @@ class LeanExecutor:
                             stack.enter_context(entity.handle)
                         stack.enter_context(self._wake.handle)
                         stack.enter_context(self._context.handle)
-                        wait_set = implementation.WaitSet(len(subscriptions), 1, len(timers) + len(asks.timers),
-                                                          len(asks.clients), len(asks.services), 0,
+                        wait_set = implementation.WaitSet(len(subscriptions), 1, len(timers), 0, 0, 0,
                                                           self._context.handle)
+                        asks.wait_set = implementation.WaitSet(0, 0, len(asks.timers), len(asks.clients),
+                                                               len(asks.services), 0, self._context.handle)
                         self._serve(wait_set, subscriptions, timers, asks, entities)
                 except implementation.RCLError:
                     if self._context.ok():
@@ -445,13 +466,11 @@ class LeanExecutor:
             callback(msg)
 
     def _serve(self, wait_set, subscriptions, timers, asks, entities):
-        """The loop over one wait set: the subscriptions on DDS, the timers, the executor's wake-up guard
-        condition (triggered by in-process messages from other threads), so it is never empty, and the
-        services, clients and stock timers (:class:`_Asks`), which call the stock executor when ready."""
+        """The loop over one wait set: the subscriptions on DDS, the timers and the executor's wake-up
+        guard condition (triggered by in-process messages from other threads), so it is never empty;
+        every ``housekeeping_period_s``, the checks and :meth:`_Asks.ready`."""
         entries = self._entries(subscriptions)
         timer_entries = [(t.handle, t.handle.pointer, t.callback) for t in timers]
-        ask_handles = [e.handle for e in asks.services + asks.clients + asks.timers]
-        ask_timers = {t.handle.pointer for t in asks.timers}
         wake = self._wake.handle
         poll_period = self._events_period if asks.only_events else self._period
         next_check = next_poll = 0.0
@@ -459,35 +478,24 @@ class LeanExecutor:
         turn = time.monotonic()
         while context.ok() and not self._stopped and not self._stop_requested:
             # In-process messages first; while any are left, poll DDS without blocking.
-            next_turn = min(next_check, next_poll)
-            drained = self._drain(next_turn)
+            drained = self._drain(next_check)
             wait_set.clear_entities()
             for entry in entries:
                 wait_set.add_subscription(entry[0])
             for handle, _, _ in timer_entries:
                 wait_set.add_timer(handle)
-            for service in asks.services:
-                wait_set.add_service(service.handle)
-            for client in asks.clients:
-                wait_set.add_client(client.handle)
-            for timer in asks.timers:
-                wait_set.add_timer(timer.handle)
             wait_set.add_guard_condition(wake)
-            timeout = min(_WAIT_TIMEOUT_NS, max(0, int((next_turn - time.monotonic()) * 1e9)))
+            timeout = min(_WAIT_TIMEOUT_NS, max(0, int((next_check - time.monotonic()) * 1e9)))
             wait_set.wait(timeout if drained and not self._queue and not self._background else 0)
             woke = time.monotonic()
             if woke - turn > STALL_S and self.on_stall is not None:
                 self.on_stall(woke - turn)      # before what waited meanwhile: the first thing it says
-            timers_ready = wait_set.get_ready_entities('timer') if timer_entries or ask_timers else ()
-            if timers_ready and timer_entries:
+            timers_ready = wait_set.get_ready_entities('timer') if timer_entries else ()
+            if timers_ready:
                 for handle, pointer, callback in timer_entries:
                     if pointer in timers_ready and handle.is_timer_ready():   # (an earlier callback may cancel it)
                         handle.call_timer()
                         callback()
-            asked = ask_handles and bool(
-                (asks.services and wait_set.get_ready_entities('service'))
-                or (asks.clients and wait_set.get_ready_entities('client'))
-                or (ask_timers and not ask_timers.isdisjoint(timers_ready)))
             ready = wait_set.get_ready_entities('subscription') if entries else ()
             if self._background:
                 if len(self._background) > _BACKGROUND_LIMIT:
@@ -507,15 +515,14 @@ class LeanExecutor:
             if now - woke > STALL_S and self.on_stall is not None:
                 self.on_stall(now - woke)       # (a callback that long, or stopped within one)
             turn = now
-            if asked or now >= next_poll:
-                self._housekeeping()
-                # (A service may block on purpose, a lifecycle transition: no stall of the loop's.)
-                turn = time.monotonic()
-                next_poll = turn + poll_period
             if now >= next_check:
                 self._refresh_matches()
+                if now >= next_poll or asks.ready():
+                    self._housekeeping()
+                    next_poll = time.monotonic() + poll_period
                 if self._entities() != entities or self._until():
                     return  # done, or an entity was added or removed: rebuild the wait set and routes
+                # (A service may block on purpose, a lifecycle transition: no stall of the loop's.)
                 turn = time.monotonic()
                 next_check = turn + self._period
 
