@@ -47,21 +47,23 @@ def _types():
     return types
 
 
+_VALUES = {'sequence<double>': [0.0] * 4, 'sequence<string>': ['a', 'b', 'c', 'd'],
+           'sequence<boolean>': [False] * 4, 'double': 0.0, 'string': 'a', 'boolean': False}
+_BUILDERS = {}
+
+
 def _message(msg_type, sample, header=None):
-    """A message of the graph's size (four values per array) for ``sample``."""
-    msg = msg_type()
-    if header is not None:
-        msg.header = header
-    msg.sample = sample
-    four = [0.0] * 4
-    for field, kind in msg_type.get_fields_and_field_types().items():
-        if kind == 'sequence<double>':
-            setattr(msg, field, four)
-        elif kind == 'sequence<string>':
-            setattr(msg, field, ['a', 'b', 'c', 'd'])
-        elif kind == 'sequence<boolean>':
-            setattr(msg, field, [False] * 4)
-    return msg
+    """A message of the graph's size (four values per array) for ``sample``, built as the graph's stages
+    build theirs (:class:`~maglev_common.messages.MessageBuilder`)."""
+    if msg_type not in _BUILDERS:
+        from std_msgs.msg import Header
+
+        from maglev_common.messages import MessageBuilder
+        values = {field: _VALUES[kind] for field, kind in msg_type.get_fields_and_field_types().items()
+                  if field not in ('header', 'sample')}
+        _BUILDERS[msg_type] = (MessageBuilder(msg_type), values, Header)
+    build, values, header_type = _BUILDERS[msg_type]
+    return build(header=header if header is not None else header_type(), sample=sample, **values)
 
 
 def _clock_every():

@@ -20,6 +20,7 @@ from maglev_msgs.msg import CoilCommand, DofEffort, DofState
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
+from maglev_common.messages import MessageBuilder
 from maglev_common.node import (SAMPLE_QOS, SampleAssembler, SampleCache, StageDiagnostics,
                                 declare_parameters, run_node)
 from maglev_common.validation import ConfigError
@@ -27,6 +28,7 @@ from maglev_common.validation import ConfigError
 from .config import ALLOCATION_PARAMETERS, build_allocation
 
 _GAPS = 'gap_state'
+build_command = MessageBuilder(CoilCommand)
 
 
 class AllocationNode(Node):
@@ -81,7 +83,7 @@ class AllocationNode(Node):
         self.diagnostics.set(DiagnosticStatus.OK, 'running', last_sample=msg.sample)
 
     def _command(self, header, sample, volts, safe_state=False):
-        out = CoilCommand(header=header, sample=sample, volts=volts, safe_state=safe_state)
+        out = build_command(header=header, sample=sample, volts=volts, safe_state=safe_state)
         if safe_state:
             # Not the sample's answer: should its inputs still come (a lockstep re-send), the command follows.
             self._publisher.publish(out)

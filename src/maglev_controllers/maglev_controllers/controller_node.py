@@ -16,10 +16,13 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from maglev_msgs.msg import DofEffort, DofState
 from rclpy.node import Node
 
+from maglev_common.messages import MessageBuilder
 from maglev_common.node import SAMPLE_QOS, SampleCache, StageDiagnostics, declare_parameters
 from maglev_common.timebase import stamp_seconds
 
 from .config import state_topic
+
+build_effort = MessageBuilder(DofEffort)
 
 
 class DofControllerNode(Node):
@@ -80,7 +83,7 @@ class DofControllerNode(Node):
         reference = self._reference_override
         if reference is None:
             reference = self.reference.value_at(t)
-        out = DofEffort(header=msg.header, sample=msg.sample, dof=self.dof,
+        out = build_effort(header=msg.header, sample=msg.sample, dof=self.dof,
                         effort=self.controller.step(reference, position, rate), reference=reference,
                         error=reference - position)
         self._cache.publish(msg.sample, (self._publisher, out))

@@ -35,12 +35,14 @@ import time
 from collections import deque
 
 import serial
+from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticStatus
 from maglev_msgs.msg import CoilCommand, SensorSample
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
-from rclpy.time import Time
 from rosgraph_msgs.msg import Clock as ClockMsg
+from std_msgs.msg import Header
 
+from maglev_common.messages import MessageBuilder
 from maglev_common.node import CLOCK_QOS, SAMPLE_QOS, StageDiagnostics, declare_parameters, run_node
 from maglev_common.timebase import sample_stamp_ns
 from maglev_common.validation import ConfigError
@@ -49,6 +51,8 @@ from . import protocol as p
 from .config import DRIVER_PARAMETERS, check_driver
 
 READ_TIMEOUT_S = 0.01   # a read of the port returns after this long without data
+build_time, build_header = MessageBuilder(TimeMsg), MessageBuilder(Header)
+build_sample, build_clock = MessageBuilder(SensorSample), MessageBuilder(ClockMsg)
 STALL_READS = 5         # the reader is stalled once this many read time-outs (or the device's) pass without it
 ARM_COMMANDS = 25       # the watchdogs are armed after this many commands (a graph's first are slow)
 
@@ -289,14 +293,15 @@ class SerialDriverNode(LifecycleNode):
         self._counts['samples'] += 1
         if self._counts['samples'] % 100 == 0:
             self.diagnostics.update(**self._counts)
-        stamp = Time(nanoseconds=sample_stamp_ns(tick, self._rate)).to_msg()
+        sec, nanosec = divmod(sample_stamp_ns(tick, self._rate), 1_000_000_000)
+        stamp = build_time(sec=sec, nanosec=nanosec)
         if self.values['publish_clock']:
-            self._clock_pub.publish(ClockMsg(clock=stamp))
+            self._clock_pub.publish(build_clock(clock=stamp))
             self.diagnostics.count(self._clock_pub)
         volts = [self.adc.to_volts(c) for c in codes]
+        header = build_header(stamp=stamp, frame_id=self.values['frame_id'])
         for publisher, channel_ids, places in self._outputs:
-            msg = SensorSample(sample=tick, channel_ids=channel_ids, volts=[volts[i] for i in places])
-            msg.header.stamp, msg.header.frame_id = stamp, self.values['frame_id']
+            msg = build_sample(header=header, sample=tick, channel_ids=channel_ids, volts=[volts[i] for i in places])
             publisher.publish(msg)
             self.diagnostics.count(publisher)
         if self._landing is not None:

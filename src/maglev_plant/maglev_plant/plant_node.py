@@ -28,13 +28,15 @@ physical range (a failure of the model, :class:`~maglev_plant.plant.UnphysicalSt
 
 import math
 
+from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticStatus
 from maglev_msgs.msg import CoilCommand, PlantTruth, RecordProgress
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.time import Time
 from rosgraph_msgs.msg import Clock as ClockMsg
+from std_msgs.msg import Header
 
+from maglev_common.messages import MessageBuilder
 from maglev_common.node import (CLOCK_QOS, SAMPLE_QOS, StageDiagnostics, StopNode,
                                 declare_parameters, run_node, wall_time)
 from maglev_common.timebase import sample_stamp_ns
@@ -48,6 +50,8 @@ EXIT_DIVERGED = 4
 EXIT_UNPHYSICAL = 5
 EXIT_RECORDER_TIMEOUT = 6
 FRAME_ID = 'base_link_frd'  # body frame, x forward, y right, z down (seed 001's gap convention)
+build_time, build_header = MessageBuilder(TimeMsg), MessageBuilder(Header)
+build_truth, build_clock = MessageBuilder(PlantTruth), MessageBuilder(ClockMsg)
 
 
 class PlantNode(Node):
@@ -94,24 +98,15 @@ class PlantNode(Node):
 
     def _publish_sample(self):
         sample = self.plant.sample(self.k)
-        stamp = Time(nanoseconds=sample_stamp_ns(self.k, self.plant.rate)).to_msg()
-        truth = PlantTruth()
-        truth.header.stamp = stamp
-        truth.header.frame_id = FRAME_ID
-        truth.sample = self.k
-        truth.dof_names = self._dof_names
-        truth.dof_position = sample.position
-        truth.dof_velocity = sample.velocity
-        truth.magnet_gaps = sample.magnet_gaps
-        truth.sensor_gaps = sample.sensor_gaps
-        truth.sensor_accelerations = sample.sensor_accelerations
-        truth.coil_volts = self.plant.body.coil_volts
-        truth.magnet_forces = sample.magnet_forces
-        truth.coil_currents = sample.coil_currents
-        truth.at_stop = list(sample.at_stop)
-        truth.added_mass = self.plant.body.added_mass
-        self._truth_msg = truth
-        self._clock_msg = ClockMsg(clock=stamp) if self.k % self._clock_every == 0 else None
+        sec, nanosec = divmod(sample_stamp_ns(self.k, self.plant.rate), 1_000_000_000)
+        stamp = build_time(sec=sec, nanosec=nanosec)
+        self._truth_msg = build_truth(
+            header=build_header(stamp=stamp, frame_id=FRAME_ID), sample=self.k, dof_names=self._dof_names,
+            dof_position=sample.position, dof_velocity=sample.velocity, magnet_gaps=sample.magnet_gaps,
+            sensor_gaps=sample.sensor_gaps, sensor_accelerations=sample.sensor_accelerations,
+            coil_volts=self.plant.body.coil_volts, magnet_forces=sample.magnet_forces,
+            coil_currents=sample.coil_currents, at_stop=list(sample.at_stop), added_mass=self.plant.body.added_mass)
+        self._clock_msg = build_clock(clock=stamp) if self.k % self._clock_every == 0 else None
         self._send(repeat=False)
         self._waiting_since = self._sent_at
 

@@ -23,6 +23,7 @@ from maglev_msgs.msg import DofState, SensorSample
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
+from maglev_common.messages import MessageBuilder
 from maglev_common.node import (SAMPLE_QOS, SampleAssembler, SampleCache, StageDiagnostics,
                                 declare_parameters, run_node)
 from maglev_common.validation import ConfigError
@@ -32,6 +33,7 @@ from .config import MEASUREMENT_PARAMETERS, build_measurement
 from .sensor_node import sensor_sample_problem
 
 _INPUTS = ('gap_sensors/volts', 'accelerometers/volts')
+build_dof_state = MessageBuilder(DofState)
 
 
 class MeasurementNode(Node):
@@ -78,9 +80,9 @@ class MeasurementNode(Node):
             self.diagnostics.set(DiagnosticStatus.ERROR, f'safe state: sensor fault, state no longer '
                                  f'published: {state.fault}', last_sample=self._cache.sample)
             return
-        dof = DofState(header=gaps.header, sample=msg.sample, names=self._dof_names,
+        dof = build_dof_state(header=gaps.header, sample=msg.sample, names=self._dof_names,
                        position=state.dof_position, velocity=state.dof_velocity)
-        corners = DofState(header=gaps.header, sample=msg.sample, names=self._gap_names,
+        corners = build_dof_state(header=gaps.header, sample=msg.sample, names=self._gap_names,
                            position=state.gap_position, velocity=state.gap_velocity)
         self._cache.publish(msg.sample, (self._dof_pub, dof), (self._gap_pub, corners))
         message = 'averaging accelerometer reference' if state.calibrating else 'running'

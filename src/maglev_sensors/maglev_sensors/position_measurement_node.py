@@ -10,10 +10,13 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from maglev_msgs.msg import DofState, SensorSample
 from rclpy.node import Node
 
+from maglev_common.messages import MessageBuilder
 from maglev_common.node import SAMPLE_QOS, SampleCache, StageDiagnostics, declare_parameters, run_node
 
 from .config import POSITION_MEASUREMENT_PARAMETERS, build_position_measurement
 from .sensor_node import sensor_sample_problem
+
+build_dof_state = MessageBuilder(DofState)
 
 
 class PositionMeasurementNode(Node):
@@ -40,9 +43,9 @@ class PositionMeasurementNode(Node):
             self.diagnostics.reject(self.get_logger(), msg.sample, problem, self._cache.sample)
             return
         state = self.processor.update(list(msg.volts))
-        dof = DofState(header=msg.header, sample=msg.sample, names=self._dof_names,
+        dof = build_dof_state(header=msg.header, sample=msg.sample, names=self._dof_names,
                        position=state.dof_position, velocity=state.dof_velocity)
-        gaps = DofState(header=msg.header, sample=msg.sample, names=self._channels,
+        gaps = build_dof_state(header=msg.header, sample=msg.sample, names=self._channels,
                         position=state.gap_position, velocity=state.gap_velocity)
         self._cache.publish(msg.sample, (self._dof_pub, dof), (self._gap_pub, gaps))
         self.diagnostics.set(DiagnosticStatus.OK, 'running', last_sample=msg.sample)

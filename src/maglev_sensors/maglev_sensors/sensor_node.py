@@ -12,9 +12,12 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from maglev_msgs.msg import PlantTruth, SensorSample
 from rclpy.node import Node
 
+from maglev_common.messages import MessageBuilder
 from maglev_common.node import SAMPLE_QOS, SampleCache, StageDiagnostics, declare_parameters
 from maglev_common.timebase import stamp_seconds
 from maglev_common.validation import ConfigError
+
+build_sensor_sample = MessageBuilder(SensorSample)
 
 
 def sensor_sample_problem(topic, msg, channel_ids):
@@ -66,7 +69,7 @@ class SensorModelNode(Node):
         except ConfigError as error:
             self.diagnostics.reject(self.get_logger(), truth.sample, str(error), self._cache.sample)
             return
-        out = SensorSample(header=truth.header, sample=truth.sample,
+        out = build_sensor_sample(header=truth.header, sample=truth.sample,
                            channel_ids=self._channel_ids, volts=volts)
         self._cache.publish(truth.sample, (self._publisher, out))
         self.diagnostics.set(DiagnosticStatus.OK, 'running', last_sample=truth.sample)
