@@ -57,6 +57,18 @@ def spinning():
     thread.join(timeout=5)
 
 
+@pytest.fixture
+def two_contexts():
+    """Two initialised contexts: the executor's, and one standing for another process."""
+    context, outside = rclpy.Context(), rclpy.Context()
+    rclpy.init(context=context)
+    rclpy.init(context=outside)
+    yield context, outside
+    for each in (context, outside):
+        if each.ok():
+            rclpy.shutdown(context=each)
+
+
 def _spin_until(stock, condition, timeout=10.0):
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline and not condition():
@@ -110,85 +122,73 @@ def test_a_guard_condition_is_served(spinning):
     assert fired.wait(timeout=2.0)
 
 
-def test_in_process_delivery_hands_over_the_object_once_and_still_publishes_on_dds():
+def test_in_process_delivery_hands_over_the_object_once_and_still_publishes_on_dds(two_contexts):
     """Composed mode: the subscriber in the same executor gets the publisher's object itself,
     exactly once (its DDS copy is not taken); a raw subscriber in the same executor (a recorder)
     gets the message's CDR bytes, as DDS would give them; a reader in another process (here:
     another context) still receives every message over DDS."""
-    context, outside = rclpy.Context(), rclpy.Context()
-    rclpy.init(context=context)
-    rclpy.init(context=outside)
-    try:
-        sender = rclpy.create_node('sender', context=context)
-        receiver = rclpy.create_node('receiver', context=context)
-        publisher = sender.create_publisher(Float64, 'x', 10)
-        objects, raw, remote = [], [], []
-        receiver.create_subscription(Float64, 'x', objects.append, 10)
-        receiver.create_subscription(Float64, 'x', raw.append, 10, raw=True)
-        other = rclpy.create_node('other', context=outside)
-        other.create_subscription(Float64, 'x', remote.append, 10, raw=True)
-        outside_executor = SingleThreadedExecutor(context=outside)
-        outside_executor.add_node(other)
-        executor = lean.LeanExecutor(context, intra_process=True)
-        executor.add_node(sender)
-        executor.add_node(receiver)
-        sent = []
+    context, outside = two_contexts
+    sender = rclpy.create_node('sender', context=context)
+    receiver = rclpy.create_node('receiver', context=context)
+    publisher = sender.create_publisher(Float64, 'x', 10)
+    objects, raw, remote = [], [], []
+    receiver.create_subscription(Float64, 'x', objects.append, 10)
+    receiver.create_subscription(Float64, 'x', raw.append, 10, raw=True)
+    other = rclpy.create_node('other', context=outside)
+    other.create_subscription(Float64, 'x', remote.append, 10, raw=True)
+    outside_executor = SingleThreadedExecutor(context=outside)
+    outside_executor.add_node(other)
+    executor = lean.LeanExecutor(context, intra_process=True)
+    executor.add_node(sender)
+    executor.add_node(receiver)
+    sent = []
 
-        def tick():
-            if len(sent) < 5 and publisher.get_subscription_count() >= 3:
-                sent.append(Float64(data=float(len(sent))))
-                publisher.publish(sent[-1])
-            outside_executor.spin_once(timeout_sec=0)
-        sender.create_timer(0.02, tick)
-        deadline = time.monotonic() + 5.0
-        executor.spin(until=lambda: len(remote) >= 5 or time.monotonic() > deadline)
-        settle = time.monotonic() + 0.3
-        executor.spin(until=lambda: time.monotonic() > settle)   # any late duplicate would arrive now
-        assert len(objects) == 5 and all(a is b for a, b in zip(objects, sent))
-        assert raw == [serialize_message(m) for m in sent]
-        assert remote == raw
-        executor.shutdown()
-        outside_executor.shutdown()
-    finally:
-        rclpy.shutdown(context=context)
-        rclpy.shutdown(context=outside)
+    def tick():
+        if len(sent) < 5 and publisher.get_subscription_count() >= 3:
+            sent.append(Float64(data=float(len(sent))))
+            publisher.publish(sent[-1])
+        outside_executor.spin_once(timeout_sec=0)
+    sender.create_timer(0.02, tick)
+    deadline = time.monotonic() + 5.0
+    executor.spin(until=lambda: len(remote) >= 5 or time.monotonic() > deadline)
+    settle = time.monotonic() + 0.3
+    executor.spin(until=lambda: time.monotonic() > settle)   # any late duplicate would arrive now
+    assert len(objects) == 5 and all(a is b for a, b in zip(objects, sent))
+    assert raw == [serialize_message(m) for m in sent]
+    assert remote == raw
+    executor.shutdown()
+    outside_executor.shutdown()
 
 
-def test_a_reader_matched_in_another_process_while_the_loop_runs_gets_every_message_from_then_on():
+def test_a_reader_matched_in_another_process_while_the_loop_runs_gets_every_message_from_then_on(two_contexts):
     """A routed publisher reads its DDS match count at each housekeeping, not at every publication: a
     reader in another process (here: another context) that matches after the routes were made, while
     the publisher never asks for its count, still gets the messages, in order and none missing after
     the first."""
-    context, outside = rclpy.Context(), rclpy.Context()
-    rclpy.init(context=context)
-    rclpy.init(context=outside)
-    try:
-        sender, receiver, executor = _pair(context)
-        publisher = sender.create_publisher(Float64, 'x', 10)
-        receiver.create_subscription(Float64, 'x', lambda m: None, 10)
-        _one_pass(executor)                                  # routed, with no DDS reader matched
-        other = rclpy.create_node('other', context=outside)
-        remote = []
-        other.create_subscription(Float64, 'x', lambda m: remote.append(m.data), 100)
-        outside_executor = SingleThreadedExecutor(context=outside)
-        outside_executor.add_node(other)
-        sent = []
+    context, outside = two_contexts
+    sender, receiver, executor = _pair(context)
+    publisher = sender.create_publisher(Float64, 'x', 10)
+    receiver.create_subscription(Float64, 'x', lambda m: None, 10)
+    _one_pass(executor)                                  # routed, with no DDS reader matched
+    other = rclpy.create_node('other', context=outside)
+    remote = []
+    other.create_subscription(Float64, 'x', lambda m: remote.append(m.data), 100)
+    outside_executor = SingleThreadedExecutor(context=outside)
+    outside_executor.add_node(other)
+    sent = []
 
-        def tick():
-            sent.append(float(len(sent)))
-            publisher.publish(Float64(data=sent[-1]))
-            outside_executor.spin_once(timeout_sec=0)
-        sender.create_timer(0.005, tick)
-        deadline = time.monotonic() + 10.0
-        executor.spin(until=lambda: len(remote) >= 20 or time.monotonic() > deadline)
-        assert len(remote) >= 20, f'the reader matched outside got {len(remote)} of {len(sent)} messages'
-        first = sent.index(remote[0])
-        assert remote == sent[first:first + len(remote)]
-        executor.shutdown()
-        outside_executor.shutdown()
-    finally:
-        rclpy.shutdown(context=context)
-        rclpy.shutdown(context=outside)
+    def tick():
+        sent.append(float(len(sent)))
+        publisher.publish(Float64(data=sent[-1]))
+        outside_executor.spin_once(timeout_sec=0)
+    sender.create_timer(0.005, tick)
+    deadline = time.monotonic() + 10.0
+    executor.spin(until=lambda: len(remote) >= 20 or time.monotonic() > deadline)
+    assert len(remote) >= 20, f'the reader matched outside got {len(remote)} of {len(sent)} messages'
+    first = sent.index(remote[0])
+    assert remote == sent[first:first + len(remote)]
+    executor.shutdown()
+    outside_executor.shutdown()
 
 
 def test_the_stock_executor_is_polled_when_a_request_comes_and_otherwise_only_every_events_period():
@@ -303,45 +303,39 @@ def _pair(context):
     return sender, receiver, executor
 
 
-def test_an_in_process_subscription_has_no_dds_reader_until_its_publisher_goes():
+def test_an_in_process_subscription_has_no_dds_reader_until_its_publisher_goes(two_contexts):
     """The subscription served in-process loses its DDS reader (it would be handed every DDS copy);
     the publisher still counts it, and what it publishes between two spins is delivered at the next;
     once the in-process publisher is destroyed the subscription is back on DDS and hears another
     process (here: another context)."""
-    context, outside = rclpy.Context(), rclpy.Context()
-    rclpy.init(context=context)
-    rclpy.init(context=outside)
-    try:
-        sender, receiver, executor = _pair(context)
-        publisher = sender.create_publisher(Float64, 'x', 10)
-        got = []
-        receiver.create_subscription(Float64, 'x', got.append, 10)
-        other = rclpy.create_node('other', context=outside)
-        remote = other.create_publisher(Float64, 'x', 10)
+    context, outside = two_contexts
+    sender, receiver, executor = _pair(context)
+    publisher = sender.create_publisher(Float64, 'x', 10)
+    got = []
+    receiver.create_subscription(Float64, 'x', got.append, 10)
+    other = rclpy.create_node('other', context=outside)
+    remote = other.create_publisher(Float64, 'x', 10)
 
-        def dds_readers():
-            return other.count_subscribers('/x')
-        assert _wait(lambda: dds_readers() == 1)
-        counts = []
-        _one_pass(executor, lambda: counts.append(publisher.get_subscription_count()))  # routes, takes it over
-        assert counts and set(counts) == {1}         # while spinning, the publisher counts its in-process reader
-        assert _wait(lambda: dds_readers() == 0) and not list(receiver.subscriptions)
-        assert remote.get_subscription_count() == 0
-        between = Float64(data=3.0)
-        publisher.publish(between)                   # between two spins: queued for the next
-        _one_pass(executor)
-        assert len(got) == 1 and got[0] is between
-        got.clear()
-        sender.destroy_publisher(publisher)
-        _one_pass(executor)
-        assert len(list(receiver.subscriptions)) == 1 and _wait(lambda: dds_readers() == 1)
-        deadline = time.monotonic() + 5.0
-        executor.spin(until=lambda: bool(got) or (remote.publish(Float64(data=7.0)) or time.monotonic() > deadline))
-        assert got and got[0].data == 7.0
-        executor.shutdown()
-    finally:
-        rclpy.shutdown(context=context)
-        rclpy.shutdown(context=outside)
+    def dds_readers():
+        return other.count_subscribers('/x')
+    assert _wait(lambda: dds_readers() == 1)
+    counts = []
+    _one_pass(executor, lambda: counts.append(publisher.get_subscription_count()))  # routes, takes it over
+    assert counts and set(counts) == {1}         # while spinning, the publisher counts its in-process reader
+    assert _wait(lambda: dds_readers() == 0) and not list(receiver.subscriptions)
+    assert remote.get_subscription_count() == 0
+    between = Float64(data=3.0)
+    publisher.publish(between)                   # between two spins: queued for the next
+    _one_pass(executor)
+    assert len(got) == 1 and got[0] is between
+    got.clear()
+    sender.destroy_publisher(publisher)
+    _one_pass(executor)
+    assert len(list(receiver.subscriptions)) == 1 and _wait(lambda: dds_readers() == 1)
+    deadline = time.monotonic() + 5.0
+    executor.spin(until=lambda: bool(got) or (remote.publish(Float64(data=7.0)) or time.monotonic() > deadline))
+    assert got and got[0].data == 7.0
+    executor.shutdown()
 
 
 def test_a_message_published_from_another_thread_is_delivered_in_the_loop():
