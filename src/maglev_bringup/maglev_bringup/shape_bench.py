@@ -4,9 +4,10 @@ Ten processes, one per node of ``costa_sensor_offset`` (plant, two sensor models
 measurement, four controllers, allocation, plus the runner's monitor), exchange the
 graph's messages on the graph's topics with the graph's QoS and ``use_sim_time``
 (every node takes /clock, as often as the plant publishes it at 1 kHz), in lockstep, but
-compute nothing: a stage publishes its output as soon as it holds every input of a sample.  Its samples per second bound
-what the graph can reach one process per node on this machine with this executor,
-and ``maglev bench`` prints it beside the graph's figure.
+compute nothing: a stage publishes its output as soon as it holds every input of a sample,
+built as the stages build theirs.  Its samples per second bound what the graph can reach
+one process per node on this machine with this executor, and ``maglev bench`` prints it
+beside the graph's figure.
 
 ``python -m maglev_bringup.shape_bench`` prints that rate, and that of the composed shape (the nine
 graph nodes and the monitor in one process, as ``maglev run --composed`` runs them), for each executor

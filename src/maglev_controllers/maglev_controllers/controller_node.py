@@ -84,8 +84,8 @@ class DofControllerNode(Node):
         if reference is None:
             reference = self.reference.value_at(t)
         out = build_effort(header=msg.header, sample=msg.sample, dof=self.dof,
-                        effort=self.controller.step(reference, position, rate), reference=reference,
-                        error=reference - position)
+                           effort=self.controller.step(reference, position, rate), reference=reference,
+                           error=reference - position)
         self._cache.publish(msg.sample, (self._publisher, out))
         self.diagnostics.set(DiagnosticStatus.OK, 'running', last_sample=msg.sample)
 

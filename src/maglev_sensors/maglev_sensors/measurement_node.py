@@ -81,9 +81,9 @@ class MeasurementNode(Node):
                                  f'published: {state.fault}', last_sample=self._cache.sample)
             return
         dof = build_dof_state(header=gaps.header, sample=msg.sample, names=self._dof_names,
-                       position=state.dof_position, velocity=state.dof_velocity)
+                              position=state.dof_position, velocity=state.dof_velocity)
         corners = build_dof_state(header=gaps.header, sample=msg.sample, names=self._gap_names,
-                           position=state.gap_position, velocity=state.gap_velocity)
+                                  position=state.gap_position, velocity=state.gap_velocity)
         self._cache.publish(msg.sample, (self._dof_pub, dof), (self._gap_pub, corners))
         message = 'averaging accelerometer reference' if state.calibrating else 'running'
         self.diagnostics.set(DiagnosticStatus.OK, message, last_sample=msg.sample)

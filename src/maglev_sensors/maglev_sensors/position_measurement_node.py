@@ -44,9 +44,9 @@ class PositionMeasurementNode(Node):
             return
         state = self.processor.update(list(msg.volts))
         dof = build_dof_state(header=msg.header, sample=msg.sample, names=self._dof_names,
-                       position=state.dof_position, velocity=state.dof_velocity)
+                              position=state.dof_position, velocity=state.dof_velocity)
         gaps = build_dof_state(header=msg.header, sample=msg.sample, names=self._channels,
-                        position=state.gap_position, velocity=state.gap_velocity)
+                               position=state.gap_position, velocity=state.gap_velocity)
         self._cache.publish(msg.sample, (self._dof_pub, dof), (self._gap_pub, gaps))
         self.diagnostics.set(DiagnosticStatus.OK, 'running', last_sample=msg.sample)
 

@@ -70,6 +70,6 @@ class SensorModelNode(Node):
             self.diagnostics.reject(self.get_logger(), truth.sample, str(error), self._cache.sample)
             return
         out = build_sensor_sample(header=truth.header, sample=truth.sample,
-                           channel_ids=self._channel_ids, volts=volts)
+                                  channel_ids=self._channel_ids, volts=volts)
         self._cache.publish(truth.sample, (self._publisher, out))
         self.diagnostics.set(DiagnosticStatus.OK, 'running', last_sample=truth.sample)
