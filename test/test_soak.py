@@ -21,8 +21,10 @@ def test_a_minute_of_the_ball_loses_nothing_and_does_not_drift(tmp_path):
     assert 6 <= len(result.late_rate) <= 7 and len(result.latency_p99_ms) == len(result.late_rate)
     assert all(0.0 <= r <= 1.0 for r in result.late_rate) and np.all(np.isfinite(result.latency_p99_ms))
     # The runner and the graph's one process (with the recorder) stay flat after start-up; the emulator keeps
-    # its per-sample log in memory by design (about 0.2 kB a sample: ~1.2 MB a minute at 100 Hz).
-    drift = slopes(result)
+    # its per-sample log in memory by design (about 0.2 kB a sample: ~1.2 MB a minute at 100 Hz).  Start-up
+    # is the first 20 s: on a busy machine the container is still growing to its plateau at 10 s (under
+    # load, this build and the one before: 176-208 MB at 10 s, then 257-259 MB from 20 s to the end).
+    drift = slopes(result, start_up=2)
     assert {'rss runner', 'rss container', 'rss device_emulator'} <= set(drift)
     assert drift['rss container'] < 5.0 and drift['rss runner'] < 5.0, drift
     # The verdict is the whole run's (a busy machine can lose the ball: then it says so).

@@ -178,16 +178,16 @@ def _machine_pauses(result, probe, run):
                                    f'{PAUSE_WINDOW_S:g} s before it: the run\'s own')
 
 
-def slopes(result):
-    """Least-squares slope per minute of every series of ``result``, skipping the first sample
-    (start-up): ``{series: slope}`` (MB/min, rate/min, ms/min)."""
+def slopes(result, start_up=1):
+    """Least-squares slope per minute of every series of ``result``, skipping its first ``start_up``
+    samples of the memory and bag series (start-up): ``{series: slope}`` (MB/min, rate/min, ms/min)."""
     def fit(x, y):
         x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
         keep = np.isfinite(y)
         return float(np.polyfit(x[keep], y[keep], 1)[0]) if keep.sum() >= 2 else float('nan')
-    minutes = result.minutes[1:]
-    out = {f'rss {name}': fit(minutes, values[1:]) for name, values in result.rss_mb.items()}
-    out['bag'] = fit(minutes, result.bag_mb[1:])
+    minutes = result.minutes[start_up:]
+    out = {f'rss {name}': fit(minutes, values[start_up:]) for name, values in result.rss_mb.items()}
+    out['bag'] = fit(minutes, result.bag_mb[start_up:])
     intervals = np.arange(len(result.late_rate)) * (result.minutes[1] - result.minutes[0] if len(result.minutes) > 1
                                                     else 1.0)
     out['late rate'] = fit(intervals, result.late_rate)
