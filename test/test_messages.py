@@ -10,13 +10,14 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Header
 
-from maglev_common.messages import MessageBuilder
+from maglev_common.messages import MessageBuilder, sample_stamp
 
 finite = st.floats(allow_nan=False, allow_infinity=False)
 values = st.lists(finite, min_size=0, max_size=6)
 stamps = st.builds(lambda sec, nanosec: Time(sec=sec, nanosec=nanosec),
                    st.integers(0, 2**31 - 1), st.integers(0, 999_999_999))
-headers = st.builds(lambda stamp, frame: Header(stamp=stamp, frame_id=frame), stamps, st.text(max_size=12))
+headers = st.builds(lambda stamp, frame: Header(stamp=stamp, frame_id=frame), stamps,
+                    st.text(st.characters(blacklist_characters='\x00'), max_size=12))   # (CDR strings end at a NUL)
 samples = st.integers(0, 2**63)
 
 
@@ -90,3 +91,11 @@ def test_field_checks_apply_when_ros_asks_for_them(monkeypatch):
     monkeypatch.delenv('ROS_PYTHON_CHECK_FIELDS')
     assert MessageBuilder(DofEffort)(header=Header(), sample=1, dof='heave', effort=1.0, reference=0.0,
                                      error=0.0).effort == 1.0
+
+
+@given(sample=st.integers(0, 10**9), rate=st.sampled_from([100.0, 250.0, 1000.0, 5000.0]))
+def test_a_sample_stamp_is_the_one_rclpy_gives(sample, rate):
+    from rclpy.time import Time as RclpyTime
+
+    from maglev_common.timebase import sample_stamp_ns
+    assert sample_stamp(sample, rate) == RclpyTime(nanoseconds=sample_stamp_ns(sample, rate)).to_msg()

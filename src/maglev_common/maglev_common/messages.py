@@ -17,6 +17,10 @@ laid out otherwise (another rosidl version) is built by its constructor.
 
 import os
 
+from builtin_interfaces.msg import Time
+
+from .timebase import sample_stamp_ns
+
 
 def _check_fields():
     """What a generated constructor gives ``_check_fields`` when not told (its environment variable)."""
@@ -63,3 +67,13 @@ class MessageBuilder:
         parts = ([f'missing {", ".join(missing)}'] if missing else []) + \
             ([f'unknown {", ".join(unknown)}'] if unknown else [])
         return TypeError(f'{self.msg_type.__name__} needs every field and no other: {"; ".join(parts)}')
+
+
+_build_time = MessageBuilder(Time)
+
+
+def sample_stamp(sample, rate_hz):
+    """The builtin_interfaces/Time stamp of control sample ``sample`` at ``rate_hz``
+    (:func:`maglev_common.timebase.sample_stamp_ns`), as rclpy's ``Time.to_msg`` would give it."""
+    sec, nanosec = divmod(sample_stamp_ns(sample, rate_hz), 1_000_000_000)
+    return _build_time(sec=sec, nanosec=nanosec)

@@ -35,23 +35,21 @@ import time
 from collections import deque
 
 import serial
-from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticStatus
 from maglev_msgs.msg import CoilCommand, SensorSample
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Header
 
-from maglev_common.messages import MessageBuilder
+from maglev_common.messages import MessageBuilder, sample_stamp
 from maglev_common.node import CLOCK_QOS, SAMPLE_QOS, StageDiagnostics, declare_parameters, run_node
-from maglev_common.timebase import sample_stamp_ns
 from maglev_common.validation import ConfigError
 
 from . import protocol as p
 from .config import DRIVER_PARAMETERS, check_driver
 
 READ_TIMEOUT_S = 0.01   # a read of the port returns after this long without data
-build_time, build_header = MessageBuilder(TimeMsg), MessageBuilder(Header)
+build_header = MessageBuilder(Header)
 build_sample, build_clock = MessageBuilder(SensorSample), MessageBuilder(ClockMsg)
 STALL_READS = 5         # the reader is stalled once this many read time-outs (or the device's) pass without it
 ARM_COMMANDS = 25       # the watchdogs are armed after this many commands (a graph's first are slow)
@@ -293,8 +291,7 @@ class SerialDriverNode(LifecycleNode):
         self._counts['samples'] += 1
         if self._counts['samples'] % 100 == 0:
             self.diagnostics.update(**self._counts)
-        sec, nanosec = divmod(sample_stamp_ns(tick, self._rate), 1_000_000_000)
-        stamp = build_time(sec=sec, nanosec=nanosec)
+        stamp = sample_stamp(tick, self._rate)
         if self.values['publish_clock']:
             self._clock_pub.publish(build_clock(clock=stamp))
             self.diagnostics.count(self._clock_pub)

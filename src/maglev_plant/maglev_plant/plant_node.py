@@ -28,7 +28,6 @@ physical range (a failure of the model, :class:`~maglev_plant.plant.UnphysicalSt
 
 import math
 
-from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticStatus
 from maglev_msgs.msg import CoilCommand, PlantTruth, RecordProgress
 from rclpy.clock import Clock, ClockType
@@ -36,10 +35,9 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Header
 
-from maglev_common.messages import MessageBuilder
+from maglev_common.messages import MessageBuilder, sample_stamp
 from maglev_common.node import (CLOCK_QOS, SAMPLE_QOS, StageDiagnostics, StopNode,
                                 declare_parameters, run_node, wall_time)
-from maglev_common.timebase import sample_stamp_ns
 
 from .config import (BALL_PLANT_PARAMETERS, BEAM_PLANT_PARAMETERS, PLANT_PARAMETERS, PLATE_PLANT_PARAMETERS,
                      build_ball_plant, build_beam_plant, build_plant, build_plate_plant)
@@ -50,7 +48,7 @@ EXIT_DIVERGED = 4
 EXIT_UNPHYSICAL = 5
 EXIT_RECORDER_TIMEOUT = 6
 FRAME_ID = 'base_link_frd'  # body frame, x forward, y right, z down (seed 001's gap convention)
-build_time, build_header = MessageBuilder(TimeMsg), MessageBuilder(Header)
+build_header = MessageBuilder(Header)
 build_truth, build_clock = MessageBuilder(PlantTruth), MessageBuilder(ClockMsg)
 
 
@@ -98,8 +96,7 @@ class PlantNode(Node):
 
     def _publish_sample(self):
         sample = self.plant.sample(self.k)
-        sec, nanosec = divmod(sample_stamp_ns(self.k, self.plant.rate), 1_000_000_000)
-        stamp = build_time(sec=sec, nanosec=nanosec)
+        stamp = sample_stamp(self.k, self.plant.rate)
         self._truth_msg = build_truth(
             header=build_header(stamp=stamp, frame_id=FRAME_ID), sample=self.k, dof_names=self._dof_names,
             dof_position=sample.position, dof_velocity=sample.velocity, magnet_gaps=sample.magnet_gaps,
