@@ -259,6 +259,7 @@ class GraphMonitor:
             node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics_raw, SAMPLE_QOS, raw=True,
                                      callback_group=callback_group)
         self.complete_through = -1
+        self._at_floor = len(self.ledgers)
         self._progress = None
         self._published_progress = -2
         self._last = round(plan.duration_s * rate)
@@ -297,11 +298,17 @@ class GraphMonitor:
             if handler is not None:
                 handler(msg)
             if behind and ledger.complete_through > self.complete_through:
-                self._advance()   # (only a topic the record was waiting for can move it on)
+                self._at_floor -= 1    # (only a topic the record was waiting for can move it on)
+                if not self._at_floor:
+                    self._advance()
         return on_sample
 
     def _advance(self):
-        self.complete_through = min(ledger.complete_through for ledger in self.ledgers.values())
+        """Every topic has left the floor ``complete_through``: the new floor is the least of them, and
+        :attr:`_at_floor` how many topics are at it (the record moves on when the last of those does)."""
+        floors = [ledger.complete_through for ledger in self.ledgers.values()]
+        self.complete_through = min(floors)
+        self._at_floor = floors.count(self.complete_through)
         if self.closed_wall is None and self.complete_through >= 0:
             self.closed_wall = time.monotonic()    # every stage has answered sample 0: the loop is closed
         if self._progress is not None and (self.complete_through >= self._published_progress + PROGRESS_STEP
