@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from maglev_common.discrete import DiscreteFilter
-from maglev_plant.body import four_corner_geometry
+from maglev_common.coordinates import four_corner_geometry
 from maglev_sensors.config import GAP_OFFSETS, GAP_SLOPES
 from maglev_sensors.measurement import MeasurementProcessor, gap_to_dof_matrix
 

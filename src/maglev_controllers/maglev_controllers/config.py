@@ -19,12 +19,10 @@ from typing import Callable, NamedTuple
 
 import numpy as np
 
-from maglev_common.coordinates import CORNER_GAPS, VEHICLE_DOFS
+from maglev_common.coordinates import CORNER_GAPS, VEHICLE_DOFS, four_corner_geometry
 from maglev_common.parameters import ParameterSpec as P
 from maglev_common.schedule import StepSchedule
 from maglev_common.validation import ConfigError
-from maglev_plant.beam import BeamParameters
-from maglev_plant.body import four_corner_geometry
 
 from .allocation import DirectVoltage, ExactInverseAllocation, MinMaxAllocation, PassThroughAllocation
 
@@ -290,6 +288,8 @@ def build_pid(values):
     The design is python-control's ``feedback(G_c G_p, H)`` of the linear beam model,
     whose poles the node logs (seed 000 Table 8).
     """
+    from maglev_plant.beam import BeamParameters
+
     from .pid import PidController, beam_linear_model, beam_transfer_function, closed_loop
     args = [values[k] for k in ('mass', 'magnet_arm', 'cm_offset', 'beam_inertia', 'force_constant',
                                 'coil_resistance', 'coil_inductance', 'gravity', 'equilibrium_angle')]

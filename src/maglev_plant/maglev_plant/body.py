@@ -52,7 +52,6 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from maglev_common.coordinates import VEHICLE_DOFS
 from maglev_common.validation import ConfigError, non_negative, positive, vector
 
 from .coil import STATIC_STAGE, current_rates, settled_currents
@@ -307,39 +306,6 @@ def _matrix(field_name, rows, columns):
     if not rows:
         raise ConfigError(field_name, 'needs at least one row')
     return tuple(vector(f'{field_name}[{i}]', row, columns) for i, row in enumerate(rows))
-
-
-def four_corner_geometry(lateral, longitudinal, dofs=VEHICLE_DOFS):
-    """Corner rows of ``G`` (or ``S``) for the four-corner EMS vehicle of seed 001.
-
-    Corner sign table (docs/seeds/001_costa_vehicle.md sec. 1, from eqs. 3.13/3.14/3.38 and 3.45/3.48/3.52)::
-
-        corner  roll  pitch  torsion
-          1      -1    +1     -1
-          2      -1    -1     +1
-          3      +1    -1     -1
-          4      +1    +1     +1
-
-    Parameters
-    ----------
-    lateral : float
-        Half-spacing across the vehicle, m (magnets: B = 0.1575; sensors: b/2).
-    longitudinal : float
-        Half-spacing along the vehicle, m (magnets: L = 0.2565; sensors: l/2).
-    dofs : sequence of str
-        Which coordinates the body has (``torsion`` may be omitted).
-    """
-    signs = {'roll': (-1, -1, 1, 1), 'pitch': (1, -1, -1, 1), 'torsion': (-1, 1, -1, 1)}
-    arm = {'roll': lateral, 'pitch': longitudinal, 'torsion': lateral}
-    rows = []
-    for corner in range(4):
-        row = [1.0]
-        for dof in dofs[1:]:
-            if dof not in signs:
-                raise ConfigError('plant.dof_names', f'{dof!r} is not one of roll, pitch, torsion')
-            row.append(signs[dof][corner] * arm[dof])
-        rows.append(tuple(row))
-    return tuple(rows)
 
 
 @dataclass

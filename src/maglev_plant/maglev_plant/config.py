@@ -9,14 +9,14 @@ as the vehicle with three magnets) share the lockstep parameters.
 
 import math
 
-from maglev_common.coordinates import VEHICLE_DOFS
+from maglev_common.coordinates import VEHICLE_DOFS, four_corner_geometry
 from maglev_common.parameters import ParameterSpec as P
 from maglev_common.schedule import StepSchedule
 from maglev_common.validation import ConfigError
 
 from .ball import BallParameters, LevitatedBall
 from .beam import BeamParameters, PivotedBeam
-from .body import BodyParameters, MagnetSuspendedBody, four_corner_geometry
+from .body import BodyParameters, MagnetSuspendedBody
 from .plate import lamina_inertia, point_geometry
 from .coil import CoilParameters, DriverParameters
 from .plant import Plant

@@ -7,11 +7,10 @@ measurement processing of sec. 2.3-2.5 and 3.4.
 
 import math
 
-from maglev_common.coordinates import CORNER_ACCELS, CORNER_GAPS, VEHICLE_DOFS
+from maglev_common.coordinates import CORNER_ACCELS, CORNER_GAPS, VEHICLE_DOFS, four_corner_geometry
 from maglev_common.parameters import ParameterSpec as P
 from maglev_common.schedule import StepSchedule
 from maglev_common.validation import ConfigError
-from maglev_plant.body import four_corner_geometry
 
 from .accelerometer import AccelerometerArray
 from .adc import AdcChannel

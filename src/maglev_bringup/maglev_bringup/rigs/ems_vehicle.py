@@ -7,11 +7,10 @@ The scenario may set ``coil_kv`` (the plant's true magnet constants) and
 ``sensor_faults`` per channel.
 """
 
-from maglev_common.coordinates import CORNER_ACCELS, CORNER_GAPS, VEHICLE_DOFS
+from maglev_common.coordinates import CORNER_ACCELS, CORNER_GAPS, VEHICLE_DOFS, four_corner_geometry
 from maglev_common.parameters import resolve
 from maglev_common.validation import finite, known_keys, positive, vector
 from maglev_controllers.config import ALLOCATION_DOFS
-from maglev_plant.body import four_corner_geometry
 from maglev_plant.config import PLANT_PARAMETERS, build_plant
 from maglev_sensors.config import (ACCELEROMETER_PARAMETERS, GAP_SENSOR_PARAMETERS, MEASUREMENT_PARAMETERS,
                                    build_accelerometers, build_gap_sensors, build_measurement)
