@@ -2,6 +2,7 @@
 
 import math
 import subprocess
+import sys
 import time
 
 import pytest
@@ -205,3 +206,25 @@ def test_parameter_ranges_are_described_as_ros_ranges(ros):
     (inverse_rho,) = described['inverse_rho'].floating_point_range
     assert (inverse_rho.from_value, inverse_rho.to_value) == (1e-12, 1e15) and described['inverse_rho'].read_only
     assert not described['gains'].floating_point_range     # a list: its element range is text only
+
+
+NODES_WITHOUT_NUMBA = """
+import sys
+import rclpy
+from maglev_controllers.allocation_node import AllocationNode
+from maglev_controllers.rlq_node import RlqNode
+from maglev_sensors.accelerometer_node import AccelerometerNode
+from maglev_sensors.gap_sensor_node import GapSensorNode
+from maglev_sensors.measurement_node import MeasurementNode
+rclpy.init()
+nodes = [factory() for factory in (GapSensorNode, AccelerometerNode, MeasurementNode, RlqNode, AllocationNode)]
+print('numba imported' if 'numba' in sys.modules else 'numba not imported')
+"""
+
+
+def test_the_stage_processes_other_than_the_plant_do_not_import_numba():
+    # Only the plant runs compiled kernels; numba's import (0.4-0.6 s of CPU) would be paid at the
+    # start of every other process of a one-process-per-node run (BENCHMARKS.md, levers).
+    out = subprocess.run([sys.executable, '-c', NODES_WITHOUT_NUMBA], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.strip().splitlines()[-1] == 'numba not imported'
