@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from maglev_controllers.allocation import ExactInverseAllocation, PassThroughAllocation
 from maglev_common.coordinates import four_corner_geometry
+from maglev_controllers.allocation import ExactInverseAllocation, PassThroughAllocation
 
 B, L = 0.1575, 0.2565
 KV = [6.0e-4, 7.2e-4, 6.1e-4, 7.8e-4]

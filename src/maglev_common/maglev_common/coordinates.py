@@ -1,4 +1,5 @@
-"""Names of the coordinates and channels the rigs share (REP 103 body frame, FRD as in seed 001).
+"""Names of the coordinates and channels the rigs share (REP 103 body frame, FRD as in seed 001),
+and the vehicle's corner geometry (:func:`four_corner_geometry`).
 
 The seed-001 vehicle's rigid-body coordinates are heave (m, down +), roll, pitch
 (rad) and torsion (rad, the twist between front and rear bogies); its four
