@@ -20,9 +20,9 @@ docs/reliability.md`` replaces its section there; ``--quick`` runs a few faults 
 
     source ./env.sh && python scripts/fault_campaign.py --write docs/reliability.md
 
-Every case runs in a process of its own, DDS over UDP only (``FASTDDS_BUILTIN_TRANSPORTS=UDPv4``): a
-process killed while it holds a Fast DDS shared-memory port leaves its segment behind for the next
-run to trip over.
+Every case runs in a process of its own, DDS over UDP on the loopback interface only
+(:func:`maglev_bringup.launcher.udp_only`): a process killed while it creates a Fast DDS
+shared-memory port leaves the port's semaphore taken, and later processes that open it wait for ever.
 """
 
 import argparse
@@ -39,6 +39,7 @@ from maglev_bringup.bench import machine, write_section
 from maglev_bringup.fault_injection import Fault
 from maglev_bringup.hil import DRIVER, realtime_stability, run_hil
 from maglev_bringup.landing import landing
+from maglev_bringup.launcher import udp_only
 from maglev_bringup.plan import SIMULATED_ROLES, Role
 from maglev_bringup.scenario import compile_scenario
 from maglev_common.validation import ConfigError
@@ -47,7 +48,7 @@ RIGS = {'ball': 'config/scenarios/mota_ball_redesign.yaml', 'vehicle': 'config/s
 STOPS_S = (0.2, 0.5, 2.0)
 WATCH_S = 2.5           # the run goes on this long after the fault (the landing is in the log)
 BEGIN, END = '<!-- fault campaign: begin -->', '<!-- fault campaign: end -->'
-os.environ['FASTDDS_BUILTIN_TRANSPORTS'] = 'UDPv4'
+os.environ.update(udp_only())
 
 
 def faults(plan, composed, at_s):

@@ -7,6 +7,7 @@ import pytest
 from maglev_bringup.fault_injection import Fault
 from maglev_bringup.hil import realtime_stability, run_hil
 from maglev_bringup.landing import landing
+from maglev_bringup.launcher import udp_only
 from maglev_bringup.scenario import compile_scenario
 
 pytestmark = pytest.mark.realtime
@@ -18,11 +19,12 @@ ATTEMPTS = 3
 
 
 @pytest.fixture(autouse=True)
-def udp_only(monkeypatch):
-    """DDS over UDP only, as scripts/fault_campaign.py runs: a process killed while it opens a Fast DDS
-    shared-memory port (a sender creates the port of a reader it has not reached yet) leaves an empty
-    segment, on which every later sender to that port spins for ever."""
-    monkeypatch.setenv('FASTDDS_BUILTIN_TRANSPORTS', 'UDPv4')
+def udp_only_dds(monkeypatch):
+    """DDS over UDP only, as scripts/fault_campaign.py runs: a process killed while it creates a Fast
+    DDS shared-memory port (a sender creates the port of a reader it has not reached yet) leaves the
+    port's semaphore taken, on which every later opener of that port waits for ever."""
+    for name, value in udp_only().items():
+        monkeypatch.setenv(name, value)
 
 
 @pytest.mark.parametrize('fault, named', [
@@ -41,6 +43,7 @@ def test_a_fault_is_named_and_the_ball_lands_clear_of_its_coil(tmp_path, fault, 
     for attempt in range(ATTEMPTS):
         result = run_hil(BALL, str(tmp_path / f'run{attempt}'), duration=AT_S + 2.0, inject=fault,
                          after_landing_s=1.0)
+        assert result.fault_at_s is not None, f'the fault was never injected: {result.failure}'
         figures = landing(result.log, result.fault_at_s, plan.gap_stops, safe)
         if figures.levitating_before:
             break

@@ -24,7 +24,7 @@ from maglev_bringup.closed_loop import ClosedLoop, rig_models
 from maglev_bringup.device import EmulatedDevice
 from maglev_bringup.fault_injection import Fault
 from maglev_bringup.hil import _unmatched, closed_loop_window, realtime_stability, run_hil, summary, settled_offset
-from maglev_bringup.launcher import executable_path
+from maglev_bringup.launcher import executable_path, udp_only
 from maglev_bringup.scenario import compile_scenario
 from maglev_common.node import StageDiagnostics
 from maglev_hardware import protocol as p
@@ -206,7 +206,8 @@ def test_a_composed_wall_clock_graph_records_in_its_container_and_loses_nothing(
 def test_a_composed_run_whose_container_is_killed_keeps_a_bag_that_opens(tmp_path, monkeypatch):
     """SIGKILL of the container takes its recorder with it: the run names the exit, and the bag the
     recorder left (no metadata.yaml) is rebuilt from its complete records, the original kept beside it."""
-    monkeypatch.setenv('FASTDDS_BUILTIN_TRANSPORTS', 'UDPv4')   # (as in test_faults: no half-made SHM port left)
+    for name, value in udp_only().items():     # (as in test_faults: no half-made SHM port left)
+        monkeypatch.setenv(name, value)
     bag = tmp_path / 'bag'
     result = run_hil(BALL, str(tmp_path / 'hil'), duration=2.0, composed=True, bag_path=str(bag),
                      inject=Fault('kill', 'container', 1.0), after_landing_s=0.5)
@@ -554,11 +555,11 @@ def test_a_node_killed_during_a_wall_clock_run_fails_the_run_naming_it(tmp_path)
     """One process per node: SIGKILL of the ball's controller while the loop runs: exit 1, not stable,
     the failure names the node (and the driver still lands)."""
     out = tmp_path / 'rt'
-    # UDP only: a process killed while it holds a Fast DDS shared-memory port leaves the port's
-    # segment and lock in /dev/shm, which later participants on the machine then have to reclaim.
+    # UDP only: a process killed while it creates a Fast DDS shared-memory port leaves the port's
+    # semaphore taken, and later participants on the machine that open the port wait for ever.
     run = subprocess.Popen(['maglev', 'run', BALL, '--out', str(out), '--realtime', '--no-bag'],
                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                           env=dict(os.environ, FASTDDS_BUILTIN_TRANSPORTS='UDPv4'))
+                           env=dict(os.environ, **udp_only()))
     driver_log = out / 'logs' / 'serial_driver_node.log'
     deadline = time.monotonic() + 120.0
     while time.monotonic() < deadline and not (driver_log.exists() and 'streaming from' in driver_log.read_text()):

@@ -50,3 +50,10 @@ def test_every_magnet_counts_the_fastest_touchdown_wins():
 def test_a_fault_after_the_log_is_refused():
     with pytest.raises(ValueError, match='after the log'):
         landing(_log([5e-3] * 3, [3.0] * 3), 200.0, STOPS, [0.0])
+
+
+def test_a_fault_never_injected_or_a_log_without_ticks_is_refused_by_name():
+    with pytest.raises(ValueError, match='never injected'):
+        landing(_log([5e-3] * 3, [3.0] * 3), None, STOPS, [0.0])
+    with pytest.raises(ValueError, match='no ticks'):
+        landing({}, 100.0, STOPS, [0.0])

@@ -11,7 +11,7 @@ import rclpy
 from maglev_msgs.msg import DofState
 
 from maglev_bringup.bag import open_output_bag, read_messages
-from maglev_bringup.launcher import executable_path
+from maglev_bringup.launcher import executable_path, udp_only
 from maglev_common.node import SAMPLE_QOS
 from maglev_common.validation import ConfigError
 
@@ -91,10 +91,10 @@ def test_a_run_killed_mid_run_leaves_a_bag_that_report_recovers(scenario_file, t
     without a traceback; `maglev bag recover` then finds nothing to do."""
     path = scenario_file('costa_sensor_offset', duration_s=4.0)
     out = tmp_path / 'run'
-    # UDP only: a process killed while it holds a Fast DDS shared-memory port leaves the port's
-    # segment and lock in /dev/shm, which later participants on the machine then have to reclaim.
+    # UDP only: a process killed while it creates a Fast DDS shared-memory port leaves the port's
+    # semaphore taken, and later participants on the machine that open the port wait for ever.
     runner = subprocess.Popen(['maglev', 'run', path, '--out', str(out)], stdout=subprocess.DEVNULL,
-                              stderr=subprocess.DEVNULL, env=dict(os.environ, FASTDDS_BUILTIN_TRANSPORTS='UDPv4'))
+                              stderr=subprocess.DEVNULL, env=dict(os.environ, **udp_only()))
     try:
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline:   # until the bag holds a few hundred samples

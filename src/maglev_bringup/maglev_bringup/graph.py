@@ -33,7 +33,7 @@ from maglev_plant.plant_node import EXIT_COMMAND_TIMEOUT, EXIT_DIVERGED, EXIT_RE
 from .accounting import TopicLedger, audit, cdr_sample, clock_period_samples, clock_sample, stamp_sample
 from .bag import BagWriter, offered_qos
 from .container import node_factory
-from .launcher import (NAMESPACE, container_command, container_spec, node_command, node_environment, stage_topic,
+from .launcher import (NAMESPACE, container_command, container_spec, node_command, run_environment, stage_topic,
                        start_process, stop_processes, write_params_file)
 from .live_view import live_view, message_sink
 from .plan import SIMULATED_ROLES, Role
@@ -479,7 +479,7 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
     else:
         commands, logs_dir = launch_commands(plan, local_nodes(plan, nodes), out_dir, composed)
 
-    env = node_environment(domain_id)
+    env = run_environment(domain_id)
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=int(env.get('ROS_DOMAIN_ID', '0') or 0))
     node = executor = bag = monitor = graph = plant = None
@@ -629,7 +629,7 @@ def run_rig(plan, out_dir, domain_id=None, composed=False, progress=None):
     side's.
     """
     commands, logs_dir = launch_commands(plan, local_nodes(plan, 'rig'), out_dir, composed)
-    env = node_environment(domain_id)
+    env = run_environment(domain_id)
     processes, logs, exit_codes, failure = {}, [], {}, ''
     start = time.monotonic()
     plant_name = 'container' if composed else plan.plant().name

@@ -40,7 +40,7 @@ from .closed_loop import ClosedLoop
 from .fault_injection import FaultInjector
 from .graph import FINALS_TIMEOUT_S, GraphMonitor, launch_commands, start_logged
 from .graph_recorder_node import NODE_NAME as RECORDER, recorded_counts
-from .launcher import NAMESPACE, executable_path, node_environment, stage_topic, stop_processes
+from .launcher import NAMESPACE, executable_path, run_environment, stage_topic, stop_processes
 from .live_view import live_view, message_sink
 from .metrics import (ANGLE_TOLERANCE_RAD, FINAL_WINDOW_S, HEAVE_TOLERANCE_M, contact_verdict, judged,
                       nominal_signals)
@@ -228,7 +228,7 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
     plan = compile_scenario(scenario)
     duration = plan.duration_s if duration is None else duration
     link, log_path = os.path.join(out_dir, 'daq'), os.path.join(out_dir, 'device.json')
-    env = node_environment(domain_id)
+    env = run_environment(domain_id)
     control = [n for n in plan.nodes if n.role not in SIMULATED_ROLES]
     contained = composed and bag_path is not None     # the recorder runs in the graph's container
     recorder = [recorder_launch(scenario, bag_path)] if contained else []
@@ -397,7 +397,7 @@ def run_device_side(scenario, out_dir, faults=None, domain_id=None, progress=Non
     """
     plan = compile_scenario(scenario)
     link, log_path = os.path.join(out_dir, 'daq'), os.path.join(out_dir, 'device.json')
-    env = node_environment(domain_id)
+    env = run_environment(domain_id)
     commands, logs_dir = launch_commands(plan, [driver_launch(plan, link)], out_dir, composed=False)
     processes, logs, result = {}, [], HilResult(log={})
     context = rclpy.Context()

@@ -44,8 +44,18 @@ def landing(log, fault_wall_s, stops, safe_volts, tolerance_v=1e-3, before_s=0.5
     before_s : float
         The window before the fault in which the rig must have been levitating (off its stops)
         for the fault to be the cause of what follows, s.
+
+    Raises
+    ------
+    ValueError
+        With no fault time (``None``: the fault was never injected), a log without ticks, or a
+        fault after the log's last tick.
     """
-    wall = np.asarray(log['wall_s'], dtype=float)
+    if fault_wall_s is None:
+        raise ValueError('no fault time: the fault was never injected')
+    wall = np.asarray(log.get('wall_s', []), dtype=float)
+    if wall.size == 0:
+        raise ValueError('the device log has no ticks (wall_s is empty or missing)')
     volts = np.asarray(log['volts'], dtype=float)
     gaps = np.asarray(log['magnet_gaps'], dtype=float)
     at_stop = np.asarray(log['at_stop'], dtype=bool)

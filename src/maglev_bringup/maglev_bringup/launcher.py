@@ -18,6 +18,7 @@ from ament_index_python.packages import PackageNotFoundError, get_package_prefix
 
 from maglev_common.executor import spin_until
 
+from . import fastdds_shm
 from .scenario import config_dir
 
 NAMESPACE = '/maglev'
@@ -25,6 +26,8 @@ STOP_GRACE_S = 5.0
 PR_SET_PDEATHSIG = 1
 #: Fast DDS defaults of the node processes (config/dds: reliable writers' heartbeat period).
 DDS_PROFILES = ('dds', 'fastdds_profiles.xml')
+#: The same with DDS over UDP on the loopback interface only, no shared memory (:func:`udp_only`).
+UDP_LOOPBACK_PROFILES = ('dds', 'fastdds_udp_loopback.xml')
 
 
 def executable_path(package, executable):
@@ -37,15 +40,41 @@ def executable_path(package, executable):
     return os.path.join(prefix, 'lib', package, executable)
 
 
-def node_environment(domain_id=None):
-    """The environment of the node processes: this one's, with ``ROS_DOMAIN_ID`` = ``domain_id`` (if
-    given) and the project's Fast DDS profiles file unless one is named already."""
+def run_environment(domain_id=None):
+    """The environment of a run's node processes, this host made ready for them.
+
+    This process's environment, with ``ROS_DOMAIN_ID`` = ``domain_id`` (if given) and the project's
+    Fast DDS profiles file unless one is named already.  First the Fast DDS shared-memory files that
+    killed processes left in ``/dev/shm`` are removed (:mod:`~maglev_bringup.fastdds_shm`: a port
+    left half created stops discovery on the whole host), and what was removed is said on stderr.
+    """
+    removed = fastdds_shm.reclaim()
+    if removed:
+        print(f'maglev: removed {len(removed)} Fast DDS shared-memory files of killed processes from '
+              f'{fastdds_shm.SHM_DIRECTORY}: {"; ".join(f"{k} ({v})" for k, v in sorted(removed.items()))}',
+              file=sys.stderr)
     env = dict(os.environ)
     if domain_id is not None:
         env['ROS_DOMAIN_ID'] = str(domain_id)
     if not env.get('FASTRTPS_DEFAULT_PROFILES_FILE') and not env.get('FASTDDS_DEFAULT_PROFILES_FILE'):
         env['FASTRTPS_DEFAULT_PROFILES_FILE'] = os.path.join(config_dir(), *DDS_PROFILES)
     return env
+
+
+def udp_only():
+    """The environment variables that put a process's DDS on UDP over the loopback interface only.
+
+    With ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` (env.sh's default) rmw_fastrtps sets the
+    transports itself, shared memory among them, and ``FASTDDS_BUILTIN_TRANSPORTS`` is ignored.
+    Runs that kill a node on purpose (the fault campaign) use these instead: the range is left to
+    the middleware (``SYSTEM_DEFAULT``) and the profiles file gives UDP on 127.0.0.1 only, so a
+    process killed while it creates a shared-memory port cannot leave one (see
+    :mod:`~maglev_bringup.fastdds_shm`).  ``FASTDDS_BUILTIN_TRANSPORTS=UDPv4`` is for a process
+    whose Fast DDS read its profiles before these were set (a test session's runner): it is read at
+    each participant's creation.
+    """
+    return {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SYSTEM_DEFAULT', 'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4',
+            'FASTRTPS_DEFAULT_PROFILES_FILE': os.path.join(config_dir(), *UDP_LOOPBACK_PROFILES)}
 
 
 def split_run_problem(domain_id, environ=None):

@@ -17,7 +17,6 @@ graph nodes and the monitor in one process, as ``maglev run --composed`` runs th
 
 import argparse
 import os
-import signal
 import subprocess
 import sys
 import tempfile
@@ -178,6 +177,7 @@ def _serve(names, executor_kind):
 def measure(executor_kind='lean', composed=False, domain_id=None):
     """Samples per second of the shape with ``executor_kind`` over :data:`SAMPLES` lockstep samples: one
     process per node, or ``composed`` (every node and the monitor in one process)."""
+    from .launcher import stop_processes     # not in the relays' processes, which import this module
     env = dict(os.environ)
     env['ROS_DOMAIN_ID'] = str(domain_id if domain_id is not None else
                                90 + 2 * EXECUTORS.index(executor_kind) + int(composed))
@@ -205,10 +205,9 @@ def measure(executor_kind='lean', composed=False, domain_id=None):
             raise RuntimeError(f'the {executor_kind} shape bench failed (plant exit {plant.returncode})')
         return float(text.splitlines()[-1])
     finally:
-        for process in relays:
-            if process.poll() is None:
-                os.killpg(process.pid, signal.SIGKILL)
-            process.wait()
+        # SIGINT first (stop_processes): a relay killed outright while it opens a Fast DDS
+        # shared-memory port leaves the port unusable for every later process (fastdds_shm).
+        stop_processes({f'relay {k}': process for k, process in enumerate(relays)})
 
 
 def main(argv=None):

@@ -59,11 +59,16 @@ def two_hosts(tag=None):
 
 
 def side_environment(peer_ip, environ=None):
-    """The environment of one side: the split run's explicit domain, the other side as the only
-    static peer, discovery otherwise on localhost, DDS over UDP only."""
+    """The environment of one side: the split run's explicit domain, the other side as a static peer,
+    DDS over UDP only.
+
+    The discovery range is ``SUBNET``: with ``LOCALHOST`` rmw_fastrtps adds its shared-memory
+    transport whatever ``FASTDDS_BUILTIN_TRANSPORTS`` says, and the two namespaces share
+    ``/dev/shm``, so the samples would not cross the link between them.
+    """
     return dict(os.environ if environ is None else environ, ROS_DOMAIN_ID=SPLIT_DOMAIN_ID,
                 ROS_STATIC_PEERS=peer_ip, FASTDDS_BUILTIN_TRANSPORTS='UDPv4',
-                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+                ROS_AUTOMATIC_DISCOVERY_RANGE='SUBNET')
 
 
 def side_command(namespace, command):
