@@ -91,3 +91,16 @@ def test_a_semaphore_is_taken_only_while_its_value_stays_zero(semaphore, value, 
 
 def test_a_semaphore_that_does_not_exist_is_not_taken():
     assert not semaphore_taken(f'maglev_test_absent_{os.getpid()}')
+
+
+def test_a_file_this_process_may_not_remove_is_left_and_not_reported(tmp_path, monkeypatch):
+    _files(tmp_path, 'fastrtps_port7004', 'sem.fastrtps_port7004_mutex', size=0)
+    real_unlink = os.unlink
+
+    def unlink(path):
+        if path.endswith('sem.fastrtps_port7004_mutex'):
+            raise PermissionError(13, 'Operation not permitted', path)     # another user's, sticky /dev/shm
+        real_unlink(path)
+    monkeypatch.setattr(os, 'unlink', unlink)
+    assert set(reclaim(str(tmp_path), is_taken=_taken())) == {'fastrtps_port7004'}
+    assert os.listdir(tmp_path) == ['sem.fastrtps_port7004_mutex']

@@ -132,7 +132,10 @@ def stale_files(directory=SHM_DIRECTORY, min_age_s=MIN_AGE_S, now=None, is_taken
         port = _PORT.match(name) is not None
         mutex = _PORT_MUTEX.match(name)
         if port:
-            empty = os.stat(os.path.join(directory, name)).st_size == 0
+            try:
+                empty = os.stat(os.path.join(directory, name)).st_size == 0
+            except FileNotFoundError:
+                continue
             taken = _mutex_name(name) in names and is_taken(_mutex_name(name)[len('sem.'):])
             if empty or taken:
                 why = (f'a port without a lock file, {"empty" if empty else "its semaphore taken"}: '
@@ -146,12 +149,15 @@ def stale_files(directory=SHM_DIRECTORY, min_age_s=MIN_AGE_S, now=None, is_taken
 
 
 def reclaim(directory=SHM_DIRECTORY, min_age_s=MIN_AGE_S, is_taken=semaphore_taken):
-    """Remove :func:`stale_files` of ``directory``; returns ``{file name: why}`` of those removed."""
+    """Remove :func:`stale_files` of ``directory``; returns ``{file name: why}`` of those removed.
+
+    A file this process may not remove (another user's, in a sticky ``/dev/shm``) is left where it is.
+    """
     removed = {}
     for name, why in stale_files(directory, min_age_s, is_taken=is_taken).items():
         try:
             os.unlink(os.path.join(directory, name))
-        except FileNotFoundError:
+        except (FileNotFoundError, PermissionError):
             continue
         removed[name] = why
     return removed
