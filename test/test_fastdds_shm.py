@@ -104,3 +104,19 @@ def test_a_file_this_process_may_not_remove_is_left_and_not_reported(tmp_path, m
     monkeypatch.setattr(os, 'unlink', unlink)
     assert set(reclaim(str(tmp_path), is_taken=_taken())) == {'fastrtps_port7004'}
     assert os.listdir(tmp_path) == ['sem.fastrtps_port7004_mutex']
+
+
+def test_the_udp_only_profiles_keep_the_default_profiles_writer_settings():
+    """fastdds_udp_loopback.xml is fastdds_profiles.xml plus the UDP participant: its writer
+    profile (the heartbeat period the shutdown relies on) must not drift from the default's."""
+    import xml.etree.ElementTree as ElementTree
+
+    from maglev_bringup.launcher import DDS_PROFILES, UDP_LOOPBACK_PROFILES
+    from maglev_bringup.scenario import config_dir
+
+    def writer(parts):
+        root = ElementTree.parse(os.path.join(config_dir(), *parts)).getroot()
+        found = [element for element in root if element.tag.endswith('data_writer')]
+        assert len(found) == 1, parts
+        return ElementTree.tostring(found[0])
+    assert writer(UDP_LOOPBACK_PROFILES) == writer(DDS_PROFILES)

@@ -59,8 +59,9 @@ def _held(path):
     return False
 
 
-def _mutex_name(stem):
-    return f'sem.{stem}_mutex'
+def _semaphore(stem):
+    """The name of the semaphore of the port ``stem``; its file is ``sem.<name>``."""
+    return f'{stem}_mutex'
 
 
 def semaphore_taken(name, taken_for_s=TAKEN_FOR_S):
@@ -123,27 +124,26 @@ def stale_files(directory=SHM_DIRECTORY, min_age_s=MIN_AGE_S, now=None, is_taken
         locked_stems.add(stem)
         if old(name) and not _held(os.path.join(directory, name)):
             why = f'its lock file {name} is held by no process'
-            for member in (name, stem, _mutex_name(stem)):
+            for member in (name, stem, f'sem.{_semaphore(stem)}'):
                 if member in names:
                     stale[member] = why
     for name in sorted(names):
         if name in stale or name in locked_stems or not old(name):
             continue
-        port = _PORT.match(name) is not None
         mutex = _PORT_MUTEX.match(name)
-        if port:
+        if _PORT.match(name):
             try:
                 empty = os.stat(os.path.join(directory, name)).st_size == 0
             except FileNotFoundError:
                 continue
-            taken = _mutex_name(name) in names and is_taken(_mutex_name(name)[len('sem.'):])
-            if empty or taken:
+            semaphore_file = f'sem.{_semaphore(name)}'
+            if empty or (semaphore_file in names and is_taken(_semaphore(name))):
                 why = (f'a port without a lock file, {"empty" if empty else "its semaphore taken"}: '
                        'its creator died setting it up')
                 stale[name] = why
-                if _mutex_name(name) in names:
-                    stale[_mutex_name(name)] = why
-        elif mutex and mutex.group('stem') not in names and is_taken(name[len('sem.'):]):
+                if semaphore_file in names:
+                    stale[semaphore_file] = why
+        elif mutex and mutex.group('stem') not in names and is_taken(_semaphore(mutex.group('stem'))):
             stale[name] = 'a taken port semaphore without its port: its creator died creating the port'
     return stale
 
