@@ -69,9 +69,10 @@ def test_roll_on_the_real_sensor_geometry_is_stiffer_than_the_seed_assumed(scena
 
 def test_coil_dynamics_add_lag_and_need_supply_headroom(scenario_file):
     """The R-L coils behind the current loop (rig costa_vehicle_coils) lag the seed's static
-    stage: more overshoot, same steady state."""
-    static = _metrics(scenario_file('costa_heave_step', control_rate_hz=1000.0, duration_s=4.0))
-    coils = _metrics(scenario_file('costa_heave_step_coils', control_rate_hz=1000.0, duration_s=4.0))
+    stage: more overshoot, same steady state (2 s after the load step: at 1 s the slow integral mode
+    of both is still a few micrometres from it)."""
+    static = _metrics(scenario_file('costa_heave_step', control_rate_hz=1000.0))
+    coils = _metrics(scenario_file('costa_heave_step_coils', control_rate_hz=1000.0))
     assert coils['stable'], coils['stability']
     assert coils['signals']['heave']['reference_step']['overshoot_pct'] > \
         static['signals']['heave']['reference_step']['overshoot_pct'] + 3.0

@@ -7,8 +7,10 @@ array state: the plant's own kernels (:func:`maglev_plant.body.measure`,
 :func:`~maglev_plant.body.advance_rk4`), then the gap sensors and accelerometers (calibration
 line or ``U_rest - S a/g``, white noise, the 12-bit A/D, stuck/dropout faults), the channel
 health checks, the measurement (calibration, the accelerometer reference mean, the Tustin
-``1/(s + w_c)`` velocity filter, ``T = pinv(S)``), the RLQ laws (Tustin integral) and the
-allocation (exact inverse, min-max or pass-through, then the inverse force law).
+``1/(s + w_c)`` velocity filter, ``T = pinv(S)``), the RLQ laws (Tustin integral; with
+``actuation: next_tick`` the forward-rectangle integral and ``K4`` on the previous effort) and the
+allocation (exact inverse, min-max or pass-through, then the inverse force law), the command
+taking effect at once or at the next tick as the plant's ``actuation`` says.
 
 Every operation is the Python stage's, in the same order, on the same float64 values; the
 inputs that do not depend on the loop are evaluated before it by the stages' own objects (the
@@ -24,6 +26,7 @@ import math
 import numpy as np
 from numba import njit
 
+from maglev_common.actuation import NEXT_TICK
 from maglev_controllers import allocation
 from maglev_controllers.allocation import ExactInverseAllocation, MinMaxAllocation
 from maglev_controllers.config import CONTROLLER_TYPES
@@ -118,8 +121,8 @@ def _run(first, end, last, inputs, body, sensors, processing, control, state, ou
      accel_has_adc, gap_noisy, accel_noisy) = sensors
     (m_slopes, m_offsets, m_sens, transform, m_gravity, reference_samples, vel_b, vel_a, health_v,
      health_n) = processing
-    (gains, int_b, int_a, sources, from_gaps, allocation, matrix, b_l, alloc_kv, max_volts, clamp) = control
-    (q, qd, c, volts, held_mass, held_torques, gap_healthy, gap_has, accel_healthy, accel_has, reference_volts,
+    (gains, int_b, int_a, sources, from_gaps, allocation, matrix, b_l, alloc_kv, max_volts, clamp, next_tick) = control
+    (q, qd, c, volts, next_volts, previous_efforts, held_mass, held_torques, gap_healthy, gap_has, accel_healthy, accel_has, reference_volts,
      averaged, vel_state, int_state, h_last, h_has, h_repeats, h_low, h_railed, h_previous, h_has_previous,
      fault) = state
     (o_time, o_q, o_qd, o_sensor_gaps, o_magnet_gaps, o_at_stop, o_currents, o_pos, o_vel, o_gaps, o_ref,
@@ -191,7 +194,11 @@ def _run(first, end, last, inputs, body, sensors, processing, control, state, ou
             error = references[k, j] - position
             y = int_b[j, 0] * error + int_state[j]
             int_state[j] = int_b[j, 1] * error - int_a[j, 1] * y
-            efforts[j] = -(y + gains[j, 0] * error + gains[j, 1] * rate)
+            if next_tick:
+                efforts[j] = -(y + gains[j, 0] * error + gains[j, 1] * rate + gains[j, 3] * previous_efforts[j])
+                previous_efforts[j] = efforts[j]
+            else:
+                efforts[j] = -(y + gains[j, 0] * error + gains[j, 1] * rate)
         # The allocation (maglev_controllers.allocation).
         if allocation == EXACT:
             forces = _product(matrix, efforts)
@@ -210,7 +217,11 @@ def _run(first, end, last, inputs, body, sensors, processing, control, state, ou
         o_time[k], o_pos[k], o_vel[k], o_gaps[k] = t, positions, rates, measured
         o_ref[k], o_effort[k], o_volts[k] = references[k], efforts, command
         if k < last:
-            volts[:] = command
+            if next_tick:       # the command of sample k acts from tick k + 1: the previous one over this period
+                volts[:] = next_volts
+                next_volts[:] = command
+            else:
+                volts[:] = command
             q_new, qd_new, c_new = advance_rk4(q, qd, c, volts, period, substeps, geometry, kv, contact,
                                                mass + held_mass[0], gravity, inertias, stiffness, damping,
                                                held_torques, model, coil, kf)
@@ -322,11 +333,16 @@ class CompiledLoop:
         a = self.allocation
         kind = EXACT if isinstance(a, ExactInverseAllocation) else MIN_MAX if isinstance(a, MinMaxAllocation) \
             else PASS_THROUGH
-        control = (np.array([law.gains for law in laws]), np.array([law.integral.b for law in laws]),
+        next_tick = self.plant.actuation == NEXT_TICK
+        if any(law.next_tick != next_tick for law in laws):
+            raise ValueError(f'compiled_loop: the plant\'s actuation is {self.plant.actuation} but the RLQ laws '
+                             'are not all designed for it')
+        gains = np.array([tuple(law.gains) + (0.0,) * (4 - len(law.gains)) for law in laws])
+        control = (gains, np.array([law.integral.b for law in laws]),
                    np.array([law.integral.a for law in laws]), sources, from_gaps, kind,
                    np.array(a.matrix) if kind == EXACT else np.zeros((1, 1)),
                    np.array([a.lateral, a.longitudinal]) if kind == MIN_MAX else np.zeros(2),
-                   np.array(a.magnet_kv), a.max_volts, a.negative_force == 'clamp')
+                   np.array(a.magnet_kv), a.max_volts, a.negative_force == 'clamp', next_tick)
         return body_args, sensors, processing, control
 
     def run(self, progress=None):
@@ -339,7 +355,8 @@ class CompiledLoop:
         n, channels, m = len(body.position), len(self.gaps.slopes), len(self.controllers)
         m_state = self.measurement
         state = (body.position.copy(), body.velocity.copy(), body.currents.copy(), np.array(body.coil_volts),
-                 np.zeros(1), np.zeros(n), np.zeros(channels), np.zeros(channels, dtype=np.bool_), np.zeros(channels),
+                 np.array(body.coil_volts),
+                 np.array([getattr(built.law, 'previous', 0.0) for _, built in self.controllers]), np.zeros(1), np.zeros(n), np.zeros(channels), np.zeros(channels, dtype=np.bool_), np.zeros(channels),
                  np.zeros(channels, dtype=np.bool_), np.array(m_state.reference_volts, dtype=float),
                  np.zeros(1, dtype=np.int64), np.array([f.state[0] for f in m_state.velocity_filters]),
                  np.array([built.law.integral.state[0] for _, built in self.controllers]),

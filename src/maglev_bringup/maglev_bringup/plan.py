@@ -61,6 +61,7 @@ class GraphPlan:
     control_rate_hz: float
     nodes: list
     kind: str                                       # the rig kind's name (:mod:`maglev_bringup.rigs`)
+    actuation: str = 'next_tick'                    # when a command takes effect (maglev_common.actuation)
     metrics: dict = field(default_factory=dict)
     dofs: list = field(default_factory=list)        # measured coordinates (dof_state)
     controlled: list = field(default_factory=list)  # those with a controller (rigid set: no torsion)
@@ -105,6 +106,7 @@ class RunSettings:
     ideal: bool             # ``sensors: ideal``: exact readings, no noise or quantisation
     noise_seed: int
     timeouts: dict          # {'startup_s', 'command_s'} as given
+    actuation: str = 'next_tick'   # when a command takes effect (maglev_common.actuation)
 
 
 @dataclass

@@ -17,6 +17,7 @@ import shutil
 
 import yaml
 
+from maglev_common.actuation import NEXT_TICK, ON_ARRIVAL, actuation_mode
 from maglev_common.parameters import resolve
 from maglev_common.validation import ConfigError, choice, in_range, known_keys, positive, vector
 from maglev_controllers.config import ALLOCATION_PARAMETERS, CONTROLLER_TYPES
@@ -28,7 +29,7 @@ from .plan import GraphPlan, NodeLaunch, Role, RunSettings
 from .rigs import DEFAULT_KIND, rig_kind
 from .scenario_fields import RIG_HEADER, section, steps
 
-SCENARIO_KEYS = ('name', 'description', 'rig', 'controllers', 'duration_s', 'control_rate_hz',
+SCENARIO_KEYS = ('name', 'description', 'rig', 'controllers', 'duration_s', 'control_rate_hz', 'actuation',
                  'sensors', 'noise_seed', 'initial', 'references', 'disturbances', 'sensor_faults',
                  'coil_kv', 'metrics', 'timeouts', 'overrides')
 
@@ -194,10 +195,11 @@ def compile_documents(spec, rig, ctrl, default_name):
         raise ConfigError('noise_seed', f'{seed!r} must be an integer in [0, 2^31 - 2] '
                                         '(the accelerometers use noise_seed + 1)')
     timeouts = known_keys('timeouts', spec.get('timeouts', {}), ('startup_s', 'command_s'))
+    actuation = _actuation(spec, ctrl)
     kind = rig.get('kind', DEFAULT_KIND)
     stages = rig_kind(kind).stages(spec, rig, RunSettings(rate_hz=rate, duration_s=duration,
                                                           ideal=sensors == 'ideal', noise_seed=seed,
-                                                          timeouts=timeouts))
+                                                          timeouts=timeouts, actuation=actuation))
 
     controlled = ctrl.get('dofs', stages.dofs)
     if not isinstance(controlled, list) or not all(isinstance(d, str) for d in controlled):
@@ -216,7 +218,7 @@ def compile_documents(spec, rig, ctrl, default_name):
         type_name = choice(f'controllers.controllers.{dof}.type', values.pop('type', 'rlq'), tuple(CONTROLLER_TYPES))
         controller_type = CONTROLLER_TYPES[type_name]
         times, reference_steps, ramps = steps(f'references.{dof}', references.get(dof, []), 'value', ramps=True)
-        values.update({'dof': dof, 'control_rate_hz': rate, 'reference': stages.start[dof],
+        values.update({'dof': dof, 'control_rate_hz': rate, 'actuation': actuation, 'reference': stages.start[dof],
                        'reference_steps.times_s': times, 'reference_steps.values': reference_steps,
                        'reference_steps.ramps_s': ramps})
         if any(p.name == 'initial_effort' for p in controller_type.parameters):
@@ -244,7 +246,7 @@ def compile_documents(spec, rig, ctrl, default_name):
     _check_metrics(metrics, duration, stages.dofs + stages.gaps)
     plan = GraphPlan(scenario=spec.get('name', default_name),
                      rig=rig.get('name', spec['rig']), controller=ctrl.get('name', spec['controllers']),
-                     duration_s=duration, control_rate_hz=rate, nodes=nodes, metrics=metrics,
+                     duration_s=duration, control_rate_hz=rate, actuation=actuation, nodes=nodes, metrics=metrics,
                      dofs=stages.dofs, controlled=controlled, kind=kind, gaps=stages.gaps,
                      sensor_geometry=stages.sensor_geometry, gap_range=stages.gap_range,
                      gap_unit=stages.gap_unit, gap_stops=stages.gap_stops)
@@ -252,6 +254,28 @@ def compile_documents(spec, rig, ctrl, default_name):
     # the stops, list lengths against the DOFs) fail here, before any process starts.
     ClosedLoop(plan)
     return plan
+
+
+def _actuation(spec, ctrl):
+    """The scenario's ``actuation`` (:mod:`maglev_common.actuation`): as given, else ``next_tick`` when every
+    controller type of the set designs for the one-period delay and ``on_arrival`` when one does not (the
+    seeds' H2/Hinf, PID, lead and observer designs are continuous or placed for their own timing)."""
+    types = {}
+    for dof, values in (ctrl.get('controllers') or {}).items():
+        type_name = values.get('type', 'rlq') if isinstance(values, dict) else 'rlq'
+        if type_name in CONTROLLER_TYPES:
+            types[dof] = type_name
+    unable = {dof: t for dof, t in types.items() if not CONTROLLER_TYPES[t].next_tick}
+    if 'actuation' not in spec:
+        return ON_ARRIVAL if unable else NEXT_TICK
+    actuation = actuation_mode('actuation', spec['actuation'])
+    if actuation == NEXT_TICK and unable:
+        dof, type_name = next(iter(unable.items()))
+        raise ConfigError('actuation', f'next_tick: the {dof} controller is of type {type_name}, which cannot be '
+                                       'designed for the one-period delay (types that can: '
+                                       f'{sorted(t for t, c in CONTROLLER_TYPES.items() if c.next_tick)}); '
+                                       'use actuation: on_arrival')
+    return actuation
 
 
 def _check_metrics(metrics, duration, signals):

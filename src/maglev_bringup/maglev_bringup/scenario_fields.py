@@ -62,8 +62,8 @@ def refuse(spec, keys, kind):
 
 
 def plant_run_values(plant, settings):
-    """The lockstep plant's run values (rate, duration, time-outs) into ``plant``."""
-    plant.update(control_rate_hz=settings.rate_hz, duration_s=settings.duration_s)
+    """The lockstep plant's run values (rate, duration, actuation, time-outs) into ``plant``."""
+    plant.update(control_rate_hz=settings.rate_hz, duration_s=settings.duration_s, actuation=settings.actuation)
     if 'startup_s' in settings.timeouts:
         plant['startup_timeout_s'] = settings.timeouts['startup_s']
     if 'command_s' in settings.timeouts:

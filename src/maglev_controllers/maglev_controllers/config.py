@@ -19,6 +19,7 @@ from typing import Callable, NamedTuple
 
 import numpy as np
 
+from maglev_common.actuation import ACTUATIONS, NEXT_TICK, ON_ARRIVAL
 from maglev_common.coordinates import CORNER_GAPS, VEHICLE_DOFS, four_corner_geometry
 from maglev_common.parameters import ParameterSpec as P
 from maglev_common.schedule import StepSchedule
@@ -44,6 +45,7 @@ class ControllerType(NamedTuple):
     plugin: str          # 'module:Class' of the node
     parameters: list     # ParameterSpec of the node
     build: Callable      # build(validated values) -> BuiltController
+    next_tick: bool      # designs for actuation: next_tick (the one-period delay); else on_arrival only
 
 
 def state_topic(dof):
@@ -51,9 +53,13 @@ def state_topic(dof):
     return 'gap_state' if dof in CORNER_GAPS else 'dof_state'
 
 
-def _loop_parameters(inertia_description):
-    """Parameters every per-DOF controller node has (the coordinate, rate, start and reference)."""
+def _loop_parameters(inertia_description, actuation=ON_ARRIVAL):
+    """Parameters every per-DOF controller node has (the coordinate, rate, timing, start and reference);
+    ``actuation`` is the default of the node's ``actuation``."""
     return [
+        P('actuation', actuation, 'when the plant applies the command of sample k: next_tick (at tick k+1: the '
+          'design includes the one-period delay) or on_arrival (at once: the continuous design)',
+          choices=ACTUATIONS),
         P('dof', 'heave', 'controlled coordinate: heave, roll, pitch, torsion (from dof_state) or a corner '
           'gap gap_1..gap_4 (from gap_state); the node publishes <dof>/effort', choices=CONTROLLED_CHOICES),
         P('control_rate_hz', 1000.0, 'rate of the samples; the design is discretised for it', 'Hz', 1.0, 1e5),
@@ -68,12 +74,14 @@ def _loop_parameters(inertia_description):
     ]
 
 RLQ_PARAMETERS = _loop_parameters('mass (heave; M/4 for a corner) or moment of inertia of the DOF '
-                                  'used in the design') + [
+                                  'used in the design', NEXT_TICK) + [
     P('auxiliary_zero', -32.0, 'double auxiliary zero of the root-square-locus design', 'rad/s', -1e4, -1e-9),
     P('inverse_rho', 184000.0, '1/rho, the gain of the root-square locus', '', 1e-12, 1e15),
     P('design', 'lqr', 'lqr: the gains from python-control\'s lqr on the DOF model with inertia, auxiliary_zero '
-      'and inverse_rho (sec. 5.4); explicit: the gains as given', choices=('lqr', 'explicit')),
-    P('gains', [], 'K1, K2, K3 (design: explicit only)'),
+      'and inverse_rho (sec. 5.4; actuation next_tick: dlqr on the delay-augmented discrete model); explicit: '
+      'the gains as given', choices=('lqr', 'explicit')),
+    P('gains', [], 'K1, K2, K3 (design: explicit, on_arrival) or K1..K4 (explicit, next_tick: K4 on the previous '
+      'effort)'),
 ]
 
 HINF_PARAMETERS = _loop_parameters('mass or moment of inertia of the DOF: the plant 1/(I s^2) for which '
@@ -115,6 +123,14 @@ def _reference(values, node):
                         values['reference_steps.values'], values['reference_steps.ramps_s'])
 
 
+def refuse_next_tick(values, node, design):
+    """A :class:`ConfigError` if ``values`` ask for ``actuation: next_tick`` of a controller type whose
+    ``design`` cannot include the one-period delay."""
+    if values['actuation'] == NEXT_TICK:
+        raise ConfigError(f'{node}.actuation', f'next_tick: the {design} cannot be designed for the one-period '
+                                               'delay of next_tick actuation; use actuation: on_arrival')
+
+
 def _design(node):
     """Decorator of a controller builder: a design that fails in floating point for the values given
     (a degenerate model: a gap or mass near zero, a rate that loses the model to rounding) is a
@@ -140,19 +156,33 @@ def build_rlq(values):
     ``design`` is the :class:`~maglev_controllers.rlq.RlqDesign` computed from
     the inertia, zero and 1/rho, or ``None`` when explicit gains are given.
     """
-    from .rlq import RlqController, design_rlq, dof_input_sign
+    from .rlq import RlqController, delayed_loop_poles, design_rlq, design_rlq_next_tick, dof_input_sign
     design = None
     gains = values['gains']
+    next_tick = values['actuation'] == NEXT_TICK
+    sign, rate = dof_input_sign(values['dof']), values['control_rate_hz']
     if values['design'] == 'explicit':
-        if len(gains) != 3:
-            raise ConfigError('rlq_node.gains', f'has {len(gains)} elements; design: explicit needs 3 (K1, K2, K3)')
+        needed = 4 if next_tick else 3
+        if len(gains) != needed:
+            raise ConfigError('rlq_node.gains', f'has {len(gains)} elements; design: explicit with actuation: '
+                                                f'{values["actuation"]} needs {needed} (K1..K{needed})')
     else:
         if gains:
             raise ConfigError('rlq_node.gains', 'are only used with design: explicit (design: lqr computes them)')
-        design = design_rlq(values['inertia'], dof_input_sign(values['dof']), values['auxiliary_zero'],
-                            values['inverse_rho'])
+        if next_tick:
+            design = design_rlq_next_tick(values['inertia'], sign, values['auxiliary_zero'], values['inverse_rho'],
+                                          1.0 / rate)
+        else:
+            design = design_rlq(values['inertia'], sign, values['auxiliary_zero'], values['inverse_rho'])
         gains = design.gains
-    controller = RlqController(gains, values['control_rate_hz'], values['initial_effort'])
+    if next_tick:
+        poles = delayed_loop_poles(gains, values['inertia'], sign, 1.0 / rate)
+        if max(abs(p) for p in poles) >= 1.0:
+            listed = ', '.join(f'{p.real:.4f}{p.imag:+.4f}j' for p in poles)
+            raise ConfigError('rlq_node.actuation', f'next_tick at {rate:g} Hz: the {values["dof"]} loop with '
+                                                    f'the one-period delay is unstable (z-plane poles {listed}; '
+                                                    'one is on or outside the unit circle)')
+    controller = RlqController(gains, rate, values['initial_effort'])
     return BuiltController(controller, design, _reference(values, 'rlq_node'))
 
 
@@ -165,6 +195,7 @@ def build_hinf(values):
     """
     from .hinf import HinfController, max_phase_margin_gain
     from .rlq import dof_input_sign
+    refuse_next_tick(values, 'hinf_node', 'H2/Hinf controller (5.48, a continuous design discretised by Tustin)')
     choice = None
     gain = values['gain']
     if values['gain_rule'] == 'explicit':
@@ -205,6 +236,7 @@ STATE_FEEDBACK_PARAMETERS = [p for p in _loop_parameters('') if p.name not in ('
 def build_state_feedback(values):
     """The :class:`BuiltController` (law, design, reference schedule) from validated state_feedback_node parameters."""
     from .state_feedback import ObserverStateFeedback, ball_linear_model, conjugate_poles, design_state_feedback
+    refuse_next_tick(values, 'state_feedback_node', 'observer state feedback (placed for the seed\'s loop timing)')
     a, b, c, i0 = ball_linear_model(values['mass'], values['force_constant'], values['coil_resistance'],
                                     values['coil_inductance'], values['equilibrium_gap'], values['gravity'],
                                     values['linearisation'])
@@ -291,6 +323,7 @@ def build_pid(values):
     from maglev_plant.beam import BeamParameters
 
     from .pid import PidController, beam_linear_model, beam_transfer_function, closed_loop
+    refuse_next_tick(values, 'pid_node', 'PID (the seed\'s Table 7 tunings of a continuous loop)')
     args = [values[k] for k in ('mass', 'magnet_arm', 'cm_offset', 'beam_inertia', 'force_constant',
                                 'coil_resistance', 'coil_inductance', 'gravity', 'equilibrium_angle')]
     a, b, _ = beam_linear_model(*args)
@@ -329,6 +362,7 @@ def build_lead(values):
     """
     from .lead import LeadCompensator, design_modal_lead, point_loop_poles
     from .rlq import dof_input_sign
+    refuse_next_tick(values, 'lead_node', 'lead compensator (a continuous design discretised by Tustin)')
     design = None
     gain, zero, pole = values['gain'], values['zero_rad_s'], values['pole_rad_s']
     if values['design'] == 'modal':
@@ -342,12 +376,12 @@ def build_lead(values):
 
 #: Controller ``type`` of a controller set -> its node and law.
 CONTROLLER_TYPES = {
-    'rlq': ControllerType('rlq_node', 'maglev_controllers.rlq_node:RlqNode', RLQ_PARAMETERS, build_rlq),
-    'hinf': ControllerType('hinf_node', 'maglev_controllers.hinf_node:HinfNode', HINF_PARAMETERS, build_hinf),
+    'rlq': ControllerType('rlq_node', 'maglev_controllers.rlq_node:RlqNode', RLQ_PARAMETERS, build_rlq, True),
+    'hinf': ControllerType('hinf_node', 'maglev_controllers.hinf_node:HinfNode', HINF_PARAMETERS, build_hinf, False),
     'state_feedback': ControllerType('state_feedback_node', 'maglev_controllers.state_feedback_node:StateFeedbackNode',
-                                     STATE_FEEDBACK_PARAMETERS, build_state_feedback),
-    'pid': ControllerType('pid_node', 'maglev_controllers.pid_node:PidNode', PID_PARAMETERS, build_pid),
-    'lead': ControllerType('lead_node', 'maglev_controllers.lead_node:LeadNode', LEAD_PARAMETERS, build_lead),
+                                     STATE_FEEDBACK_PARAMETERS, build_state_feedback, False),
+    'pid': ControllerType('pid_node', 'maglev_controllers.pid_node:PidNode', PID_PARAMETERS, build_pid, False),
+    'lead': ControllerType('lead_node', 'maglev_controllers.lead_node:LeadNode', LEAD_PARAMETERS, build_lead, False),
 }
 
 

@@ -3,9 +3,12 @@
 Subscribes ``dof_state`` (or ``gap_state`` for a corner gap ``gap_<i>``;
 maglev_msgs/DofState), picks the coordinate named by the ``dof`` parameter,
 and publishes ``<dof>/effort`` (maglev_msgs/DofEffort):
-``u = -(K1 e + K2 ydot + K3 integral(e))``, ``e = reference - position``.
-The gains are designed at start-up from ``inertia``, ``auxiliary_zero`` and
-``inverse_rho`` with python-control's lqr (``design: lqr``), or taken from ``gains`` (``design: explicit``).
+``u = -(K1 e + K2 ydot + K3 integral(e))``, ``e = reference - position``
+(``actuation: next_tick``: ``u_k = -(K1 e_k + K2 ydot_k + K3 zeta_k + K4 u_k-1)``, the command
+taking effect one period after its sample).  The gains are designed at start-up from
+``inertia``, ``auxiliary_zero`` and ``inverse_rho`` with python-control's lqr (next_tick: dlqr
+on the delay-augmented discrete model, :mod:`maglev_controllers.rlq`) (``design: lqr``), or
+taken from ``gains`` (``design: explicit``).
 
 Run one loop by itself::
 
@@ -26,13 +29,15 @@ class RlqNode(DofControllerNode):
         super().__init__('rlq_node', RLQ_PARAMETERS, build_rlq, **node_options)
 
     def describe(self, design):
-        """Log the gains (and the designed closed-loop poles)."""
-        k1, k2, k3 = self.controller.gains
+        """Log the gains (and the designed closed-loop poles: rad/s, or z-plane for the next-tick design)."""
+        gains = self.controller.gains
         if design is not None:
-            poles = ', '.join(f'{p.real:.2f}{p.imag:+.2f}j' for p in design.closed_loop_poles)
-            self.get_logger().info(f'{self.dof}: designed K = [{k1:.2f}, {k2:.2f}, {k3:.2f}], '
-                                   f'closed-loop poles {poles}')
-        self.diagnostics.values.update(K1=f'{k1:.6g}', K2=f'{k2:.6g}', K3=f'{k3:.6g}')
+            digits = 2 if design.period_s is None else 5
+            poles = ', '.join(f'{p.real:.{digits}f}{p.imag:+.{digits}f}j' for p in design.closed_loop_poles)
+            plane = 's-plane' if design.period_s is None else f'z-plane at {1.0 / design.period_s:g} Hz, next_tick'
+            listed = ', '.join(f'{k:.2f}' for k in gains)
+            self.get_logger().info(f'{self.dof}: designed K = [{listed}], closed-loop poles ({plane}) {poles}')
+        self.diagnostics.values.update({f'K{i + 1}': f'{k:.6g}' for i, k in enumerate(gains)})
 
 
 def main(args=None):

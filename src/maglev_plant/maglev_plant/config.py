@@ -9,6 +9,7 @@ as the vehicle with three magnets) share the lockstep parameters.
 
 import math
 
+from maglev_common.actuation import ACTUATIONS, NEXT_TICK
 from maglev_common.coordinates import VEHICLE_DOFS, four_corner_geometry
 from maglev_common.parameters import ParameterSpec as P
 from maglev_common.schedule import StepSchedule
@@ -37,6 +38,9 @@ LOCKSTEP_PARAMETERS = [
     P('clock_period_s', 5e-3, 'simulated time between /clock messages (at most one per sample; the data '
       'carry their own stamps, /clock sets only the nodes\' ROS clocks)', 's', 0.0, 10.0),
     P('resend_period_s', 0.25, 'wall time after which an unanswered sample is sent again', 's', 0.001, 60.0),
+    P('actuation', NEXT_TICK, 'when the coil command of sample k takes effect: next_tick (at tick k+1, held one '
+      'period: the digital loop\'s one-period delay, which the designs include) or on_arrival (at t_k: a '
+      'command computed in zero time)', choices=ACTUATIONS),
 ]
 
 PLANT_PARAMETERS = LOCKSTEP_PARAMETERS + [
@@ -125,7 +129,8 @@ def _body_plant(values, params, dofs):
             raise ConfigError('plant_node.initial_position',
                               f'puts magnet {i + 1} at a gap of {gap * 1e3:.3f} mm, outside the stops '
                               f'[{params.min_gap * 1e3:g}, {params.rest_gap * 1e3:g}] mm')
-    return Plant(body, values['control_rate_hz'], *_disturbances(values, params.mass, dofs))
+    return Plant(body, values['control_rate_hz'], *_disturbances(values, params.mass, dofs),
+                 actuation=values['actuation'])
 
 
 def _substeps(values):
@@ -179,7 +184,8 @@ def build_ball_plant(values):
         gravity=values['gravity'], substeps=_substeps(values))
     gap = values['initial_position'][0]
     body = LevitatedBall(params, gap, energised=gap < params.rest_gap)
-    return Plant(body, rate, *_disturbances(values, params.mass, ('heave',)))
+    return Plant(body, rate, *_disturbances(values, params.mass, ('heave',)),
+                 actuation=values['actuation'])
 
 
 BEAM_PLANT_PARAMETERS = LOCKSTEP_PARAMETERS + [
@@ -214,7 +220,8 @@ def build_beam_plant(values):
         inductance=values['coil_inductance'], gravity=values['gravity'], min_angle=values['min_angle'],
         max_angle=values['max_angle'], singular_angle=values['singular_angle'], substeps=_substeps(values))
     body = PivotedBeam(params, values['initial_position'][0])
-    return Plant(body, values['control_rate_hz'], *_disturbances(values, params.mass, ('pitch',)))
+    return Plant(body, values['control_rate_hz'], *_disturbances(values, params.mass, ('pitch',)),
+                 actuation=values['actuation'])
 
 
 PLATE_DOFS = VEHICLE_DOFS[:3]   # the rigid plate of seed 003

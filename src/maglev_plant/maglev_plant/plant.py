@@ -2,9 +2,15 @@
 
 Sample ``k`` is the instant ``t_k = k / control_rate_hz``.  :meth:`Plant.sample`
 applies the disturbances in effect at ``t_k`` and measures the body;
-:meth:`Plant.advance` holds the coil command for one control period.
+:meth:`Plant.advance` takes the coil command computed from sample ``k`` and integrates
+the body to ``t_k+1``.  When that command takes effect is the plant's ``actuation``
+(:mod:`maglev_common.actuation`): over ``[t_k, t_k+1)`` (``on_arrival``, the command
+computed in zero time), or over ``[t_k+1, t_k+2)`` (``next_tick``: a digital loop's
+computational delay of one period, the body held on the previous sample's command
+meanwhile).
 """
 
+from maglev_common.actuation import NEXT_TICK, actuation_mode
 from maglev_common.schedule import StepSchedule
 from maglev_common.validation import ConfigError, positive
 
@@ -28,10 +34,15 @@ class Plant:
     torques : dict of str to StepSchedule, optional
         Disturbance torque (N m) or force (N, heave: positive downward) per
         coordinate name.
+    actuation : str
+        ``'on_arrival'`` or ``'next_tick'`` (see the module docstring); with ``next_tick``
+        the command in force over the first period is the body's initial coil voltage.
     """
 
-    def __init__(self, body, control_rate_hz, added_mass=None, torques=None):
+    def __init__(self, body, control_rate_hz, added_mass=None, torques=None, actuation='on_arrival'):
         self.body = body
+        self.actuation = actuation_mode('plant.actuation', actuation)
+        self._next = list(body.coil_volts)   # next_tick: the command that takes effect at the next tick
         self.rate = positive('plant.control_rate_hz', control_rate_hz, 'Hz')
         self.period = 1.0 / self.rate
         self.added_mass = added_mass or StepSchedule('plant.added_mass')
@@ -65,7 +76,9 @@ class Plant:
         return measured
 
     def advance(self, coil_volts):
-        """Hold ``coil_volts`` (V) from the current sample to the next.
+        """Take the command of the current sample, ``coil_volts`` (V), and integrate to the next
+        sample: holding it (``on_arrival``), or holding the previous sample's command while this
+        one waits for the next tick (``next_tick``).
 
         Raises
         ------
@@ -73,6 +86,8 @@ class Plant:
             The state left the physical range (a diverged, non-finite state is not
             checked here: see ``body.is_finite``).
         """
+        if self.actuation == NEXT_TICK:
+            coil_volts, self._next = self._next, list(coil_volts)
         self.body.advance(coil_volts, self.period)
         self.check_physical()
 
