@@ -106,7 +106,7 @@ def test_a_run_that_loses_levitation_is_reported_not_crashed(scenario_file):
                          metrics={'disturbance': {'signal': 'heave', 'time_s': 0.5}})
     metrics = _metrics(path)
     assert metrics['stable'] is False
-    assert metrics['stability'] == 'magnet 1, 3 touched a stop at t = 0.529 s, after lift-off'
+    assert metrics['stability'] == 'magnet 1, 2, 3, 4 touched a stop at t = 0.529 s, after lift-off'
     assert metrics['signals']['heave']['final_true'] == pytest.approx(7.5e-3, abs=0.1e-3)
 
 

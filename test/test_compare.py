@@ -46,7 +46,7 @@ def test_table_6_1_outcomes_and_ranking(tmp_path):
     assert outcome == {'RLQ / rigid': False, 'RLQ / non-rigid': True, 'RLQ / SISO': False,
                        'H2/Hinf / rigid': False}
     reasons = {r['label']: r['stability'] for r in summary['runs']}
-    assert reasons['RLQ / SISO'] == 'magnet 4 touched a stop at t = 2.105 s, after lift-off'
+    assert reasons['RLQ / SISO'] == 'magnet 4 touched a stop at t = 2.092 s, after lift-off'
     assert summary['ranking'][0] == 'RLQ / non-rigid'
     rms = {r['label']: r['rms'] for r in summary['runs']}
     siso_over_best = [rms['RLQ / SISO'][s] / rms['RLQ / non-rigid'][s] for s in ('roll', 'pitch', 'torsion')]

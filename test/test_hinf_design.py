@@ -51,10 +51,14 @@ def test_tustin_sections_follow_the_continuous_controller(rate):
     assert max(abs(p) for s in sections for p in np.roots(s.a)) < 1.0 + 1e-12   # the integrator stays on |z| = 1
 
 
-def test_one_polynomial_at_5_khz_would_push_the_integrator_outside_the_unit_circle():
-    """Why the controller runs in sections: the 5th-order polynomial's roots are lost to rounding."""
+def test_one_polynomial_at_5_khz_loses_the_integrator_to_rounding():
+    """Why the controller runs in sections: the 5th-order polynomial's roots are lost to rounding.  The
+    integrator's root leaves z = 1 by ~1e-9 (outside or inside the circle, with the machine's
+    floating-point library: an integrator that leaks, or one that diverges), against ~1e-16 in sections
+    (test above)."""
     single = DiscreteFilter.from_continuous(controller_shape(), 5000.0)
-    assert max(abs(p) for p in np.roots(single.a)) > 1.0 + 1e-9
+    integrator = min(np.roots(single.a), key=lambda p: abs(p - 1.0))
+    assert abs(integrator - 1.0) > 1e-10
 
 
 def test_controller_starts_in_equilibrium_and_pushes_back():

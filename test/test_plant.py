@@ -24,7 +24,7 @@ def test_equilibrium_volts_hold_the_body_still():
 
 
 def test_coils_off_the_body_falls_at_g_onto_the_rest_stop():
-    plant = _plant(initial_position=[5e-3, 0.0, 0.0, 0.0])
+    plant = _plant(initial_position=[5e-3, 0.0, 0.0, 0.0], actuation='on_arrival')
     assert plant.sample(0).sensor_accelerations[0] == pytest.approx(0.0, abs=1e-9)
     plant.advance([0.0] * 4)
     assert plant.sample(1).sensor_accelerations[0] == pytest.approx(9.807)
@@ -33,6 +33,27 @@ def test_coils_off_the_body_falls_at_g_onto_the_rest_stop():
     sample = plant.sample(301)
     assert all(sample.at_stop)
     np.testing.assert_allclose(sample.magnet_gaps, 7.5e-3, atol=2e-5)   # resting on the pads
+
+
+def test_next_tick_actuation_applies_the_command_of_sample_k_from_tick_k_plus_1():
+    """The command of sample 0 (coils off) takes effect at tick 1: over the first period the body is held
+    on its initial (equilibrium) command, then it falls at g; on_arrival it falls from tick 0."""
+    delayed = _plant(initial_position=[5e-3, 0.0, 0.0, 0.0], actuation='next_tick')
+    prompt = _plant(initial_position=[5e-3, 0.0, 0.0, 0.0], actuation='on_arrival')
+    delayed.sample(0), prompt.sample(0)
+    delayed.advance([0.0] * 4)
+    assert delayed.sample(1).sensor_accelerations[0] == pytest.approx(0.0, abs=1e-9)
+    np.testing.assert_allclose(delayed.body.position, [5e-3, 0, 0, 0], atol=1e-12)
+    delayed.advance([0.0] * 4)
+    prompt.advance([0.0] * 4)
+    assert delayed.sample(2).sensor_accelerations[0] == pytest.approx(9.807)
+    # one period behind (the equilibrium held over the first period drifts by ~1e-20 m in rounding)
+    np.testing.assert_allclose(delayed.body.position, prompt.body.position, rtol=0, atol=1e-15)
+
+
+def test_an_unknown_actuation_is_refused_naming_the_choices():
+    with pytest.raises(ConfigError, match="plant_node.actuation: 'asap' is not one of next_tick, on_arrival"):
+        _plant(actuation='asap')
 
 
 def test_corner_forces_give_the_moments_of_eqs_3_36_to_3_38():

@@ -5,7 +5,9 @@ import pytest
 
 from maglev_bringup.scenario import compile_scenario
 from maglev_controllers.config import build_rlq
-from maglev_controllers.rlq import auxiliary_zero_weights, design_rlq, dof_input_sign
+from maglev_common.validation import ConfigError
+from maglev_controllers.rlq import (RlqController, auxiliary_zero_weights, delayed_loop_poles, design_rlq,
+                                    design_rlq_next_tick, dof_input_sign)
 
 # Printed gains, seed 001 eqs. 5.28, 5.35, 5.39, 5.43 and 5.47 (two decimals printed).
 PRINTED_GAINS = {
@@ -16,10 +18,61 @@ PRINTED_GAINS = {
 }
 
 
-def _shipped_designs(scenario):
-    """``{dof: RlqDesign}`` of the RLQ nodes of a shipped scenario, as its nodes design them."""
-    plan = compile_scenario(f'config/scenarios/{scenario}.yaml')
+def _shipped_designs(scenario, actuation='on_arrival', rate=None):
+    """``{dof: RlqDesign}`` of the RLQ nodes of a shipped scenario, as its nodes design them.  The seed
+    printed the continuous design (a command that acts at once: ``actuation: on_arrival``)."""
+    overrides = [('actuation', actuation)] + ([('control_rate_hz', rate)] if rate else [])
+    plan = compile_scenario(f'config/scenarios/{scenario}.yaml', overrides)
     return {n.dof: build_rlq(n.parameters).design for n in plan.controller_nodes()}
+
+
+def test_the_next_tick_design_tends_to_the_printed_gains_as_the_period_shrinks():
+    """dlqr on the delay-augmented model with the sampled cost: at the seed's 5 kHz K1..K3 are within
+    0.5 % of the printed gains (torsion's K3, the fastest loop, 0.48 %); at 250 Hz the one-period delay
+    takes up to 10 % off them."""
+    for rate, tolerance in ((5000.0, 0.005), (250.0, 0.10)):
+        designs = _shipped_designs('costa_sensor_offset', 'next_tick', rate)
+        for dof, printed in PRINTED_GAINS.items():
+            gains = designs[dof].gains
+            assert len(gains) == 4 and designs[dof].period_s == pytest.approx(1.0 / rate)
+            np.testing.assert_allclose(gains[:3], printed, rtol=tolerance, err_msg=f'{dof} at {rate:g} Hz')
+            assert max(abs(p) for p in designs[dof].closed_loop_poles) < 1.0
+    fast = design_rlq_next_tick(97.6, -1.0, -32.0, 184000.0, 1.0 / 5000.0)
+    slow = design_rlq_next_tick(97.6, -1.0, -32.0, 184000.0, 1.0 / 250.0)
+    assert abs(slow.gains[0] / PRINTED_GAINS['heave'][0] - 1.0) > 0.01 > abs(fast.gains[0] / PRINTED_GAINS['heave'][0] - 1.0)
+    assert 0.0 < fast.gains[3] < slow.gains[3] < 0.5
+
+
+def test_the_next_tick_design_places_its_own_delayed_loop_poles():
+    """The poles dlqr returns are those of the law on the delay-augmented model (an independent
+    eigenvalue computation), and the continuous gains run one period late lose stability sooner."""
+    design = design_rlq_next_tick(97.6, -1.0, -32.0, 184000.0, 1.0 / 250.0)
+    np.testing.assert_allclose(sorted(delayed_loop_poles(design.gains, 97.6, -1.0, 1.0 / 250.0), key=lambda p: (p.real, p.imag)),
+                               sorted(design.closed_loop_poles, key=lambda p: (p.real, p.imag)), atol=1e-9)
+    printed = PRINTED_GAINS['heave']
+    assert max(abs(p) for p in delayed_loop_poles(printed, 97.6, -1.0, 1.0 / 250.0)) < 1.0
+    assert max(abs(p) for p in delayed_loop_poles(printed, 97.6, -1.0, 1.0 / 40.0)) > 1.0
+
+
+def test_a_next_tick_design_unstable_at_the_scenario_rate_is_refused_naming_rate_and_poles():
+    with pytest.raises(ConfigError, match=r'rlq_node.actuation: next_tick at 40 Hz: the heave loop with the '
+                                          r'one-period delay is unstable \(z-plane poles .*j'):
+        build_rlq(dict(_shipped_node_values(), design='explicit', gains=[57919.19, -3389.66, 439247.06, 0.0],
+                       control_rate_hz=40.0))
+
+
+def _shipped_node_values():
+    plan = compile_scenario('config/scenarios/costa_sensor_offset.yaml')
+    return dict(next(n for n in plan.controller_nodes() if n.dof == 'heave').parameters)
+
+
+def test_the_next_tick_law_starts_in_equilibrium_and_holds_it():
+    """Preloaded with the hover effort, zero error and rate give that effort every sample (the integral
+    preloaded with -(1 + K4) u0, the previous effort with u0)."""
+    design = design_rlq_next_tick(97.6, -1.0, -32.0, 184000.0, 1.0 / 1000.0)
+    law = RlqController(design.gains, 1000.0, initial_effort=957.2)
+    assert [law.update(0.0, 0.0) for _ in range(5)] == pytest.approx([957.2] * 5, rel=1e-12)
+    assert law.update(-1e-3, 0.0) > 957.2      # the gap 1 mm too wide: more lift
 
 
 def test_the_shipped_non_rigid_set_designs_the_printed_gains():

@@ -165,13 +165,18 @@ def test_a_design_or_explicit_values_is_a_named_choice_not_a_magic_value():
     from maglev_common.parameters import resolve
     from maglev_controllers.config import (ALLOCATION_PARAMETERS, HINF_PARAMETERS, RLQ_PARAMETERS, build_allocation,
                                            build_hinf, build_rlq)
-    rlq = resolve(RLQ_PARAMETERS, {'dof': 'heave', 'gains': [1.0e4, -500.0, 1.0e5]}, 'rlq_node')
+    rlq = resolve(RLQ_PARAMETERS, {'dof': 'heave', 'actuation': 'on_arrival', 'gains': [1.0e4, -500.0, 1.0e5]},
+                  'rlq_node')
     with pytest.raises(ConfigError, match='rlq_node.gains: are only used with design: explicit'):
         build_rlq(rlq)
     explicit = build_rlq(dict(rlq, design='explicit'))
     assert explicit.design is None and explicit.law.gains == (1.0e4, -500.0, 1.0e5)
-    with pytest.raises(ConfigError, match='rlq_node.gains: has 0 elements; design: explicit needs 3'):
+    with pytest.raises(ConfigError, match='rlq_node.gains: has 0 elements; design: explicit with actuation: '
+                                          'on_arrival needs 3'):
         build_rlq(dict(rlq, design='explicit', gains=[]))
+    with pytest.raises(ConfigError, match='rlq_node.gains: has 3 elements; design: explicit with actuation: '
+                                          r'next_tick needs 4 \(K1..K4\)'):
+        build_rlq(dict(rlq, design='explicit', actuation='next_tick'))
     designed = build_rlq(dict(rlq, gains=[]))
     assert designed.design is not None and designed.law.gains == designed.design.gains
     hinf = resolve(HINF_PARAMETERS, {'dof': 'heave', 'inertia': 97.6}, 'hinf_node')

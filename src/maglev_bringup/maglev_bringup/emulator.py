@@ -4,9 +4,14 @@ Hardware-in-the-loop without hardware: the emulator opens a pseudo-terminal,
 links its device end to ``--link`` (give that path to ``serial_driver_node`` as
 ``port``), and speaks the protocol of :mod:`maglev_hardware.protocol` there on
 the wall clock: after START, every control period it sends one SAMPLES frame
-of the scenario's sensors and holds the latest COMMAND (zero-order hold).
+of the scenario's sensors and applies each COMMAND as the scenario's ``actuation`` says
+(``next_tick``: the command of tick k at tick k + 1, held one period; ``on_arrival``: when it
+arrives; :mod:`maglev_bringup.device`).  The first START begins with the start handshake:
+sample 0 is sent, and sent again every :data:`HANDSHAKE_RESEND_S`, until its command arrives,
+and the device's clock starts then (tick 1 at once), as a rig waits on its pads for its loop: the
+record starts at sample 0 from the scenario's initial state whatever the graph's start-up took.
 It counts, per sample, whether the command of that sample arrived before the
-next sample was due (``late`` otherwise: the device holds the previous one),
+next sample was due (``late`` otherwise, a missed deadline: the device holds the previous one),
 and the latency of every command from its SAMPLES frame (late ones included), and writes them
 with the plant's true state (``true_gaps`` at the sensors, ``true_position`` of every coordinate,
 ``magnet_gaps`` and ``at_stop`` of every magnet) and the coil command in force at every tick
@@ -41,6 +46,8 @@ from maglev_hardware import protocol as p
 
 from .device import WATCHDOG_S, EmulatedDevice
 from .scenario import compile_scenario
+
+HANDSHAKE_RESEND_S = 0.02   # sample 0 is sent again this often until its command arrives (the start handshake)
 
 
 class TickSeries:
@@ -107,8 +114,11 @@ class Emulator:
                     'at_stop': TickSeries(vector=True, boolean=True), 'volts': TickSeries(vector=True),
                     'time_s': TickSeries(), 'wall_s': TickSeries()}
         self._sent_at = {}
+        self._codes = None            # the A/D codes of the latest sample
         self._answered = None         # the last tick whose command came in time
-        self._start = None            # time.monotonic() of the first START: the device's clock runs from it
+        self._start = None            # time.monotonic() of the handshake's end: the device's clock runs from it
+        self._started = False         # the first START has come (the handshake begins)
+        self._first = None            # (payload, last sent at) of sample 0 during the handshake
         self._stop = False
 
     def _send(self, kind, payload=b''):
@@ -135,14 +145,18 @@ class Emulator:
             self._send(p.INFO, p.info_payload(self.device.info))
         elif frame.kind == p.START:
             self.streaming = True
-            if self._start is None:
-                self._start = now
+            self._started = True
         elif frame.kind == p.STOP:
             self.streaming = False
             self.device.switch_off()
         elif frame.kind == p.COMMAND and self.streaming:
             tick, codes = p.parse_command(frame.payload)
             if len(codes) != self.device.coils or tick not in self._sent_at:
+                return
+            if self._start is None:         # the handshake's answer: the clock starts, tick 1 at once
+                self._sent_at.pop(tick)
+                self._start, self._first, self._answered = now, None, tick
+                self.device.command(codes, 0.0)
                 return
             latency = now - self._sent_at.pop(tick)
             self.log['latency_s'].append(latency)
@@ -179,8 +193,11 @@ class Emulator:
         next_tick = None
         while not self._stop:
             now = time.monotonic()
-            if self._start is None:
+            if not self._started:
                 self._read(0.05)    # before the first START nothing runs
+                continue
+            if self._start is None:
+                self._handshake(now)
                 continue
             elapsed = now - self._start
             if duration is not None and elapsed >= duration:
@@ -196,6 +213,17 @@ class Emulator:
                 if next_tick < now - 10 * self.period:
                     next_tick = now     # far behind (the machine stalled): do not burst
             self._read(next_tick - time.monotonic())
+
+    def _handshake(self, now):
+        """Before the clock starts: sample 0 out, then again every :data:`HANDSHAKE_RESEND_S` until its
+        command arrives (``_on_frame``)."""
+        if self._first is None:
+            self._tick(now, 0.0)
+            self._first = (p.samples_payload(0, self._codes), now)
+        elif self.streaming and now - self._first[1] >= HANDSHAKE_RESEND_S:
+            self._send(p.SAMPLES, self._first[0])
+            self._first = (self._first[0], now)
+        self._read(self._first[1] + HANDSHAKE_RESEND_S - time.monotonic())
 
     def _tick(self, now, elapsed):
         device = self.device
@@ -215,7 +243,7 @@ class Emulator:
                 self.log['unphysical'] = {'at_s': device.plant.time(device.tick), 'reason': violation}
                 self._stop = True
                 return
-        codes = device.sample()
+        codes = self._codes = device.sample()
         self.log['true_gaps'].append(device.truth.sensor_gaps)
         self.log['true_position'].append(device.truth.position)
         self.log['magnet_gaps'].append(device.truth.magnet_gaps)
@@ -228,6 +256,7 @@ class Emulator:
         if self.streaming and (self.faults['silent_after'] is None or elapsed < self.faults['silent_after']):
             self._sent_at[device.tick] = now
             self._send(p.SAMPLES, p.samples_payload(device.tick, codes))
+        device.integrate()
 
 
 def main(argv=None):

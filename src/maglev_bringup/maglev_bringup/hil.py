@@ -520,6 +520,9 @@ def summary(log, landing_s=None):
     latency = np.asarray(log.get('latency_s', []), dtype=float)
     out = {'samples': int(late.size), 'late_commands': int(late.sum()),
            'late_rate': float(late.mean()) if late.size else float('nan')}
+    # A tick whose command had not come by the next tick is a missed deadline: the device held the
+    # previous command a period longer (with next_tick actuation the only way the loop's latency shows).
+    out['missed_deadlines'], out['missed_rate'] = out['late_commands'], out['late_rate']
     for name, q in (('p50', 50), ('p99', 99)):
         out[f'latency_{name}_s'] = float(np.percentile(latency, q)) if latency.size else float('nan')
     out['latency_max_s'] = float(latency.max()) if latency.size else float('nan')
@@ -633,7 +636,7 @@ def run_realtime(scenario, out, composed=False, bag=True, domain_id=None, nodes=
     failure = result.failure or ('' if stable else f'not levitating: {reason}')
     timing = summary(result.log, result.landing_s)
     metrics = {'rig': plan.rig, 'controller': plan.controller, 'scenario': plan.scenario, 'mode': mode,
-               'control_rate_hz': plan.control_rate_hz, 'stable': stable, 'stability': reason,
+               'control_rate_hz': plan.control_rate_hz, 'actuation': plan.actuation, 'stable': stable, 'stability': reason,
                'timing': timing, 'closed_loop_window': closed_loop_window(result.log, result.landing_s),
                'failure': failure, 'node_exit_codes': result.exit_codes, 'messages': result.messages,
                'link': result.log.get('link', {}), 'nodes': nodes}
