@@ -22,6 +22,7 @@ from maglev_bringup import hil as hil_runner
 from maglev_bringup.bag import read_messages
 from maglev_bringup.closed_loop import ClosedLoop, rig_models
 from maglev_bringup.device import EmulatedDevice
+from maglev_bringup.device_twin import device_twin
 from maglev_bringup.fault_injection import Fault
 from maglev_bringup.hil import _unmatched, closed_loop_window, realtime_stability, run_hil, summary, settled_offset
 from maglev_bringup.launcher import executable_path, udp_only
@@ -69,6 +70,7 @@ def _device_loop(plan, fraction):
     gaps = []
     for k in range(round(plan.duration_s * plan.control_rate_hz)):
         volts = [device.adc.to_volts(c) for c in device.sample()]
+        device.integrate()
         split = [volts[sum(sizes[:i]):sum(sizes[:i + 1])] for i in range(len(sizes))]
         t = k / plan.control_rate_hz
         state = process(t, split)
@@ -85,7 +87,7 @@ def _device_loop(plan, fraction):
 def test_the_device_path_levitates_the_vehicle_and_a_half_period_of_latency_does_not():
     """Codes, converters and the arrival-time hold are right (the vehicle levitates with prompt commands);
     the seed-001 loop at 125 Hz does not survive commands that arrive half a period late (docs/hardware.md)."""
-    plan = compile_scenario(VEHICLE)
+    plan = compile_scenario(VEHICLE, [('actuation', 'on_arrival')])
     plan.control_rate_hz = 125.0
     for node in plan.nodes:
         if 'control_rate_hz' in node.parameters:
@@ -96,16 +98,28 @@ def test_the_device_path_levitates_the_vehicle_and_a_half_period_of_latency_does
     assert np.min(_device_loop(plan, 0.5)) < 0.5e-3           # lost: on the rail
 
 
-def test_the_vehicle_at_250_hz_holds_commands_1_6_ms_into_the_period_and_is_lost_at_2_4_ms():
-    """The delay margin of the shipped 250 Hz wall-clock loop (``costa_realtime``), every command arriving
-    the same time after its sample: 1.6 ms (0.4 period) levitates, 2.4 ms (0.6 period) puts a corner on
-    the rail.  A graph one process per node answers 1.6-3.1 ms into the period (p50) and is lost
-    (docs/reliability.md)."""
-    plan = compile_scenario(VEHICLE)
-    assert plan.control_rate_hz == 250.0
+def test_on_arrival_the_vehicle_at_250_hz_holds_commands_1_6_ms_into_the_period_and_is_lost_at_2_4_ms():
+    """What ``on_arrival`` actuation leaves to the graph's latency: the continuous design at 250 Hz, every
+    command arriving the same time after its sample: 1.6 ms (0.4 period) levitates, 2.4 ms (0.6 period)
+    puts a corner on the rail.  A graph one process per node answers 1.6-3.1 ms into the period (p50)."""
+    plan = compile_scenario(VEHICLE, [('actuation', 'on_arrival'), ('control_rate_hz', 250.0)])
     held = _device_loop(plan, 0.4)
     assert np.all((held > 4.0e-3) & (held < 6.5e-3))
     assert np.min(_device_loop(plan, 0.6)) < 0.5e-3           # lost: on the rail
+
+
+def test_next_tick_the_device_path_does_not_depend_on_when_in_the_period_commands_arrive():
+    """The timing contract: with ``next_tick`` the command of tick k acts from tick k + 1, so commands
+    arriving at once or 0.9 of a period late give the same record, bit for bit, and it levitates
+    (``costa_realtime``, 500 Hz); the lockstep twin is that loop (maglev_bringup.device_twin)."""
+    plan = compile_scenario(VEHICLE)
+    assert plan.actuation == 'next_tick' and plan.control_rate_hz == 500.0
+    at_once, late_in_period = _device_loop(plan, 0.0), _device_loop(plan, 0.9)
+    np.testing.assert_array_equal(at_once, late_in_period)
+    assert np.all((at_once > 4.0e-3) & (at_once < 6.5e-3))
+    assert np.allclose(at_once[-1], 5.5e-3, atol=0.4e-3)
+    twin = device_twin(plan, 200, fraction=0.5)
+    np.testing.assert_array_equal(twin['sensor_volts'], device_twin(plan, 200)['sensor_volts'])
 
 
 def test_a_node_says_which_inputs_are_unmatched_and_the_runner_names_them():

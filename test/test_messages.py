@@ -17,7 +17,8 @@ values = st.lists(finite, min_size=0, max_size=6)
 stamps = st.builds(lambda sec, nanosec: Time(sec=sec, nanosec=nanosec),
                    st.integers(0, 2**31 - 1), st.integers(0, 999_999_999))
 headers = st.builds(lambda stamp, frame: Header(stamp=stamp, frame_id=frame), stamps,
-                    st.text(st.characters(blacklist_characters='\x00'), max_size=12))   # (CDR strings end at a NUL)
+                    st.text(st.characters(blacklist_characters='\x00', blacklist_categories=('Cs',)), max_size=12))
+# (CDR strings end at a NUL and are UTF-8: no lone surrogates)
 samples = st.integers(0, 2**63)
 
 

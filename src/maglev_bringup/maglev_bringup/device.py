@@ -76,6 +76,10 @@ class EmulatedDevice:
         self._advanced = False
         self.held = list(self.plant.body.coil_volts)   # the command in force
         self._pending = None                            # next_tick: the command latched at the next tick
+        # The checks every tick makes, once before the clock runs: their first call loads compiled code
+        # (~10 ms), which at tick 1 delayed it past tick 2's due time (a missed deadline at the start).
+        self.plant.body.is_finite()
+        self.plant.body.physical_violation()
 
     def sample(self):
         """A/D codes of every channel at the current tick (and keeps the plant's truth of it)."""

@@ -8,7 +8,7 @@ of the scenario's sensors and applies each COMMAND as the scenario's ``actuation
 (``next_tick``: the command of tick k at tick k + 1, held one period; ``on_arrival``: when it
 arrives; :mod:`maglev_bringup.device`).  The first START begins with the start handshake:
 sample 0 is sent, and sent again every :data:`HANDSHAKE_RESEND_S`, until its command arrives,
-and the device's clock starts then (tick 1 at once), as a rig waits on its pads for its loop: the
+and the device's clock starts then (tick 1 one period later), as a rig waits on its pads for its loop: the
 record starts at sample 0 from the scenario's initial state whatever the graph's start-up took.
 It counts, per sample, whether the command of that sample arrived before the
 next sample was due (``late`` otherwise, a missed deadline: the device holds the previous one),
@@ -153,7 +153,7 @@ class Emulator:
             tick, codes = p.parse_command(frame.payload)
             if len(codes) != self.device.coils or tick not in self._sent_at:
                 return
-            if self._start is None:         # the handshake's answer: the clock starts, tick 1 at once
+            if self._start is None:         # the handshake's answer: the clock starts, tick 1 a period on
                 self._sent_at.pop(tick)
                 self._start, self._first, self._answered = now, None, tick
                 self.device.command(codes, 0.0)
@@ -206,7 +206,7 @@ class Emulator:
                     and self.fd is not None:
                 self._disconnect()
             if next_tick is None:
-                next_tick = now
+                next_tick = self._start + self.period    # tick 1 (tick 0 was the handshake's)
             if now >= next_tick:
                 self._tick(now, elapsed)
                 next_tick += self.period

@@ -37,6 +37,7 @@ from maglev_common.node import STALLED
 from .accounting import audit, audit_counts
 from .bag import BagWriter, needs_recovery, recover
 from .closed_loop import ClosedLoop
+from .device_twin import device_twin, first_parting, wall_clock_samples
 from .fault_injection import FaultInjector
 from .graph import FINALS_TIMEOUT_S, GraphMonitor, launch_commands, start_logged
 from .graph_recorder_node import NODE_NAME as RECORDER, recorded_counts
@@ -635,11 +636,12 @@ def run_realtime(scenario, out, composed=False, bag=True, domain_id=None, nodes=
     stable = stable and not result.failure
     failure = result.failure or ('' if stable else f'not levitating: {reason}')
     timing = summary(result.log, result.landing_s)
+    twin = twin_comparison(plan, result.log, result.landing_s, bag_path) if bag_path and not failure else None
     metrics = {'rig': plan.rig, 'controller': plan.controller, 'scenario': plan.scenario, 'mode': mode,
                'control_rate_hz': plan.control_rate_hz, 'actuation': plan.actuation, 'stable': stable, 'stability': reason,
                'timing': timing, 'closed_loop_window': closed_loop_window(result.log, result.landing_s),
                'failure': failure, 'node_exit_codes': result.exit_codes, 'messages': result.messages,
-               'link': result.log.get('link', {}), 'nodes': nodes}
+               'link': result.log.get('link', {}), 'nodes': nodes, 'twin': twin}
     write_metrics(os.path.join(out, 'metrics.json'), metrics)
     latency_figure(result.log.get('latency_s', []), plan.control_rate_hz,
                    f'{plan.scenario}, {plan.control_rate_hz:g} Hz, {mode}: late {timing["late_rate"]:.1%}',
@@ -648,6 +650,30 @@ def run_realtime(scenario, out, composed=False, bag=True, domain_id=None, nodes=
           f"{timing['late_commands']} late ({timing['late_rate']:.1%}); latency p50 "
           f"{timing['latency_p50_s'] * 1e3:.2f} ms, p99 {timing['latency_p99_s'] * 1e3:.2f} ms, "
           f"max {timing['latency_max_s'] * 1e3:.2f} ms")
+    if twin is not None:
+        print(f"lockstep twin: {twin['summary']}")
     if failure:
         print(f'maglev run: FAILED: {failure} (logs in {os.path.join(out, "logs")})')
     return metrics
+
+
+def twin_comparison(plan, log, landing_s, bag_path):
+    """How the run's record compares with its lockstep twin (:mod:`~maglev_bringup.device_twin`) over the
+    closed-loop window: ``{'samples', 'first_missed_deadline', 'parted_at', 'column', 'equal', 'summary'}``.
+    ``equal``: every sample through the window's end is the twin's, bit for bit (expected with
+    ``actuation: next_tick`` and no missed deadline); else ``parted_at`` is the first sample that differs
+    and ``column`` what differs first."""
+    _, last = closed_loop_window(log, landing_s)
+    late = np.asarray(log.get('late', []), dtype=bool)[:last]
+    missed = np.flatnonzero(late)
+    first_missed = int(missed[0]) if missed.size else None
+    parting = first_parting(wall_clock_samples(bag_path, plan), device_twin(plan, last), last - 1)
+    out = {'samples': last, 'actuation': plan.actuation, 'first_missed_deadline': first_missed,
+           'parted_at': None if parting is None else parting[0], 'column': None if parting is None else parting[1],
+           'equal': parting is None}
+    if parting is None:
+        out['summary'] = f'samples 0..{last - 1} equal to the lockstep twin, bit for bit'
+    else:
+        missed_text = 'no missed deadline' if first_missed is None else f'first missed deadline at tick {first_missed}'
+        out['summary'] = f'parts from the lockstep twin at sample {parting[0]} ({parting[1]}); {missed_text}'
+    return out
