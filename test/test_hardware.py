@@ -232,8 +232,8 @@ def test_a_composed_run_whose_container_is_killed_keeps_a_bag_that_opens(tmp_pat
 
 @pytest.mark.realtime
 def test_the_vehicle_levitates_through_the_emulated_device(hil):
-    """Seed 001's vehicle at 250 Hz on the wall clock, composed: driver + emulated DAQ + measurement + the
-    four RLQ loops + allocation hold it through a heave step 5 -> 5.5 mm, then land it."""
+    """Seed 001's vehicle at 500 Hz (next_tick) on the wall clock, composed: driver + emulated DAQ +
+    measurement + the four RLQ loops + allocation hold it through a heave step 5 -> 5.5 mm, then land it."""
     result = _levitating(hil, VEHICLE, duration=4.0)
     assert not result.failure, result.failure
     assert all(code in (0, None) for code in result.exit_codes.values()), result.exit_codes
@@ -246,6 +246,24 @@ def test_the_vehicle_levitates_through_the_emulated_device(hil):
     assert np.allclose(final.mean(axis=0), 5.5e-3, atol=0.4e-3)              # a wall-clock stall moves a sample
     assert 'landed, coils off' in _messages(result)
     assert np.array(result.log['true_gaps'])[-1] == pytest.approx([7.5e-3] * 4, abs=0.2e-3)   # on its pads
+
+
+@pytest.mark.realtime
+def test_a_wall_clock_run_records_its_lockstep_twin_until_its_first_missed_deadline(tmp_path):
+    """next_tick: the vehicle through the emulated device on the wall clock, bag recorded, and the same loop
+    stepped in lockstep (maglev_bringup.device_twin) record the same sensor volts, measured coordinates,
+    efforts and commands, bit for bit, from sample 0 (the start handshake) until a missed deadline: one
+    at tick m changes the plant from t_m+2 on, so the records part no earlier than sample m + 2.  No
+    deadline missed: equal throughout (the usual case on an idle machine; BENCHMARKS.md)."""
+    metrics = hil_runner.run_realtime(VEHICLE, str(tmp_path / 'rt'), composed=True)
+    twin = metrics['twin']
+    assert twin is not None and twin['actuation'] == 'next_tick' and twin['samples'] > 1500, metrics
+    missed = twin['first_missed_deadline']
+    if missed is None:
+        assert twin['equal'], twin['summary']
+    else:
+        assert twin['equal'] or twin['parted_at'] >= missed + 2, twin['summary']
+    assert metrics['timing']['missed_deadlines'] == metrics['timing']['late_commands']
 
 
 @pytest.mark.parametrize('faults, reported', [

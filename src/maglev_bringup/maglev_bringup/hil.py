@@ -636,7 +636,7 @@ def run_realtime(scenario, out, composed=False, bag=True, domain_id=None, nodes=
     stable = stable and not result.failure
     failure = result.failure or ('' if stable else f'not levitating: {reason}')
     timing = summary(result.log, result.landing_s)
-    twin = twin_comparison(plan, result.log, result.landing_s, bag_path) if bag_path and not failure else None
+    twin = twin_comparison(plan, result.log, result.landing_s, bag_path) if bag_path and not result.failure else None
     metrics = {'rig': plan.rig, 'controller': plan.controller, 'scenario': plan.scenario, 'mode': mode,
                'control_rate_hz': plan.control_rate_hz, 'actuation': plan.actuation, 'stable': stable, 'stability': reason,
                'timing': timing, 'closed_loop_window': closed_loop_window(result.log, result.landing_s),
