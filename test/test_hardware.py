@@ -239,7 +239,7 @@ def test_the_vehicle_levitates_through_the_emulated_device(hil):
     assert all(code in (0, None) for code in result.exit_codes.values()), result.exit_codes
     first, last = closed_loop_window(result.log, result.landing_s)
     gaps = np.array(result.log['true_gaps'])[first:last]
-    assert last - first > 800                                              # 4 s at 250 Hz, loop closed
+    assert last - first > 800                                              # 4 s at 500 Hz, loop closed
     assert np.all((gaps > 4.0e-3) & (gaps < 6.5e-3))                       # off the pads (7.5 mm) and the rail
     time_s = np.array(result.log['time_s'])[first:last]
     final = gaps[time_s >= time_s[-1] - 0.5]                                # the last 0.5 s, not one sample:
@@ -551,15 +551,15 @@ def test_the_wall_clock_verdict_comes_from_the_truth_over_the_whole_window():
     log = _levitating_log(plan)
     assert realtime_stability(plan, log) == (True, realtime_stability(plan, log)[1])
     held_heave = np.array(log['true_position'])[:, 0]
-    resting = _levitating_log(plan, heave_at=lambda t: 7.5e-3 if t < 0.2 else held_heave[round(t * 250)])
+    resting = _levitating_log(plan, heave_at=lambda t: 7.5e-3 if t < 0.2 else held_heave[round(t * plan.control_rate_hz)])
     assert realtime_stability(plan, resting)[0]          # on its pads until lift-off: still stable
     assert realtime_stability(plan, resting)[0]
     touched = _levitating_log(plan)
-    touched['at_stop'][300][2] = True
+    touched['at_stop'][round(1.2 * plan.control_rate_hz)][2] = True
     assert realtime_stability(plan, touched) == (False, 'magnet 3 touched a stop at t = 1.200 s, after lift-off')
     lost = _levitating_log(plan, heave_at=lambda t: 5.0e-3 if t < 2.0 else 7.7e-3)   # onto its pads
     assert realtime_stability(plan, lost) == (False, 'magnet 1, 2, 3, 4 touched a stop at t = 2.000 s, after lift-off')
-    drifted = _levitating_log(plan, heave_at=lambda t: held_heave[round(t * 250)] - (0.5e-3 if t >= 1.5 else 0.0))
+    drifted = _levitating_log(plan, heave_at=lambda t: held_heave[round(t * plan.control_rate_hz)] - (0.5e-3 if t >= 1.5 else 0.0))
     stable, reason = realtime_stability(plan, drifted)
     assert not stable and reason.startswith('true heave settled 0.0005 away from where its reference holds it')
     assert realtime_stability(plan, log, safe_states=['serial_driver_node: safe state: no coil command for 80 ms']) \

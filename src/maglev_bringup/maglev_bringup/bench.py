@@ -18,7 +18,7 @@ in all three modes with the bag recorded, timed from the command's start to metr
 start-up (to the loop's first closing: sample 0 answered by every stage) beside it.
 
 ``--realtime`` adds the wall-clock table: ``costa_realtime`` (the vehicle) through the device emulator
-and ``serial_driver_node`` (what ``maglev run --realtime`` does) at 200 Hz, 250 Hz (its own rate),
+and ``serial_driver_node`` (what ``maglev run --realtime`` does) at 250 Hz, 500 Hz (its own rate),
 1 kHz and 5 kHz, composed and one process per node, bag recorded, with the late commands, the
 sensor-to-command latency and whether the vehicle levitated over the whole run
 (:func:`~maglev_bringup.hil.realtime_stability`, and if not why).  A late command is one that did
@@ -207,7 +207,7 @@ def format_end_to_end(rows):
 
 
 REALTIME_SCENARIO = 'costa_realtime'
-REALTIME_RATES_HZ = (200.0, 250.0, 1000.0, 5000.0)
+REALTIME_RATES_HZ = (250.0, 500.0, 1000.0, 5000.0)
 
 
 def realtime(duration=3.0, out_dir=None):
