@@ -1,6 +1,6 @@
 """Fault campaign on the wall clock: every fault named, and the rig brought down on its pads.
 
-For the ball (``mota_ball_redesign``, 100 Hz) and the vehicle (``costa_realtime``, 250 Hz), through
+For the ball (``mota_ball_redesign``, 100 Hz) and the vehicle (``costa_realtime``, 500 Hz), through
 the emulated device, one process per node and composed, each fault once (a fresh graph every
 time), ``--at`` s after the first sample:
 

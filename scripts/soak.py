@@ -1,6 +1,6 @@
 """Long runs on the wall clock: memory, latency and late rate over time, nothing lost.
 
-The ball at 100 Hz and the vehicle at 250 Hz through the emulated device, composed, each for
+The ball at 100 Hz and the vehicle at 500 Hz (costa_realtime) through the emulated device, composed, each for
 ``--minutes`` (default 30) with its bag (:func:`maglev_bringup.soak.soak`): resident memory of
 every process, the bag's size, the late-command rate and the latency p99 sampled every minute,
 the slope of each, and the record's completeness (published = recorded on every topic).
