@@ -187,17 +187,22 @@ def test_a_node_rejects_a_bad_parameter_naming_it_and_its_range():
     assert 'rlq_node.inverse_rho: -1 is outside the allowed range [1e-12, 1e+15]' in done.stderr
 
 
-def test_rlq_node_runs_alone_and_designs_the_printed_gains(tmp_path):
+@pytest.mark.parametrize('actuation, logged', [
+    ('on_arrival', 'roll: designed K = [-3555.04, 206.79, -27092.49], closed-loop poles (s-plane)'),
+    ('next_tick', 'roll: designed K = [-3538.71, 208.24, -26623.62, 0.03], closed-loop poles (z-plane at 1000 Hz, '
+                  'next_tick)'),
+], ids=['on_arrival: the printed gains', 'next_tick (the default): dlqr with the delay'])
+def test_rlq_node_runs_alone_and_designs_the_printed_gains(tmp_path, actuation, logged):
     exe = executable_path('maglev_controllers', 'rlq_node')
     process = subprocess.Popen([exe, '--ros-args', '-r', '__ns:=/maglev', '-p', 'dof:=roll',
-                                '-p', 'inertia:=5.9156', '-p', 'inverse_rho:=700.0'],
+                                '-p', 'inertia:=5.9156', '-p', 'inverse_rho:=700.0', '-p', f'actuation:={actuation}'],
                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         line = ''
         for line in process.stdout:
             if 'designed K' in line:
                 break
-        assert 'roll: designed K = [-3555.04, 206.79, -27092.49]' in line
+        assert logged in line
     finally:
         process.send_signal(2)
         assert process.wait(timeout=20) == 0

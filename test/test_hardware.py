@@ -439,8 +439,9 @@ def test_the_command_watchdog_names_the_last_tick_commanded_and_who_publishes_th
 def test_a_loop_that_misses_a_third_of_its_deadlines_is_landed_naming_the_count(ball_device):
     """An allocation that answers two samples in three: no command stops for 30 ms, but a third of the
     ticks hold the previous command a period longer, above max_missed_fraction (20 %) of a 0.5 s window
-    (50 ticks at 100 Hz): the driver latches its safe state and says how many it missed, and who owes them."""
-    reason = _first_safe_state(ball_device, lambda sample: sample % 3 != 0)
+    (50 ticks at 100 Hz): the driver latches its safe state and says how many it missed, and who owes them.
+    (Sample 0 is answered: the device's clock starts with its answer, the start handshake.)"""
+    reason = _first_safe_state(ball_device, lambda sample: sample == 0 or sample % 3 != 0)
     match = re.fullmatch(r'safe state: the loop missed (\d+) of its last 50 deadlines \((\d+)%, at most 20%: no '
                          r'command for the tick before the next sample\) \(the last for tick \d+, the device at tick '
                          r'\d+, \d+ stale since; published by allocation_node\)', reason)

@@ -136,7 +136,7 @@ def test_allocation_waits_for_every_effort_then_falls_back_to_the_safe_command(r
 def test_rlq_node_rejects_a_nan_state_and_names_it(ros):
     node, start, spin_until = ros
     start('maglev_controllers', 'rlq_node', '-p', 'dof:=roll', '-p', 'inertia:=5.9156', '-p',
-          'inverse_rho:=700.0')
+          'inverse_rho:=700.0', '-p', 'actuation:=on_arrival')   # the printed gains, the Tustin integral
     efforts = _collect(node, DofEffort, 'roll/effort')
     diagnostics = _collect(node, DiagnosticArray, '/diagnostics', 10)
     states = node.create_publisher(DofState, 'dof_state', SAMPLE_QOS)

@@ -5,8 +5,9 @@ import numpy as np
 import pytest
 
 from maglev_common.validation import ConfigError
-from maglev_controllers.state_feedback import (ball_linear_model, closed_loop_poles, conjugate_poles,
-                                               design_state_feedback)
+from maglev_controllers.state_feedback import (ObserverStateFeedback, ball_linear_model, closed_loop_poles,
+                                               conjugate_poles, design_state_feedback, design_state_feedback_next_tick,
+                                               next_tick_loop_poles)
 
 BALL = dict(mass=0.04, force_constant=1e-4, resistance=1.2, inductance=0.01, gap=0.012, gravity=9.81)
 POLES = [0.9199 + 0.0774j, 0.9199 - 0.0774j, 0.0, 0.0]
@@ -55,6 +56,32 @@ def test_the_published_design_is_unstable_on_the_correct_model_and_the_redesign_
     assert redesign.f_a == pytest.approx(-8.2328, rel=1e-4)
     right = closed_loop_poles(redesign, np.asarray(exact.A), np.asarray(exact.B))
     assert max(abs(right)) == pytest.approx(abs(POLES[0]), abs=1e-3)
+
+
+def _sorted(poles):
+    return sorted((complex(p) for p in poles), key=lambda p: (round(p.real, 6), p.imag))
+
+
+def test_the_next_tick_design_places_the_seed_poles_and_one_for_the_delay():
+    """On the delay-augmented model the loop (state [x, p, xhat, x_a]) has the seed's four tracking poles,
+    one more at 0 for the delay and the observer's three (separation); the published gains, redesigned for
+    the delay on the printed model, still leave the unit circle on the correct one."""
+    a, b, c, _ = ball_linear_model(**BALL, linearisation='exact')
+    design = design_state_feedback_next_tick(a, b, c, 0.01, POLES, OBSERVER)
+    assert design.next_tick and len(design.F) == 4
+    expected = _sorted(POLES + [0.0] + OBSERVER)
+    np.testing.assert_allclose(_sorted(design.closed_loop_poles), expected, atol=2e-3)   # repeated poles at 0
+    a_p, b_p, c_p, _ = ball_linear_model(**BALL, linearisation='printed')
+    published = design_state_feedback_next_tick(a_p, b_p, c_p, 0.01, POLES, OBSERVER)
+    assert max(abs(next_tick_loop_poles(published, design.G, design.H))) > 1.0
+
+
+def test_the_next_tick_law_starts_in_equilibrium_and_pushes_back():
+    a, b, c, i0 = ball_linear_model(**BALL, linearisation='exact')
+    design = design_state_feedback_next_tick(a, b, c, 0.01, POLES, OBSERVER)
+    law = ObserverStateFeedback(design, 0.012, 1.2 * i0, 0.0, 12.0)
+    assert [law.step(0.012, 0.012) for _ in range(5)] == pytest.approx([1.2 * i0] * 5, rel=1e-12)
+    assert law.step(0.012, 0.0125) > 1.2 * i0          # the ball 0.5 mm too low (gap wider): more current
 
 
 def test_poles_must_come_in_conjugate_pairs_inside_the_unit_circle():

@@ -8,6 +8,14 @@ that came, the true sensor gaps, device and wall time) and ``metrics.json``
 (the plant is inside the device), so the report is drawn from these two files:
 ``latency.png`` (histogram, one period marked), ``true_gaps.png`` (the device's
 true gaps, closed-loop window shaded) and ``report.md``.
+
+``maglev report RUN --compare OTHER`` with a second run of the same scenario (a lockstep
+``maglev run``, or another wall-clock run) also overlays the two records and diffs them sample by
+sample (:func:`compare_runs`: ``compare.png`` and a table in report.md): the first sample at which
+they part, column by column, and the largest difference.  Against the run's own lockstep twin
+through the device (metrics.json ``twin``, :mod:`maglev_bringup.device_twin`) a run that missed no
+deadline is equal bit for bit; a plain lockstep run has no DAQ between its stages, so the two
+records part from sample 0 by the DAQ's A/D and D/A quantisation and what the loop makes of it.
 """
 
 import json
@@ -62,8 +70,78 @@ def _save(figure, axes, xlabel, ylabel, path):
     plt.close(figure)
 
 
-def write_realtime_report(run_dir, out_dir):
-    """Figures and report.md of the real-time run in ``run_dir``; returns ``(report path, metrics)``."""
+def compare_runs(run_dir, other_dir, out_dir):
+    """Overlay and diff the records of two runs of one scenario (their bags: sensor volts, measured
+    coordinates, efforts, coil commands) over the samples both hold; draws ``compare.png`` into
+    ``out_dir`` and returns ``(rows, parted)``: per column ``(column, samples, first differing sample or
+    None, largest |difference|)``, and the first sample at which the records part (``None``: equal)."""
+    from .device_twin import COLUMNS, wall_clock_samples
+    from .scenario import compile_scenario
+    plan = compile_scenario(os.path.join(run_dir, 'scenario.yaml'))
+    other_plan = compile_scenario(os.path.join(other_dir, 'scenario.yaml'))
+    if (other_plan.scenario, other_plan.control_rate_hz, other_plan.actuation) != \
+            (plan.scenario, plan.control_rate_hz, plan.actuation):
+        raise ValueError(f'{other_dir} runs {other_plan.scenario} at {other_plan.control_rate_hz:g} Hz, '
+                         f'{other_plan.actuation}; {run_dir} runs {plan.scenario} at {plan.control_rate_hz:g} Hz, '
+                         f'{plan.actuation}: not the same loop')
+    records = [wall_clock_samples(os.path.join(d, 'bag'), plan) for d in (run_dir, other_dir)]
+    rows, parted = [], None
+    for column in COLUMNS:
+        common = sorted(set(records[0][column]) & set(records[1][column]))
+        if not common:
+            rows.append((column, 0, None, float('nan')))
+            continue
+        a = np.array([records[0][column][k] for k in common], dtype=float)
+        b = np.array([records[1][column][k] for k in common], dtype=float)
+        differs = np.flatnonzero(np.any(a != b, axis=1))
+        first = common[int(differs[0])] if differs.size else None
+        rows.append((column, len(common), first, float(np.max(np.abs(a - b)))))
+        if first is not None and (parted is None or first < parted):
+            parted = first
+    _compare_figure(plan, records, os.path.basename(os.path.normpath(run_dir)),
+                    os.path.basename(os.path.normpath(other_dir)), os.path.join(out_dir, 'compare.png'))
+    return rows, parted
+
+
+def _compare_figure(plan, records, label, other_label, path):
+    """Measured coordinates and coil commands of both records over sample time, and their difference."""
+    panels = [('measured_position', j, name) for j, name in enumerate(plan.dofs)] + \
+             [('coil_volts', i, f'coil {i + 1} [V]') for i in range(len(plan.gaps))]
+    figure, axes = plt.subplots(len(panels), 2, figsize=(12, 2.0 * len(panels)), squeeze=False)
+    for row, (column, index, name) in enumerate(panels):
+        common = sorted(set(records[0][column]) & set(records[1][column]))
+        time_s = np.array(common, dtype=float) / plan.control_rate_hz
+        a = np.array([records[0][column][k][index] for k in common], dtype=float)
+        b = np.array([records[1][column][k][index] for k in common], dtype=float)
+        axes[row, 0].plot(time_s, a, linewidth=1.0, label=label)
+        axes[row, 0].plot(time_s, b, linewidth=1.0, linestyle='--', label=other_label)
+        axes[row, 0].set_ylabel(name, fontsize=8)
+        axes[row, 1].plot(time_s, a - b, linewidth=1.0, color='C3')
+        axes[row, 1].set_ylabel(f'difference', fontsize=8)
+        for axis in axes[row]:
+            axis.grid(True, alpha=0.3)
+    axes[0, 0].legend(fontsize=7)
+    for axis in axes[-1]:
+        axis.set_xlabel('sample time [s]')
+    figure.tight_layout()
+    figure.savefig(path, dpi=100)
+    plt.close(figure)
+
+
+def _comparison_lines(other_dir, rows, parted, twin):
+    lines = [f'## Against {os.path.basename(os.path.normpath(other_dir))}', '',
+             f'- the records part at sample **{parted}**' if parted is not None else
+             '- the records are **equal**, bit for bit, over every sample both hold']
+    if twin:
+        lines.append(f'- against its lockstep twin through the device (metrics.json): {twin["summary"]}')
+    lines += ['', '| column | samples compared | first differing sample | largest difference |', '|---|---|---|---|']
+    lines += [f'| {c} | {n} | {"-" if k is None else k} | {d:.3g} |' for c, n, k, d in rows]
+    return lines + ['', '![compare.png](compare.png)', '']
+
+
+def write_realtime_report(run_dir, out_dir, compare=None):
+    """Figures and report.md of the real-time run in ``run_dir`` (and, with ``compare``, its comparison
+    with that run: :func:`compare_runs`); returns ``(report path, metrics)``."""
     with open(os.path.join(run_dir, DEVICE_LOG), encoding='utf-8') as stream:
         log = json.load(stream)
     metrics_path = os.path.join(run_dir, 'metrics.json')
@@ -86,11 +164,15 @@ def write_realtime_report(run_dir, out_dir):
              f'{rate:g} Hz, {metrics["mode"]}, through the emulated device',
              f'- stable: **{metrics["stable"]}** ({metrics["stability"]})',
              f'- link: {metrics.get("link") or "no damage counted"}', '',
-             '| closed-loop samples | late commands | late rate | latency p50 [ms] | p99 [ms] | max [ms] |',
+             f'- actuation: {metrics.get("actuation", "on_arrival")}', '',
+             '| closed-loop samples | missed deadlines | missed rate | latency p50 [ms] | p99 [ms] | max [ms] |',
              '|---|---|---|---|---|---|',
              f'| {timing["samples"]} | {timing["late_commands"]} | {timing["late_rate"]:.1%} | {ms("latency_p50_s")} '
              f'| {ms("latency_p99_s")} | {ms("latency_max_s")} |', '',
              '## Figures', '', '![latency.png](latency.png)', '', '![true_gaps.png](true_gaps.png)', '']
+    if compare is not None:
+        rows, parted = compare_runs(run_dir, compare, out_dir)
+        lines += _comparison_lines(compare, rows, parted, metrics.get('twin'))
     path = os.path.join(out_dir, 'report.md')
     with open(path, 'w', encoding='utf-8') as stream:
         stream.write('\n'.join(lines))

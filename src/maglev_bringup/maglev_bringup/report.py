@@ -302,10 +302,14 @@ def write_report(runs, out_dir):
 def command_report(args):
     """``maglev report``."""
     if is_realtime_run(args.run):
-        if args.compare:
-            raise SystemExit('maglev report: a wall-clock (--realtime) run is reported alone, without --compare')
-        report, metrics = write_realtime_report(args.run, args.out or os.path.join(args.run, 'report'))
-        print(f'  {args.run}: stable {metrics["stable"]}, late {metrics["timing"]["late_rate"]:.1%}')
+        if args.compare and len(args.compare) > 1:
+            raise SystemExit('maglev report: a wall-clock (--realtime) run is compared with one run at a time')
+        try:
+            report, metrics = write_realtime_report(args.run, args.out or os.path.join(args.run, 'report'),
+                                                    args.compare[0] if args.compare else None)
+        except (ValueError, OSError) as error:
+            raise SystemExit(f'maglev report: {error}') from None
+        print(f'  {args.run}: stable {metrics["stable"]}, missed deadlines {metrics["timing"]["late_rate"]:.1%}')
         print(f'wrote {report}')
         return 0
     paths = [args.run] + list(args.compare or [])

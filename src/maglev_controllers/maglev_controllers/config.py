@@ -212,7 +212,7 @@ def build_hinf(values):
     return BuiltController(controller, choice, _reference(values, 'hinf_node'))
 
 
-STATE_FEEDBACK_PARAMETERS = [p for p in _loop_parameters('') if p.name not in ('inertia', 'initial_effort')] + [
+STATE_FEEDBACK_PARAMETERS = [p for p in _loop_parameters('', NEXT_TICK) if p.name not in ('inertia', 'initial_effort')] + [
     P('mass', 0.04, 'ball mass of the design model (seed 002)', 'kg', 0.0, 100.0),
     P('force_constant', 1e-4, 'k of F = k (i / x)^2 of the design model', 'N m^2/A^2', 0.0, 10.0),
     P('coil_resistance', 1.2, 'R of the design model', 'ohm', 0.0, 1e4),
@@ -222,7 +222,8 @@ STATE_FEEDBACK_PARAMETERS = [p for p in _loop_parameters('') if p.name not in ('
     P('linearisation', 'exact', 'exact (a21 = 2 g / x0, the derivative of eq. 10) or printed (a21 = g / x0, '
       "eq. 14 as printed: the seed's erratum, which its published gains use)", choices=('exact', 'printed')),
     P('controller_poles_real', [0.9199, 0.9199, 0.0, 0.0], 'z-plane poles of the tracking loop at the node '
-      'rate, real parts (seed 002: 0.9199 +- 0.0774j, 0, 0)', '', -1.0, 1.0),
+      'rate, real parts (seed 002: 0.9199 +- 0.0774j, 0, 0; actuation next_tick adds one at 0 for the '
+      'one-period delay)', '', -1.0, 1.0),
     P('controller_poles_imag', [0.0774, -0.0774, 0.0, 0.0], 'imaginary parts', '', -1.0, 1.0),
     P('observer_poles_real', [0.46, 0.46, 0.0], 'z-plane observer poles, real parts (seed: 0.46 +- 0.0387j, 0)',
       '', -1.0, 1.0),
@@ -235,13 +236,14 @@ STATE_FEEDBACK_PARAMETERS = [p for p in _loop_parameters('') if p.name not in ('
 @_design('state_feedback_node')
 def build_state_feedback(values):
     """The :class:`BuiltController` (law, design, reference schedule) from validated state_feedback_node parameters."""
-    from .state_feedback import ObserverStateFeedback, ball_linear_model, conjugate_poles, design_state_feedback
-    refuse_next_tick(values, 'state_feedback_node', 'observer state feedback (placed for the seed\'s loop timing)')
+    from .state_feedback import (ObserverStateFeedback, ball_linear_model, conjugate_poles, design_state_feedback,
+                                 design_state_feedback_next_tick)
     a, b, c, i0 = ball_linear_model(values['mass'], values['force_constant'], values['coil_resistance'],
                                     values['coil_inductance'], values['equilibrium_gap'], values['gravity'],
                                     values['linearisation'])
+    design_for = design_state_feedback_next_tick if values['actuation'] == NEXT_TICK else design_state_feedback
     try:
-        design = design_state_feedback(
+        design = design_for(
             a, b, c, 1.0 / values['control_rate_hz'],
             conjugate_poles(values['controller_poles_real'], values['controller_poles_imag'],
                             'state_feedback_node.controller_poles'),
@@ -379,7 +381,7 @@ CONTROLLER_TYPES = {
     'rlq': ControllerType('rlq_node', 'maglev_controllers.rlq_node:RlqNode', RLQ_PARAMETERS, build_rlq, True),
     'hinf': ControllerType('hinf_node', 'maglev_controllers.hinf_node:HinfNode', HINF_PARAMETERS, build_hinf, False),
     'state_feedback': ControllerType('state_feedback_node', 'maglev_controllers.state_feedback_node:StateFeedbackNode',
-                                     STATE_FEEDBACK_PARAMETERS, build_state_feedback, False),
+                                     STATE_FEEDBACK_PARAMETERS, build_state_feedback, True),
     'pid': ControllerType('pid_node', 'maglev_controllers.pid_node:PidNode', PID_PARAMETERS, build_pid, False),
     'lead': ControllerType('lead_node', 'maglev_controllers.lead_node:LeadNode', LEAD_PARAMETERS, build_lead, False),
 }

@@ -5,7 +5,8 @@ Subscribes ``dof_state`` (maglev_msgs/DofState) and uses the **position** of ``d
 is the **coil voltage**, V (allocation ``method: direct``).  The gains are
 computed at start-up by pole placement on the linearised ball model at
 ``control_rate_hz`` (:mod:`maglev_controllers.state_feedback`); ``linearisation:
-printed`` reproduces the seed's published gains, ``exact`` the redesign.
+printed`` reproduces the seed's published gains, ``exact`` the redesign; with ``actuation:
+next_tick`` the design includes the one-period delay of the command.
 
 Run one loop by itself::
 
@@ -32,8 +33,12 @@ class StateFeedbackNode(DofControllerNode):
         f = ', '.join(f'{x:.4f}' for x in design.F)
         lo = ', '.join(f'{x:.4f}' for x in design.L)
         poles = np.linalg.eigvals(design.G)
+        loop = ''
+        if design.next_tick:
+            loop = ', next_tick closed-loop poles ' + ', '.join(f'{p.real:.4f}{p.imag:+.4f}j'
+                                                                for p in design.closed_loop_poles)
         self.get_logger().info(f'{self.dof}: F = [{f}], f_a = {design.f_a:.4f}, L = [{lo}] '
-                               f'(open-loop |z| {", ".join(f"{abs(p):.4f}" for p in poles)})')
+                               f'(open-loop |z| {", ".join(f"{abs(p):.4f}" for p in poles)}{loop})')
         self.diagnostics.values.update(F=f, f_a=f'{design.f_a:.6g}', L=lo)
 
 

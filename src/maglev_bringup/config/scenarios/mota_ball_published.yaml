@@ -6,6 +6,7 @@ rig: mota_ball
 controllers: mota_ball_published
 duration_s: 7.0
 control_rate_hz: 100.0
+actuation: on_arrival     # the seed's own loop timing, so that the law runs its published gains (eqs. 22-24)
 sensors: modelled
 noise_seed: 1
 initial:

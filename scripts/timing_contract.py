@@ -1,0 +1,119 @@
+"""The timing contract on the wall clock: missed deadlines, latency, levitation and the lockstep twin.
+
+For each case (a rig's scenario, a rate, composed or one process per node), ``--runs`` runs of
+``maglev run --realtime`` with the bag recorded, one after another: per run the missed deadlines
+over the closed-loop window, the sensor-to-command latency, the whole-window verdict and, with
+``actuation: next_tick``, how the record compares with its lockstep twin through the device
+(metrics.json ``twin``: equal, or the sample at which it parts and the first missed deadline).
+``--write BENCHMARKS.md`` replaces its section there::
+
+    source ./env.sh && python scripts/timing_contract.py --runs 5 --write BENCHMARKS.md
+"""
+
+import argparse
+import datetime
+import json
+import os
+import subprocess
+import tempfile
+
+from maglev_bringup.bench import machine, write_section
+
+#: (scenario, --set overrides, composed)
+CASES = (
+    ('costa_realtime', [], True),
+    ('costa_realtime', [], False),
+    ('costa_realtime', ['control_rate_hz=1000'], True),
+    ('costa_realtime', ['control_rate_hz=1000'], False),
+    ('mota_ball_redesign', [], True),
+    ('mota_ball_redesign', [], False),
+    ('dasilva_plate_decoupled', [], True),
+    ('dasilva_plate_decoupled', [], False),
+)
+BEGIN, END = '<!-- timing contract: begin -->', '<!-- timing contract: end -->'
+
+
+def run_once(scenario, overrides, composed, out):
+    """metrics.json of one ``maglev run --realtime`` (``failure`` set by the run if it failed)."""
+    command = ['maglev', 'run', f'config/scenarios/{scenario}.yaml', '--out', out, '--realtime']
+    command += ['--composed'] if composed else []
+    for override in overrides:
+        command += ['--set', override]
+    subprocess.run(command, capture_output=True, check=False)
+    with open(os.path.join(out, 'metrics.json'), encoding='utf-8') as stream:
+        return json.load(stream)
+
+
+def measure(runs, cases=CASES):
+    """Rows ``(scenario, rate, actuation, mode, run, metrics)``."""
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for c, (scenario, overrides, composed) in enumerate(cases):
+            mode = 'composed' if composed else 'one process per node'
+            for i in range(runs):
+                metrics = run_once(scenario, overrides, composed, os.path.join(tmp, f'{c}_{i}'))
+                rows.append((scenario, metrics['control_rate_hz'], metrics.get('actuation'), mode, i + 1, metrics))
+                t = metrics['timing']
+                print(scenario, metrics['control_rate_hz'], mode, i + 1, f"missed {t['missed_rate']:.2%}",
+                      metrics['stable'], (metrics.get('twin') or {}).get('summary', ''), metrics['failure'],
+                      flush=True)
+    return rows
+
+
+def _twin(metrics):
+    twin = metrics.get('twin')
+    if not twin:
+        return '-'
+    if twin['equal']:
+        return f"equal ({twin['samples']} samples)"
+    missed = twin['first_missed_deadline']
+    return f"parts at {twin['parted_at']} (first miss {'none' if missed is None else missed})"
+
+
+def table(rows):
+    """Markdown: one line per run."""
+    lines = ['| scenario | rate [Hz] | actuation | mode | run | samples | missed deadlines | latency p50 [ms] | '
+             'p99 [ms] | levitating (whole window) | lockstep twin |', '|---|---|---|---|---|---|---|---|---|---|---|']
+    for scenario, rate, actuation, mode, i, m in rows:
+        t = m['timing']
+        missed = f"{t['late_commands']} ({t['missed_rate']:.1%})" if t['samples'] else '-'
+        verdict = 'yes' if m['stable'] else f"**no**: {m['failure'] or m['stability']}"
+        lines.append(f"| {scenario} | {rate:g} | {actuation} | {mode} | {i} | {t['samples']} | {missed} | "
+                     f"{t['latency_p50_s'] * 1e3:.2f} | {t['latency_p99_s'] * 1e3:.2f} | {verdict} | {_twin(m)} |")
+    return '\n'.join(lines)
+
+
+def summary(rows):
+    """Markdown: per case, runs levitating and missed-deadline rates (min, max)."""
+    cases = {}
+    for scenario, rate, actuation, mode, _, m in rows:
+        cases.setdefault((scenario, rate, actuation, mode), []).append(m)
+    lines = ['| scenario | rate [Hz] | actuation | mode | levitating | missed deadlines, min-max | twin equal |',
+             '|---|---|---|---|---|---|---|']
+    for (scenario, rate, actuation, mode), runs in cases.items():
+        rates = [m['timing']['missed_rate'] for m in runs if m['timing']['samples']]
+        spread = f'{min(rates):.1%}-{max(rates):.1%}' if rates else '-'
+        equal = sum(bool((m.get('twin') or {}).get('equal')) for m in runs)
+        lines.append(f'| {scenario} | {rate:g} | {actuation} | {mode} | {sum(m["stable"] for m in runs)} of '
+                     f'{len(runs)} | {spread} | {equal} of {len(runs)} |')
+    return '\n'.join(lines)
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('--runs', type=int, default=5, help='runs per case')
+    parser.add_argument('--write', metavar='FILE', help='replace the section in FILE (BENCHMARKS.md)')
+    args = parser.parse_args()
+    load = os.getloadavg()[0]
+    rows = measure(args.runs)
+    section = (f'### The timing contract on the wall clock ({datetime.date.today().isoformat()})\n\n'
+               f'`python scripts/timing_contract.py --runs {args.runs}` on {machine()}: `maglev run --realtime`, '
+               f'bag recorded, runs one after another; load average {load:.1f} at the start.\n\n'
+               f'{summary(rows)}\n\nEvery run:\n\n{table(rows)}\n')
+    print(section)
+    if args.write:
+        write_section(args.write, section, BEGIN, END)
+
+
+if __name__ == '__main__':
+    main()
