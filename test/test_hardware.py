@@ -264,6 +264,19 @@ def test_a_wall_clock_run_records_its_lockstep_twin_until_its_first_missed_deadl
     else:
         assert twin['equal'] or twin['parted_at'] >= missed + 2, twin['summary']
     assert metrics['timing']['missed_deadlines'] == metrics['timing']['late_commands']
+    # Against a plain lockstep run (no DAQ between its stages): overlaid and diffed by maglev report; the
+    # converters' quantisation parts the records from sample 0, by tens of micrometres of measured heave.
+    lockstep = tmp_path / 'lockstep'
+    done = subprocess.run(['maglev', 'run', VEHICLE, '--out', str(lockstep), '--composed'], capture_output=True,
+                          text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    done = subprocess.run(['maglev', 'report', str(tmp_path / 'rt'), '--compare', str(lockstep), '--out',
+                           str(tmp_path / 'report')], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    report = (tmp_path / 'report' / 'report.md').read_text()
+    assert '## Against lockstep' in report and (tmp_path / 'report' / 'compare.png').stat().st_size > 10000
+    row = re.search(r'\| measured_position \| (\d+) \| (\d+) \| ([0-9.e+-]+) \|', report)
+    assert row and int(row.group(1)) > 1500 and int(row.group(2)) == 0 and float(row.group(3)) < 1e-4, report
 
 
 @pytest.mark.parametrize('faults, reported', [
