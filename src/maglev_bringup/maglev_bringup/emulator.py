@@ -47,7 +47,8 @@ from maglev_hardware import protocol as p
 from .device import WATCHDOG_S, EmulatedDevice
 from .scenario import compile_scenario
 
-HANDSHAKE_RESEND_S = 0.02   # sample 0 is sent again this often until its command arrives (the start handshake)
+HANDSHAKE_TICKS = 10        # ticks stepped in lockstep before the clock starts (the start handshake)
+HANDSHAKE_RESEND_S = 0.1    # a handshake tick's sample is sent again this often until its command arrives
 
 
 class TickSeries:
@@ -118,7 +119,7 @@ class Emulator:
         self._answered = None         # the last tick whose command came in time
         self._start = None            # time.monotonic() of the handshake's end: the device's clock runs from it
         self._started = False         # the first START has come (the handshake begins)
-        self._first = None            # (payload, last sent at) of sample 0 during the handshake
+        self._first = None            # (payload, last sent at) of the handshake tick's sample
         self._stop = False
 
     def _send(self, kind, payload=b''):
@@ -153,10 +154,13 @@ class Emulator:
             tick, codes = p.parse_command(frame.payload)
             if len(codes) != self.device.coils or tick not in self._sent_at:
                 return
-            if self._start is None:         # the handshake's answer: the clock starts, tick 1 a period on
+            if self._start is None:         # a handshake tick's answer (in lockstep: at once)
                 self._sent_at.pop(tick)
-                self._start, self._first, self._answered = now, None, tick
+                self._answered = tick
                 self.device.command(codes, 0.0)
+                self._first = None
+                if tick + 1 >= HANDSHAKE_TICKS:
+                    self._start = now       # the clock starts: the next tick a period on
                 return
             latency = now - self._sent_at.pop(tick)
             self.log['latency_s'].append(latency)
@@ -215,11 +219,11 @@ class Emulator:
             self._read(next_tick - time.monotonic())
 
     def _handshake(self, now):
-        """Before the clock starts: sample 0 out, then again every :data:`HANDSHAKE_RESEND_S` until its
-        command arrives (``_on_frame``)."""
+        """Before the clock starts: the next handshake tick's sample out once the previous one is
+        answered, then again every :data:`HANDSHAKE_RESEND_S` until its command arrives (``_on_frame``)."""
         if self._first is None:
             self._tick(now, 0.0)
-            self._first = (p.samples_payload(0, self._codes), now)
+            self._first = (p.samples_payload(self.device.tick, self._codes), now)
         elif self.streaming and now - self._first[1] >= HANDSHAKE_RESEND_S:
             self._send(p.SAMPLES, self._first[0])
             self._first = (self._first[0], now)

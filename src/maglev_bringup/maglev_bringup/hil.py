@@ -31,6 +31,7 @@ from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
+from maglev_common.actuation import NEXT_TICK
 from maglev_common.executor import make_executor, spin_until
 from maglev_common.node import STALLED
 
@@ -636,7 +637,9 @@ def run_realtime(scenario, out, composed=False, bag=True, domain_id=None, nodes=
     stable = stable and not result.failure
     failure = result.failure or ('' if stable else f'not levitating: {reason}')
     timing = summary(result.log, result.landing_s)
-    twin = twin_comparison(plan, result.log, result.landing_s, bag_path) if bag_path and not result.failure else None
+    # With on_arrival what the plant sees depends on each command's arrival: no lockstep twin to hold it to.
+    twin = twin_comparison(plan, result.log, result.landing_s, bag_path) \
+        if bag_path and not result.failure and plan.actuation == NEXT_TICK else None
     metrics = {'rig': plan.rig, 'controller': plan.controller, 'scenario': plan.scenario, 'mode': mode,
                'control_rate_hz': plan.control_rate_hz, 'actuation': plan.actuation, 'stable': stable, 'stability': reason,
                'timing': timing, 'closed_loop_window': closed_loop_window(result.log, result.landing_s),

@@ -287,6 +287,9 @@ class SerialDriverNode(LifecycleNode):
             self.diagnostics.set(DiagnosticStatus.WARN, f'SAMPLES with {len(codes)} channels dropped')
             return
         self._count_deadline(tick)
+        # A tick sent again (the device's start handshake, until its command comes) is a republication:
+        # the stages answer it from their caches, and a recorder keeps its first copy.
+        kind = 'republished' if tick == self._tick else 'published'
         self._tick, self._last_sample_at = tick, time.monotonic()
         self._counts['samples'] += 1
         if self._counts['samples'] % 100 == 0:
@@ -294,13 +297,13 @@ class SerialDriverNode(LifecycleNode):
         stamp = sample_stamp(tick, self._rate)
         if self.values['publish_clock']:
             self._clock_pub.publish(build_clock(clock=stamp))
-            self.diagnostics.count(self._clock_pub)
+            self.diagnostics.count(self._clock_pub, kind)
         volts = [self.adc.to_volts(c) for c in codes]
         header = build_header(stamp=stamp, frame_id=self.values['frame_id'])
         for publisher, channel_ids, places in self._outputs:
             msg = build_sample(header=header, sample=tick, channel_ids=channel_ids, volts=[volts[i] for i in places])
             publisher.publish(msg)
-            self.diagnostics.count(publisher)
+            self.diagnostics.count(publisher, kind)
         if self._landing is not None:
             begin, start = self._landing
             ramp = self.values['landing_ramp_s']
