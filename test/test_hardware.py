@@ -23,6 +23,7 @@ from maglev_bringup.bag import read_messages
 from maglev_bringup.closed_loop import ClosedLoop, rig_models
 from maglev_bringup.device import EmulatedDevice
 from maglev_bringup.device_twin import device_twin
+from maglev_bringup.emulator import HANDSHAKE_TICKS
 from maglev_bringup.fault_injection import Fault
 from maglev_bringup.hil import _unmatched, closed_loop_window, realtime_stability, run_hil, summary, settled_offset
 from maglev_bringup.launcher import executable_path, udp_only
@@ -453,8 +454,8 @@ def test_a_loop_that_misses_a_third_of_its_deadlines_is_landed_naming_the_count(
     """An allocation that answers two samples in three: no command stops for 30 ms, but a third of the
     ticks hold the previous command a period longer, above max_missed_fraction (20 %) of a 0.5 s window
     (50 ticks at 100 Hz): the driver latches its safe state and says how many it missed, and who owes them.
-    (Sample 0 is answered: the device's clock starts with its answer, the start handshake.)"""
-    reason = _first_safe_state(ball_device, lambda sample: sample == 0 or sample % 3 != 0)
+    (The start handshake's ticks are all answered: the device's clock starts once they are.)"""
+    reason = _first_safe_state(ball_device, lambda sample: sample < HANDSHAKE_TICKS or sample % 3 != 0)
     match = re.fullmatch(r'safe state: the loop missed (\d+) of its last 50 deadlines \((\d+)%, at most 20%: no '
                          r'command for the tick before the next sample\) \(the last for tick \d+, the device at tick '
                          r'\d+, \d+ stale since; published by allocation_node\)', reason)
