@@ -83,19 +83,34 @@ def table(rows):
     return '\n'.join(lines)
 
 
+def _holds_contract(metrics):
+    """The record is its lockstep twin's until the first missed deadline (then parts two samples on)."""
+    twin = metrics.get('twin')
+    if not twin:
+        return None
+    missed = twin['first_missed_deadline']
+    return twin['equal'] if missed is None else twin['equal'] or twin['parted_at'] == missed + 2
+
+
 def summary(rows):
-    """Markdown: per case, runs levitating and missed-deadline rates (min, max)."""
+    """Markdown: per case, the runs levitating, their missed-deadline rates (min-max) and how many kept to
+    the lockstep twin (equal throughout, or until two samples after the first missed deadline)."""
     cases = {}
     for scenario, rate, actuation, mode, _, m in rows:
         cases.setdefault((scenario, rate, actuation, mode), []).append(m)
-    lines = ['| scenario | rate [Hz] | actuation | mode | levitating | missed deadlines, min-max | twin equal |',
-             '|---|---|---|---|---|---|---|']
+    lines = ['| scenario | rate [Hz] | actuation | mode | levitating | missed deadlines of the levitating runs, '
+             'min-max | twin: equal until the first miss + 2 | twin: equal throughout |',
+             '|---|---|---|---|---|---|---|---|']
     for (scenario, rate, actuation, mode), runs in cases.items():
-        rates = [m['timing']['missed_rate'] for m in runs if m['timing']['samples']]
+        held = [m for m in runs if m['stable']]
+        rates = [m['timing']['missed_rate'] for m in held]
         spread = f'{min(rates):.1%}-{max(rates):.1%}' if rates else '-'
-        equal = sum(bool((m.get('twin') or {}).get('equal')) for m in runs)
-        lines.append(f'| {scenario} | {rate:g} | {actuation} | {mode} | {sum(m["stable"] for m in runs)} of '
-                     f'{len(runs)} | {spread} | {equal} of {len(runs)} |')
+        kept = [_holds_contract(m) for m in held]
+        contract = '-' if actuation != 'next_tick' or not held else f'{sum(bool(k) for k in kept)} of {len(held)}'
+        equal = '-' if actuation != 'next_tick' or not held else \
+            f'{sum(bool((m.get("twin") or {}).get("equal")) for m in held)} of {len(held)}'
+        lines.append(f'| {scenario} | {rate:g} | {actuation} | {mode} | {len(held)} of {len(runs)} | {spread} | '
+                     f'{contract} | {equal} |')
     return '\n'.join(lines)
 
 
