@@ -23,6 +23,7 @@ from maglev_bringup.bench import machine, write_section
 CASES = (
     ('costa_realtime', [], True),
     ('costa_realtime', [], False),
+    ('costa_realtime', ['control_rate_hz=400'], False),
     ('costa_realtime', ['control_rate_hz=1000'], True),
     ('costa_realtime', ['control_rate_hz=1000'], False),
     ('mota_ball_redesign', [], True),
