@@ -6,10 +6,12 @@ links its device end to ``--link`` (give that path to ``serial_driver_node`` as
 the wall clock: after START, every control period it sends one SAMPLES frame
 of the scenario's sensors and applies each COMMAND as the scenario's ``actuation`` says
 (``next_tick``: the command of tick k at tick k + 1, held one period; ``on_arrival``: when it
-arrives; :mod:`maglev_bringup.device`).  The first START begins with the start handshake:
-sample 0 is sent, and sent again every :data:`HANDSHAKE_RESEND_S`, until its command arrives,
-and the device's clock starts then (tick 1 one period later), as a rig waits on its pads for its loop: the
-record starts at sample 0 from the scenario's initial state whatever the graph's start-up took.
+arrives; :mod:`maglev_bringup.device`).  The first START begins with the start handshake: the
+first :data:`HANDSHAKE_TICKS` ticks go in lockstep, each sample sent (and sent again every
+:data:`HANDSHAKE_RESEND_S`) until its command arrives, then the next; the device's clock starts
+with the last one's answer (the next tick one period later), as a rig waits on its pads for its
+loop: the record starts at sample 0 from the scenario's initial state whatever the graph's
+start-up took, and each process's first pass through its code is not on the clock.
 It counts, per sample, whether the command of that sample arrived before the
 next sample was due (``late`` otherwise, a missed deadline: the device holds the previous one),
 and the latency of every command from its SAMPLES frame (late ones included), and writes them
