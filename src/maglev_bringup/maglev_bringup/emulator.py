@@ -118,6 +118,7 @@ class Emulator:
                     'time_s': TickSeries(), 'wall_s': TickSeries()}
         self._sent_at = {}
         self._codes = None            # the A/D codes of the latest sample
+        self._samples_frames = 0      # SAMPLES frames sent (the link faults count them)
         self._answered = None         # the last tick whose command came in time
         self._start = None            # time.monotonic() of the handshake's end: the device's clock runs from it
         self._started = False         # the first START has come (the handshake begins)
@@ -128,7 +129,10 @@ class Emulator:
         frame = bytearray(p.encode(kind, self.seq, payload))
         self.seq += 1
         if kind == p.SAMPLES:
-            n = self.device.tick + 1
+            # Counted in frames, not ticks: a handshake tick's sample sent again is another frame (a
+            # tick whose every copy were dropped would hold the handshake for ever).
+            self._samples_frames += 1
+            n = self._samples_frames
             if self.faults['drop_every'] and n % self.faults['drop_every'] == 0:
                 return
             if self.faults['corrupt_every'] and n % self.faults['corrupt_every'] == 0:
