@@ -90,12 +90,7 @@ class StateFeedbackDesign:
 
 def design_state_feedback(a, b, c, period_s, controller_poles, observer_poles):
     """ZOH model, integral-tracking gains and observer gains by Ackermann's formula."""
-    period_s = positive('controller.period_s', period_s, 's')
-    n = a.shape[0]
-    if len(controller_poles) != n + 1 or len(observer_poles) != n:
-        raise ConfigError('controller.poles', f'need {n + 1} controller and {n} observer poles, got '
-                                              f'{len(controller_poles)} and {len(observer_poles)}')
-    g, h = _zoh(a, b, c, period_s)
+    period_s, n, g, h = _sampled(a, b, c, period_s, controller_poles, observer_poles)
     g_aug = np.block([[g, np.zeros((n, 1))], [-c, np.ones((1, 1))]])
     h_aug = np.vstack([h, [[0.0]]])
     # Ackermann's formula needs a reachable (and, for the observer, observable) sampled model; an
@@ -107,10 +102,15 @@ def design_state_feedback(a, b, c, period_s, controller_poles, observer_poles):
                                L=tuple(float(x) for x in l_obs), period_s=period_s)
 
 
-def _zoh(a, b, c, period_s):
-    """``(G, H)`` of the continuous model at ``period_s`` (zero-order hold)."""
+def _sampled(a, b, c, period_s, controller_poles, observer_poles):
+    """``(period_s, n, G, H)``: the period and the pole counts checked, and the ZOH model at ``period_s``."""
+    period_s = positive('controller.period_s', period_s, 's')
+    n = a.shape[0]
+    if len(controller_poles) != n + 1 or len(observer_poles) != n:
+        raise ConfigError('controller.poles', f'need {n + 1} controller and {n} observer poles, got '
+                                              f'{len(controller_poles)} and {len(observer_poles)}')
     discrete = control.c2d(control.ss(a, b, c, 0.0), period_s, 'zoh')
-    return np.asarray(discrete.A), np.asarray(discrete.B)
+    return period_s, n, np.asarray(discrete.A), np.asarray(discrete.B)
 
 
 def _placeable(g_aug, h_aug, g, c, period_s):
@@ -128,12 +128,7 @@ def design_state_feedback_next_tick(a, b, c, period_s, controller_poles, observe
     """Integral-tracking gains on the delay-augmented ZOH model and the current estimator of ``x``
     (see the module docstring): ``controller_poles`` as for :func:`design_state_feedback` (n + 1) plus
     ``next_tick_pole`` for the delay state; ``observer_poles`` (n)."""
-    period_s = positive('controller.period_s', period_s, 's')
-    n = a.shape[0]
-    if len(controller_poles) != n + 1 or len(observer_poles) != n:
-        raise ConfigError('controller.poles', f'need {n + 1} controller and {n} observer poles, got '
-                                              f'{len(controller_poles)} and {len(observer_poles)}')
-    g, h = _zoh(a, b, c, period_s)
+    period_s, n, g, h = _sampled(a, b, c, period_s, controller_poles, observer_poles)
     g_d = np.block([[g, h], [np.zeros((1, n)), np.zeros((1, 1))]])
     h_d = np.vstack([np.zeros((n, 1)), [[1.0]]])
     c_d = np.hstack([c, [[0.0]]])
