@@ -20,8 +20,6 @@ from std_msgs.msg import Float64
 
 from maglev_bringup import hil as hil_runner
 from maglev_bringup.bag import read_messages
-from maglev_bringup.closed_loop import ClosedLoop, rig_models
-from maglev_bringup.device import EmulatedDevice
 from maglev_bringup.device_twin import device_twin
 from maglev_bringup.emulator import HANDSHAKE_TICKS
 from maglev_bringup.fault_injection import Fault
@@ -64,25 +62,10 @@ def test_converters_quantise_and_clip():
 
 
 def _device_loop(plan, fraction):
-    """The device path in lockstep: codes -> volts -> the plan's measurement, controllers, allocation ->
-    D/A codes arriving ``fraction`` of a period after each sample."""
-    loop, process, device = ClosedLoop(plan), rig_models(plan).process, EmulatedDevice(plan)
-    sizes = [len(stage.channel_ids) for stage in device.sensors]
-    gaps = []
-    for k in range(round(plan.duration_s * plan.control_rate_hz)):
-        volts = [device.adc.to_volts(c) for c in device.sample()]
-        device.integrate()
-        split = [volts[sum(sizes[:i]):sum(sizes[:i + 1])] for i in range(len(sizes))]
-        t = k / plan.control_rate_hz
-        state = process(t, split)
-        names = loop.dofs + loop.gap_names
-        positions = dict(zip(names, list(state.dof_position) + list(state.gap_position)))
-        rates = dict(zip(names, list(state.dof_velocity) + list(state.gap_velocity)))
-        efforts = [b.law.step(b.reference.value_at(t), positions[d], rates[d]) for d, b in loop.controllers]
-        device.command([device.dac.to_code(v) for v in loop.allocation.volts(efforts, state.gap_position)], fraction)
-        device.advance()
-        gaps.append(device.truth.sensor_gaps)
-    return np.array(gaps)
+    """The device's true sensor gaps over the plan's duration, its loop stepped in lockstep
+    (:func:`~maglev_bringup.device_twin.device_twin`) with every D/A command arriving ``fraction`` of a
+    period after its sample."""
+    return device_twin(plan, round(plan.duration_s * plan.control_rate_hz), fraction)['true_sensor_gaps']
 
 
 def test_the_device_path_levitates_the_vehicle_and_a_half_period_of_latency_does_not():

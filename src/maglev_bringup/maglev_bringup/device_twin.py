@@ -26,7 +26,8 @@ COLUMNS = ('sensor_volts', 'measured_position', 'measured_velocity', 'measured_g
 
 
 def device_twin(plan, samples, fraction=0.0):
-    """``{column: (samples, ...) array}`` of the loop through the emulated device, stepped in lockstep.
+    """``{column: (samples, ...) array}`` of the loop through the emulated device, stepped in lockstep:
+    :data:`COLUMNS`, and ``true_sensor_gaps`` (m), the device's truth at each sample.
 
     Parameters
     ----------
@@ -40,7 +41,7 @@ def device_twin(plan, samples, fraction=0.0):
     loop, device = ClosedLoop(plan), EmulatedDevice(plan)
     sizes = [len(stage.channel_ids) for stage in device.sensors]
     names = loop.dofs + loop.gap_names
-    rows = {column: [] for column in COLUMNS}
+    rows = {column: [] for column in COLUMNS + ('true_sensor_gaps',)}
     for k in range(samples):
         volts = [device.adc.to_volts(c) for c in device.sample()]
         device.integrate()
@@ -56,8 +57,8 @@ def device_twin(plan, samples, fraction=0.0):
         rates = dict(zip(names, list(state.dof_velocity) + list(state.gap_velocity)))
         efforts = [built.law.step(built.reference.value_at(t), positions[d], rates[d]) for d, built in loop.controllers]
         command = loop.allocation.volts(efforts, state.gap_position)
-        for column, value in zip(COLUMNS, (volts, state.dof_position, state.dof_velocity, state.gap_position,
-                                           efforts, command)):
+        for column, value in zip(rows, (volts, state.dof_position, state.dof_velocity, state.gap_position,
+                                        efforts, command, device.truth.sensor_gaps)):
             rows[column].append(list(value))
         device.command([device.dac.to_code(v) for v in command], fraction)
         device.advance()
