@@ -485,8 +485,13 @@ class LeanExecutor:
             for handle, _, _ in timer_entries:
                 wait_set.add_timer(handle)
             wait_set.add_guard_condition(wake)
-            timeout = min(_WAIT_TIMEOUT_NS, max(0, int((next_check - time.monotonic()) * 1e9)))
-            wait_set.wait(timeout if drained and not self._queue and not self._background else 0)
+            if drained and not self._queue and not self._background:
+                wait_set.wait(min(_WAIT_TIMEOUT_NS, max(0, int((next_check - time.monotonic()) * 1e9))))
+            else:
+                # A poll: with nothing ready, rmw_wait(0) still sleeps (~90 us here, the kernel's timer
+                # slack); with the wake-up condition triggered it returns at once with whatever is ready.
+                self._wake.trigger()
+                wait_set.wait(0)
             woke = time.monotonic()
             if woke - turn > STALL_S and self.on_stall is not None:
                 self.on_stall(woke - turn)      # before what waited meanwhile: the first thing it says
