@@ -24,3 +24,26 @@ def test_table_shows_the_ratio_to_the_floor_and_to_the_no_physics_bound():
     assert '| graph, composed (one process) | 1 kHz | 1000 | 2.50 | 400 | 0.400 | 5.0x |  |' in table
     assert '| graph, one process per node | 1 kHz | 1000 | 10.00 | 100 | 0.100 | 20.0x | 3.00x |' in table
     assert '| no physics, one process per node (bound) | 1 kHz | 1999 | 6.66 | 300 | 0.300 |  |  |' in table
+
+
+def test_process_tree_cpu_counts_a_busy_grandchild_and_nothing_once_it_is_gone():
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from maglev_bringup.cpu_time import process_tree_cpu_s
+    busy = 'import time\nend = time.process_time() + 0.6\nwhile time.process_time() < end: pass\ntime.sleep(30)'
+    # A shell that starts the busy interpreter as its child, as `ros2 run` starts a node.
+    parent = subprocess.Popen(['/bin/sh', '-c', f'"{sys.executable}" -c "{busy}"; true'], start_new_session=True)
+    try:
+        deadline = time.monotonic() + 20.0
+        while process_tree_cpu_s(parent.pid) < 0.55 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        spent = process_tree_cpu_s(parent.pid)
+        assert 0.55 <= spent < 5.0, spent
+    finally:
+        os.killpg(parent.pid, signal.SIGKILL)
+        parent.wait()
+    assert process_tree_cpu_s(parent.pid) == 0.0

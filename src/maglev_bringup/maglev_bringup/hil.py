@@ -38,6 +38,7 @@ from maglev_common.node import STALLED
 from .accounting import audit, audit_counts
 from .bag import BagWriter, needs_recovery, recover
 from .closed_loop import ClosedLoop
+from .cpu_time import process_tree_cpu_s
 from .device_twin import device_twin, first_parting, wall_clock_samples
 from .fault_injection import FaultInjector
 from .graph import FINALS_TIMEOUT_S, GraphMonitor, launch_commands, start_logged
@@ -92,6 +93,8 @@ class HilResult:
     reports: list = field(default_factory=list)   # Report of every WARN and ERROR before the landing, once each
     messages: dict = field(default_factory=dict)      # {topic: {published, recorded, ...}} with a bag
     fault_at_s: float = None        # time.monotonic() at which the injected fault acted
+    cpu_s: dict = field(default_factory=dict)   # {process: CPU seconds from the first sample to the landing}
+    loop_s: float = 0.0             # wall seconds from the first sample to the landing
 
     @property
     def first_safe_state_s(self):
@@ -292,6 +295,7 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
                 result.failure = 'the driver never streamed (see logs/)'
         if not result.failure:
             end = streaming[0] + duration
+            cpu_at_start = {name: process_tree_cpu_s(process.pid) for name, process in processes.items()}
             injector = FaultInjector(node, plan, processes, inject) if inject is not None else None
 
             def loop_over():
@@ -306,6 +310,9 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
                 injector.release()
             result.failure = result.failure or trouble()
             result.landing_s = time.monotonic()
+            result.loop_s = result.landing_s - streaming[0]
+            result.cpu_s = {name: process_tree_cpu_s(process.pid) - cpu_at_start[name]
+                            for name, process in processes.items()}
             driver = processes.get('container' if composed else DRIVER)    # None: on the rig's host
             if driver is not None and driver.poll() is not None:
                 pass    # gone: the device's own watchdog has switched the coils off
@@ -531,6 +538,18 @@ def summary(log, landing_s=None):
     return out
 
 
+def cpu_per_period_ms(result, rate_hz):
+    """``{process: ms}``: the CPU each process (with its children) spent per control period while the
+    loop ran, from the first sample to the landing (what the machine's cores must give the loop), and
+    ``graph``: all of them but the device emulator (the rig's side)."""
+    periods = result.loop_s * rate_hz
+    if periods <= 0.0:
+        return {}
+    out = {name: 1e3 * seconds / periods for name, seconds in result.cpu_s.items()}
+    out['graph'] = sum(ms for name, ms in out.items() if name != 'device_emulator')
+    return out
+
+
 def realtime_stability(plan, log, landing_s=None, safe_states=()):
     """``(stable, reason)`` of a wall-clock run, from the emulator's truth over the whole closed-loop window.
 
@@ -637,6 +656,7 @@ def run_realtime(scenario, out, composed=False, bag=True, domain_id=None, nodes=
     stable = stable and not result.failure
     failure = result.failure or ('' if stable else f'not levitating: {reason}')
     timing = summary(result.log, result.landing_s)
+    timing['cpu_per_period_ms'] = cpu_per_period_ms(result, plan.control_rate_hz)
     # With on_arrival what the plant sees depends on each command's arrival: no lockstep twin to hold it to.
     twin = twin_comparison(plan, result.log, result.landing_s, bag_path) \
         if bag_path and not result.failure and plan.actuation == NEXT_TICK else None
