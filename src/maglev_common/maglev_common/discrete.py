@@ -5,12 +5,12 @@ them with Tustin's method at the loop's sample rate.  :class:`DiscreteFilter`
 does the same: python-control discretises the transfer function
 (:func:`control.sample_system`), and the difference equation is run here in
 transposed direct form II, one sample at a time, in plain Python (a handful of
-multiply-adds is cheaper than any numpy call on arrays this small).
+multiply-adds is cheaper than any numpy call on arrays this small).  python-control and
+scipy.signal are imported by the constructors that discretise (:meth:`DiscreteFilter.from_continuous`,
+:meth:`DiscreteCascade.from_zpk`), so that a filter built from given coefficients needs neither.
 """
 
-import control
 import numpy as np
-from scipy import signal
 
 from .validation import ConfigError, positive
 
@@ -53,6 +53,7 @@ class DiscreteFilter:
             Any method accepted by :func:`control.sample_system`; the seeds
             use ``'tustin'``.
         """
+        import control
         rate = positive('sample_rate_hz', sample_rate_hz, 'Hz')
         discrete = control.sample_system(control.tf(system), 1.0 / rate, method=method)
         num, den = control.tfdata(discrete)
@@ -118,6 +119,7 @@ class DiscreteCascade:
         (:func:`scipy.signal.zpk2sos`), and a section holding an integrator is
         stepped last so that :meth:`reset` can preload it alone.
         """
+        from scipy import signal
         rate = positive('sample_rate_hz', sample_rate_hz, 'Hz')
         zd, pd, kd = signal.bilinear_zpk(np.asarray(zeros, complex), np.asarray(poles, complex), gain, rate)
         sos = signal.zpk2sos(zd, pd, kd, pairing='nearest')
