@@ -6,8 +6,12 @@ import pytest
 
 from maglev_common.discrete import DiscreteFilter
 from maglev_common.coordinates import four_corner_geometry
-from maglev_sensors.config import GAP_OFFSETS, GAP_SLOPES
-from maglev_sensors.measurement import MeasurementProcessor, gap_to_dof_matrix
+from maglev_common.parameters import resolve
+from maglev_common.validation import ConfigError
+from maglev_sensors.config import (GAP_OFFSETS, GAP_SLOPES, MEASUREMENT_PARAMETERS, build_measurement,
+                                   hand_over_measurement)
+from maglev_sensors.measurement import (MeasurementProcessor, check_velocity_filter, gap_to_dof_matrix,
+                                        velocity_filter_coefficients)
 
 SENSORS = four_corner_geometry(0.497 / 2, 0.513 / 2)
 
@@ -30,6 +34,22 @@ def test_velocity_filter_has_the_coefficients_of_eq_2_6_at_5_khz():
     assert -f.a[1] == pytest.approx(0.998401279, abs=1e-9)
     assert f.b[0] == pytest.approx(9.992006e-5, rel=1e-6)
     assert f.b[1] == pytest.approx(9.992006e-5, rel=1e-6)
+
+
+def test_a_velocity_filter_handed_over_is_the_one_designed_and_is_checked_against_cutoff_and_rate():
+    values = resolve(MEASUREMENT_PARAMETERS, {'control_rate_hz': 5000.0}, 'measurement_node')
+    handed = hand_over_measurement(values)
+    assert handed['velocity_filter'] == 'handed_over'
+    designed, built = build_measurement(values), build_measurement(handed)
+    assert [(f.b, f.a) for f in built.velocity_filters] == [(f.b, f.a) for f in designed.velocity_filters]
+    b, a = velocity_filter_coefficients(8.0, 5000.0)
+    with pytest.raises(ConfigError, match=r'measurement_node.velocity_filter: numerator .* are not 1/\(s \+ 8\) '
+                                          r'discretised by Tustin at 1000 Hz'):
+        build_measurement(dict(handed, control_rate_hz=1000.0))
+    with pytest.raises(ConfigError, match='f: numerator .* must have two coefficients each'):
+        check_velocity_filter(b[:1], a, 8.0, 5000.0, 'f')
+    with pytest.raises(ConfigError, match='measurement_node.velocity_filter: tustin computes the coefficients'):
+        build_measurement(dict(handed, velocity_filter='tustin'))
 
 
 def test_plain_integrator_recovers_velocity_of_a_constant_acceleration():

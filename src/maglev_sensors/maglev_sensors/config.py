@@ -83,6 +83,14 @@ MEASUREMENT_PARAMETERS = [
     P('sensor_longitudinal', 0.2565, 'l/2, gap sensors to the y axis', 'm', 0.0, 10.0),
     P('cutoff_rad_s', 8.0, 'w_c of the high-pass + integrator velocity estimate (0: integrator)',
       'rad/s', 0.0, 1e4),
+    P('velocity_filter', 'tustin', 'tustin: 1/(s + cutoff_rad_s) discretised by Tustin at control_rate_hz in the '
+      'node, with python-control; handed_over: the same discretisation made by the runner (maglev run), its '
+      'coefficients in velocity_filter.numerator and velocity_filter.denominator (checked against cutoff_rad_s '
+      'and control_rate_hz)', choices=('tustin', 'handed_over')),
+    P('velocity_filter.numerator', [], 'b0, b1 of the discrete velocity filter, descending powers of z '
+      '(velocity_filter: handed_over)', 's'),
+    P('velocity_filter.denominator', [], 'a0 = 1, a1 of the discrete velocity filter (velocity_filter: '
+      'handed_over)'),
     P('reference_time_s', 0.2, 'start-up window averaging the accelerometers at rest (eq. 2.4)', 's',
       0.0, 60.0),
     P('gravity', 9.807, 'gravitational acceleration', 'm/s^2', 0.0, 100.0),
@@ -146,9 +154,38 @@ def build_accelerometers(values):
                               _faults(values, 'accelerometer_node'))
 
 
+def hand_over_measurement(values):
+    """``values`` (validated measurement_node parameters) with the velocity filter discretised here
+    (``velocity_filter: handed_over``): what the runner gives the node, whose process then imports no
+    python-control.  The node checks the coefficients against its ``cutoff_rad_s`` and
+    ``control_rate_hz``; a run's params file keeps ``velocity_filter: handed_over`` with them, so that a
+    change of either needs ``velocity_filter: tustin`` (the check names the mismatch).
+    """
+    from .measurement import velocity_filter_coefficients
+    if values['velocity_filter'] == 'handed_over':
+        return values
+    numerator, denominator = velocity_filter_coefficients(values['cutoff_rad_s'], values['control_rate_hz'])
+    return {**values, 'velocity_filter': 'handed_over', 'velocity_filter.numerator': list(numerator),
+            'velocity_filter.denominator': list(denominator)}
+
+
 def build_measurement(values):
-    """A :class:`MeasurementProcessor` from validated measurement_node parameters."""
-    from .measurement import MeasurementProcessor   # python-control (~1.2 s to import): not in the sensor models' processes
+    """A :class:`MeasurementProcessor` from validated measurement_node parameters.
+
+    With ``velocity_filter: tustin`` the velocity filter is discretised with python-control (imported
+    by :mod:`~maglev_sensors.measurement` only then, ~1.2 s); with ``handed_over`` its given
+    coefficients are checked and used.
+    """
+    from .measurement import MeasurementProcessor, check_velocity_filter
+    velocity_filter = None
+    coefficients = values['velocity_filter.numerator'], values['velocity_filter.denominator']
+    if values['velocity_filter'] == 'handed_over':
+        velocity_filter = check_velocity_filter(*coefficients, values['cutoff_rad_s'], values['control_rate_hz'],
+                                                'measurement_node.velocity_filter')
+    elif any(coefficients):
+        raise ConfigError('measurement_node.velocity_filter', 'tustin computes the coefficients: '
+                                                              'velocity_filter.numerator and .denominator are '
+                                                              'only used with velocity_filter: handed_over')
     _same_length('measurement_node', values,
                  ('gap_channel_ids', 'accel_channel_ids', 'gap_slopes', 'gap_offsets', 'accel_sensitivities'))
     dofs = tuple(values['dof_names'])
@@ -170,7 +207,7 @@ def build_measurement(values):
     return MeasurementProcessor(
         values['gap_slopes'], values['gap_offsets'], values['accel_sensitivities'], geometry,
         values['control_rate_hz'], values['cutoff_rad_s'], max(values['reference_time_s'], 1e-9),
-        values['gravity'], schedules, *health)
+        values['gravity'], schedules, *health, velocity_filter)
 
 
 #: Light barrier of the ball rig (seed 002 gives no characteristic: assumed values).

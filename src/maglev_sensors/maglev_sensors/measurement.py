@@ -26,7 +26,6 @@ rigid (3-DOF), non-rigid (4-DOF) and SISO (identity) variants alike.
 
 from dataclasses import dataclass
 
-import control
 import numpy as np
 
 from maglev_common.discrete import DiscreteFilter
@@ -37,6 +36,46 @@ def gap_to_dof_matrix(sensor_geometry):
     """``T = pinv(S)``: rows map the sensor gaps to the generalised coordinates."""
     t = np.linalg.pinv(np.array(sensor_geometry, dtype=float))
     return tuple(tuple(float(x) for x in row) for row in t)
+
+
+def velocity_filter_coefficients(cutoff_rad_s, sample_rate_hz):
+    """``(numerator, denominator)`` of the corner-velocity filter ``1/(s + w_c)`` discretised by
+    Tustin at ``sample_rate_hz`` (python-control, imported here), in descending powers of ``z``.
+
+    Parameters
+    ----------
+    cutoff_rad_s : float
+        ``w_c``, rad/s (0: a plain integrator).
+    sample_rate_hz : float
+        Rate of the samples, Hz.
+    """
+    import control
+    cutoff = non_negative('measurement.cutoff_rad_s', cutoff_rad_s, 'rad/s')
+    velocity = DiscreteFilter.from_continuous(control.tf([1.0], [1.0, cutoff]), sample_rate_hz)
+    return velocity.b, velocity.a
+
+
+def check_velocity_filter(numerator, denominator, cutoff_rad_s, sample_rate_hz, field):
+    """``(numerator, denominator)`` as tuples of float if they are the Tustin image of
+    ``1/(s + w_c)`` at ``sample_rate_hz`` (two coefficients each, ``a0 = 1``, the gain
+    ``T/(2 + w_c T)`` within a relative 1e-9, the pole ``(1 - w_c T/2)/(1 + w_c T/2)`` within 1e-9), else a
+    :class:`ConfigError` naming ``field``: coefficients made elsewhere (the runner's,
+    :func:`velocity_filter_coefficients`) checked with no python-control.
+    """
+    b, a = tuple(float(c) for c in numerator), tuple(float(c) for c in denominator)
+    if len(b) != 2 or len(a) != 2:
+        raise ConfigError(field, f'numerator {list(b)} and denominator {list(a)} must have two coefficients '
+                                 'each (a first-order filter)')
+    period = 1.0 / positive('measurement.sample_rate_hz', sample_rate_hz, 'Hz')
+    cutoff = non_negative('measurement.cutoff_rad_s', cutoff_rad_s, 'rad/s')
+    gain = period / (2.0 + cutoff * period)
+    pole = (1.0 - cutoff * period / 2.0) / (1.0 + cutoff * period / 2.0)
+    expected = (gain, gain, 1.0, -pole)
+    if not (np.allclose(b, expected[:2], rtol=1e-9, atol=0.0) and np.allclose(a, expected[2:], rtol=0.0, atol=1e-9)):
+        raise ConfigError(field, f'numerator {list(b)} and denominator {list(a)} are not 1/(s + {cutoff:g}) '
+                                 f'discretised by Tustin at {1.0 / period:g} Hz (about {list(expected[:2])} '
+                                 f'and {list(expected[2:])})')
+    return b, a
 
 
 @dataclass
@@ -76,11 +115,15 @@ class MeasurementProcessor:
     gap_health, accel_health : ChannelHealth, optional
         Dead/frozen checks of the raw gap and accelerometer readings (none: every reading is
         taken at its word, as in the seed).
+    velocity_filter : (sequence of float, sequence of float), optional
+        ``(numerator, denominator)`` of the velocity filter already discretised for ``cutoff_rad_s``
+        and ``sample_rate_hz`` (and checked: :func:`check_velocity_filter`); none: discretised here
+        (:func:`velocity_filter_coefficients`, python-control).
     """
 
     def __init__(self, gap_slopes, gap_offsets, accel_sensitivities, sensor_geometry,
                  sample_rate_hz, cutoff_rad_s=8.0, reference_time_s=0.2, gravity=9.807,
-                 gap_offsets_schedule=None, gap_health=None, accel_health=None):
+                 gap_offsets_schedule=None, gap_health=None, accel_health=None, velocity_filter=None):
         self.gap_slopes = vector('measurement.gap_slopes', gap_slopes, check=positive, unit='m/V')
         n = len(self.gap_slopes)
         self.gap_offsets = vector('measurement.gap_offsets', gap_offsets, n)
@@ -98,8 +141,8 @@ class MeasurementProcessor:
             if not 0 <= channel < n:
                 raise ConfigError('measurement.gap_offsets_schedule', f'channel {channel} is not in 0..{n - 1}')
         self.offset_schedules = sorted((gap_offsets_schedule or {}).items())
-        velocity_tf = control.tf([1.0], [1.0, self.cutoff])
-        self.velocity_filters = [DiscreteFilter.from_continuous(velocity_tf, rate) for _ in range(n)]
+        numerator, denominator = velocity_filter or velocity_filter_coefficients(self.cutoff, rate)
+        self.velocity_filters = [DiscreteFilter(numerator, denominator) for _ in range(n)]
         self.reference_volts = [0.0] * n
         self._samples_averaged = 0
         self.gap_health, self.accel_health = gap_health, accel_health
