@@ -2,9 +2,10 @@
 
 import numpy as np
 import pytest
+import yaml
 
 from maglev_bringup.scenario import compile_scenario
-from maglev_controllers.config import build_rlq
+from maglev_controllers.config import build_rlq, hand_over_rlq
 from maglev_common.validation import ConfigError
 from maglev_controllers.rlq import (RlqController, auxiliary_zero_weights, delayed_loop_poles, design_rlq,
                                     design_rlq_next_tick, dof_input_sign)
@@ -64,6 +65,37 @@ def test_a_next_tick_design_unstable_at_the_scenario_rate_is_refused_naming_rate
 def _shipped_node_values():
     plan = compile_scenario('config/scenarios/costa_sensor_offset.yaml')
     return dict(next(n for n in plan.controller_nodes() if n.dof == 'heave').parameters)
+
+
+def _poles(design):
+    return sorted(design.closed_loop_poles, key=lambda p: (p.real, p.imag))
+
+
+@pytest.mark.parametrize('actuation', ['next_tick', 'on_arrival'])
+def test_a_design_handed_over_by_the_runner_runs_the_same_law_bit_for_bit(actuation):
+    """The runner's lqr gains, through a params file (YAML doubles read back exactly), build the law the
+    node would design, and the node's own eigenvalues of the loop give the designed poles."""
+    values = dict(_shipped_node_values(), actuation=actuation)
+    designed = build_rlq(values)
+    handed = yaml.safe_load(yaml.safe_dump(hand_over_rlq(values)))
+    assert handed['design'] == 'handed_over' and handed['gains'] == list(designed.design.gains)
+    built = build_rlq(handed)
+    assert built.design.handed_over and not designed.design.handed_over
+    assert built.law.gains == designed.law.gains and built.design.period_s == designed.design.period_s
+    np.testing.assert_allclose(_poles(built.design), _poles(designed.design), rtol=1e-9, atol=1e-12)
+    inputs = [(1e-4 * np.sin(k / 7.0), 1e-3 * np.cos(k / 5.0)) for k in range(200)]
+    assert [built.law.update(*i) for i in inputs] == [designed.law.update(*i) for i in inputs]
+    assert hand_over_rlq(handed) == handed
+
+
+def test_handed_over_gains_are_checked_as_explicit_ones_are():
+    handed = hand_over_rlq(_shipped_node_values())
+    with pytest.raises(ConfigError, match=r'rlq_node.gains: has 3 elements; design: handed_over with actuation: '
+                                          r'next_tick needs 4 \(K1..K4\)'):
+        build_rlq(dict(handed, gains=handed['gains'][:3]))
+    with pytest.raises(ConfigError, match=r'rlq_node.actuation: next_tick at 40 Hz: the heave loop with the '
+                                          r'one-period delay is unstable'):
+        build_rlq(dict(handed, control_rate_hz=40.0))
 
 
 def test_the_next_tick_law_starts_in_equilibrium_and_holds_it():

@@ -11,7 +11,9 @@ SISO set of sec. 3.3.4), read from ``gap_state``.
 
 Each builder imports its control law when called: the laws' designs need
 python-control and scipy (about 1.2 s to import), which the allocation node's
-process has no use for.
+process has no use for.  A type's ``hand_over`` gives the node the design made by the
+runner (``maglev run``, which imports python-control anyway) as parameters, so that the
+node's process does not import it: rlq_node's ``design: handed_over``.
 """
 
 import functools
@@ -46,6 +48,7 @@ class ControllerType(NamedTuple):
     parameters: list     # ParameterSpec of the node
     build: Callable      # build(validated values) -> BuiltController
     next_tick: bool      # designs for actuation: next_tick (the one-period delay); else on_arrival only
+    hand_over: Callable = None   # hand_over(validated values) -> values with the runner's design; None: none
 
 
 def state_topic(dof):
@@ -79,9 +82,11 @@ RLQ_PARAMETERS = _loop_parameters('mass (heave; M/4 for a corner) or moment of i
     P('inverse_rho', 184000.0, '1/rho, the gain of the root-square locus', '', 1e-12, 1e15),
     P('design', 'lqr', 'lqr: the gains from python-control\'s lqr on the DOF model with inertia, auxiliary_zero '
       'and inverse_rho (sec. 5.4; actuation next_tick: dlqr on the delay-augmented discrete model); explicit: '
-      'the gains as given', choices=('lqr', 'explicit')),
-    P('gains', [], 'K1, K2, K3 (design: explicit, on_arrival) or K1..K4 (explicit, next_tick: K4 on the previous '
-      'effort)'),
+      'the gains as given; handed_over: the gains of that lqr design made by the runner (maglev run) and given '
+      'in gains (a change of inertia, auxiliary_zero, inverse_rho or control_rate_hz needs design: lqr)',
+      choices=('lqr', 'explicit', 'handed_over')),
+    P('gains', [], 'K1, K2, K3 (design: explicit or handed_over, on_arrival) or K1..K4 (next_tick: K4 on the '
+      'previous effort)'),
 ]
 
 HINF_PARAMETERS = _loop_parameters('mass or moment of inertia of the DOF: the plant 1/(I s^2) for which '
@@ -154,21 +159,31 @@ def build_rlq(values):
     """The :class:`BuiltController` (law, design, reference schedule) from validated rlq_node parameters.
 
     ``design`` is the :class:`~maglev_controllers.rlq.RlqDesign` computed from
-    the inertia, zero and 1/rho, or ``None`` when explicit gains are given.
+    the inertia, zero and 1/rho (``design: lqr``), the one handed over with its poles
+    computed here (``design: handed_over``), or ``None`` when explicit gains are given.
+
+    ``handed_over`` is a design of its own rather than ``explicit`` gains: the gains are the
+    node's lqr design, made by the runner from the node's own parameters (:func:`hand_over_rlq`),
+    and the node logs them as that design, saying who made it; explicit gains are a user's,
+    logged as no design.  Both are checked alike (length, finite, the loop with the delay
+    stable) with numpy only, so neither imports python-control (with ``actuation: on_arrival``
+    the law's Tustin integral still does).
     """
-    from .rlq import RlqController, delayed_loop_poles, design_rlq, design_rlq_next_tick, dof_input_sign
+    from .rlq import (RlqController, RlqDesign, delayed_loop_poles, design_rlq, design_rlq_next_tick, dof_input_sign,
+                      loop_poles)
     design = None
     gains = values['gains']
     next_tick = values['actuation'] == NEXT_TICK
     sign, rate = dof_input_sign(values['dof']), values['control_rate_hz']
-    if values['design'] == 'explicit':
+    if values['design'] in ('explicit', 'handed_over'):
         needed = 4 if next_tick else 3
         if len(gains) != needed:
-            raise ConfigError('rlq_node.gains', f'has {len(gains)} elements; design: explicit with actuation: '
-                                                f'{values["actuation"]} needs {needed} (K1..K{needed})')
+            raise ConfigError('rlq_node.gains', f'has {len(gains)} elements; design: {values["design"]} with '
+                                                f'actuation: {values["actuation"]} needs {needed} (K1..K{needed})')
     else:
         if gains:
-            raise ConfigError('rlq_node.gains', 'are only used with design: explicit (design: lqr computes them)')
+            raise ConfigError('rlq_node.gains', 'are only used with design: explicit or handed_over '
+                                                '(design: lqr computes them)')
         if next_tick:
             design = design_rlq_next_tick(values['inertia'], sign, values['auxiliary_zero'], values['inverse_rho'],
                                           1.0 / rate)
@@ -182,8 +197,22 @@ def build_rlq(values):
             raise ConfigError('rlq_node.actuation', f'next_tick at {rate:g} Hz: the {values["dof"]} loop with '
                                                     f'the one-period delay is unstable (z-plane poles {listed}; '
                                                     'one is on or outside the unit circle)')
+    if values['design'] == 'handed_over':
+        design = RlqDesign(gains=tuple(gains), rho=1.0 / values['inverse_rho'], handed_over=True,
+                           closed_loop_poles=poles if next_tick else loop_poles(gains, values['inertia'], sign),
+                           period_s=1.0 / rate if next_tick else None)
     controller = RlqController(gains, rate, values['initial_effort'])
     return BuiltController(controller, design, _reference(values, 'rlq_node'))
+
+
+def hand_over_rlq(values):
+    """``values`` (validated rlq_node parameters) with ``design: lqr`` replaced by the same design made
+    here (``design: handed_over`` and its ``gains``): what the runner gives the node, whose process then
+    imports no python-control.  Other designs are returned as they are.
+    """
+    if values['design'] != 'lqr':
+        return values
+    return {**values, 'design': 'handed_over', 'gains': list(build_rlq(values).design.gains)}
 
 
 @_design('hinf_node')
@@ -378,7 +407,8 @@ def build_lead(values):
 
 #: Controller ``type`` of a controller set -> its node and law.
 CONTROLLER_TYPES = {
-    'rlq': ControllerType('rlq_node', 'maglev_controllers.rlq_node:RlqNode', RLQ_PARAMETERS, build_rlq, True),
+    'rlq': ControllerType('rlq_node', 'maglev_controllers.rlq_node:RlqNode', RLQ_PARAMETERS, build_rlq, True,
+                          hand_over_rlq),
     'hinf': ControllerType('hinf_node', 'maglev_controllers.hinf_node:HinfNode', HINF_PARAMETERS, build_hinf, False),
     'state_feedback': ControllerType('state_feedback_node', 'maglev_controllers.state_feedback_node:StateFeedbackNode',
                                      STATE_FEEDBACK_PARAMETERS, build_state_feedback, True),

@@ -30,11 +30,14 @@ discrete model instead (:func:`design_rlq_next_tick`)::
 ``K = dlqr(Phi, Gamma, T diag(Q, 0), T rho)``: the continuous cost sampled at ``T``, so that
 the gains tend to the continuous ones as ``T -> 0``.  The law is then
 ``u_k = -(K1 e_k + K2 ydot_k + K3 zeta_k + K4 u_k-1)``.
+
+python-control is imported by the functions that design (and by the continuous law's Tustin
+integral); the loop poles of given gains (:func:`loop_poles`, :func:`delayed_loop_poles`) and the
+next-tick law need numpy only.
 """
 
 from dataclasses import dataclass
 
-import control
 import numpy as np
 
 from maglev_common.discrete import DiscreteFilter
@@ -86,12 +89,17 @@ class RlqDesign:
         Control weight.
     period_s : float or None
         Sample period of a discrete (next-tick) design, s; ``None`` for the continuous one.
+    handed_over : bool
+        True if the gains were designed by the runner and handed to the node (``design: handed_over``):
+        the poles are then the node's eigenvalues of its loop with them (:func:`loop_poles`,
+        :func:`delayed_loop_poles`).
     """
 
     gains: tuple
     closed_loop_poles: tuple
     rho: float
     period_s: float = None
+    handed_over: bool = False
 
 
 def design_rlq(inertia, input_sign, auxiliary_zero, inverse_rho):
@@ -109,6 +117,7 @@ def design_rlq(inertia, input_sign, auxiliary_zero, inverse_rho):
         ``1/rho`` > 0 (seed: heave 184000, roll 700, pitch 1340, torsion
         1800, SISO corner 13300).
     """
+    import control
     a, b = dof_model(inertia, input_sign)
     q = auxiliary_zero_weights(auxiliary_zero)
     rho = 1.0 / positive('controller.inverse_rho', inverse_rho)
@@ -117,26 +126,46 @@ def design_rlq(inertia, input_sign, auxiliary_zero, inverse_rho):
                      closed_loop_poles=tuple(complex(p) for p in poles), rho=rho)
 
 
-def delayed_dof_model(inertia, input_sign, period_s):
-    """``(Phi, Gamma)`` of one DOF with the controller's integral and a one-period command delay
-    (see the module docstring): state ``[e, ydot, zeta, u_prev]``, input the command ``u_k``."""
-    period_s = positive('controller.period_s', period_s, 's')
-    a, b = dof_model(inertia, input_sign)
-    sampled = control.c2d(control.ss(a[:2, :2], b[:2], np.eye(2), np.zeros((2, 1))), period_s, 'zoh')
+def _delayed(sampled_a, sampled_b, period_s):
+    """``(Phi, Gamma)`` of :func:`delayed_dof_model` from the zero-order-hold ``[e, ydot]`` model."""
     phi = np.zeros((4, 4))
-    phi[:2, :2] = sampled.A
-    phi[:2, 3] = np.ravel(sampled.B)
+    phi[:2, :2] = sampled_a
+    phi[:2, 3] = np.ravel(sampled_b)
     phi[2, 0], phi[2, 2] = period_s, 1.0
     gamma = np.array([[0.0], [0.0], [0.0], [1.0]])
     return phi, gamma
 
 
+def delayed_dof_model(inertia, input_sign, period_s):
+    """``(Phi, Gamma)`` of one DOF with the controller's integral and a one-period command delay
+    (see the module docstring): state ``[e, ydot, zeta, u_prev]``, input the command ``u_k``; the
+    zero-order hold by python-control's ``c2d`` (the model :func:`design_rlq_next_tick` designs on)."""
+    import control
+    period_s = positive('controller.period_s', period_s, 's')
+    a, b = dof_model(inertia, input_sign)
+    sampled = control.c2d(control.ss(a[:2, :2], b[:2], np.eye(2), np.zeros((2, 1))), period_s, 'zoh')
+    return _delayed(sampled.A, sampled.B, period_s)
+
+
 def delayed_loop_poles(gains, inertia, input_sign, period_s):
-    """z-plane poles of the law ``u_k = -(K1 e + K2 ydot + K3 zeta + K4 u_prev)`` on
-    :func:`delayed_dof_model` (``gains`` of 3 elements: ``K4 = 0``)."""
-    phi, gamma = delayed_dof_model(inertia, input_sign, period_s)
+    """z-plane poles of the law ``u_k = -(K1 e + K2 ydot + K3 zeta + K4 u_prev)`` on the model of
+    :func:`delayed_dof_model` (``gains`` of 3 elements: ``K4 = 0``), numpy only: the ``[e, ydot]``
+    model's matrix is nilpotent, so its zero-order hold is exact in closed form
+    (``Phi_p = [[1, -T], [0, 1]]``, ``Gamma_p = b [-T^2/2, T]``; ``c2d`` gives the same within rounding)."""
+    period_s = positive('controller.period_s', period_s, 's')
+    _, b = dof_model(inertia, input_sign)
+    rate_input = b[1, 0]
+    phi, gamma = _delayed(np.array([[1.0, -period_s], [0.0, 1.0]]),
+                          np.array([-rate_input * period_s * period_s / 2.0, rate_input * period_s]), period_s)
     k = np.array([list(gains) + [0.0] * (4 - len(gains))])
     return tuple(complex(p) for p in np.linalg.eigvals(phi - gamma @ k))
+
+
+def loop_poles(gains, inertia, input_sign):
+    """s-plane poles (rad/s) of the continuous law ``u = -(K1 e + K2 ydot + K3 integral(e))`` on
+    :func:`dof_model`: the eigenvalues of ``A - B K`` (numpy only)."""
+    a, b = dof_model(inertia, input_sign)
+    return tuple(complex(p) for p in np.linalg.eigvals(a - b @ np.array([list(gains)])))
 
 
 def design_rlq_next_tick(inertia, input_sign, auxiliary_zero, inverse_rho, period_s):
@@ -150,6 +179,7 @@ def design_rlq_next_tick(inertia, input_sign, auxiliary_zero, inverse_rho, perio
     period_s : float
         Sample period ``T`` (and the delay), s.
     """
+    import control
     phi, gamma = delayed_dof_model(inertia, input_sign, period_s)
     q = np.zeros((4, 4))
     q[:3, :3] = auxiliary_zero_weights(auxiliary_zero)
@@ -190,6 +220,7 @@ class RlqController:
             self.integral.reset(output=-(1.0 + self.gains[3]) * effort)
             self.previous = effort
         else:
+            import control
             self.integral = DiscreteFilter.from_continuous(control.tf([self.gains[2]], [1.0, 0.0]), rate)
             self.integral.reset(output=-effort)
 
