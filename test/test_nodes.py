@@ -1,6 +1,7 @@
 """Single nodes driven from the test over DDS: fan-in, lost inputs, bad messages, parameters."""
 
 import math
+import os
 import subprocess
 import sys
 import time
@@ -12,10 +13,15 @@ from maglev_msgs.msg import CoilCommand, DofEffort, DofState
 from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterType, ParameterValue
 from rcl_interfaces.srv import DescribeParameters, SetParameters
 
+from maglev_bringup.graph import write_node_params
 from maglev_bringup.launcher import executable_path
+from maglev_bringup.plan import Role
+from maglev_bringup.scenario import compile_scenario
 from maglev_common.node import SAMPLE_QOS
+from maglev_controllers.config import build_rlq
 
 pytestmark = pytest.mark.graph
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 @pytest.fixture
@@ -228,3 +234,35 @@ def test_the_stage_processes_other_than_the_plant_do_not_import_numba():
     out = subprocess.run([sys.executable, '-c', NODES_WITHOUT_NUMBA], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr[-2000:]
     assert out.stdout.strip().splitlines()[-1] == 'numba not imported'
+
+
+NODE_AS_THE_RUNNER_STARTS_IT = """
+import importlib
+import sys
+import rclpy
+plugin, name, params_file = sys.argv[1:]
+rclpy.init(args=['node', '--ros-args', '-r', f'__node:={name}', '-r', '__ns:=/maglev', '--params-file', params_file])
+module, cls = plugin.split(':')
+node = getattr(importlib.import_module(module), cls)()
+print(repr(getattr(getattr(node, 'controller', None), 'gains', None)))
+print(sorted(m for m in ('control', 'scipy.signal', 'matplotlib') if m in sys.modules))
+"""
+
+
+def test_with_the_runners_designs_handed_over_no_vehicle_node_process_imports_python_control(tmp_path):
+    # python-control pulls scipy.signal and matplotlib, 2-4 s of CPU in each process that imports it;
+    # the runner designs the RLQ gains and the velocity filter and writes them into the params files.
+    plan = compile_scenario(os.path.join(REPO, 'config', 'scenarios', 'costa_sensor_offset.yaml'))
+    written, _ = write_node_params(plan, plan.nodes, str(tmp_path))
+    handed = []
+    for launch, params_file in written:
+        out = subprocess.run([sys.executable, '-c', NODE_AS_THE_RUNNER_STARTS_IT, launch.plugin, launch.name,
+                              params_file], capture_output=True, text=True, timeout=120)
+        assert out.returncode == 0, out.stderr[-2000:]
+        gains, imported = out.stdout.strip().splitlines()[-2:]
+        assert imported == '[]', f'{launch.name} imports {imported}'
+        if launch.role is Role.CONTROLLER:
+            assert gains == repr(build_rlq(launch.parameters).law.gains)   # the ROS doubles read back exactly
+            assert 'handed over by the runner (its lqr design)' in out.stderr
+            handed.append(launch.dof)
+    assert handed == ['heave', 'roll', 'pitch', 'torsion']

@@ -33,6 +33,7 @@ from maglev_plant.plant_node import EXIT_COMMAND_TIMEOUT, EXIT_DIVERGED, EXIT_RE
 from .accounting import TopicLedger, audit, cdr_sample, clock_period_samples, clock_sample, stamp_sample
 from .bag import BagWriter, offered_qos
 from .container import node_factory
+from .handover import handed_over
 from .launcher import (NAMESPACE, container_command, container_spec, node_command, run_environment, stage_topic,
                        start_process, stop_processes, write_params_file)
 from .live_view import live_view, message_sink
@@ -66,9 +67,10 @@ def local_nodes(plan, nodes):
 
 
 def node_parameters(plan, launch):
-    """The parameter values a run gives ``launch``: the plan's, and for the plant its lockstep with
-    the run's recorder (the sensor models and the monitor to wait for, the record window)."""
-    parameters = dict(launch.parameters)
+    """The parameter values a run gives ``launch``: the plan's, with the design the node would make at
+    start-up made here (:mod:`~maglev_bringup.handover`), and for the plant its lockstep with the
+    run's recorder (the sensor models and the monitor to wait for, the record window)."""
+    parameters = handed_over(launch)
     if launch.role is Role.PLANT:
         parameters['wait_for_subscribers'] = len(plan.sensor_topics) + 1   # sensor models + the monitor
         parameters['record_window'] = RECORD_WINDOW
