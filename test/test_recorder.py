@@ -86,15 +86,16 @@ def test_an_existing_bag_directory_is_refused(tmp_path):
 
 
 def test_a_run_killed_mid_run_leaves_a_bag_that_report_recovers(scenario_file, tmp_path):
-    """kill -9 of `maglev run`: its bag has no metadata.yaml; `maglev report` rebuilds it from the
-    complete messages (the damaged original kept beside it) and reports the record as incomplete,
-    without a traceback; `maglev bag recover` then finds nothing to do."""
+    """kill -9 of `maglev run` and everything it started, its bag writer among them: the bag has no
+    metadata.yaml; `maglev report` rebuilds it from the complete messages (the damaged original kept
+    beside it) and reports the record as incomplete, without a traceback; `maglev bag recover` then
+    finds nothing to do.  (The runner alone killed leaves a closed bag: test_bag_writer.py.)"""
     path = scenario_file('costa_sensor_offset', duration_s=4.0)
     out = tmp_path / 'run'
     # UDP only: a process killed while it creates a Fast DDS shared-memory port leaves the port's
     # semaphore taken, and later participants on the machine that open the port wait for ever.
     runner = subprocess.Popen(['maglev', 'run', path, '--out', str(out)], stdout=subprocess.DEVNULL,
-                              stderr=subprocess.DEVNULL, env=dict(os.environ, **udp_only()))
+                              stderr=subprocess.DEVNULL, env=dict(os.environ, **udp_only()), start_new_session=True)
     try:
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline:   # until the bag holds a few hundred samples
@@ -104,7 +105,7 @@ def test_a_run_killed_mid_run_leaves_a_bag_that_report_recovers(scenario_file, t
             time.sleep(0.1)
         assert files and files[0].stat().st_size > 2_000_000, 'the run wrote no bag'
     finally:
-        runner.kill()
+        os.killpg(runner.pid, signal.SIGKILL)
         runner.wait()
     assert not (out / 'bag' / 'metadata.yaml').exists()
     report = subprocess.run(['maglev', 'report', str(out)], capture_output=True, text=True, timeout=300)

@@ -17,10 +17,22 @@ records in the file, as ``ros2 bag reindex`` does for rosbag2's own bags.
 Every topic carries the QoS profiles its publishers offer (``offered_qos_profiles``,
 :func:`offered_qos`), so that ``ros2 bag play`` publishes with their reliability and
 durability.
+
+A run's recorder writes through :class:`BagWriterProcess`: the storage (rosbags' MCAP
+writer, ~3-7 us a message on the benchmark machine) runs in a process of its own, as
+rosbag2's recorder writes from a thread of its own, and the recording callback only hands
+the message's CDR bytes over (a few hundred ns, in batches).  A Python thread would hold the
+interpreter's lock for the write; a process runs on another core.  The writer closes the
+bag when its input ends, so a run killed without its writer still leaves a closed bag; a
+writer killed too leaves one for :func:`recover`.
 """
 
 import glob
 import os
+import pickle
+import signal
+import subprocess
+import sys
 from dataclasses import dataclass
 
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
@@ -111,6 +123,114 @@ class BagWriter:
             self._writer = None
 
 
+#: The module the child of :class:`BagWriterProcess` runs (``python -m``).
+WRITER_MODULE = 'maglev_bringup.bag'
+
+
+def is_bag_writer(argv):
+    """True for the command line of a :class:`BagWriterProcess`'s child."""
+    return WRITER_MODULE in argv[1:3] and '-m' in argv[1:3]
+
+
+class BagWriterProcess:
+    """:class:`BagWriter`'s interface, the writing done by a child process (module docstring).
+
+    Messages are handed over in batches of ``batch`` (and at :meth:`close`); a child that cannot keep up
+    makes :meth:`write` wait (nothing is dropped), and one that failed makes :meth:`write` and
+    :meth:`close` raise :class:`WriterError` with its error.  The child ignores SIGINT: on Ctrl-C the
+    runner closes the bag, and the child writes what it was handed, then metadata.yaml.
+
+    Parameters
+    ----------
+    path : str
+        Bag directory to create (must not exist; its parent must exist).
+    batch : int
+        Messages handed over at a time.
+    """
+
+    def __init__(self, path, batch=64):
+        if os.path.exists(path):
+            raise WriterError(f'{path} exists already, not overwriting.')
+        os.mkdir(path)    # what the child's writer will do: its OSError here, not later in the child
+        os.rmdir(path)
+        self.path = path
+        self.count = 0
+        self._batch = batch
+        self._pending = []
+        self._connections = {}
+        self._child = subprocess.Popen([sys.executable, '-m', WRITER_MODULE, path], stdin=subprocess.PIPE,
+                                       stderr=subprocess.PIPE)
+
+    def add_topic(self, topic, msgtype, qos=()):
+        """Register ``topic`` of ``msgtype`` once (:meth:`BagWriter.add_topic`)."""
+        if topic not in self._connections:
+            self._connections[topic] = len(self._connections)
+            self._pending.append((topic, msgtype, list(qos)))
+
+    @property
+    def topics(self):
+        """The topics registered so far."""
+        return list(self._connections)
+
+    def write(self, topic, timestamp_ns, data):
+        """Write one serialized message received at ``timestamp_ns`` (:meth:`BagWriter.write`)."""
+        self._pending.append((self._connections[topic], timestamp_ns, bytes(data)))
+        self.count += 1
+        if len(self._pending) >= self._batch:
+            self._send()
+
+    def _send(self):
+        batch, self._pending = self._pending, []
+        try:
+            pickle.dump(batch, self._child.stdin, protocol=pickle.HIGHEST_PROTOCOL)
+            self._child.stdin.flush()
+        except (BrokenPipeError, ValueError):
+            raise WriterError(f'the bag writer of {self.path} stopped: {self._failure()}') from None
+
+    def _failure(self):
+        self._child.wait()
+        error = self._child.stderr.read().decode(errors='replace').strip()
+        return error.splitlines()[-1] if error else f'exit status {self._child.returncode}'
+
+    def close(self):
+        """Hand over what is left, end the child's input and wait for it to close the bag (idempotent)."""
+        if self._child.stdin.closed:
+            return
+        try:
+            if self._pending:
+                self._send()
+        finally:
+            try:
+                self._child.stdin.close()
+            except BrokenPipeError:
+                pass
+        if self._child.wait() != 0:
+            raise WriterError(f'the bag writer of {self.path} failed: {self._failure()}')
+        self._child.stderr.close()
+
+
+def serve_writes(path, stream):
+    """The child of :class:`BagWriterProcess`: write the batches read from ``stream`` to a new bag at
+    ``path`` until the stream ends, then close the bag."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)    # the runner closes the bag on Ctrl-C: write until it does
+    writer = BagWriter(path)
+    topics = []
+    try:
+        while True:
+            try:
+                batch = pickle.load(stream)
+            except (EOFError, pickle.UnpicklingError):
+                return    # the input ended (a batch cut short: its runner was killed while handing it over)
+            for item in batch:
+                if isinstance(item[0], str):
+                    writer.add_topic(*item)
+                    topics.append(item[0])
+                else:
+                    writer.write(topics[item[0]], item[1], item[2])
+    finally:
+        writer.close()
+
+
 def open_output_bag(field, path):
     """A :class:`BagWriter` on the ``path`` a node's parameter ``field`` names, or that field's
     :class:`ConfigError`: the path is required, must not exist yet (rosbags' ``WriterError``) and must be
@@ -118,7 +238,7 @@ def open_output_bag(field, path):
     if not path:
         raise ConfigError(field, 'is required: the bag directory to create')
     try:
-        return BagWriter(path)
+        return BagWriterProcess(path)
     except (WriterError, OSError) as error:
         raise ConfigError(field, str(error)) from None
 
@@ -208,3 +328,7 @@ def recover(path):
     finally:
         writer.close()
     return Recovery(messages=writer.count, topics=len(writer.topics), truncated=truncated, damaged=damaged)
+
+
+if __name__ == '__main__':
+    serve_writes(sys.argv[1], sys.stdin.buffer)

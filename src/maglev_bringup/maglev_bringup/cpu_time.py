@@ -34,15 +34,28 @@ def _own_cpu_s(pid):
     return (int(fields[11]) + int(fields[12])) * _TICK_S    # utime, stime (fields 14 and 15 of proc(5))
 
 
-def process_tree_cpu_s(pid):
-    """User + system CPU seconds spent so far by ``pid`` and its living descendants (0 if it is gone);
-    a descendant that has exited is counted only once its parent has waited for it."""
-    total, pending, seen = 0.0, [pid], set()
+def _argv(pid):
+    try:
+        with open(f'/proc/{pid}/cmdline', 'rb') as f:
+            return [part.decode(errors='replace') for part in f.read().split(b'\0') if part]
+    except OSError:
+        return []
+
+
+def process_tree(pid):
+    """``{pid: (argv, cpu_s)}`` of ``pid`` and its living descendants: each one's command line and the
+    user + system CPU seconds it has spent so far (a descendant that has exited is counted in its
+    parent's only once the parent has waited for it, and not here)."""
+    out, pending = {}, [pid]
     while pending:
         current = pending.pop()
-        if current in seen:
+        if current in out:
             continue
-        seen.add(current)
-        total += _own_cpu_s(current)
+        out[current] = (_argv(current), _own_cpu_s(current))
         pending += _children(current)
-    return total
+    return {p: entry for p, entry in out.items() if entry[0] or p == pid}
+
+
+def process_tree_cpu_s(pid):
+    """User + system CPU seconds spent so far by ``pid`` and its living descendants (0 if it is gone)."""
+    return sum(cpu for _, cpu in process_tree(pid).values())

@@ -36,9 +36,9 @@ from maglev_common.executor import make_executor, spin_until
 from maglev_common.node import STALLED
 
 from .accounting import audit, audit_counts
-from .bag import BagWriter, needs_recovery, recover
+from .bag import BagWriterProcess, WriterError, is_bag_writer, needs_recovery, recover
 from .closed_loop import ClosedLoop
-from .cpu_time import process_tree_cpu_s
+from .cpu_time import process_tree
 from .device_twin import device_twin, first_parting, wall_clock_samples
 from .fault_injection import FaultInjector
 from .graph import FINALS_TIMEOUT_S, GraphMonitor, launch_commands, start_logged
@@ -248,7 +248,7 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
     node = rclpy.create_node('maglev_hil', namespace=NAMESPACE, context=context)
     executor = make_executor(context, logger=node.get_logger())
     executor.add_node(node)
-    bag = message_sink(BagWriter(bag_path) if bag_path and not contained else None, live)
+    bag = message_sink(BagWriterProcess(bag_path) if bag_path and not contained else None, live)
     monitor = GraphMonitor(node, plan, bag, hardware=True)
     streaming, device_log = [], []
     _watch_loop(node, plan, result, streaming)
@@ -295,7 +295,7 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
                 result.failure = 'the driver never streamed (see logs/)'
         if not result.failure:
             end = streaming[0] + duration
-            cpu_at_start = {name: process_tree_cpu_s(process.pid) for name, process in processes.items()}
+            cpu_at_start = _cpu_by_process(processes)
             injector = FaultInjector(node, plan, processes, inject) if inject is not None else None
 
             def loop_over():
@@ -311,8 +311,8 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
             result.failure = result.failure or trouble()
             result.landing_s = time.monotonic()
             result.loop_s = result.landing_s - streaming[0]
-            result.cpu_s = {name: process_tree_cpu_s(process.pid) - cpu_at_start[name]
-                            for name, process in processes.items()}
+            result.cpu_s = {name: seconds - cpu_at_start.get(name, 0.0)
+                            for name, seconds in _cpu_by_process(processes).items()}
             driver = processes.get('container' if composed else DRIVER)    # None: on the rig's host
             if driver is not None and driver.poll() is not None:
                 pass    # gone: the device's own watchdog has switched the coils off
@@ -344,7 +344,10 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
         for log in logs:
             log.close()
         if bag is not None:
-            bag.close()
+            try:
+                bag.close()
+            except WriterError as error:
+                result.failure = result.failure or str(error)
         executor.shutdown()
         node.destroy_node()
         rclpy.shutdown(context=context)
@@ -538,15 +541,26 @@ def summary(log, landing_s=None):
     return out
 
 
+def _cpu_by_process(processes):
+    """``{name: CPU seconds so far}`` of each process started (with its children, ``ros2 run``'s node
+    among them), a bag writer apart (:class:`~maglev_bringup.bag.BagWriterProcess`: ``bag writer``)."""
+    out = {}
+    for name, process in processes.items():
+        for argv, seconds in process_tree(process.pid).values():
+            key = 'bag writer' if is_bag_writer(argv) else name
+            out[key] = out.get(key, 0.0) + seconds
+    return out
+
+
 def cpu_per_period_ms(result, rate_hz):
     """``{process: ms}``: the CPU each process (with its children) spent per control period while the
     loop ran, from the first sample to the landing (what the machine's cores must give the loop), and
-    ``graph``: all of them but the device emulator (the rig's side)."""
+    ``graph``: all of them but the device emulator (the rig's side) and the bag writer."""
     periods = result.loop_s * rate_hz
     if periods <= 0.0:
         return {}
     out = {name: 1e3 * seconds / periods for name, seconds in result.cpu_s.items()}
-    out['graph'] = sum(ms for name, ms in out.items() if name != 'device_emulator')
+    out['graph'] = sum(ms for name, ms in out.items() if name not in ('device_emulator', 'bag writer'))
     return out
 
 
