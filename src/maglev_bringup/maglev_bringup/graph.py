@@ -31,7 +31,7 @@ from maglev_common.validation import ConfigError
 from maglev_plant.plant_node import EXIT_COMMAND_TIMEOUT, EXIT_DIVERGED, EXIT_RECORDER_TIMEOUT, EXIT_UNPHYSICAL
 
 from .accounting import TopicLedger, audit, cdr_sample, clock_period_samples, clock_sample, stamp_sample
-from .bag import BagWriter, offered_qos
+from .bag import BagWriterProcess, WriterError, offered_qos
 from .container import node_factory
 from .handover import handed_over
 from .launcher import (NAMESPACE, container_command, container_spec, node_command, run_environment, stage_topic,
@@ -496,7 +496,7 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
                                  profile=in_process and profiling())
         executor.add_node(node)
         live = live_view(live_port)
-        bag = message_sink(BagWriter(bag_path) if bag_path else None, live)
+        bag = message_sink(BagWriterProcess(bag_path) if bag_path else None, live)
         monitor = GraphMonitor(node, plan, bag, in_process=in_process)
 
         # Every process at once (their start-up is most of a short run's wall time): the plant
@@ -570,7 +570,10 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
             graph.destroy()
         wall = time.monotonic() - start
         if bag is not None:
-            bag.close()
+            try:
+                bag.close()
+            except WriterError as error:
+                failure = failure or str(error)
         for name, process in processes.items():
             exit_codes.setdefault(name, process.returncode)
         for log in logs:
