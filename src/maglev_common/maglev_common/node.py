@@ -202,6 +202,7 @@ def declare_parameters(node, specs, on_change=None):
 
 #: How a node's status begins when its loop was not scheduled (:meth:`StageDiagnostics.stalled`).
 STALLED = 'not scheduled for'
+_OK = DiagnosticStatus.OK   # (a class property of the generated type: read once)
 
 
 class StageDiagnostics:
@@ -239,6 +240,13 @@ class StageDiagnostics:
             self.values.update(values)    # turned into strings when published, not on every sample
             if worse:
                 self.publish()
+
+    def running(self, last_sample, message='running'):
+        """OK ``message`` at ``last_sample``: :meth:`set` as every sample calls it (its hot path, without
+        the keyword dict; OK is never worse than a level, so nothing is published at once)."""
+        with self._lock:
+            self.level, self.message = _OK, message
+            self.values['last_sample'] = last_sample
 
     def update(self, **values):
         """Add or change key/values without touching the level and message."""

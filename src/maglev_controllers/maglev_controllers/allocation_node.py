@@ -80,7 +80,7 @@ class AllocationNode(Node):
             self._reject(msg.sample, str(error))
             return
         self._command(header, msg.sample, volts)
-        self.diagnostics.set(DiagnosticStatus.OK, 'running', last_sample=msg.sample)
+        self.diagnostics.running(msg.sample)
 
     def _command(self, header, sample, volts, safe_state=False):
         out = build_command(header=header, sample=sample, volts=volts, safe_state=safe_state)

@@ -12,7 +12,6 @@ the sample.  The control law is a plain object with
 
 import math
 
-from diagnostic_msgs.msg import DiagnosticStatus
 from maglev_msgs.msg import DofEffort, DofState
 from rclpy.node import Node
 
@@ -87,7 +86,7 @@ class DofControllerNode(Node):
                            effort=self.controller.step(reference, position, rate), reference=reference,
                            error=reference - position)
         self._cache.publish(msg.sample, (self._publisher, out))
-        self.diagnostics.set(DiagnosticStatus.OK, 'running', last_sample=msg.sample)
+        self.diagnostics.running(msg.sample)
 
     def _reject(self, sample, reason):
         self.diagnostics.reject(self.get_logger(), sample, reason, self._cache.sample)

@@ -167,7 +167,7 @@ class PlantNode(Node):
             self._end(EXIT_DIVERGED, f'state is no longer finite at sample {self.k + 1}')
             return
         self.k += 1
-        self.diagnostics.set(DiagnosticStatus.OK, 'running', last_sample=self.k)
+        self.diagnostics.running(self.k)
         self._publish_sample()
 
     def _end(self, status, message):

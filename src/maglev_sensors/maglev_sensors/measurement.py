@@ -25,6 +25,7 @@ rigid (3-DOF), non-rigid (4-DOF) and SISO (identity) variants alike.
 """
 
 from dataclasses import dataclass
+from operator import mul
 
 import numpy as np
 
@@ -171,7 +172,7 @@ class MeasurementProcessor:
         return [f.step(a) for f, a in zip(self.velocity_filters, accelerations)]
 
     def _apply_transform(self, values):
-        return [sum(t * v for t, v in zip(row, values)) for row in self.transform]
+        return [sum(map(mul, row, values)) for row in self.transform]
 
     def update(self, t, gap_volts, accel_volts):
         """Process one sample taken at time ``t`` (s); returns a :class:`MeasuredState`."""

@@ -86,7 +86,7 @@ class MeasurementNode(Node):
                                   position=state.gap_position, velocity=state.gap_velocity)
         self._cache.publish(msg.sample, (self._dof_pub, dof), (self._gap_pub, corners))
         message = 'averaging accelerometer reference' if state.calibrating else 'running'
-        self.diagnostics.set(DiagnosticStatus.OK, message, last_sample=msg.sample)
+        self.diagnostics.running(msg.sample, message)
 
     def _reject(self, sample, reason):
         self.diagnostics.reject(self.get_logger(), sample, reason, self._cache.sample)

@@ -6,7 +6,6 @@ Subscribes ``input_topic`` (maglev_msgs/SensorSample) and publishes, per sample,
 backward differences (see :mod:`maglev_sensors.position_measurement`).
 """
 
-from diagnostic_msgs.msg import DiagnosticStatus
 from maglev_msgs.msg import DofState, SensorSample
 from rclpy.node import Node
 
@@ -48,7 +47,7 @@ class PositionMeasurementNode(Node):
         gaps = build_dof_state(header=msg.header, sample=msg.sample, names=self._channels,
                                position=state.gap_position, velocity=state.gap_velocity)
         self._cache.publish(msg.sample, (self._dof_pub, dof), (self._gap_pub, gaps))
-        self.diagnostics.set(DiagnosticStatus.OK, 'running', last_sample=msg.sample)
+        self.diagnostics.running(msg.sample)
 
 
 def main(args=None):

@@ -8,7 +8,6 @@ the same topic.
 
 import math
 
-from diagnostic_msgs.msg import DiagnosticStatus
 from maglev_msgs.msg import PlantTruth, SensorSample
 from rclpy.node import Node
 
@@ -72,4 +71,4 @@ class SensorModelNode(Node):
         out = build_sensor_sample(header=truth.header, sample=truth.sample,
                                   channel_ids=self._channel_ids, volts=volts)
         self._cache.publish(truth.sample, (self._publisher, out))
-        self.diagnostics.set(DiagnosticStatus.OK, 'running', last_sample=truth.sample)
+        self.diagnostics.running(truth.sample)
