@@ -202,16 +202,17 @@ def test_a_composed_wall_clock_graph_records_in_its_container_and_loses_nothing(
 
 @pytest.mark.realtime
 def test_a_composed_run_whose_container_is_killed_keeps_a_bag_that_opens(tmp_path, monkeypatch):
-    """SIGKILL of the container takes its recorder with it: the run names the exit, and the bag the
-    recorder left (no metadata.yaml) is rebuilt from its complete records, the original kept beside it."""
+    """SIGKILL of the container takes its recorder with it: the run names the exit, and the recorder's bag
+    writer, a process of its own, closes the bag with what it was handed (metadata.yaml, nothing to rebuild)."""
     for name, value in udp_only().items():     # (as in test_faults: no half-made SHM port left)
         monkeypatch.setenv(name, value)
     bag = tmp_path / 'bag'
     result = run_hil(BALL, str(tmp_path / 'hil'), duration=2.0, composed=True, bag_path=str(bag),
                      inject=Fault('kill', 'container', 1.0), after_landing_s=0.5)
     assert 'container exited with status -9' in result.failure, result.failure
-    assert (bag / 'metadata.yaml').exists() and (tmp_path / 'bag.damaged').is_dir()
-    assert all(topic for topic, _, _, _ in read_messages(str(bag)))     # it opens (whatever was flushed)
+    assert (bag / 'metadata.yaml').exists() and not (tmp_path / 'bag.damaged').exists()
+    samples = [msg.sample for topic, _, _, msg in read_messages(str(bag)) if topic == '/maglev/gap_state']
+    assert len(samples) > 50 and samples == list(range(samples[0], samples[0] + len(samples)))
 
 
 @pytest.mark.realtime

@@ -35,7 +35,7 @@ from maglev_common.actuation import NEXT_TICK
 from maglev_common.executor import make_executor, spin_until
 from maglev_common.node import STALLED
 
-from .accounting import audit, audit_counts
+from .accounting import audit, audit_counts, clock_period_samples
 from .bag import BagWriterProcess, WriterError, is_bag_writer, needs_recovery, recover
 from .closed_loop import ClosedLoop
 from .cpu_time import process_tree
@@ -147,7 +147,7 @@ def driver_parameters(plan, port, watchdog_s=None):
     coils = len(allocation['safe_volts'])
     values = {'port': port, 'control_rate_hz': plan.control_rate_hz, 'channel_ids': channels,
               'channel_topics': topics, 'coils': coils, 'safe_volts': list(allocation['safe_volts']),
-              'landing_volts': [0.0] * coils}
+              'landing_volts': [0.0] * coils, 'clock_period_s': clock_period_samples(plan) / plan.control_rate_hz}
     if watchdog_s is not None:
         values.update(command_timeout_s=float(watchdog_s), device_timeout_s=float(watchdog_s))
     return values
@@ -251,6 +251,7 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
     bag = message_sink(BagWriterProcess(bag_path) if bag_path and not contained else None, live)
     monitor = GraphMonitor(node, plan, bag, hardware=True)
     streaming, device_log = [], []
+    writers = set()     # pids of the container's bag writer (it outlives a killed container)
     _watch_loop(node, plan, result, streaming)
     if nodes == 'control':
         node.create_subscription(String, DEVICE_LOG_TOPIC, lambda msg: device_log.append(json.loads(msg.data)),
@@ -296,6 +297,7 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
         if not result.failure:
             end = streaming[0] + duration
             cpu_at_start = _cpu_by_process(processes)
+            writers |= _bag_writers(processes)
             injector = FaultInjector(node, plan, processes, inject) if inject is not None else None
 
             def loop_over():
@@ -321,6 +323,7 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
         end = time.monotonic() + after_landing_s
         spin_until(executor, lambda: time.monotonic() > end)
         if bag_path is not None and streaming:
+            writers |= _bag_writers(processes)
             stop_processes(processes, executor, EMULATOR_GRACE)
             deadline = time.monotonic() + FINALS_TIMEOUT_S
             spin_until(executor, lambda: set(node_names) <= monitor.finals or time.monotonic() > deadline)
@@ -351,6 +354,8 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
         executor.shutdown()
         node.destroy_node()
         rclpy.shutdown(context=context)
+        if contained:
+            _wait_for_exit(writers, FINALS_TIMEOUT_S)   # a killed container's writer still closes its bag
         if contained and needs_recovery(bag_path):
             # The container died with the recorder in it: keep every complete message.
             try:
@@ -539,6 +544,19 @@ def summary(log, landing_s=None):
         out[f'latency_{name}_s'] = float(np.percentile(latency, q)) if latency.size else float('nan')
     out['latency_max_s'] = float(latency.max()) if latency.size else float('nan')
     return out
+
+
+def _bag_writers(processes):
+    """Pids of the bag writers (:class:`~maglev_bringup.bag.BagWriterProcess`) among the children of ``processes``."""
+    return {pid for process in processes.values() for pid, (argv, _) in process_tree(process.pid).items()
+            if is_bag_writer(argv)}
+
+
+def _wait_for_exit(pids, timeout_s):
+    """Wait until none of ``pids`` (not this process's children) runs, at most ``timeout_s``."""
+    deadline = time.monotonic() + timeout_s
+    while any(os.path.exists(f'/proc/{pid}') for pid in pids) and time.monotonic() < deadline:
+        time.sleep(0.02)
 
 
 def _cpu_by_process(processes):

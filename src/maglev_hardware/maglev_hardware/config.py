@@ -40,6 +40,9 @@ DRIVER_PARAMETERS = [
     P('configure_timeout_s', 2.0, 'wall time the device has to answer HELLO at configure', 's', 0.01, 60.0),
     P('publish_clock', True, 'publish /clock from the device ticks (t_k = k / control_rate_hz): the graph '
       'runs use_sim_time on the device\'s clock, as it does on the simulated plant\'s'),
+    P('clock_period_s', 5e-3, 'device time between /clock messages (at most one per tick, on the ticks that '
+      'are multiples of it; the samples carry their own stamps, /clock sets only the nodes\' ROS clocks), '
+      'as plant_node\'s', 's', 0.0, 10.0),
     P('frame_id', 'base_link_frd', 'frame_id of the published samples'),
     P('autostart', False, 'configure and activate at start-up (otherwise wait for lifecycle transitions)'),
 ]

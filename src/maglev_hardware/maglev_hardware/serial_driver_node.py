@@ -7,7 +7,7 @@ A lifecycle node (rclpy.lifecycle; contract: docs/hardware.md):
   fails with the mismatch named.
 * **activate** sends START: from then on each SAMPLES frame of tick ``k`` is
   published as ``maglev_msgs/SensorSample`` (sample ``k``, stamp ``k / rate`` on
-  the device's clock, also published on ``/clock``), one message per topic of
+  the device's clock, also published on ``/clock`` every ``clock_period_s``), one message per topic of
   ``channel_topics``; each ``coil_command`` for the current tick goes back as a
   COMMAND frame.
 * **watchdog** (armed after the first ``ARM_COMMANDS`` commands: until the graph
@@ -64,6 +64,7 @@ class SerialDriverNode(LifecycleNode):
         self._topics = check_driver(self.values)
         self._rate = self.values['control_rate_hz']
         self._period = 1.0 / self._rate
+        self._clock_every = max(1, round(self.values['clock_period_s'] * self._rate))
         # Per topic: its publisher, its channel ids and their places in a SAMPLES frame.
         self._outputs = []
         for topic in self._topics:
@@ -295,7 +296,7 @@ class SerialDriverNode(LifecycleNode):
         if self._counts['samples'] % 100 == 0:
             self.diagnostics.update(**self._counts)
         stamp = sample_stamp(tick, self._rate)
-        if self.values['publish_clock']:
+        if self.values['publish_clock'] and tick % self._clock_every == 0:
             self._clock_pub.publish(build_clock(clock=stamp))
             self.diagnostics.count(self._clock_pub, kind)
         volts = [self.adc.to_volts(c) for c in codes]
