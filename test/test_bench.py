@@ -47,3 +47,18 @@ def test_process_tree_cpu_counts_a_busy_grandchild_and_nothing_once_it_is_gone()
         os.killpg(parent.pid, signal.SIGKILL)
         parent.wait()
     assert process_tree_cpu_s(parent.pid) == 0.0
+
+
+def test_the_targets_table_says_met_only_where_the_figure_meets_it():
+    from maglev_bringup.bench import format_targets
+    rows = [('graph, composed (one process)', 1000.0, 1000, 0.1, 10_000.0, 10.0),
+            ('graph, composed (one process)', 5000.0, 1000, 0.5, 2_000.0, 0.4),
+            ('no physics, composed (bound)', 1000.0, 1999, 0.1, 12_000.0, 12.0)]
+    e2e = [('costa_heave_step', 'composed', 5000.0, 25001, 4.0, 0.3, 1.25),
+           ('costa_sensor_offset', 'composed', 1000.0, 6001, 2.5, 0.3, 2.4),
+           ('costa_sensor_offset', 'one process per node', 1000.0, 6001, 20.0, 4.2, 0.3)]
+    rt = [(1000.0, 'composed', {'late_rate': 0.005, 'latency_p99_s': 0.0009, 'cpu': {'graph': 0.45}}, 'yes')]
+    table = format_targets(rows, e2e, rt, readme_s=14.0).splitlines()
+    met = {line.split(' | ')[0].lstrip('| '): line.rsplit(' | ', 1)[1].rstrip(' |') for line in table[2:]}
+    assert list(met.values()) == ['yes', 'no', 'yes', 'yes', 'no', 'no', 'yes', 'yes', 'yes']
+    assert '1.20x (100 us a sample against 83 us)' in table[2]

@@ -206,6 +206,62 @@ def format_end_to_end(rows):
     return '\n'.join(lines)
 
 
+#: The README's main job, run as a user runs it (one process per node, bag recorded).
+README_JOB = ('maglev', 'run', 'config/scenarios/costa_sensor_offset.yaml')
+
+
+def readme_job(out_dir=None):
+    """Wall seconds of the README's main job as a command (imports, designs, the run, metrics and figures),
+    from the repository's root."""
+    import subprocess
+    root = os.path.dirname(config_dir())
+    with tempfile.TemporaryDirectory(dir=out_dir) as tmp:
+        start = time.perf_counter()
+        done = subprocess.run([*README_JOB, '--out', os.path.join(tmp, 'run')], cwd=root,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        wall = time.perf_counter() - start
+    if done.returncode != 0:
+        raise RuntimeError(f'{" ".join(README_JOB)} failed: {done.stderr.strip().splitlines()[-1:]}')
+    return wall
+
+
+def format_targets(rows, e2e=(), rt=(), readme_s=None):
+    """Markdown table of the speed targets (issue 31) against this run's figures (``''`` cells: not run)."""
+    by_mode = {(mode, rate): (per_s, rtf) for mode, rate, _, _, per_s, rtf in rows}
+    shape = by_mode.get(('no physics, composed (bound)', 1000.0), (float('nan'),))[0]
+    lines = ['| target | measured | met |', '|---|---|---|']
+
+    def add(target, measured, met):
+        lines.append(f'| {target} | {measured} | {"yes" if met else "no"} |')
+    for rate in (1000.0, 5000.0):
+        graph = by_mode.get(('graph, composed (one process)', rate), (float('nan'),))[0]
+        add(f'composed lockstep within 1.3x of the composed shape with no physics, loop only, {rate / 1000:g} kHz',
+            f'{shape / graph:.2f}x ({1e6 / graph:.0f} us a sample against {1e6 / shape:.0f} us)', shape / graph <= 1.3)
+    add('the composed shape with no physics >= 10,000 samples/s', f'{shape:,.0f} samples/s', shape >= 10_000)
+    whole = {(name, mode): (wall, startup, rtf) for name, mode, _, _, wall, startup, rtf in e2e}
+    for name, rate, goal in (('costa_heave_step', 5000.0, 1.0), ('costa_sensor_offset', 1000.0, 3.0)):
+        if (name, 'composed') in whole:
+            wall, _, rtf = whole[name, 'composed']
+            add(f'`{name}` composed, end to end with the bag, >= {goal:g}x real time at {rate / 1000:g} kHz',
+                f'{rtf:.2f}x ({wall:.1f} s)', rtf >= goal)
+    timing = {(rate, mode): (s, verdict) for rate, mode, s, verdict in rt}
+    if (1000.0, 'composed') in timing:
+        s, verdict = timing[1000.0, 'composed']
+        cpu = (s.get('cpu') or {}).get('graph', float('nan'))
+        add('wall clock: the container <= 0.4 ms of CPU a sample (composed, 1 kHz, bag)', f'{cpu:.2f} ms', cpu <= 0.4)
+        add('wall clock composed at 1 kHz: < 1 % missed deadlines, p99 < 1 ms, levitating',
+            f'{s["late_rate"]:.1%} missed, p99 {s["latency_p99_s"] * 1e3:.2f} ms, levitating: {verdict}',
+            s['late_rate'] < 0.01 and s['latency_p99_s'] < 1e-3 and verdict == 'yes')
+    starts = [startup for (name, mode), (_, startup, _) in whole.items() if mode == 'one process per node']
+    if starts:
+        add('one process per node: start-up to the loop\'s first closing <= 5 s',
+            ', '.join(f'{x:.1f} s' for x in starts), max(starts) <= 5.0)
+    if readme_s is not None:
+        add(f'the README\'s main job (`{" ".join(README_JOB)}`) <= 15 s end to end', f'{readme_s:.1f} s',
+            readme_s <= 15.0)
+    return '\n'.join(lines)
+
+
 REALTIME_SCENARIO = 'costa_realtime'
 REALTIME_RATES_HZ = (250.0, 500.0, 1000.0, 5000.0)
 
@@ -213,7 +269,7 @@ REALTIME_RATES_HZ = (250.0, 500.0, 1000.0, 5000.0)
 def realtime(duration=3.0, out_dir=None):
     """Rows ``(rate, mode, timing summary, verdict)`` of the wall-clock runs (bag recorded); the verdict is
     'yes' or 'no: <why>'."""
-    from .hil import realtime_stability, run_hil, summary
+    from .hil import cpu_per_period_ms, realtime_stability, run_hil, summary
     rows = []
     with tempfile.TemporaryDirectory(dir=out_dir) as tmp:
         for rate in REALTIME_RATES_HZ:
@@ -226,20 +282,22 @@ def realtime(duration=3.0, out_dir=None):
                 stable, reason = realtime_stability(compile_scenario(path), result.log, result.landing_s,
                                                     result.safe_states)
                 verdict = f'no: {result.failure}' if result.failure else 'yes' if stable else f'no: {reason}'
-                rows.append((rate, 'composed' if composed else 'one process per node',
-                             summary(result.log, result.landing_s), verdict))
+                timing = dict(summary(result.log, result.landing_s), cpu=cpu_per_period_ms(result, rate))
+                rows.append((rate, 'composed' if composed else 'one process per node', timing, verdict))
     return rows
 
 
 def format_realtime(rows):
     """Markdown table of :func:`realtime`."""
-    lines = ['| rate | mode | samples | late commands | late rate | latency p50 [ms] | p99 [ms] | max [ms] '
-             '| levitating |', '|---|---|---|---|---|---|---|---|---|']
+    lines = ['| rate | mode | samples | missed deadlines | missed rate | latency p50 [ms] | p99 [ms] | max [ms] '
+             '| CPU a period: graph, emulator, bag writer [ms] | levitating |', '|---|---|---|---|---|---|---|---|---|---|']
     for rate, mode, s, verdict in rows:
         late = f'{s["late_rate"]:.1%}' if s['samples'] else '-'   # no closed-loop sample: no rate
+        cpu = s.get('cpu') or {}
+        cpu = ', '.join(f'{cpu[k]:.2f}' if k in cpu else '-' for k in ('graph', 'device_emulator', 'bag writer'))
         lines.append(f'| {rate / 1000:g} kHz | {mode} | {s["samples"]} | {s["late_commands"]} | '
                      f'{late} | {s["latency_p50_s"] * 1e3:.2f} | {s["latency_p99_s"] * 1e3:.2f} | '
-                     f'{s["latency_max_s"] * 1e3:.2f} | {verdict} |')
+                     f'{s["latency_max_s"] * 1e3:.2f} | {cpu} | {verdict} |')
     return '\n'.join(lines)
 
 
@@ -252,14 +310,19 @@ def command_bench(args):
     print(table)
     costs = format_costs(*callback_costs(duration=args.duration))
     print(costs)
-    whole = ''
+    whole, e2e, rt, readme_s = '', (), (), None
     if args.end_to_end:
-        whole = format_end_to_end(end_to_end())
+        e2e = end_to_end()
+        readme_s = readme_job()
+        whole = format_end_to_end(e2e)
         print(whole)
         whole = (f'\n### End to end (`--end-to-end`)\n\nThe shipped scenarios as `maglev run` runs them, bag '
-                 f'recorded, from the command\'s start to metrics.json (what a user waits for).\n\n{whole}\n')
+                 f'recorded, from the run\'s start to metrics.json (what a user waits for); the README\'s main '
+                 f'job as a command, from its start to its exit (the imports and designs included): '
+                 f'{readme_s:.1f} s.\n\n{whole}\n')
     if args.realtime:
-        timing = format_realtime(realtime())
+        rt = realtime()
+        timing = format_realtime(rt)
         print(timing)
         whole += (f'\n### Wall clock (`--realtime`)\n\n`{REALTIME_SCENARIO}` through the device emulator and '
                   f'serial_driver_node (the path of `maglev run --realtime`), 3 s of wall clock per case, bag '
@@ -270,6 +333,9 @@ def command_bench(args):
                    f'{machine()}.\n\n{table}\n\n### Where a sample goes (composed, 1 kHz)\n\n'
                    f'Subscription callbacks timed by the lean executor (`MAGLEV_PROFILE_DIR`); every node '
                    f'also takes /clock because it runs with use_sim_time.\n\n{costs}\n{whole}')
+        targets = format_targets(rows, e2e, rt, readme_s)
+        section += f'\n### Targets (issue 31) against this run\n\n{targets}\n'
         write_section(args.write, section)
+        print(targets)
         print(f'wrote {args.write}')
     return 0
