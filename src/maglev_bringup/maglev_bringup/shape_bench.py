@@ -217,7 +217,10 @@ def main(argv=None):
     parser.add_argument('--executor', action='append', choices=EXECUTORS)
     args = parser.parse_args(argv)
     if args.serve:
-        _serve(*args.serve)
+        try:
+            _serve(*args.serve)
+        except KeyboardInterrupt:
+            pass    # a relay stopped by the bench (SIGINT) once the plant's process has finished
         return 0
     for kind in args.executor or EXECUTORS:
         for composed, shape in ((False, 'ten processes'), (True, 'the ten nodes in one process')):
