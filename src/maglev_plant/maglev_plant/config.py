@@ -38,6 +38,9 @@ LOCKSTEP_PARAMETERS = [
     P('clock_period_s', 5e-3, 'simulated time between /clock messages (at most one per sample; the data '
       'carry their own stamps, /clock sets only the nodes\' ROS clocks)', 's', 0.0, 10.0),
     P('resend_period_s', 0.25, 'wall time after which an unanswered sample is sent again', 's', 0.001, 60.0),
+    P('handshake_period_s', 0.05, 'the same for sample 0 (the start handshake: it is sent until every stage '
+      'and the recorder hold it, so the loop closes within this of the last match of DDS discovery)',
+      's', 0.001, 60.0),
     P('actuation', NEXT_TICK, 'when the coil command of sample k takes effect: next_tick (at tick k+1, held one '
       'period: the digital loop\'s one-period delay, which the designs include) or on_arrival (at t_k: a '
       'command computed in zero time)', choices=ACTUATIONS),

@@ -84,7 +84,8 @@ class PlantNode(Node):
             self.create_subscription(RecordProgress, 'record_progress', self._on_progress, 10)
         self.diagnostics = StageDiagnostics(self)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(min(0.05, self.values['resend_period_s']), self._on_watchdog, clock=steady)
+        self.create_timer(min(0.05, self.values['resend_period_s'], self.values['handshake_period_s']),
+                          self._on_watchdog, clock=steady)
         self._started = False
         self._waiting_since = wall_time()
         self._start_when_ready()
@@ -190,18 +191,19 @@ class PlantNode(Node):
             self._start_when_ready()
             return
         limit = self.values['startup_timeout_s' if self.k == 0 else 'command_timeout_s']
+        resend = self.values['handshake_period_s' if self.k == 0 else 'resend_period_s']
         if self._ending is not None or self._held is not None:
             since = self._waiting_since if self._held is None else self._held[1]
             if now - since > limit:
                 self._finish(EXIT_RECORDER_TIMEOUT, f'the recorder holds every topic only through sample '
                              f'{self._recorded} and the plant is at sample {self.k}: it did not keep up '
                              f'within {limit:g} s')
-            elif self.k == 0 and now - self._sent_at > self.values['resend_period_s']:
+            elif self.k == 0 and now - self._sent_at > resend:
                 self._send(repeat=True)   # the start handshake: until the recorder holds sample 0
         elif now - self._waiting_since > limit:
             self._finish(EXIT_COMMAND_TIMEOUT,
                          f'no coil command for sample {self.k} within {limit:g} s (lockstep stalled)')
-        elif now - self._sent_at > self.values['resend_period_s']:
+        elif now - self._sent_at > resend:
             self._send(repeat=True)
 
 
