@@ -95,7 +95,18 @@ def test_handed_over_gains_are_checked_as_explicit_ones_are():
         build_rlq(dict(handed, gains=handed['gains'][:3]))
     with pytest.raises(ConfigError, match=r'rlq_node.actuation: next_tick at 40 Hz: the heave loop with the '
                                           r'one-period delay is unstable'):
-        build_rlq(dict(handed, control_rate_hz=40.0))
+        build_rlq(dict(handed, control_rate_hz=40.0, gains_designed_for=handed['gains_designed_for'][:3] + [40.0]))
+
+
+def test_handed_over_gains_for_other_values_than_the_nodes_are_refused_naming_both():
+    """A run's params file edited by hand (a new inertia) must not run the old gains."""
+    handed = hand_over_rlq(_shipped_node_values())
+    with pytest.raises(ConfigError, match=r'rlq_node.gains_designed_for: the handed-over gains were designed for '
+                                          r'\[inertia, auxiliary_zero, inverse_rho, control_rate_hz\] = '
+                                          r'\[97.6, -32.0, 184000.0, 1000.0\], this node has \[90.0, -32.0'):
+        build_rlq(dict(handed, inertia=90.0))
+    with pytest.raises(ConfigError, match=r'rlq_node.gains_designed_for: is only used with design: handed_over'):
+        build_rlq(dict(_shipped_node_values(), gains_designed_for=[97.6, -32.0, 184000.0, 1000.0]))
 
 
 def test_the_next_tick_law_starts_in_equilibrium_and_holds_it():

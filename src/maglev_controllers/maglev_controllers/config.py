@@ -83,10 +83,13 @@ RLQ_PARAMETERS = _loop_parameters('mass (heave; M/4 for a corner) or moment of i
     P('design', 'lqr', 'lqr: the gains from python-control\'s lqr on the DOF model with inertia, auxiliary_zero '
       'and inverse_rho (sec. 5.4; actuation next_tick: dlqr on the delay-augmented discrete model); explicit: '
       'the gains as given; handed_over: the gains of that lqr design made by the runner (maglev run) and given '
-      'in gains (a change of inertia, auxiliary_zero, inverse_rho or control_rate_hz needs design: lqr)',
+      'in gains, for the values in gains_designed_for (other values of the node\'s own are refused: '
+      'design: lqr designs for them)',
       choices=('lqr', 'explicit', 'handed_over')),
     P('gains', [], 'K1, K2, K3 (design: explicit or handed_over, on_arrival) or K1..K4 (next_tick: K4 on the '
       'previous effort)'),
+    P('gains_designed_for', [], 'design: handed_over: the inertia, auxiliary_zero, inverse_rho and '
+      'control_rate_hz the gains were designed for (the node refuses them if its own differ)'),
 ]
 
 HINF_PARAMETERS = _loop_parameters('mass or moment of inertia of the DOF: the plant 1/(I s^2) for which '
@@ -175,6 +178,14 @@ def build_rlq(values):
     gains = values['gains']
     next_tick = values['actuation'] == NEXT_TICK
     sign, rate = dof_input_sign(values['dof']), values['control_rate_hz']
+    designed_for = list(values['gains_designed_for'])
+    if values['design'] == 'handed_over' and designed_for != _design_inputs(values):
+        raise ConfigError('rlq_node.gains_designed_for', f'the handed-over gains were designed for [inertia, '
+                                                         f'auxiliary_zero, inverse_rho, control_rate_hz] = '
+                                                         f'{designed_for}, this node has {_design_inputs(values)}; '
+                                                         'design: lqr designs for its own values')
+    if designed_for and values['design'] != 'handed_over':
+        raise ConfigError('rlq_node.gains_designed_for', 'is only used with design: handed_over')
     if values['design'] in ('explicit', 'handed_over'):
         needed = 4 if next_tick else 3
         if len(gains) != needed:
@@ -212,7 +223,14 @@ def hand_over_rlq(values):
     """
     if values['design'] != 'lqr':
         return values
-    return {**values, 'design': 'handed_over', 'gains': list(build_rlq(values).design.gains)}
+    return {**values, 'design': 'handed_over', 'gains': list(build_rlq(values).design.gains),
+            'gains_designed_for': _design_inputs(values)}
+
+
+def _design_inputs(values):
+    """What an rlq_node's lqr design depends on beyond its actuation: ``[inertia, auxiliary_zero,
+    inverse_rho, control_rate_hz]``."""
+    return [float(values[name]) for name in ('inertia', 'auxiliary_zero', 'inverse_rho', 'control_rate_hz')]
 
 
 @_design('hinf_node')
