@@ -56,7 +56,7 @@ def main(argv=None):
     parser.add_argument('--namespace', default='/maglev')
     args = parser.parse_args(argv)
     factories = [node_factory(spec, args.namespace) for spec in args.node]
-    return run_nodes(factories, ['container'] + ros_args, intra_process=True)
+    return run_nodes(factories, ['container'] + ros_args, intra_process=True, end_process=True)
 
 
 if __name__ == '__main__':

@@ -28,6 +28,7 @@ until every reader has acknowledged what it published, so that a recorder can
 compare what it holds with what was sent.
 """
 
+import ctypes
 import gc
 import json
 import math
@@ -351,20 +352,33 @@ class SampleCache:
 
 
 def run_node(node_factory, args=None):
-    """Entry point of a node executable: init, build, spin until shutdown, exit code.
+    """Entry point of a node executable: init, build, spin until shutdown, end the process with the exit
+    status (:func:`run_nodes` with ``end_process``).
 
     A :class:`ConfigError` while building the node is reported on stderr as
     ``<field>: <message>`` and exits with status 2, before any topic is used.
     """
-    return run_nodes([node_factory], args)
+    return run_nodes([node_factory], args, end_process=True)
 
 
-def run_nodes(node_factories, args=None, intra_process=False):
+def end_process_now(status):
+    """End this process now with ``status``, its streams flushed, without the interpreter's finalization:
+    tearing down numpy, numba and rclpy's modules takes a node process 0.25-0.35 s of CPU, and the ten
+    processes of a graph end at once, on a small machine one after another (BENCHMARKS.md, levers).
+    Only for a process whose work is done: its nodes destroyed, rclpy shut down."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    ctypes.CDLL(None).fflush(None)   # the C streams too (rcutils' console output)
+    os._exit(status)
+
+
+def run_nodes(node_factories, args=None, intra_process=False, end_process=False):
     """Build every node from its factory and spin them all in this process.
 
     ``intra_process``: deliver messages between these nodes in-process (see
     :mod:`maglev_common.executor`; ``MAGLEV_INTRA_PROCESS=0`` turns it off).  The exit status is the
-    first non-zero ``exit_status`` of a node (the plant's verdict), 2 for invalid parameters, else 0.
+    first non-zero ``exit_status`` of a node (the plant's verdict), 2 for invalid parameters, else 0;
+    with ``end_process`` the process then ends with it (:func:`end_process_now`), else it is returned.
 
     SIGINT and SIGTERM end the spin, not the context: each node then publishes its
     final status (:meth:`StageDiagnostics.publish_final`, in the nodes' order, while
@@ -404,6 +418,8 @@ def run_nodes(node_factories, args=None, intra_process=False):
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
+    if end_process:
+        end_process_now(status)
     return status
 
 
