@@ -33,6 +33,7 @@ import pickle
 import signal
 import subprocess
 import sys
+import tempfile
 from dataclasses import dataclass
 
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
@@ -158,8 +159,10 @@ class BagWriterProcess:
         self._batch = batch
         self._pending = []
         self._connections = {}
+        # Its errors into a file, not a pipe: a child blocked on a full pipe nobody reads would block the run.
+        self._errors = tempfile.TemporaryFile()
         self._child = subprocess.Popen([sys.executable, '-m', WRITER_MODULE, path], stdin=subprocess.PIPE,
-                                       stderr=subprocess.PIPE)
+                                       stderr=self._errors)
 
     def add_topic(self, topic, msgtype, qos=()):
         """Register ``topic`` of ``msgtype`` once (:meth:`BagWriter.add_topic`)."""
@@ -189,7 +192,8 @@ class BagWriterProcess:
 
     def _failure(self):
         self._child.wait()
-        error = self._child.stderr.read().decode(errors='replace').strip()
+        self._errors.seek(0)
+        error = self._errors.read().decode(errors='replace').strip()
         return error.splitlines()[-1] if error else f'exit status {self._child.returncode}'
 
     def close(self):
@@ -206,7 +210,7 @@ class BagWriterProcess:
                 pass
         if self._child.wait() != 0:
             raise WriterError(f'the bag writer of {self.path} failed: {self._failure()}')
-        self._child.stderr.close()
+        self._errors.close()
 
 
 def serve_writes(path, stream):
