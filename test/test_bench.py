@@ -33,7 +33,10 @@ def test_process_tree_cpu_counts_a_busy_grandchild_and_nothing_once_it_is_gone()
     import sys
     import time
 
-    from maglev_bringup.cpu_time import process_tree_cpu_s
+    from maglev_bringup.cpu_time import process_tree
+
+    def process_tree_cpu_s(pid):
+        return sum(cpu for _, cpu in process_tree(pid).values())
     busy = 'import time\nend = time.process_time() + 0.6\nwhile time.process_time() < end: pass\ntime.sleep(30)'
     # A shell that starts the busy interpreter as its child, as `ros2 run` starts a node.
     parent = subprocess.Popen(['/bin/sh', '-c', f'"{sys.executable}" -c "{busy}"; true'], start_new_session=True)

@@ -54,8 +54,3 @@ def process_tree(pid):
         out[current] = (_argv(current), _own_cpu_s(current))
         pending += _children(current)
     return {p: entry for p, entry in out.items() if entry[0] or p == pid}
-
-
-def process_tree_cpu_s(pid):
-    """User + system CPU seconds spent so far by ``pid`` and its living descendants (0 if it is gone)."""
-    return sum(cpu for _, cpu in process_tree(pid).values())

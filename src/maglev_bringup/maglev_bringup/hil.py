@@ -296,8 +296,7 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
                 result.failure = 'the driver never streamed (see logs/)'
         if not result.failure:
             end = streaming[0] + duration
-            cpu_at_start = _cpu_by_process(processes)
-            writers |= _bag_writers(processes)
+            cpu_at_start, writers = _process_snapshot(processes)
             injector = FaultInjector(node, plan, processes, inject) if inject is not None else None
 
             def loop_over():
@@ -313,8 +312,9 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
             result.failure = result.failure or trouble()
             result.landing_s = time.monotonic()
             result.loop_s = result.landing_s - streaming[0]
-            result.cpu_s = {name: seconds - cpu_at_start.get(name, 0.0)
-                            for name, seconds in _cpu_by_process(processes).items()}
+            cpu_now, seen = _process_snapshot(processes)
+            writers |= seen
+            result.cpu_s = {name: seconds - cpu_at_start.get(name, 0.0) for name, seconds in cpu_now.items()}
             driver = processes.get('container' if composed else DRIVER)    # None: on the rig's host
             if driver is not None and driver.poll() is not None:
                 pass    # gone: the device's own watchdog has switched the coils off
@@ -323,7 +323,7 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
         end = time.monotonic() + after_landing_s
         spin_until(executor, lambda: time.monotonic() > end)
         if bag_path is not None and streaming:
-            writers |= _bag_writers(processes)
+            writers |= _process_snapshot(processes)[1]
             stop_processes(processes, executor, EMULATOR_GRACE)
             deadline = time.monotonic() + FINALS_TIMEOUT_S
             spin_until(executor, lambda: set(node_names) <= monitor.finals or time.monotonic() > deadline)
@@ -546,12 +546,6 @@ def summary(log, landing_s=None):
     return out
 
 
-def _bag_writers(processes):
-    """Pids of the bag writers (:class:`~maglev_bringup.bag.BagWriterProcess`) among the children of ``processes``."""
-    return {pid for process in processes.values() for pid, (argv, _) in process_tree(process.pid).items()
-            if is_bag_writer(argv)}
-
-
 def _wait_for_exit(pids, timeout_s):
     """Wait until none of ``pids`` (not this process's children) runs, at most ``timeout_s``."""
     deadline = time.monotonic() + timeout_s
@@ -559,15 +553,19 @@ def _wait_for_exit(pids, timeout_s):
         time.sleep(0.02)
 
 
-def _cpu_by_process(processes):
-    """``{name: CPU seconds so far}`` of each process started (with its children, ``ros2 run``'s node
-    among them), a bag writer apart (:class:`~maglev_bringup.bag.BagWriterProcess`: ``bag writer``)."""
-    out = {}
+def _process_snapshot(processes):
+    """``({name: CPU seconds so far}, {bag writer pids})`` of the processes started: each with its children
+    (``ros2 run``'s node among them), a bag writer (:class:`~maglev_bringup.bag.BagWriterProcess`) apart as
+    ``bag writer``."""
+    cpu, writers = {}, set()
     for name, process in processes.items():
-        for argv, seconds in process_tree(process.pid).values():
-            key = 'bag writer' if is_bag_writer(argv) else name
-            out[key] = out.get(key, 0.0) + seconds
-    return out
+        for pid, (argv, seconds) in process_tree(process.pid).items():
+            key = name
+            if is_bag_writer(argv):
+                key = 'bag writer'
+                writers.add(pid)
+            cpu[key] = cpu.get(key, 0.0) + seconds
+    return cpu, writers
 
 
 def cpu_per_period_ms(result, rate_hz):
