@@ -164,8 +164,14 @@ BUILD_STAMP="$ROOT/build/.maglev-build.sha256"
 BUILD_NOW="$( { echo "$STAMP_NOW ${COLCON_ARGS[*]}";
                 find src -type f ! -path '*/__pycache__/*' ! -name '*.pyc' -print0 2>/dev/null \
                   | LC_ALL=C sort -z | xargs -0 -r sha256sum; } | sha256sum | cut -d' ' -f1)"
+installed_all() {   # every package under src/ has its install space (one removed by hand is rebuilt)
+  local package
+  for package in src/*/package.xml; do
+    [ -d "$ROOT/install/$(basename "$(dirname "$package")")" ] || return 1
+  done
+}
 if [ "${MAGLEV_FORCE_BUILD:-0}" != 1 ] && [ -f "$BUILD_STAMP" ] && [ -f "$ROOT/install/setup.bash" ] \
-   && [ "$(cat "$BUILD_STAMP")" = "$BUILD_NOW" ]; then
+   && [ "$(cat "$BUILD_STAMP")" = "$BUILD_NOW" ] && installed_all; then
   say "workspace unchanged since the last build; skipping colcon (MAGLEV_FORCE_BUILD=1 forces it)"
 else
   rm -f "$BUILD_STAMP"
@@ -183,8 +189,8 @@ fi
   run_logged "$LOGDIR/compile-kernels.log" "$VPY" -c 'from maglev_plant.body import compile_kernels; compile_kernels()'
   run_logged "$LOGDIR/compile-loop.log" "$VPY" -c '
 import os
-from maglev_bringup.closed_loop import compile_kernels
-from maglev_bringup.scenario import compile_scenario, config_dir
+from maglev_bringup.simulate.closed_loop import compile_kernels
+from maglev_bringup.compile.scenario import compile_scenario, config_dir
 compile_kernels(compile_scenario(os.path.join(config_dir(), "scenarios", "costa_sensor_offset.yaml"),
                                  [("duration_s", 0.01), ("metrics", {}), ("disturbances", {})]))' )
 say "setup done in $((SECONDS - START)) s"

@@ -17,7 +17,7 @@ from maglev_msgs.msg import CoilCommand, DofEffort, DofState, PlantTruth, Sensor
 from mcap.writer import CompressionType, Writer as McapWriter
 from rclpy.serialization import serialize_message
 
-from maglev_bringup.bag import BagWriter
+from maglev_bringup.analysis.bag import BagWriter
 
 
 def run_messages():

@@ -21,7 +21,7 @@ docs/reliability.md`` replaces its section there; ``--quick`` runs a few faults 
     source ./env.sh && python scripts/fault_campaign.py --write docs/reliability.md
 
 Every case runs in a process of its own, DDS over UDP on the loopback interface only
-(:func:`maglev_bringup.launcher.udp_only`): a process killed while it creates a Fast DDS
+(:func:`maglev_bringup.run.launcher.udp_only`): a process killed while it creates a Fast DDS
 shared-memory port leaves the port's semaphore taken, and later processes that open it wait for ever.
 """
 
@@ -35,13 +35,13 @@ import tempfile
 
 import yaml
 
-from maglev_bringup.bench import machine, write_section
-from maglev_bringup.fault_injection import Fault
-from maglev_bringup.hil import DRIVER, realtime_stability, run_hil
-from maglev_bringup.landing import landing
-from maglev_bringup.launcher import udp_only
-from maglev_bringup.plan import SIMULATED_ROLES, Role
-from maglev_bringup.scenario import compile_scenario
+from maglev_bringup.analysis.landing import landing
+from maglev_bringup.compile.plan import SIMULATED_ROLES, Role
+from maglev_bringup.compile.scenario import compile_scenario
+from maglev_bringup.run.fault_injection import Fault
+from maglev_bringup.run.hil import DRIVER, realtime_stability, run_hil
+from maglev_bringup.run.launcher import udp_only
+from maglev_bringup.studies.bench import machine, write_section
 from maglev_common.validation import ConfigError
 
 RIGS = {'ball': 'config/scenarios/mota_ball_redesign.yaml', 'vehicle': 'config/scenarios/costa_realtime.yaml'}
@@ -91,7 +91,7 @@ def fault_time(result, at_s):
 
 def run_case(rig, composed, index, at_s, out):
     """Run case ``index`` of ``rig``'s campaign into ``out``; its row (rig, composed, label, failure,
-    :class:`~maglev_bringup.landing.Landing` or None)."""
+    :class:`~maglev_bringup.analysis.landing.Landing` or None)."""
     plan = compile_scenario(RIGS[rig])
     label, options, changes = faults(plan, composed, at_s)[index]
     os.makedirs(out, exist_ok=True)

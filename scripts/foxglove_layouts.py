@@ -6,9 +6,9 @@ Usage: python scripts/foxglove_layouts.py   (from the repository root, the works
 import json
 import os
 
-from maglev_bringup.launcher import NAMESPACE
-from maglev_bringup.live_view import foxglove_layout
-from maglev_bringup.scenario import compile_scenario
+from maglev_bringup.compile.scenario import compile_scenario
+from maglev_bringup.run.live_view import foxglove_layout
+from maglev_common.topics import NAMESPACE
 
 #: The scenario each rig's layout is drawn from (its controller set decides the plotted coordinates).
 LAYOUT_SCENARIOS = {'costa_vehicle': 'costa_sensor_offset', 'mota_ball': 'mota_ball_redesign',

@@ -20,7 +20,7 @@ import subprocess
 import sys
 import tempfile
 
-from maglev_bringup.bench import machine, write_section
+from maglev_bringup.studies.bench import machine, write_section
 
 SCENARIOS = ('config/scenarios/costa_sensor_offset.yaml', 'config/scenarios/costa_heave_step.yaml')
 MODES = {'composed': ['--composed'], 'one process per node': [], 'no-ros': ['--no-ros']}

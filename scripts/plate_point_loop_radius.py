@@ -14,7 +14,7 @@ import math
 
 import control
 
-from maglev_bringup.scenario import compile_scenario
+from maglev_bringup.compile.scenario import compile_scenario
 from maglev_controllers.lead import sampled_point_loop
 from maglev_plant.plate import lamina_inertia, modal_masses, point_geometry, point_mass_matrix
 

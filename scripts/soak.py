@@ -1,10 +1,10 @@
 """Long runs on the wall clock: memory, latency and late rate over time, nothing lost.
 
 The ball at 100 Hz and the vehicle at 500 Hz (costa_realtime) through the emulated device, composed, each for
-``--minutes`` (default 30) with its bag (:func:`maglev_bringup.soak.soak`): resident memory of
+``--minutes`` (default 30) with its bag (:func:`maglev_bringup.studies.soak.soak`): resident memory of
 every process, the bag's size, the late-command rate and the latency p99 sampled every minute,
 the slope of each, and the record's completeness (published = recorded on every topic).
-A probe beside each run counts the machine's own pauses (:mod:`maglev_bringup.pause_probe`) against
+A probe beside each run counts the machine's own pauses (:mod:`maglev_bringup.run.pause_probe`) against
 the watchdogs; ``--watchdog-ms`` widens the driver's and the device's watchdogs (default 30, as
 shipped) for a machine whose pauses exceed them, and the table says so.  ``--write
 docs/reliability.md`` replaces its section there::
@@ -17,9 +17,9 @@ import datetime
 import os
 import tempfile
 
-from maglev_bringup.bench import machine, write_section
-from maglev_bringup.device import WATCHDOG_S
-from maglev_bringup.soak import slopes, soak
+from maglev_bringup.device.device import WATCHDOG_S
+from maglev_bringup.studies.bench import machine, write_section
+from maglev_bringup.studies.soak import slopes, soak
 
 SCENARIOS = ('config/scenarios/mota_ball_redesign.yaml', 'config/scenarios/costa_realtime.yaml')
 BEGIN, END = '<!-- soak: begin -->', '<!-- soak: end -->'
@@ -43,7 +43,7 @@ def section(results, minutes, load, watchdog_ms):
              f'`python scripts/soak.py --minutes {minutes:g}{flag}` on {machine()}, load average {load:.1f} at the '
              'start; composed, through the emulated device, bag recorded, the driver\'s and the device\'s watchdogs '
              f'at {watchdog_ms:g} ms; slopes are least-squares fits per minute after the first minute. The machine\'s '
-             'pauses are the gaps of a sleeping probe beside the run (`maglev_bringup.pause_probe`).', '',
+             'pauses are the gaps of a sleeping probe beside the run (`maglev_bringup.run.pause_probe`).', '',
              '| scenario | rate [Hz] | minutes | record | lost | levitating | late (first / last minute) | '
              'p99 [ms] (first / last) | late slope [/min] | p99 slope [ms/min] | bag [MB] | bag B/msg | '
              'machine pauses |',

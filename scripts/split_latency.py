@@ -1,6 +1,6 @@
 """Wall-clock latency of a run split across two hosts, beside the same run on one host.
 
-Two network namespaces joined by a veth pair (:mod:`maglev_bringup.two_hosts`, root only) stand
+Two network namespaces joined by a veth pair (:mod:`maglev_bringup.studies.two_hosts`, root only) stand
 in for the computer wired to the DAQ (the device emulator and ``serial_driver_node``) and the
 control computer (measurement, controllers, allocation, the recorder): each sample crosses the
 link twice (the sensor sample out, the coil command back).  For each scenario, ``--runs`` runs
@@ -19,8 +19,8 @@ import os
 import subprocess
 import tempfile
 
-from maglev_bringup.bench import machine, write_section
-from maglev_bringup.two_hosts import run_split, two_hosts
+from maglev_bringup.studies.bench import machine, write_section
+from maglev_bringup.studies.two_hosts import run_split, two_hosts
 
 SCENARIOS = ('config/scenarios/mota_ball_redesign.yaml', 'config/scenarios/costa_realtime.yaml')
 BEGIN, END = '<!-- split latency: begin -->', '<!-- split latency: end -->'

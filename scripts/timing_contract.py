@@ -17,7 +17,7 @@ import os
 import subprocess
 import tempfile
 
-from maglev_bringup.bench import machine, write_section
+from maglev_bringup.studies.bench import machine, write_section
 
 #: (scenario, --set overrides, composed)
 CASES = (

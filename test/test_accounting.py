@@ -6,7 +6,7 @@ from maglev_msgs.msg import CoilCommand, DofEffort, DofState, PlantTruth, Sensor
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 
-from maglev_bringup.accounting import TopicLedger, audit, cdr_sample, clock_sample
+from maglev_bringup.analysis.accounting import TopicLedger, audit, cdr_sample, clock_sample
 from maglev_common.timebase import sample_stamp_ns, split_ns
 
 

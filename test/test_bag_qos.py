@@ -7,7 +7,7 @@ import pytest
 import yaml
 from mcap.reader import make_reader
 
-from maglev_bringup.bag import BagWriter, needs_recovery, offered_qos, recover
+from maglev_bringup.analysis.bag import BagWriter, needs_recovery, offered_qos, recover
 from maglev_common.node import CLOCK_QOS, DIAGNOSTICS_QOS, SAMPLE_QOS
 
 INFINITE = {'sec': 9223372036, 'nsec': 854775807}
@@ -82,8 +82,9 @@ def test_a_recovered_bag_keeps_the_profiles(tmp_path):
 def test_a_runs_bag_lists_the_profiles_its_stages_publish_with(tmp_path):
     """The runner's monitor registers every topic with the profile its publishers are created with."""
     import rclpy
-    from maglev_bringup.graph import GraphMonitor
-    from maglev_bringup.scenario import compile_scenario
+
+    from maglev_bringup.compile.scenario import compile_scenario
+    from maglev_bringup.nodes.monitor import GraphMonitor
     plan = compile_scenario('config/scenarios/costa_sensor_offset.yaml')
     context = rclpy.Context()
     rclpy.init(context=context)

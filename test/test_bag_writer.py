@@ -1,4 +1,4 @@
-"""The bag written by a process of its own (maglev_bringup.bag.BagWriterProcess)."""
+"""The bag written by a process of its own (maglev_bringup.analysis.bag.BagWriterProcess)."""
 
 import os
 import signal
@@ -9,7 +9,7 @@ import time
 
 import pytest
 
-from maglev_bringup.bag import BagWriterProcess, WriterError, read_messages
+from maglev_bringup.analysis.bag import BagWriterProcess, WriterError, read_messages
 from maglev_common.node import SAMPLE_QOS
 
 
@@ -21,7 +21,7 @@ def _gap_state(sample):
 
 
 def test_every_message_handed_over_is_in_the_bag_in_order(tmp_path):
-    from maglev_bringup.bag import offered_qos
+    from maglev_bringup.analysis.bag import offered_qos
     writer = BagWriterProcess(str(tmp_path / 'bag'), batch=7)
     writer.add_topic('/maglev/gap_state', 'maglev_msgs/msg/DofState', [offered_qos(SAMPLE_QOS)])
     for sample in range(100):
@@ -40,7 +40,7 @@ def test_a_runner_killed_without_its_writer_still_leaves_a_closed_bag(tmp_path):
         import os, signal, sys
         sys.path[:0] = {sys.path!r}
         from test_bag_writer import _gap_state
-        from maglev_bringup.bag import BagWriterProcess
+        from maglev_bringup.analysis.bag import BagWriterProcess
         writer = BagWriterProcess({str(bag)!r}, batch=10)
         writer.add_topic('/maglev/gap_state', 'maglev_msgs/msg/DofState')
         for sample in range(55):
@@ -71,8 +71,8 @@ def test_a_writer_that_failed_is_named_by_the_next_write(tmp_path):
 
 
 def test_the_writer_is_told_apart_in_a_process_tree(tmp_path):
-    from maglev_bringup.bag import is_bag_writer
-    from maglev_bringup.cpu_time import process_tree
+    from maglev_bringup.analysis.bag import is_bag_writer
+    from maglev_bringup.run.cpu_time import process_tree
     writer = BagWriterProcess(str(tmp_path / 'bag'))
     try:
         deadline = time.monotonic() + 10.0

@@ -1,6 +1,6 @@
 """maglev bench writes only its own part of BENCHMARKS.md."""
 
-from maglev_bringup.bench import BEGIN, END, format_table, write_section
+from maglev_bringup.studies.bench import BEGIN, END, format_table, write_section
 
 
 def test_write_section_replaces_only_the_generated_block(tmp_path):
@@ -33,7 +33,7 @@ def test_process_tree_cpu_counts_a_busy_grandchild_and_nothing_once_it_is_gone()
     import sys
     import time
 
-    from maglev_bringup.cpu_time import process_tree
+    from maglev_bringup.run.cpu_time import process_tree
 
     def process_tree_cpu_s(pid):
         return sum(cpu for _, cpu in process_tree(pid).values())
@@ -53,7 +53,7 @@ def test_process_tree_cpu_counts_a_busy_grandchild_and_nothing_once_it_is_gone()
 
 
 def test_the_targets_table_says_met_only_where_the_figure_meets_it():
-    from maglev_bringup.bench import format_targets
+    from maglev_bringup.studies.bench import format_targets
     rows = [('graph, composed (one process)', 1000.0, 1000, 0.1, 10_000.0, 10.0),
             ('graph, composed (one process)', 5000.0, 1000, 0.5, 2_000.0, 0.4),
             ('no physics, composed (bound)', 1000.0, 1999, 0.1, 12_000.0, 12.0)]

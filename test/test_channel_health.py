@@ -2,12 +2,11 @@
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
+from hypothesis import given, settings, strategies as st
 
-from maglev_bringup.closed_loop import ClosedLoop
-from maglev_bringup.graph import run_graph
-from maglev_bringup.scenario import compile_scenario
+from maglev_bringup.compile.scenario import compile_scenario
+from maglev_bringup.run.graph import run_graph
+from maglev_bringup.simulate.closed_loop import ClosedLoop
 from maglev_common.validation import ConfigError
 from maglev_sensors.adc import AdcChannel
 from maglev_sensors.channel_health import ChannelHealth

@@ -12,9 +12,9 @@ earlier and overshoots ~1.5 points less.  So: t_r within 5 %, M_p within
 import numpy as np
 import pytest
 
-from maglev_bringup.closed_loop import ClosedLoop
-from maglev_bringup.metrics import compute_metrics
-from maglev_bringup.scenario import compile_scenario
+from maglev_bringup.analysis.metrics import compute_metrics
+from maglev_bringup.compile.scenario import compile_scenario
+from maglev_bringup.simulate.closed_loop import ClosedLoop
 
 
 def _metrics(path):

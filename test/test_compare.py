@@ -6,7 +6,7 @@ import subprocess
 
 import pytest
 
-from maglev_bringup.compare import load_experiment, rank
+from maglev_bringup.studies.compare import load_experiment, rank
 from maglev_common.validation import ConfigError
 
 EXPERIMENT = 'config/experiments/costa_table_6_1.yaml'

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from maglev_bringup.closed_loop import ClosedLoop, compile_kernels
-from maglev_bringup.compiled_loop import sample_times
-from maglev_bringup.scenario import compile_scenario
+from maglev_bringup.compile.scenario import compile_scenario
+from maglev_bringup.simulate.closed_loop import ClosedLoop, compile_kernels
+from maglev_bringup.simulate.compiled_loop import sample_times
 from maglev_common.timebase import sample_stamp_ns, split_ns, stamp_seconds
 
 

@@ -9,10 +9,10 @@ import signal
 import subprocess
 import sys
 
-from maglev_bringup import launcher
-from maglev_bringup.emulator import TickSeries, log_record
-from maglev_bringup.hil import read_device_log
-from maglev_bringup.launcher import executable_path, stop_processes
+from maglev_bringup.run import launcher
+from maglev_bringup.device.emulator import TickSeries, log_record
+from maglev_bringup.run.hil import read_device_log
+from maglev_bringup.run.launcher import executable_path, stop_processes
 
 # A process that takes 1.5 s to end after SIGINT and ignores SIGTERM (as the emulator does while it
 # writes its log).

@@ -8,8 +8,8 @@ import pandas as pd
 import pytest
 from scipy.io import loadmat
 
-from maglev_bringup.bag import BagWriter, read_messages, typestore
-from maglev_bringup.export import export_run
+from maglev_bringup.analysis.bag import BagWriter, read_messages, typestore
+from maglev_bringup.analysis.export import export_run
 from maglev_common.timebase import stamp_seconds
 from maglev_common.validation import ConfigError
 
@@ -149,8 +149,8 @@ def test_every_topic_reads_back_exactly_with_units_in_its_names(vehicle_run, tmp
 
 def test_the_units_follow_the_rig(tmp_path):
     """The beam's gap is its angle and its magnet force a torque; a point lead's effort is a coil voltage."""
-    from maglev_bringup.export import Units
-    from maglev_bringup.scenario import compile_scenario
+    from maglev_bringup.analysis.export import Units
+    from maglev_bringup.compile.scenario import compile_scenario
     beam = Units(compile_scenario('config/scenarios/rabelo_beam_small_step.yaml'))
     assert beam.unit('maglev_msgs/msg/PlantTruth', 'magnet_gaps', '1', None) == 'rad'
     assert beam.unit('maglev_msgs/msg/PlantTruth', 'magnet_forces', '1', None) == 'N_m'

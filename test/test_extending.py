@@ -66,9 +66,9 @@ def test_a_rig_kind_of_ones_own_runs_in_every_mode_with_the_same_result(toy_scen
 
 
 def test_the_toy_rig_compiles_to_its_own_nodes_and_models(toy_scenario):
-    from maglev_bringup.closed_loop import ClosedLoop
-    from maglev_bringup.plan import Role
-    from maglev_bringup.scenario import compile_scenario
+    from maglev_bringup.compile.plan import Role
+    from maglev_bringup.compile.scenario import compile_scenario
+    from maglev_bringup.simulate.closed_loop import ClosedLoop
     plan = compile_scenario(toy_scenario)
     assert plan.kind == 'toy_rigs.laser_ball'
     sensor = plan.role(Role.SENSOR)[0]
@@ -80,11 +80,11 @@ def test_the_toy_rig_compiles_to_its_own_nodes_and_models(toy_scenario):
 
 
 def test_an_unknown_or_broken_rig_kind_is_a_named_error(private_config, tmp_path, monkeypatch):
-    from maglev_bringup.scenario import compile_scenario
+    from maglev_bringup.compile.scenario import compile_scenario
     monkeypatch.syspath_prepend(HERE)
     for kind, message in (('laser_bal', "'laser_bal' is not a built-in rig kind"),
                           ('toy_rigs.nowhere', "cannot import the rig kind module 'toy_rigs.nowhere'"),
-                          ('maglev_bringup.plan', "module 'maglev_bringup.plan' defines no RIG_KIND")):
+                          ('maglev_bringup.compile.plan', "module 'maglev_bringup.compile.plan' defines no RIG_KIND")):
         (private_config / 'rigs' / 'laser_ball.yaml').write_text(yaml.safe_dump(dict(RIG, kind=kind)))
         path = tmp_path / 'scenario.yaml'
         path.write_text(yaml.safe_dump(SCENARIO))

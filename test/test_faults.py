@@ -4,11 +4,11 @@ support without touching the coil."""
 
 import pytest
 
-from maglev_bringup.fault_injection import Fault
-from maglev_bringup.hil import realtime_stability, run_hil
-from maglev_bringup.landing import landing
-from maglev_bringup.launcher import udp_only
-from maglev_bringup.scenario import compile_scenario
+from maglev_bringup.analysis.landing import landing
+from maglev_bringup.compile.scenario import compile_scenario
+from maglev_bringup.run.fault_injection import Fault
+from maglev_bringup.run.hil import realtime_stability, run_hil
+from maglev_bringup.run.launcher import udp_only
 
 pytestmark = pytest.mark.realtime
 

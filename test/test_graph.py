@@ -5,11 +5,11 @@ import subprocess
 import numpy as np
 import pytest
 
-from maglev_bringup.accounting import clock_period_samples
-from maglev_bringup.closed_loop import ClosedLoop
-from maglev_bringup.graph import run_graph
-from maglev_bringup.launcher import executable_path
-from maglev_bringup.scenario import compile_scenario
+from maglev_bringup.analysis.accounting import clock_period_samples
+from maglev_bringup.compile.scenario import compile_scenario
+from maglev_bringup.run.graph import run_graph
+from maglev_bringup.run.launcher import executable_path
+from maglev_bringup.simulate.closed_loop import ClosedLoop
 
 pytestmark = pytest.mark.graph
 
@@ -72,7 +72,7 @@ def test_main_job_at_the_seeds_5_khz(scenario_file, tmp_path):
     assert (out / 'params' / 'heave_rlq.yaml').exists()
     assert 'stable:' in done.stdout
     # Every topic of the graph is in the bag; its truth samples are the run's samples.
-    from maglev_bringup.bag import read_messages
+    from maglev_bringup.analysis.bag import read_messages
     topics = {}
     truth_samples = set()
     for topic, _, _, message in read_messages(str(out / 'bag')):
@@ -119,7 +119,7 @@ def _copy_bag_to_sqlite3(source, target, skip=(None, ())):
     numbers are in ``skip[1]``."""
     from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 
-    from maglev_bringup.accounting import cdr_sample
+    from maglev_bringup.analysis.accounting import cdr_sample
     with Reader(source) as reader, Writer(target, version=9, storage_plugin=StoragePlugin.SQLITE3) as writer:
         connections = {c.id: writer.add_connection(c.topic, c.msgtype, msgdef=c.msgdef.data, rihs01=c.digest)
                        for c in reader.connections}
@@ -242,6 +242,6 @@ def test_a_busy_machine_loses_nothing_and_changes_nothing(scenario_file, tmp_pat
     assert graph['sample'].size == reference['sample'].size == 601
     for column in ('true_position', 'measured_position', 'measured_velocity', 'effort', 'coil_volts'):
         assert np.array_equal(graph[column], reference[column]), column
-    from maglev_bringup.bag import read_messages
+    from maglev_bringup.analysis.bag import read_messages
     truth = [message.sample for topic, _, _, message in read_messages(str(tmp_path / 'bag'), ['/maglev/truth'])]
     assert truth == list(range(601))

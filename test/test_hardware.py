@@ -18,14 +18,14 @@ from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64
 
-from maglev_bringup import hil as hil_runner
-from maglev_bringup.bag import read_messages
-from maglev_bringup.device_twin import device_twin
-from maglev_bringup.emulator import HANDSHAKE_TICKS
-from maglev_bringup.fault_injection import Fault
-from maglev_bringup.hil import _unmatched, closed_loop_window, realtime_stability, run_hil, summary, settled_offset
-from maglev_bringup.launcher import executable_path, udp_only
-from maglev_bringup.scenario import compile_scenario
+from maglev_bringup.run import hil as hil_runner
+from maglev_bringup.analysis.bag import read_messages
+from maglev_bringup.analysis.device_twin import device_twin
+from maglev_bringup.compile.scenario import compile_scenario
+from maglev_bringup.device.emulator import HANDSHAKE_TICKS
+from maglev_bringup.run.fault_injection import Fault
+from maglev_bringup.run.hil import _unmatched, closed_loop_window, realtime_stability, run_hil, settled_offset, summary
+from maglev_bringup.run.launcher import executable_path, udp_only
 from maglev_common.node import StageDiagnostics
 from maglev_hardware import protocol as p
 from maglev_hardware.config import DRIVER_PARAMETERS
@@ -63,7 +63,7 @@ def test_converters_quantise_and_clip():
 
 def _device_loop(plan, fraction):
     """The device's true sensor gaps over the plan's duration, its loop stepped in lockstep
-    (:func:`~maglev_bringup.device_twin.device_twin`) with every D/A command arriving ``fraction`` of a
+    (:func:`~maglev_bringup.analysis.device_twin.device_twin`) with every D/A command arriving ``fraction`` of a
     period after its sample."""
     return device_twin(plan, round(plan.duration_s * plan.control_rate_hz), fraction)['true_sensor_gaps']
 
@@ -95,7 +95,7 @@ def test_on_arrival_the_vehicle_at_250_hz_holds_commands_1_6_ms_into_the_period_
 def test_next_tick_the_device_path_does_not_depend_on_when_in_the_period_commands_arrive():
     """The timing contract: with ``next_tick`` the command of tick k acts from tick k + 1, so commands
     arriving at once or 0.9 of a period late give the same record, bit for bit, and it levitates
-    (``costa_realtime``, 500 Hz); the lockstep twin is that loop (maglev_bringup.device_twin)."""
+    (``costa_realtime``, 500 Hz); the lockstep twin is that loop (maglev_bringup.analysis.device_twin)."""
     plan = compile_scenario(VEHICLE)
     assert plan.actuation == 'next_tick' and plan.control_rate_hz == 500.0
     at_once, late_in_period = _device_loop(plan, 0.0), _device_loop(plan, 0.9)
@@ -236,7 +236,7 @@ def test_the_vehicle_levitates_through_the_emulated_device(hil):
 @pytest.mark.realtime
 def test_a_wall_clock_run_records_its_lockstep_twin_until_its_first_missed_deadline(tmp_path):
     """next_tick: the vehicle through the emulated device on the wall clock, bag recorded, and the same loop
-    stepped in lockstep (maglev_bringup.device_twin) record the same sensor volts, measured coordinates,
+    stepped in lockstep (maglev_bringup.analysis.device_twin) record the same sensor volts, measured coordinates,
     efforts and commands, bit for bit, from sample 0 (the start handshake) until a missed deadline: one
     at tick m changes the plant from t_m+2 on, so the records part no earlier than sample m + 2.  No
     deadline missed: equal throughout (the usual case on an idle machine; BENCHMARKS.md)."""

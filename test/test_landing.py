@@ -1,9 +1,9 @@
-"""The landing figures of a device log after a fault (maglev_bringup.landing), on logs built by hand."""
+"""The landing figures of a device log after a fault (maglev_bringup.analysis.landing), on logs built by hand."""
 
 import numpy as np
 import pytest
 
-from maglev_bringup.landing import landing
+from maglev_bringup.analysis.landing import landing
 
 STOPS = (0.5e-3, 7.5e-3)     # the vehicle's rail and pads
 

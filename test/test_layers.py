@@ -16,4 +16,4 @@ def test_the_import_contracts_hold_in_the_sources():
                            os.path.join(REPO, '.importlinter'), '--no-cache'],
                           capture_output=True, text=True, timeout=120, cwd=REPO, env=env)
     assert done.returncode == 0, done.stdout + done.stderr
-    assert 'Contracts: 3 kept, 0 broken.' in done.stdout, done.stdout
+    assert 'Contracts: 5 kept, 0 broken.' in done.stdout, done.stdout

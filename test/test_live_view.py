@@ -12,10 +12,10 @@ import pytest
 from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 
-from maglev_bringup.bag import typestore
-from maglev_bringup.live_view import LiveView, foxglove_layout
-from maglev_bringup.launcher import NAMESPACE
-from maglev_bringup.scenario import compile_scenario
+from maglev_bringup.analysis.bag import typestore
+from maglev_bringup.compile.scenario import compile_scenario
+from maglev_bringup.run.live_view import LiveView, foxglove_layout
+from maglev_common.topics import NAMESPACE
 from maglev_common.validation import ConfigError
 
 SUBPROTOCOL = 'foxglove.sdk.v1'   # the Foxglove WebSocket protocol as foxglove-sdk >= 0.2x names it (was foxglove.websocket.v1)
@@ -140,7 +140,7 @@ def test_a_live_run_serves_every_sample_and_a_stalled_viewer_costs_it_nothing(sc
     frames dropped while the run, its record and its bag lose nothing; and seconds of loop for the
     viewers (threads of the run's own process, behind its loop for the interpreter) to subscribe on
     a busy machine."""
-    from maglev_bringup.graph import run_graph
+    from maglev_bringup.run.graph import run_graph
     plan = compile_scenario(scenario_file('costa_sensor_offset', duration_s=4.0, disturbances=None, metrics=None))
     port = _free_port()
     viewer = Viewer(port, f'{NAMESPACE}/dof_state', timeout_s=60.0)

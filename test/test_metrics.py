@@ -4,7 +4,7 @@ import control
 import numpy as np
 import pytest
 
-from maglev_bringup.metrics import disturbance_metrics, rms_deviation, step_metrics
+from maglev_bringup.analysis.metrics import disturbance_metrics, rms_deviation, step_metrics
 
 
 def test_step_metrics_of_a_known_second_order_system():

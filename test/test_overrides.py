@@ -7,10 +7,10 @@ import pytest
 import yaml
 
 from maglev_bringup.cli import build_parser
-from maglev_bringup.compare import load_experiment
-from maglev_bringup.overrides import parse_assignment, parse_path
-from maglev_bringup.scenario import compile_scenario, load_yaml
-from maglev_bringup.sweep import Point, load_sweep, point_documents, run_point
+from maglev_bringup.compile.overrides import parse_assignment, parse_path
+from maglev_bringup.compile.scenario import compile_scenario, load_yaml
+from maglev_bringup.studies.compare import load_experiment
+from maglev_bringup.studies.sweep import Point, load_sweep, point_documents, run_point
 from maglev_common.validation import ConfigError
 
 HEAVE = 'config/scenarios/costa_heave_step.yaml'
@@ -166,6 +166,7 @@ def test_maglev_sweep_runs_its_points_with_the_set_value(tmp_path):
         tables.append((out / 'results.csv').read_text())
     # docs/sweeps.md: the nominal vehicle holds itself unloaded, not with 30 kg.
     import io
+
     import pandas as pd
     stable = [bool(pd.read_csv(io.StringIO(t))['stable'][0]) for t in tables]
     assert stable == [True, False]

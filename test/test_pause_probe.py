@@ -7,7 +7,7 @@ import time
 
 import pytest
 
-from maglev_bringup.pause_probe import THRESHOLD_S, Pause, PauseLog, PauseProbe
+from maglev_bringup.run.pause_probe import THRESHOLD_S, Pause, PauseLog, PauseProbe
 
 pytestmark = pytest.mark.unit
 

@@ -6,15 +6,15 @@ import control
 import numpy as np
 import pytest
 
-from maglev_bringup.closed_loop import ClosedLoop
-from maglev_bringup.metrics import compute_metrics
-from maglev_bringup.scenario import compile_scenario
+from maglev_bringup.analysis.metrics import compute_metrics
+from maglev_bringup.compile.scenario import compile_scenario
+from maglev_bringup.simulate.closed_loop import ClosedLoop
+from maglev_common.parameters import resolve
 from maglev_common.validation import ConfigError
 from maglev_controllers.allocation import DirectVoltage
 from maglev_controllers.config import ALLOCATION_PARAMETERS, LEAD_PARAMETERS, build_allocation, build_lead
 from maglev_controllers.lead import (continuous_stability_bound, design_modal_lead, lead_shape, point_loop_poles,
                                      sampled_point_loop)
-from maglev_common.parameters import resolve
 from maglev_plant.config import PLATE_PLANT_PARAMETERS, build_plate_plant
 from maglev_plant.plate import lamina_inertia, modal_masses, point_geometry, point_mass_matrix
 

@@ -10,8 +10,8 @@ import pytest
 import rclpy
 from maglev_msgs.msg import DofState
 
-from maglev_bringup.bag import open_output_bag, read_messages
-from maglev_bringup.launcher import executable_path, udp_only
+from maglev_bringup.analysis.bag import open_output_bag, read_messages
+from maglev_bringup.run.launcher import executable_path, udp_only
 from maglev_common.node import SAMPLE_QOS
 from maglev_common.validation import ConfigError
 

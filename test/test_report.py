@@ -1,6 +1,6 @@
 """Report helpers that need no ROS graph."""
 
-from maglev_bringup.report import metrics_match
+from maglev_bringup.analysis.report import metrics_match
 
 
 def test_metrics_comparison_treats_unsettled_as_null_and_checks_every_value():

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 import yaml
 
-from maglev_bringup.scenario import compile_scenario
-from maglev_controllers.config import build_rlq, hand_over_rlq
+from maglev_bringup.compile.scenario import compile_scenario
 from maglev_common.validation import ConfigError
+from maglev_controllers.config import build_rlq, hand_over_rlq
 from maglev_controllers.rlq import (RlqController, auxiliary_zero_weights, delayed_loop_poles, design_rlq,
                                     design_rlq_next_tick, dof_input_sign)
 

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from maglev_bringup.closed_loop import ClosedLoop
-from maglev_bringup.metrics import compute_metrics
-from maglev_bringup.scenario import compile_scenario
+from maglev_bringup.analysis.metrics import compute_metrics
+from maglev_bringup.compile.scenario import compile_scenario
+from maglev_bringup.simulate.closed_loop import ClosedLoop
 from maglev_common.schedule import StepSchedule
 from maglev_common.validation import ConfigError
 from maglev_sensors.faults import ChannelFaults

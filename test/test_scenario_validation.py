@@ -2,7 +2,7 @@
 
 import pytest
 
-from maglev_bringup.scenario import compile_scenario
+from maglev_bringup.compile.scenario import compile_scenario
 from maglev_common.validation import ConfigError
 
 

@@ -4,7 +4,7 @@ throughout, memory flat, the per-interval figures taken from the device's log.""
 import numpy as np
 import pytest
 
-from maglev_bringup.soak import slopes, soak
+from maglev_bringup.studies.soak import slopes, soak
 
 pytestmark = pytest.mark.realtime
 

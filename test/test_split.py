@@ -8,7 +8,7 @@ import subprocess
 
 import pytest
 
-from maglev_bringup.two_hosts import NoNamespaces, run_split, two_hosts
+from maglev_bringup.studies.two_hosts import NoNamespaces, run_split, two_hosts
 
 pytestmark = pytest.mark.graph
 

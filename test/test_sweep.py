@@ -12,8 +12,8 @@ import pandas as pd
 import pytest
 import yaml
 
-from maglev_bringup.scenario import load_yaml
-from maglev_bringup.sweep import Point, load_sweep, point_documents, run_point
+from maglev_bringup.compile.scenario import load_yaml
+from maglev_bringup.studies.sweep import Point, load_sweep, point_documents, run_point
 from maglev_common.validation import ConfigError
 
 SMALL = 'config/sweeps/costa_robustness_small.yaml'

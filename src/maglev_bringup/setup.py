@@ -38,9 +38,9 @@ setup(
     entry_points={
         'console_scripts': [
             'maglev = maglev_bringup.cli:main',
-            'container = maglev_bringup.container:main',
-            'recorder_node = maglev_bringup.recorder_node:main',
-            'device_emulator = maglev_bringup.emulator:main',
+            'container = maglev_bringup.nodes.container:main',
+            'recorder_node = maglev_bringup.nodes.recorder_node:main',
+            'device_emulator = maglev_bringup.device.emulator:main',
         ],
     },
 )

@@ -11,11 +11,10 @@ inverts the laser's line.  A rig file selects it with ``kind: toy_rigs.laser_bal
 Sensor: ``U = offset + k x`` (V; ``x`` the gap, m, down +), exact, no noise.
 """
 
-from maglev_bringup.plan import NodeLaunch, RigKind, RigStages, Role
-from maglev_bringup.rigs.single_coil import measurement_launch, measurement_values, position_sensor_models
-from maglev_bringup.scenario_fields import plant_run_values, refuse, rig_sections, section
-from maglev_common.parameters import ParameterSpec as P
-from maglev_common.parameters import resolve
+from maglev_bringup.compile.plan import NodeLaunch, RigKind, RigStages, Role
+from maglev_bringup.compile.rigs.single_coil import measurement_launch, measurement_values, position_sensor_models
+from maglev_bringup.compile.scenario_fields import plant_run_values, refuse, rig_sections, section
+from maglev_common.parameters import ParameterSpec as P, resolve
 from maglev_common.validation import ConfigError, finite, known_keys
 from maglev_plant.config import BALL_PLANT_PARAMETERS, build_ball_plant
 from maglev_sensors.sensor_node import SensorModelNode
@@ -56,7 +55,7 @@ class LaserGapSensorNode(SensorModelNode):
 
 
 def stages(spec, rig, settings):
-    """The kind's nodes and coordinates (see :class:`~maglev_bringup.plan.RigKind`)."""
+    """The kind's nodes and coordinates (see :class:`~maglev_bringup.compile.plan.RigKind`)."""
     rig_sections(rig, ('plant', 'laser', 'measurement'))
     refuse(spec, ('coil_kv', 'sensor_faults', 'disturbances'), 'toy_rigs.laser_ball')
     initial = known_keys('initial', spec.get('initial', {}), ('heave',))

@@ -42,10 +42,10 @@ import os
 import signal
 import sys
 
+from maglev_bringup.compile.overrides import parse_assignment
+from maglev_bringup.run.runs import run_mode, run_scenario
 from maglev_common.validation import ConfigError
 
-from .overrides import parse_assignment
-from .runs import run_mode, run_scenario
 
 def command_run(args):
     """``maglev run``."""
@@ -56,7 +56,7 @@ def command_run(args):
         if args.realtime:
             if args.no_ros:
                 raise ConfigError('--realtime', 'runs the graph on the wall clock; it cannot be --no-ros')
-            from .hil import run_realtime
+            from maglev_bringup.run.hil import run_realtime
             failure = run_realtime(args.scenario, args.out, args.composed, not args.no_bag, args.domain_id,
                                    overrides=args.overrides, live_port=live_port)['failure']
         else:
@@ -74,7 +74,7 @@ def command_run(args):
 
 def _split_run(args):
     """``maglev run --nodes rig|control``: one side of a run split across two hosts."""
-    from .launcher import split_run_problem
+    from maglev_bringup.run.launcher import split_run_problem
     if args.no_ros:
         raise ConfigError('--nodes', 'splits the node graph; it cannot be --no-ros')
     if args.live and args.nodes == 'rig':
@@ -84,7 +84,7 @@ def _split_run(args):
     if problem:
         raise ConfigError('--nodes', problem)
     if args.realtime:
-        from .hil import run_realtime
+        from maglev_bringup.run.hil import run_realtime
         failure = run_realtime(args.scenario, args.out, args.composed, not args.no_bag, args.domain_id,
                                args.nodes, overrides=args.overrides, live_port=live_port)['failure']
         if failure:
@@ -100,8 +100,8 @@ def _split_run(args):
             return 1
         print(f"wrote {os.path.join(args.out, 'metrics.json')}")
         return 0
-    from .graph import local_nodes, run_rig
-    from .scenario import compile_scenario
+    from maglev_bringup.compile.scenario import compile_scenario
+    from maglev_bringup.run.graph import local_nodes, run_rig
     plan = compile_scenario(args.scenario, args.overrides)
     print(f'maglev run: {plan.scenario}, rig side ({", ".join(n.name for n in local_nodes(plan, "rig"))}); '
           'waiting for the control side')
@@ -117,8 +117,8 @@ def command_record(args):
     """``maglev record``: record a running graph until Ctrl-C (or SIGTERM)."""
     from rclpy.parameter import Parameter
 
+    from maglev_bringup.nodes.recorder_node import RecorderNode
     from maglev_common.node import run_node
-    from .recorder_node import RecorderNode
 
     overrides = [Parameter('output', value=args.out), Parameter('progress', value=True)]
     if args.topics:
@@ -159,7 +159,7 @@ def _run_options(parser):
 
 def command_bag_recover(args):
     """``maglev bag recover``."""
-    from .bag import bag_of, needs_recovery, recover
+    from maglev_bringup.analysis.bag import bag_of, needs_recovery, recover
     bag = bag_of(args.bag)
     if not needs_recovery(bag):
         print(f'maglev bag recover: {bag} has its metadata.yaml (or no MCAP file): nothing to recover',
@@ -204,7 +204,7 @@ def build_parser():
     compare.add_argument('experiment', help='experiment YAML, e.g. config/experiments/costa_table_6_1.yaml')
     compare.add_argument('--out', required=True, help='output directory (one run directory per set)')
     _run_options(compare)
-    compare.set_defaults(func=_command('compare', 'command_compare'))
+    compare.set_defaults(func=_command('studies.compare', 'command_compare'))
     sweep = sub.add_parser('sweep', help='a grid or Monte Carlo sweep of a scenario on Dask')
     sweep.add_argument('sweep', help='sweep YAML, e.g. config/sweeps/costa_robustness_small.yaml')
     sweep.add_argument('--out', required=True, help='output directory (a rerun skips its finished points)')
@@ -215,7 +215,7 @@ def build_parser():
     sweep.add_argument('--graph', action='store_true',
                        help='run each point as the node graph (its own DDS domain) instead of --no-ros')
     _set_option(sweep)
-    sweep.set_defaults(func=_command('sweep', 'command_sweep'))
+    sweep.set_defaults(func=_command('studies.sweep', 'command_sweep'))
     record = sub.add_parser('record', help='record a running graph into a rosbag2 bag until Ctrl-C')
     record.add_argument('--out', required=True, help='bag directory to create')
     record.add_argument('--topics', nargs='+', help='topics to record (default: all)')
@@ -231,13 +231,13 @@ def build_parser():
     report.add_argument('--compare', nargs='+', metavar='RUN', help='more runs to overlay')
     report.add_argument('--scenario', help='scenario of the first run if it is a bare bag')
     report.add_argument('--out', help='report directory (default <run>/report)')
-    report.set_defaults(func=_command('report', 'command_report'))
+    report.set_defaults(func=_command('analysis.report', 'command_report'))
     export = sub.add_parser('export', help='a run\'s bag as one table per topic: MATLAB, CSV or Parquet')
     export.add_argument('run', help='run directory (with bag/ and scenario.yaml) or a bag')
     export.add_argument('--format', required=True, choices=('mat', 'csv', 'parquet'))
     export.add_argument('--out', required=True, help='the .mat file, or the directory of CSV or Parquet files')
     export.add_argument('--scenario', help='scenario of the run if it is a bare bag (it gives the units)')
-    export.set_defaults(func=_command('export', 'command_export'))
+    export.set_defaults(func=_command('analysis.export', 'command_export'))
     bench = sub.add_parser('bench', help='lockstep cost: graph against the no-ROS closed loop')
     bench.add_argument('--duration', type=float, default=1.0, help='simulated seconds per run')
     bench.add_argument('--write', metavar='FILE', help='also write the table to FILE (BENCHMARKS.md)')
@@ -245,7 +245,7 @@ def build_parser():
                        help='also time the shipped scenarios end to end (bag recorded) in all three modes')
     bench.add_argument('--realtime', action='store_true',
                        help='also time the wall-clock loop through the emulated device (bag recorded)')
-    bench.set_defaults(func=_command('bench', 'command_bench'))
+    bench.set_defaults(func=_command('studies.bench', 'command_bench'))
     return parser
 
 

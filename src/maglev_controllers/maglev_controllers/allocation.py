@@ -187,7 +187,7 @@ def min_max_forces(fz, mx, my, lateral, longitudinal):
     ``F_i >= 0`` for the free force ``F4`` that minimises ``max F_i`` (eqs.
     3.17-3.34, Fig. 3.8): ``F4 = clip((b3 + b4) / 2, b1, b2)``.  The request must
     be admissible (:func:`admissible_rigid_efforts`).  Plain Python that numba can compile:
-    the vehicle's compiled loop (``maglev_bringup.compiled_loop``) runs this very function.
+    the vehicle's compiled loop (``maglev_bringup.simulate.compiled_loop``) runs this very function.
     """
     u, w = mx / lateral, my / longitudinal
     a1 = 0.5 * (fz - w)

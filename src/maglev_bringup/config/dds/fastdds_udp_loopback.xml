@@ -1,7 +1,7 @@
 <?xml version="1.0" encoding="UTF-8" ?>
 <!--
   The node processes' Fast DDS defaults (fastdds_profiles.xml) with DDS over UDP on the loopback
-  interface only: no shared-memory transport.  maglev_bringup.launcher.udp_only() names this file
+  interface only: no shared-memory transport.  maglev_bringup.run.launcher.udp_only() names this file
   with ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT (with LOCALHOST rmw_fastrtps chooses the
   transports itself, shared memory among them).  The fault campaign runs so: a process killed while
   it creates a shared-memory port leaves the port's semaphore taken, and every later process of the

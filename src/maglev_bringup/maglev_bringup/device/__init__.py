@@ -1,0 +1,1 @@
+"""The emulated DAQ: the device side of the serial protocol around a simulated rig (no runner, no rclpy)."""

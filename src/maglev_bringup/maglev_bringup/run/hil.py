@@ -1,0 +1,733 @@
+"""Hardware in the loop without hardware: a scenario's graph with the plant and sensors behind a serial DAQ.
+
+:func:`run_hil` starts ``device_emulator`` (the scenario's plant and sensor
+models on a pseudo-terminal), then the graph with ``serial_driver_node`` in
+place of the plant and sensor-model nodes, and the scenario's own measurement,
+controller and allocation nodes unchanged (one process each, or all in one
+container).  The runner is the lifecycle manager: once the graph is
+discovered it configures and activates the driver; after ``duration`` seconds
+of wall-clock streaming it asks the driver to deactivate (it lands and switches
+the coils off), then stops everything.  A lab with a real device does the
+same with ``port`` pointing at it.
+
+Result: the emulator's log (per-sample command latency and lateness, the true
+gaps), the driver's diagnostics, exit codes.
+"""
+
+import json
+import os
+import shutil
+import time
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from lifecycle_msgs.msg import State, Transition, TransitionEvent
+from lifecycle_msgs.srv import ChangeState
+from maglev_msgs.msg import SensorSample
+from rclpy.duration import Duration
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
+
+from maglev_bringup.analysis.accounting import audit, audit_counts, clock_period_samples
+from maglev_bringup.analysis.bag import BagWriterProcess, WriterError, is_bag_writer, needs_recovery, recover
+from maglev_bringup.analysis.device_twin import device_twin, first_parting, wall_clock_samples
+from maglev_bringup.analysis.metrics import (ANGLE_TOLERANCE_RAD, FINAL_WINDOW_S, HEAVE_TOLERANCE_M, contact_verdict,
+                                             judged, nominal_signals, write_metrics)
+from maglev_bringup.analysis.realtime_report import latency_figure
+from maglev_bringup.compile.plan import SIMULATED_ROLES, NodeLaunch, Role
+from maglev_bringup.compile.scenario import compile_scenario, write_scenario_record
+from maglev_bringup.nodes.graph_recorder_node import NODE_NAME as RECORDER, recorded_counts
+from maglev_bringup.nodes.monitor import GraphMonitor
+from maglev_bringup.simulate.closed_loop import ClosedLoop
+from maglev_common.actuation import NEXT_TICK
+from maglev_common.executor import make_executor, spin_until
+from maglev_common.node import STALLED
+from maglev_common.topics import NAMESPACE
+
+from .cpu_time import process_tree
+from .fault_injection import FaultInjector
+from .graph import FINALS_TIMEOUT_S, launch_commands, start_logged
+from .launcher import executable_path, run_environment, stage_topic, stop_processes
+from .live_view import live_view, message_sink
+
+DRIVER = 'serial_driver_node'
+DISCOVERY_TIMEOUT_S = 60.0
+SETTLE_S = 1.0
+SILENT_S = 3.0   # a node without /diagnostics this long (they come every second) has gone silent
+#: What other nodes reported from this long before a run's first safe state is named with it (a
+#: controller's NaN, refused by the allocation, is what the driver's 30 ms command watchdog answers).
+CAUSE_WINDOW_S = 1.0
+RIG_SIDE = 'maglev_rig'         # the rig side's runner node of a split wall-clock run
+DEVICE_LOG_TOPIC = f'{NAMESPACE}/device_log'   # the device's log, rig side to control side, once per run
+DEVICE_LOG_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
+DEVICE_LOG_TIMEOUT_S = 30.0     # the wait for the device log to cross, after the landing
+#: The device emulator writes its whole per-sample log when it is stopped: 30 minutes of the vehicle at
+#: 250 Hz are ~190 MB of JSON, ~11 s to write on an idle core of the BENCHMARKS.md machine (the former
+#: 5 + 5 s before SIGKILL cut a soak's log short).  It is given this long before SIGTERM and SIGKILL.
+EMULATOR_GRACE = {'device_emulator': 120.0}
+CONTROL_GRACE_S = 30.0          # the rig side's wait past the scenario's duration for the control side
+
+
+class Report(NamedTuple):
+    """A WARN or ERROR status a node of a wall-clock run published, as the runner received it."""
+
+    at_s: float                 # time.monotonic() of its arrival
+    node: str
+    level: int                  # DiagnosticStatus level (1 WARN, 2 ERROR)
+    message: str
+    stalled_s: float = 0.0      # a node not scheduled (maglev_common.node.STALLED): for how long before
+
+
+@dataclass
+class HilResult:
+    """Outcome of :func:`run_hil`."""
+
+    log: dict                       # the emulator's JSON log
+    landing_s: float = None         # time.monotonic() at which the driver was asked to deactivate
+    diagnostics: list = field(default_factory=list)   # (level, message, values) of the driver, in order
+    exit_codes: dict = field(default_factory=dict)
+    failure: str = ''
+    reports: list = field(default_factory=list)   # Report of every WARN and ERROR before the landing, once each
+    messages: dict = field(default_factory=dict)      # {topic: {published, recorded, ...}} with a bag
+    fault_at_s: float = None        # time.monotonic() at which the injected fault acted
+    cpu_s: dict = field(default_factory=dict)   # {process: CPU seconds from the first sample to the landing}
+    loop_s: float = 0.0             # wall seconds from the first sample to the landing
+
+    @property
+    def first_safe_state_s(self):
+        """time.monotonic() at which the runner heard the first safe state, or None."""
+        return next((report.at_s for report in self.reports if is_safe_state(report.message)), None)
+
+    @property
+    def safe_states(self):
+        """``'<node>: <message>'`` of every safe state reported before the landing, in order.
+
+        The first comes with what was said around it (``'...; with <node>: <message>; ...'``): a
+        driver's command watchdog answers what an allocation refused, a lost input, or a stage that
+        was not scheduled, which that stage says only once it runs again.  Around it means within
+        :data:`CAUSE_WINDOW_S` of it, or, for a stall, a stall that overlapped that window; for each
+        node the worst report (the earliest of equals), its own safe state left out.
+        """
+        safe = [report for report in self.reports if is_safe_state(report.message)]
+        if not safe:
+            return []
+        first = safe[0]
+        chosen = {}
+        for report in self.reports:
+            if report == first or (report.node == first.node and is_safe_state(report.message)):
+                continue
+            overlaps = (report.at_s - report.stalled_s <= first.at_s + CAUSE_WINDOW_S
+                        and report.at_s >= first.at_s - CAUSE_WINDOW_S)
+            if overlaps and (report.node not in chosen or report.level > chosen[report.node].level):
+                chosen[report.node] = report
+        grouped = {}
+        for report in sorted(chosen.values(), key=lambda r: r.at_s):
+            grouped.setdefault(report.message, []).append(report.node)
+        context = ''.join(f'; with {", ".join(nodes)}: {message}' for message, nodes in grouped.items())
+        return [f'{first.node}: {first.message}{context}'] + [f'{r.node}: {r.message}' for r in safe[1:]]
+
+
+def is_safe_state(message):
+    """True for a status message that says its node fell back to its safe state (the driver's latch,
+    the measurement's, the allocation's safe command)."""
+    return 'safe state' in message or 'safe command sent' in message
+
+
+def driver_parameters(plan, port, watchdog_s=None):
+    """serial_driver_node values for the plan's rig: its channels, topics, coils and rate; with
+    ``watchdog_s`` its command and device time-outs (s) in place of the driver's defaults."""
+    channels, topics = [], []
+    for sensor in plan.role(Role.SENSOR):
+        channels += list(sensor.parameters['channel_ids'])
+        topics += [sensor.topic] * len(sensor.parameters['channel_ids'])
+    allocation = plan.allocation().parameters
+    coils = len(allocation['safe_volts'])
+    values = {'port': port, 'control_rate_hz': plan.control_rate_hz, 'channel_ids': channels,
+              'channel_topics': topics, 'coils': coils, 'safe_volts': list(allocation['safe_volts']),
+              'landing_volts': [0.0] * coils, 'clock_period_s': clock_period_samples(plan) / plan.control_rate_hz}
+    if watchdog_s is not None:
+        values.update(command_timeout_s=float(watchdog_s), device_timeout_s=float(watchdog_s))
+    return values
+
+
+def recorder_launch(scenario, bag_path):
+    """The :mod:`~maglev_bringup.nodes.graph_recorder_node` of a composed graph recording ``scenario`` (path)
+    into ``bag_path``, as a :class:`~maglev_bringup.compile.plan.NodeLaunch` for the container."""
+    return NodeLaunch(RECORDER, Role.RECORDER, 'maglev_bringup.nodes.graph_recorder_node:GraphRecorderNode',
+                      {'scenario': os.path.abspath(scenario), 'output': os.path.abspath(bag_path)}, 'diagnostics',
+                      'recorder')
+
+
+def driver_launch(plan, port, watchdog_s=None):
+    """The serial driver's :class:`~maglev_bringup.compile.plan.NodeLaunch`, in place of the plan's plant and sensor nodes."""
+    return NodeLaunch(DRIVER, Role.DRIVER, 'maglev_hardware.serial_driver_node:SerialDriverNode',
+                      driver_parameters(plan, port, watchdog_s), plan.sensor_topics[0], 'serial driver',
+                      'maglev_hardware', DRIVER)
+
+
+def _emulator_command(scenario, link, log_path, options):
+    """The ``device_emulator`` command for ``scenario`` on ``link``, its log to ``log_path``, with
+    ``options`` (``{'drop_every': 50, 'watchdog_s': 0.1}``: its command-line options)."""
+    args = [executable_path('maglev_bringup', 'device_emulator'), '--scenario', scenario, '--link', link,
+            '--out', log_path]
+    for key, value in (options or {}).items():
+        args += [f'--{key.replace("_", "-")}', str(value)]
+    return args
+
+
+def _watch_loop(node, plan, result, streaming):
+    """Subscribe ``node`` to what a wall-clock run judges by: the driver's diagnostics into
+    ``result.diagnostics``, every warning and error reported before the landing into ``result.reports``
+    (once each: :class:`Report`), and the time of the first sample into ``streaming`` (the subscription then goes: a
+    reader outside the graph's container costs it a DDS publish)."""
+    seen = set()
+
+    def on_diagnostics(msg):
+        for status in msg.status:
+            name = status.name.rsplit('/', 1)[-1]
+            if name == DRIVER:
+                result.diagnostics.append((status.level, status.message, {kv.key: kv.value for kv in status.values}))
+            if (result.landing_s is None and status.level >= DiagnosticStatus.WARN
+                    and (name, status.message) not in seen):
+                seen.add((name, status.message))
+                stalled_s = 0.0
+                if status.message.startswith(STALLED):
+                    stalled_s = next((float(kv.value) for kv in status.values if kv.key == 'last_stall_ms'), 0.0) / 1e3
+                result.reports.append(Report(time.monotonic(), name, ord(status.level), status.message, stalled_s))
+    node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 100)
+
+    def on_first_sample(msg):
+        streaming.append(time.monotonic())
+        node.destroy_subscription(first_sample)
+    first_sample = node.create_subscription(SensorSample, plan.sensor_topics[0], on_first_sample, 10)
+
+
+def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domain_id=None, bag_path=None,
+            nodes='all', inject=None, after_landing_s=0.5, live_port=None, watchdog_s=None):
+    """Run ``scenario`` (path) through the emulated device for ``duration`` s of wall clock (default: its own).
+
+    With ``bag_path`` every topic of the graph is recorded there (rosbag2, MCAP), as ``maglev run`` does,
+    and accounted for: what each node says it published must all be in the bag.  ``composed``, the
+    recorder is a node of the graph's container (:mod:`~maglev_bringup.nodes.graph_recorder_node`: no
+    sample crosses to the runner's process), else the runner records.  With ``live_port``
+    every topic is also served live to Foxglove (:mod:`~maglev_bringup.run.live_view`) from the runner.
+
+    A node that exits or goes silent (no /diagnostics for :data:`SILENT_S`) while the loop runs is a
+    failure naming it; the driver is then still asked to land.
+
+    ``faults``: emulator options, e.g. ``{'drop_every': 50}`` (see :mod:`maglev_bringup.device.emulator`).
+    ``inject``: a :class:`~maglev_bringup.run.fault_injection.Fault` for a process of the graph; the
+    run then goes on for its whole ``duration`` whatever happens (the first trouble is its
+    failure) so that the device's log holds the landing, and ``result.fault_at_s`` is when it was
+    injected (time.monotonic()).  ``after_landing_s``: how long the device runs on after the
+    driver has landed (or failed to).  ``watchdog_s``: the driver's command and device time-outs and
+    the device's own watchdog, s, in place of their 30 ms.
+
+    ``nodes='control'``: the control side of a run split across two hosts; the driver and the
+    device are on the other host (:func:`run_device_side`), which sends the device's log after the
+    landing (``result.log``).
+    """
+    plan = compile_scenario(scenario)
+    duration = plan.duration_s if duration is None else duration
+    link, log_path = os.path.join(out_dir, 'daq'), os.path.join(out_dir, 'device.json')
+    env = run_environment(domain_id)
+    control = [n for n in plan.nodes if n.role not in SIMULATED_ROLES]
+    contained = composed and bag_path is not None     # the recorder runs in the graph's container
+    recorder = [recorder_launch(scenario, bag_path)] if contained else []
+    node_names = [DRIVER] + [launch.name for launch in control + recorder]
+    commands, logs_dir = launch_commands(
+        plan, (control if nodes == 'control' else [driver_launch(plan, link, watchdog_s)] + control) + recorder, out_dir,
+        composed)
+    processes, logs, result = {}, [], HilResult(log={})
+    live = live_view(live_port)   # refused (port in use, no foxglove-sdk) before anything starts
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(env.get('ROS_DOMAIN_ID', '0') or 0))
+    node = rclpy.create_node('maglev_hil', namespace=NAMESPACE, context=context)
+    executor = make_executor(context, logger=node.get_logger())
+    executor.add_node(node)
+    bag = message_sink(BagWriterProcess(bag_path) if bag_path and not contained else None, live)
+    monitor = GraphMonitor(node, plan, bag, hardware=True)
+    streaming, device_log = [], []
+    writers = set()     # pids of the container's bag writer (it outlives a killed container)
+    _watch_loop(node, plan, result, streaming)
+    if nodes == 'control':
+        node.create_subscription(String, DEVICE_LOG_TOPIC, lambda msg: device_log.append(json.loads(msg.data)),
+                                 DEVICE_LOG_QOS)
+
+    def trouble():
+        """'' while every node runs and reports, else what went wrong (naming the node)."""
+        for name, process in processes.items():
+            if name != 'device_emulator' and process.poll() is not None:
+                return f'{name} exited with status {process.returncode} while the loop ran'
+        now = time.monotonic()
+        silent = [name for name in node_names if now - monitor.heard.get(name, streaming[0]) > SILENT_S]
+        if silent:
+            return f'{", ".join(silent)} went silent: no /diagnostics for {SILENT_S:g} s while the loop ran'
+        return ''
+
+    try:
+        if nodes != 'control':
+            options = dict(faults or {}, **({} if watchdog_s is None else {'watchdog_s': watchdog_s}))
+            _start_emulator(_emulator_command(scenario, link, log_path, options), out_dir, env, processes, logs)
+        start_logged(commands, logs_dir, env, processes, logs)
+        # As a lifecycle manager would: once the graph is up, configure and activate the driver.
+        deadline = time.monotonic() + DISCOVERY_TIMEOUT_S
+        spin_until(executor, lambda: _graph_up(node, plan) or time.monotonic() > deadline or _exited(processes))
+        # The nodes' own view: every input matched to its publisher (their heartbeats say so once a second).
+        spin_until(executor, lambda: not _unmatched(monitor, node_names) or time.monotonic() > deadline
+                   or _exited(processes))
+        unmatched = _unmatched(monitor, node_names)
+        if unmatched and not _exited(processes):
+            result.failure = f'the graph was not matched within {DISCOVERY_TIMEOUT_S:g} s: {unmatched}'
+        settle = time.monotonic() + SETTLE_S
+        spin_until(executor, lambda: time.monotonic() > settle)
+        for transition in (Transition.TRANSITION_CONFIGURE, Transition.TRANSITION_ACTIVATE):
+            if result.failure:
+                break
+            if not _transition(node, executor, transition):
+                result.failure = f'the driver refused transition {transition} (see logs/{DRIVER}.log)'
+        if not result.failure:
+            deadline = time.monotonic() + 10.0
+            spin_until(executor, lambda: bool(streaming) or time.monotonic() > deadline or _exited(processes))
+            if not streaming:
+                result.failure = 'the driver never streamed (see logs/)'
+        if not result.failure:
+            end = streaming[0] + duration
+            cpu_at_start, writers = _process_snapshot(processes)
+            injector = FaultInjector(node, plan, processes, inject) if inject is not None else None
+
+            def loop_over():
+                if injector is not None:
+                    injector.poll(streaming[0])
+                    result.failure = result.failure or trouble()
+                    return time.monotonic() > end
+                return time.monotonic() > end or bool(trouble())
+            spin_until(executor, loop_over)
+            if injector is not None:
+                result.fault_at_s = injector.injected_at
+                injector.release()
+            result.failure = result.failure or trouble()
+            result.landing_s = time.monotonic()
+            result.loop_s = result.landing_s - streaming[0]
+            cpu_now, seen = _process_snapshot(processes)
+            writers |= seen
+            result.cpu_s = {name: seconds - cpu_at_start.get(name, 0.0) for name, seconds in cpu_now.items()}
+            driver = processes.get('container' if composed else DRIVER)    # None: on the rig's host
+            if driver is not None and driver.poll() is not None:
+                pass    # gone: the device's own watchdog has switched the coils off
+            elif not _transition(node, executor, Transition.TRANSITION_DEACTIVATE) and not result.failure:
+                result.failure = 'the driver did not deactivate'
+        end = time.monotonic() + after_landing_s
+        spin_until(executor, lambda: time.monotonic() > end)
+        if bag_path is not None and streaming:
+            writers |= _process_snapshot(processes)[1]
+            stop_processes(processes, executor, EMULATOR_GRACE)
+            deadline = time.monotonic() + FINALS_TIMEOUT_S
+            spin_until(executor, lambda: set(node_names) <= monitor.finals or time.monotonic() > deadline)
+            if contained:
+                result.messages, problems = audit_counts(recorded_counts(monitor.statuses.get(RECORDER, {})),
+                                                         monitor.published())
+            else:
+                result.messages, problems = audit(monitor.ledgers.values(), -1, monitor.published(), continuity=False)
+            missing = [name for name in node_names if name not in monitor.finals]
+            if missing:
+                problems.append(f'no final counts from {", ".join(missing)}')
+            if problems and not result.failure:
+                result.failure = 'incomplete record: ' + '; '.join(problems)
+        if nodes == 'control' and streaming:
+            deadline = time.monotonic() + DEVICE_LOG_TIMEOUT_S
+            spin_until(executor, lambda: bool(device_log) or time.monotonic() > deadline)
+    finally:
+        stop_processes(processes, executor, EMULATOR_GRACE)
+        for name, process in processes.items():
+            result.exit_codes[name] = process.returncode
+        for log in logs:
+            log.close()
+        if bag is not None:
+            try:
+                bag.close()
+            except WriterError as error:
+                result.failure = result.failure or str(error)
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+        if contained:
+            _wait_for_exit(writers, FINALS_TIMEOUT_S)   # a killed container's writer still closes its bag
+        if contained and needs_recovery(bag_path):
+            # The container died with the recorder in it: keep every complete message.
+            try:
+                recover(bag_path)
+            except ValueError as error:
+                result.failure = result.failure or f'the bag could not be recovered: {error}'
+    if nodes == 'control':
+        result.log = device_log[0] if device_log else {}
+        result.landing_s = result.log.get('landing_wall_s')    # the landing on the rig host's clock
+        if device_log:
+            with open(log_path, 'w', encoding='utf-8') as stream:   # the run's directory is complete here too
+                json.dump(result.log, stream)
+        if not device_log and not result.failure:
+            result.failure = f'the rig side sent no device log within {DEVICE_LOG_TIMEOUT_S:g} s of the landing'
+    else:
+        result.log, problem = read_device_log(log_path)
+        result.failure = result.failure or problem
+    return result
+
+
+def read_device_log(path):
+    """``(log, '')`` of the emulator's ``device.json``, or ``({}, what is wrong with it)``."""
+    if not os.path.exists(path):
+        return {}, 'the emulator wrote no log'
+    try:
+        with open(path, encoding='utf-8') as stream:
+            return json.load(stream), ''
+    except ValueError as error:
+        return {}, f'the emulator\'s log {path} is not valid JSON ({error})'
+
+
+def _start_emulator(command, out_dir, env, processes, logs):
+    """Start the device emulator (it makes the link its command names) and wait for its link."""
+    link = command[command.index('--link') + 1]
+    if os.path.lexists(link):
+        os.unlink(link)         # a stale link of an earlier run
+    start_logged({'device_emulator': command}, os.path.join(out_dir, 'logs'), env, processes, logs)
+    deadline = time.monotonic() + 10.0
+    while not os.path.lexists(link) and time.monotonic() < deadline:
+        time.sleep(0.02)
+
+
+def run_device_side(scenario, out_dir, faults=None, domain_id=None, progress=None):
+    """The rig side of a wall-clock run split across two hosts (``maglev run --realtime --nodes rig``):
+    the device (here its emulator) and ``serial_driver_node`` on the computer wired to it.
+
+    The control side (:func:`run_hil` with ``nodes='control'``) is the lifecycle manager: it
+    configures and activates the driver and, at the end, deactivates it (the driver lands).  Once
+    the driver has landed, or when the control side has not ended the run within
+    :data:`CONTROL_GRACE_S` of the scenario's duration (the driver's own watchdog has landed the
+    vehicle by then), the processes are stopped, the device's log is written to
+    ``out_dir/device.json`` and published for the control side on :data:`DEVICE_LOG_TOPIC`
+    (std_msgs/String, JSON; reliable and transient-local, so a reader that comes late still gets
+    it) until the control side has acknowledged it.  Returns a :class:`HilResult` with that log; its
+    ``landing_s`` is when the driver began to deactivate, on this host's clock.
+    """
+    plan = compile_scenario(scenario)
+    link, log_path = os.path.join(out_dir, 'daq'), os.path.join(out_dir, 'device.json')
+    env = run_environment(domain_id)
+    commands, logs_dir = launch_commands(plan, [driver_launch(plan, link)], out_dir, composed=False)
+    processes, logs, result = {}, [], HilResult(log={})
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(env.get('ROS_DOMAIN_ID', '0') or 0))
+    node = rclpy.create_node(RIG_SIDE, namespace=NAMESPACE, context=context)
+    executor = make_executor(context, logger=node.get_logger())
+    executor.add_node(node)
+    streaming, landed = [], []
+    _watch_loop(node, plan, result, streaming)
+
+    def on_transition(msg):
+        if msg.goal_state.id == State.TRANSITION_STATE_DEACTIVATING and result.landing_s is None:
+            result.landing_s = time.monotonic()
+        if msg.goal_state.id == State.PRIMARY_STATE_INACTIVE and result.landing_s is not None:
+            landed.append(time.monotonic())
+    node.create_subscription(TransitionEvent, f'{NAMESPACE}/{DRIVER}/transition_event', on_transition, 10)
+    log_publisher = node.create_publisher(String, DEVICE_LOG_TOPIC, DEVICE_LOG_QOS)
+    start = time.monotonic()
+
+    def ended():
+        if progress is not None:
+            progress(time.monotonic() - start)
+        if landed or any(p.poll() is not None for p in processes.values()):
+            return True
+        waited = time.monotonic() - (streaming[0] if streaming else start)
+        return waited > plan.duration_s + CONTROL_GRACE_S + (0 if streaming else DISCOVERY_TIMEOUT_S)
+    try:
+        _start_emulator(_emulator_command(scenario, link, log_path, faults), out_dir, env, processes, logs)
+        start_logged(commands, logs_dir, env, processes, logs)
+        spin_until(executor, ended)
+        exited = [f'{name} exited with status {p.returncode}' for name, p in processes.items() if p.poll() is not None]
+        if exited:
+            result.failure = exited[0]
+        elif not streaming:
+            result.failure = 'the control side never started the driver'
+        elif not landed:
+            result.failure = (f'the control side did not end the run within {CONTROL_GRACE_S:g} s of its '
+                              f'{plan.duration_s:g} s (the driver\'s watchdog landed the vehicle)')
+        stop_processes(processes, executor, EMULATOR_GRACE)    # the driver publishes its final counts as it stops
+        for name, process in processes.items():
+            result.exit_codes[name] = process.returncode
+        result.log, problem = read_device_log(log_path)
+        result.failure = result.failure or problem
+        if result.landing_s is not None and result.log:
+            result.log['landing_wall_s'] = result.landing_s    # this host's clock, as the log's wall_s
+            with open(log_path, 'w', encoding='utf-8') as stream:
+                json.dump(result.log, stream)
+        log_publisher.publish(String(data=json.dumps(result.log)))
+        if not log_publisher.wait_for_all_acked(Duration(seconds=DEVICE_LOG_TIMEOUT_S)) and not result.failure:
+            result.failure = f'the control side did not take the device log within {DEVICE_LOG_TIMEOUT_S:g} s'
+    finally:
+        stop_processes(processes, executor, EMULATOR_GRACE)
+        for log in logs:
+            log.close()
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+    return result
+
+
+def _exited(processes):
+    return any(p.poll() is not None for name, p in processes.items() if name != 'device_emulator')
+
+
+def _graph_up(node, plan):
+    """True once the driver and every stage of the graph publish their output topics (publishers,
+    not subscriptions: inside a container the subscriptions served in-process have no DDS reader)."""
+    topics = [f'{NAMESPACE}/{topic}' for topic in plan.sensor_topics]
+    topics += [stage_topic(n) for n in plan.nodes if n.role not in SIMULATED_ROLES]
+    return all(node.count_publishers(topic) >= 1 for topic in topics)
+
+
+def _unmatched(monitor, names):
+    """'' once every node of ``names`` has said on /diagnostics that each of its subscriptions has a
+    publisher matched (``unmatched_inputs`` empty), else what is missing, by node.  DDS matches pairs
+    of processes in its own time, often more than a second after the runner sees every endpoint,
+    and a device's first samples published before are lost (its start-up watchdog then switches
+    the coils off)."""
+    missing = []
+    for name in names:
+        inputs = monitor.statuses.get(name, {}).get('unmatched_inputs')
+        if inputs is None:
+            missing.append(f'{name} never reported on /diagnostics')
+        elif inputs:
+            missing.append(f'{name} has no publisher for {inputs.replace(",", ", ")}')
+    return '; '.join(missing)
+
+
+def _transition(node, executor, transition, timeout=20.0):
+    """Ask the driver for a lifecycle transition; True once it answered success."""
+    client = node.create_client(ChangeState, f'{NAMESPACE}/{DRIVER}/change_state')
+    deadline = time.monotonic() + timeout
+    spin_until(executor, lambda: client.service_is_ready() or time.monotonic() > deadline)
+    if not client.service_is_ready():
+        return False
+    future = client.call_async(ChangeState.Request(transition=Transition(id=transition)))
+    spin_until(executor, lambda: future.done() or time.monotonic() > deadline)
+    ok = future.done() and future.result() is not None and future.result().success
+    node.destroy_client(client)
+    return ok
+
+
+def closed_loop_window(log, landing_s=None):
+    """``(first, last)`` tick indices of the emulator log between the first and the last command in
+    time before ``landing_s`` (the deactivate request, monotonic clock): the part of the run with the
+    graph's loop closed (not start-up, not the landing)."""
+    late = np.asarray(log.get('late', []), dtype=bool)
+    if landing_s is not None and log.get('wall_s'):
+        late = late[:int(np.searchsorted(np.asarray(log['wall_s'][1:]), landing_s))]
+    answered = np.flatnonzero(~late)
+    return (int(answered[0]) + 1, int(answered[-1]) + 1) if answered.size else (0, 0)
+
+
+def summary(log, landing_s=None):
+    """Late-command rate over the closed-loop window (every sample if fewer than 10 commands were ever
+    in time) and the latency percentiles (s) of every command that arrived, late ones included."""
+    first, last = closed_loop_window(log, landing_s)
+    late = np.asarray(log.get('late', []), dtype=bool)
+    late = late[first - 1:last] if (~late).sum() >= 10 else late
+    latency = np.asarray(log.get('latency_s', []), dtype=float)
+    out = {'samples': int(late.size), 'late_commands': int(late.sum()),
+           'late_rate': float(late.mean()) if late.size else float('nan')}
+    # A tick whose command had not come by the next tick is a missed deadline: the device held the
+    # previous command a period longer (with next_tick actuation the only way the loop's latency shows).
+    out['missed_deadlines'], out['missed_rate'] = out['late_commands'], out['late_rate']
+    for name, q in (('p50', 50), ('p99', 99)):
+        out[f'latency_{name}_s'] = float(np.percentile(latency, q)) if latency.size else float('nan')
+    out['latency_max_s'] = float(latency.max()) if latency.size else float('nan')
+    return out
+
+
+def _wait_for_exit(pids, timeout_s):
+    """Wait until none of ``pids`` (not this process's children) runs, at most ``timeout_s``."""
+    deadline = time.monotonic() + timeout_s
+    while any(os.path.exists(f'/proc/{pid}') for pid in pids) and time.monotonic() < deadline:
+        time.sleep(0.02)
+
+
+def _process_snapshot(processes):
+    """``({name: CPU seconds so far}, {bag writer pids})`` of the processes started: each with its children
+    (``ros2 run``'s node among them), a bag writer (:class:`~maglev_bringup.analysis.bag.BagWriterProcess`) apart as
+    ``bag writer``."""
+    cpu, writers = {}, set()
+    for name, process in processes.items():
+        for pid, (argv, seconds) in process_tree(process.pid).items():
+            key = name
+            if is_bag_writer(argv):
+                key = 'bag writer'
+                writers.add(pid)
+            cpu[key] = cpu.get(key, 0.0) + seconds
+    return cpu, writers
+
+
+def cpu_per_period_ms(result, rate_hz):
+    """``{process: ms}``: the CPU each process (with its children) spent per control period while the
+    loop ran, from the first sample to the landing (what the machine's cores must give the loop), and
+    ``graph``: all of them but the device emulator (the rig's side) and the bag writer."""
+    periods = result.loop_s * rate_hz
+    if periods <= 0.0:
+        return {}
+    out = {name: 1e3 * seconds / periods for name, seconds in result.cpu_s.items()}
+    out['graph'] = sum(ms for name, ms in out.items() if name not in ('device_emulator', 'bag writer'))
+    return out
+
+
+def realtime_stability(plan, log, landing_s=None, safe_states=()):
+    """``(stable, reason)`` of a wall-clock run, from the emulator's truth over the whole closed-loop window.
+
+    Stable means: the plant neither diverged nor left the physical range; it lifted off (every
+    controlled magnet clear of its stops, :func:`~maglev_bringup.analysis.metrics.contact_verdict`) and after lift-off never touched a stop (rail or pads) and kept
+    every true gap inside the sensors' range; over the window's last :data:`FINAL_WINDOW_S` every
+    coordinate's mean is within tolerance (heave 0.2 mm, angles 2 mrad) of where its reference holds
+    it (:func:`settled_offset`: the step response settled); no node fell back to a safe state
+    (``safe_states``: the driver's latch, the allocation's safe command) and the device's watchdog
+    did not switch the coils off while the loop ran.
+    """
+    if 'unphysical' in log:
+        return False, f'the plant left the physical range at t = {log["unphysical"]["at_s"]:.3f} s: ' \
+                      f'{log["unphysical"]["reason"]}'
+    if 'diverged_at_s' in log:
+        return False, f'the plant diverged at t = {log["diverged_at_s"]:.3f} s'
+    if safe_states:
+        return False, f'a safe state while the loop ran ({safe_states[0]})'
+    tripped = log.get('watchdog_at_s')
+    if tripped is not None and (landing_s is None or not log.get('wall_s')
+                                or tripped < _device_time_at(log, landing_s)):
+        return False, f'the device\'s watchdog switched the coils off at t = {tripped:.3f} s (no command in time)'
+    first, last = closed_loop_window(log, landing_s)
+    if last - first < 2:
+        return False, 'the loop never closed (no command answered in time)'
+    time_s = np.asarray(log['time_s'], dtype=float)[first:last]
+    sensor_gaps = np.asarray(log['true_gaps'], dtype=float)[first:last]
+    reason = contact_verdict(time_s, judged(np.asarray(log['at_stop'], dtype=bool)[first:last], plan),
+                             judged(np.asarray(log['magnet_gaps'], dtype=float)[first:last], plan), plan.gap_stops,
+                             sensor_gaps, plan.gap_range)
+    if reason:
+        return False, reason
+    position = np.asarray(log['true_position'], dtype=float)[first:last]
+    final = time_s >= time_s[-1] - FINAL_WINDOW_S
+    schedules = [built.reference for _, built in ClosedLoop(plan).controllers]
+    reference = np.array([[s.value_at(t) for s in schedules] for t in time_s[final]])
+    nominal, _ = nominal_signals({'reference': reference, 'measured_gaps': sensor_gaps[final]}, plan)
+    errors = np.abs(np.mean(position[final] - nominal, axis=0) - settled_offset(plan))
+    for name, error in zip(plan.dofs, errors):
+        tolerance = HEAVE_TOLERANCE_M if name == 'heave' else ANGLE_TOLERANCE_RAD
+        if error > tolerance:
+            return False, f'true {name} settled {error:.3g} away from where its reference holds it ' \
+                          f'(tolerance {tolerance:g})'
+    return True, ('levitating over the whole closed-loop window: off the stops after lift-off, gaps in range, '
+                  'within tolerance of the reference at the end, no safe state')
+
+
+def _device_time_at(log, wall_s):
+    """The device's time (s) at the monotonic wall time ``wall_s`` of its log."""
+    k = min(int(np.searchsorted(np.asarray(log['wall_s']), wall_s)), len(log['time_s']) - 1)
+    return log['time_s'][k]
+
+
+def settled_offset(plan):
+    """Mean of ``truth - nominal`` (n_dof) over the final window of the scenario's no-ROS twin.
+
+    The controllers hold the *measured* coordinates on the references; with the sensor models
+    the truth sits apart by the sensors' static error (the vehicle's gap sensors: calibration
+    residuals of tenths of a millimetre, Annex B) and moves with their noise (at 250 Hz about
+    +-0.3 mm of heave).  The twin (the same models and noise seeds, in lockstep, with prompt
+    commands) gives where the truth settles, on average, when the loop holds its references.
+    """
+    twin = ClosedLoop(plan).run().arrays()
+    nominal, _ = nominal_signals(twin, plan)
+    final = twin['time'] >= twin['time'][-1] - FINAL_WINDOW_S
+    return np.mean(twin['true_position'][final] - nominal[final], axis=0)
+
+
+def run_realtime(scenario, out, composed=False, bag=True, domain_id=None, nodes='all', overrides=(), live_port=None):
+    """``maglev run --realtime``: the scenario on the wall clock through the emulated device.
+
+    ``overrides``: ``[(path, value)]`` set on the scenario (``--set``).
+    Writes ``scenario.yaml`` (the scenario as run, with its overrides: what the nodes and the
+    emulator are started from), ``metrics.json`` (stability from the emulator's
+    truth, the loop timing: late-command count and rate, sensor-to-command latency p50/p99/max, the
+    closed-loop window), ``latency.png`` (histogram), ``device.json`` (the emulator's per-sample
+    log), ``bag/``; returns the metrics.  ``maglev report <out>`` draws them again
+    (:mod:`maglev_bringup.analysis.realtime_report`).
+
+    ``nodes='control'`` runs the control side of a run split across two hosts (the device's log
+    comes from the rig side, the latency is the device's, measured on the rig host);
+    ``nodes='rig'`` is :func:`run_device_side` (it writes ``device.json`` and the ``scenario.yaml`` it ran).
+    """
+    plan = compile_scenario(scenario, overrides)
+    os.makedirs(out, exist_ok=True)
+    scenario = write_scenario_record(scenario, overrides, out)
+    if nodes == 'rig':
+        print(f'maglev run: {plan.scenario}, rig side of a wall-clock run (device_emulator, {DRIVER}); '
+              'waiting for the control side')
+        result = run_device_side(scenario, out, domain_id=domain_id)
+        print(f'maglev run: rig side ended{": FAILED: " + result.failure if result.failure else ", device log sent"}')
+        return {'failure': result.failure}
+    mode = 'realtime, composed' if composed else 'realtime'
+    if nodes == 'control':
+        mode += ', control side'
+    print(f'maglev run: {plan.scenario} ({plan.rig}, {plan.controller}), {plan.duration_s:g} s at '
+          f'{plan.control_rate_hz:g} Hz on the wall clock through the emulated device ({mode})')
+    bag_path = os.path.join(out, 'bag') if bag else None
+    if bag_path and os.path.exists(bag_path):
+        shutil.rmtree(bag_path)     # the output directory belongs to this run
+    result = run_hil(scenario, out, composed=composed, domain_id=domain_id, bag_path=bag_path, nodes=nodes,
+                     live_port=live_port)
+    stable, reason = realtime_stability(plan, result.log, result.landing_s, result.safe_states)
+    stable = stable and not result.failure
+    failure = result.failure or ('' if stable else f'not levitating: {reason}')
+    timing = summary(result.log, result.landing_s)
+    timing['cpu_per_period_ms'] = cpu_per_period_ms(result, plan.control_rate_hz)
+    # With on_arrival what the plant sees depends on each command's arrival: no lockstep twin to hold it to.
+    twin = twin_comparison(plan, result.log, result.landing_s, bag_path) \
+        if bag_path and not result.failure and plan.actuation == NEXT_TICK else None
+    metrics = {'rig': plan.rig, 'controller': plan.controller, 'scenario': plan.scenario, 'mode': mode,
+               'control_rate_hz': plan.control_rate_hz, 'actuation': plan.actuation, 'stable': stable, 'stability': reason,
+               'timing': timing, 'closed_loop_window': closed_loop_window(result.log, result.landing_s),
+               'failure': failure, 'node_exit_codes': result.exit_codes, 'messages': result.messages,
+               'link': result.log.get('link', {}), 'nodes': nodes, 'twin': twin}
+    write_metrics(os.path.join(out, 'metrics.json'), metrics)
+    latency_figure(result.log.get('latency_s', []), plan.control_rate_hz,
+                   f'{plan.scenario}, {plan.control_rate_hz:g} Hz, {mode}: late {timing["late_rate"]:.1%}',
+                   os.path.join(out, 'latency.png'))
+    print(f"stable: {stable} ({reason}); {timing['samples']} closed-loop samples, "
+          f"{timing['late_commands']} late ({timing['late_rate']:.1%}); latency p50 "
+          f"{timing['latency_p50_s'] * 1e3:.2f} ms, p99 {timing['latency_p99_s'] * 1e3:.2f} ms, "
+          f"max {timing['latency_max_s'] * 1e3:.2f} ms")
+    if twin is not None:
+        print(f"lockstep twin: {twin['summary']}")
+    if failure:
+        print(f'maglev run: FAILED: {failure} (logs in {os.path.join(out, "logs")})')
+    return metrics
+
+
+def twin_comparison(plan, log, landing_s, bag_path):
+    """How the run's record compares with its lockstep twin (:mod:`~maglev_bringup.analysis.device_twin`) over the
+    closed-loop window: ``{'samples', 'first_missed_deadline', 'parted_at', 'column', 'equal', 'summary'}``.
+    ``equal``: every sample through the window's end is the twin's, bit for bit (expected with
+    ``actuation: next_tick`` and no missed deadline); else ``parted_at`` is the first sample that differs
+    and ``column`` what differs first."""
+    _, last = closed_loop_window(log, landing_s)
+    late = np.asarray(log.get('late', []), dtype=bool)[:last]
+    missed = np.flatnonzero(late)
+    first_missed = int(missed[0]) if missed.size else None
+    parting = first_parting(wall_clock_samples(bag_path, plan), device_twin(plan, last), last - 1)
+    out = {'samples': last, 'actuation': plan.actuation, 'first_missed_deadline': first_missed,
+           'parted_at': None if parting is None else parting[0], 'column': None if parting is None else parting[1],
+           'equal': parting is None}
+    if parting is None:
+        out['summary'] = f'samples 0..{last - 1} equal to the lockstep twin, bit for bit'
+    else:
+        missed_text = 'no missed deadline' if first_missed is None else f'first missed deadline at tick {first_missed}'
+        out['summary'] = f'parts from the lockstep twin at sample {parting[0]} ({parting[1]}); {missed_text}'
+    return out

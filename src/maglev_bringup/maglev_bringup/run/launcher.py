@@ -1,0 +1,172 @@
+"""Starting and stopping the node processes of a plan: the layer the graph and HIL runners share.
+
+Each node gets a standard ROS 2 params file and its command line (its installed
+executable, ``ros2 run`` style, or the container holding it alone when it has
+none); :func:`start_process` runs a command in a session of its own that dies with the
+runner; :func:`stop_processes` ends processes with SIGINT, then SIGTERM, then SIGKILL.
+"""
+
+import ctypes
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import yaml
+from ament_index_python.packages import PackageNotFoundError, get_package_prefix
+
+from maglev_bringup.compile.scenario import config_dir
+from maglev_common.executor import spin_until
+from maglev_common.topics import NAMESPACE
+
+from . import fastdds_shm
+
+STOP_GRACE_S = 5.0
+PR_SET_PDEATHSIG = 1
+#: Fast DDS defaults of the node processes (config/dds: reliable writers' heartbeat period).
+DDS_PROFILES = ('dds', 'fastdds_profiles.xml')
+#: The same with DDS over UDP on the loopback interface only, no shared memory (:func:`udp_only`).
+UDP_LOOPBACK_PROFILES = ('dds', 'fastdds_udp_loopback.xml')
+
+
+def executable_path(package, executable):
+    """Installed console script ``<prefix>/lib/<package>/<executable>`` (where ros2 run looks)."""
+    try:
+        prefix = get_package_prefix(package)
+    except PackageNotFoundError:
+        raise RuntimeError(f'package {package!r} is not built or not sourced: run ./setup.sh and '
+                           f'source ./env.sh') from None
+    return os.path.join(prefix, 'lib', package, executable)
+
+
+def run_environment(domain_id=None):
+    """The environment of a run's node processes, this host made ready for them.
+
+    This process's environment, with ``ROS_DOMAIN_ID`` = ``domain_id`` (if given) and the project's
+    Fast DDS profiles file unless one is named already.  First the Fast DDS shared-memory files that
+    killed processes left in ``/dev/shm`` are removed (:mod:`~maglev_bringup.run.fastdds_shm`: a port
+    left half created stops discovery on the whole host), and what was removed is said on stderr.
+    """
+    removed = fastdds_shm.reclaim()
+    if removed:
+        print(f'maglev: removed {len(removed)} Fast DDS shared-memory files of killed processes from '
+              f'{fastdds_shm.SHM_DIRECTORY}: {"; ".join(f"{k} ({v})" for k, v in sorted(removed.items()))}',
+              file=sys.stderr)
+    env = dict(os.environ)
+    if domain_id is not None:
+        env['ROS_DOMAIN_ID'] = str(domain_id)
+    if not env.get('FASTRTPS_DEFAULT_PROFILES_FILE') and not env.get('FASTDDS_DEFAULT_PROFILES_FILE'):
+        env['FASTRTPS_DEFAULT_PROFILES_FILE'] = os.path.join(config_dir(), *DDS_PROFILES)
+    return env
+
+
+def udp_only():
+    """The environment variables that put a process's DDS on UDP over the loopback interface only.
+
+    With ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` (env.sh's default) rmw_fastrtps sets the
+    transports itself, shared memory among them, and ``FASTDDS_BUILTIN_TRANSPORTS`` is ignored.
+    Runs that kill a node on purpose (the fault campaign) use these instead: the range is left to
+    the middleware (``SYSTEM_DEFAULT``) and the profiles file gives UDP on 127.0.0.1 only, so a
+    process killed while it creates a shared-memory port cannot leave one (see
+    :mod:`~maglev_bringup.run.fastdds_shm`).  ``FASTDDS_BUILTIN_TRANSPORTS=UDPv4`` is for a process
+    whose Fast DDS read its profiles before these were set (a test session's runner): it is read at
+    each participant's creation.
+    """
+    return {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SYSTEM_DEFAULT', 'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4',
+            'FASTRTPS_DEFAULT_PROFILES_FILE': os.path.join(config_dir(), *UDP_LOOPBACK_PROFILES)}
+
+
+def split_run_problem(domain_id, environ=None):
+    """'' if a run split across two hosts has what it needs, else what is missing.
+
+    Coil commands then cross a network with no DDS security (the Fast DDS of the ROS wheels
+    has no security plugins), so nothing is assumed: the DDS domain must be explicit
+    (``--domain-id`` or ``ROS_DOMAIN_ID``) and the other host named (``ROS_STATIC_PEERS``);
+    discovery is never widened by default (docs/hardware.md, "Two hosts").
+    """
+    environ = os.environ if environ is None else environ
+    if domain_id is None and not environ.get('ROS_DOMAIN_ID'):
+        return ('a run split across hosts needs an explicit DDS domain: --domain-id N or ROS_DOMAIN_ID '
+                '(the same on both hosts)')
+    if not environ.get('ROS_STATIC_PEERS'):
+        return ('a run split across hosts needs ROS_STATIC_PEERS naming the other host (e.g. 192.168.1.20); '
+                'discovery is not widened by default')
+    return ''
+
+
+def write_params_file(path, node_name, parameters):
+    """Write a standard ROS 2 params file for ``/maglev/<node_name>``.
+
+    Empty lists are left out: ROS params files cannot carry an empty sequence,
+    and the nodes default those parameters to empty.
+    """
+    values = {k: v for k, v in parameters.items() if not (isinstance(v, list) and not v)}
+    with open(path, 'w', encoding='utf-8') as stream:
+        yaml.safe_dump({f'{NAMESPACE}/{node_name}': {'ros__parameters': values}}, stream,
+                       sort_keys=True)
+
+
+def stage_topic(launch):
+    """The absolute output topic of a :class:`~maglev_bringup.compile.plan.NodeLaunch`."""
+    return f'{NAMESPACE}/{launch.topic}'
+
+
+def container_spec(launch, params_file):
+    """The container's ``--node`` argument for ``launch``."""
+    return f'{launch.plugin}:{launch.name}:{params_file}'
+
+
+def container_command(specs):
+    """The container holding the nodes of ``specs`` (see :func:`container_spec`)."""
+    command = [executable_path('maglev_bringup', 'container'), '--namespace', NAMESPACE]
+    for spec in specs:
+        command += ['--node', spec]
+    return command
+
+
+def node_command(launch, params_file):
+    """The command line of ``launch`` in a process of its own, with its params file and sim time."""
+    if launch.executable is None:
+        return container_command([container_spec(launch, params_file)])
+    return [executable_path(launch.package, launch.executable), '--ros-args', '-r', f'__node:={launch.name}',
+            '-r', f'__ns:={NAMESPACE}', '--params-file', params_file, '-p', 'use_sim_time:=true']
+
+
+def _die_with_parent():
+    """In the child: get SIGTERM when the runner dies, however it dies (Linux prctl)."""
+    ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+
+
+def start_process(command, log, env):
+    """Start ``command`` in a session of its own, output to ``log``, ended when the runner dies."""
+    return subprocess.Popen(command, stdout=log, env=env, stderr=subprocess.STDOUT, start_new_session=True,
+                            preexec_fn=_die_with_parent)
+
+
+def stop_processes(processes, executor=None, grace_s=None):
+    """SIGINT every running process of ``processes`` ({name: Popen}), then SIGTERM, then SIGKILL, each
+    after the process's grace time (``grace_s`` {name: s}, else :data:`STOP_GRACE_S`); meanwhile
+    ``executor`` is spun, so the nodes' final statuses and flushed messages are taken."""
+    grace_s = grace_s or {}
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+        running = {name: p for name, p in processes.items() if p.poll() is None}
+        if not running:
+            return
+        for process in running.values():
+            try:
+                os.killpg(process.pid, sig)
+            except ProcessLookupError:
+                pass
+        signalled = time.monotonic()
+        deadlines = {name: signalled + grace_s.get(name, STOP_GRACE_S) for name in running}
+
+        def ended():
+            now = time.monotonic()
+            return all(p.poll() is not None or now > deadlines[name] for name, p in running.items())
+        if executor is not None and executor.context.ok():
+            spin_until(executor, ended)
+        while not ended():
+            time.sleep(0.02)
+    if any(p.poll() is None for p in processes.values()):
+        print('warning: some node processes did not stop', file=sys.stderr)

@@ -1,0 +1,1 @@
+"""Studies over many runs: sweeps, comparisons, benchmarks, soaks and the two-host harness."""
