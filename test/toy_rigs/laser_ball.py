@@ -15,11 +15,11 @@ from maglev_bringup.compile.plan import NodeLaunch, RigKind, RigStages, Role
 from maglev_bringup.compile.rigs.single_coil import measurement_launch, measurement_values, position_sensor_models
 from maglev_bringup.compile.scenario_fields import plant_run_values, refuse, rig_sections, section
 from maglev_common.parameters import ParameterSpec as P, resolve
+from maglev_common.topics import POSITION_SENSOR_VOLTS, TRUTH
 from maglev_common.validation import ConfigError, finite, known_keys
 from maglev_plant.config import BALL_PLANT_PARAMETERS, build_ball_plant
 from maglev_sensors.sensor_node import SensorModelNode
 
-SENSOR_TOPIC = 'position_sensors/volts'
 LASER_PARAMETERS = [
     P('channel_ids', ['gap_1'], 'the sensor\'s channel id (the gap it measures)'),
     P('volts_per_m', 300.0, 'k: sensitivity', 'V/m', 1.0, 1e6),
@@ -50,7 +50,7 @@ class LaserGapSensorNode(SensorModelNode):
     """truth (sensor gaps) in, ``position_sensors/volts`` out."""
 
     def __init__(self, **node_options):
-        super().__init__('laser_gap_sensor_node', LASER_PARAMETERS, build_laser, 'sensor_gaps', SENSOR_TOPIC,
+        super().__init__('laser_gap_sensor_node', LASER_PARAMETERS, build_laser, 'sensor_gaps', POSITION_SENSOR_VOLTS,
                          **node_options)
 
 
@@ -69,11 +69,12 @@ def stages(spec, rig, settings):
     channel = laser['channel_ids'][0]
     measurement = measurement_values(rig, settings, [(1.0 / k, -offset / k)], [channel], ['heave'], [1.0])
     nodes = [
-        NodeLaunch('plant_node', Role.PLANT, 'maglev_plant.plant_node:BallPlantNode', plant_values, 'truth',
-                   'plant', 'maglev_plant', 'ball_plant_node'),
+        NodeLaunch(name='plant_node', role=Role.PLANT, plugin='maglev_plant.plant_node:BallPlantNode',
+                   parameters=plant_values, topic=TRUTH, stage='plant', package='maglev_plant',
+                   executable='ball_plant_node'),
         # No installed executable: the runner starts it in a container of its own.
-        NodeLaunch('laser_gap_sensor_node', Role.SENSOR, f'{__name__}:LaserGapSensorNode', laser, SENSOR_TOPIC,
-                   'laser gap sensor'),
+        NodeLaunch(name='laser_gap_sensor_node', role=Role.SENSOR, plugin=f'{__name__}:LaserGapSensorNode',
+                   parameters=laser, topic=POSITION_SENSOR_VOLTS, stage='laser gap sensor'),
         measurement_launch(measurement),
     ]
     start = plant_values['initial_position'][0]

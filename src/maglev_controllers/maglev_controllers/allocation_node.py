@@ -21,13 +21,13 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from maglev_common.messages import MessageBuilder
-from maglev_common.node import (SAMPLE_QOS, SampleAssembler, SampleCache, StageDiagnostics,
-                                declare_parameters, run_node)
+from maglev_common.node import SAMPLE_QOS, SampleAssembler, SampleCache, StageDiagnostics, declare_parameters, run_node
+from maglev_common.topics import COIL_COMMAND, GAP_STATE, effort
 from maglev_common.validation import ConfigError
 
 from .config import ALLOCATION_PARAMETERS, build_allocation
 
-_GAPS = 'gap_state'
+_GAPS = GAP_STATE
 build_command = MessageBuilder(CoilCommand)
 
 
@@ -41,9 +41,9 @@ class AllocationNode(Node):
         self._dofs = list(self.values['dofs'])
         self._gap_names = list(self.values['gap_names'])
         self._inputs = SampleAssembler(self._dofs + [_GAPS])
-        self._publisher = self.create_publisher(CoilCommand, 'coil_command', SAMPLE_QOS)
+        self._publisher = self.create_publisher(CoilCommand, COIL_COMMAND, SAMPLE_QOS)
         for dof in self._dofs:
-            self.create_subscription(DofEffort, f'{dof}/effort',
+            self.create_subscription(DofEffort, effort(dof),
                                      lambda msg, dof=dof: self._on_effort(dof, msg), SAMPLE_QOS)
         self.create_subscription(DofState, _GAPS, self._on_gaps, SAMPLE_QOS)
         self.diagnostics = StageDiagnostics(self)

@@ -25,6 +25,7 @@ from maglev_common.actuation import ACTUATIONS, NEXT_TICK, ON_ARRIVAL
 from maglev_common.coordinates import CORNER_GAPS, VEHICLE_DOFS, four_corner_geometry
 from maglev_common.parameters import ParameterSpec as P
 from maglev_common.schedule import StepSchedule
+from maglev_common.topics import DOF_STATE, GAP_STATE
 from maglev_common.validation import ConfigError
 
 from .allocation import DirectVoltage, ExactInverseAllocation, MinMaxAllocation, PassThroughAllocation
@@ -53,7 +54,7 @@ class ControllerType(NamedTuple):
 
 def state_topic(dof):
     """Topic a controller of ``dof`` reads: ``gap_state`` for a corner gap, else ``dof_state``."""
-    return 'gap_state' if dof in CORNER_GAPS else 'dof_state'
+    return GAP_STATE if dof in CORNER_GAPS else DOF_STATE
 
 
 def _loop_parameters(inertia_description, actuation=ON_ARRIVAL):

@@ -18,6 +18,7 @@ from rclpy.node import Node
 from maglev_common.messages import MessageBuilder
 from maglev_common.node import SAMPLE_QOS, SampleCache, StageDiagnostics, declare_parameters
 from maglev_common.timebase import stamp_seconds
+from maglev_common.topics import effort
 
 from .config import state_topic
 
@@ -50,7 +51,7 @@ class DofControllerNode(Node):
         self.diagnostics = StageDiagnostics(self)
         self._cache = SampleCache(self.diagnostics)
         self.describe(built.design)
-        self._publisher = self.create_publisher(DofEffort, f'{self.dof}/effort', SAMPLE_QOS)
+        self._publisher = self.create_publisher(DofEffort, effort(self.dof), SAMPLE_QOS)
         self.create_subscription(DofState, state_topic(self.dof), self._on_state, SAMPLE_QOS)
 
     def describe(self, design):

@@ -6,8 +6,8 @@ accel_1..accel_4 on accelerometers/volts) and four coils at 1 kHz.
 
 from maglev_common.coordinates import CORNER_ACCELS, CORNER_GAPS
 from maglev_common.parameters import ParameterSpec as P
+from maglev_common.topics import ACCELEROMETER_VOLTS, GAP_SENSOR_VOLTS
 from maglev_common.validation import ConfigError
-
 
 DRIVER_PARAMETERS = [
     P('port', '/dev/ttyACM0', 'serial device of the DAQ (USB CDC); a pseudo-terminal for the emulator'),
@@ -15,7 +15,7 @@ DRIVER_PARAMETERS = [
     P('control_rate_hz', 1000.0, 'rate the device must stream at (checked against its INFO at configure)',
       'Hz', 1.0, 1e5),
     P('channel_ids', list(CORNER_GAPS + CORNER_ACCELS), 'id of each A/D channel, in the device\'s order'),
-    P('channel_topics', ['gap_sensors/volts'] * 4 + ['accelerometers/volts'] * 4,
+    P('channel_topics', [GAP_SENSOR_VOLTS] * 4 + [ACCELEROMETER_VOLTS] * 4,
       'SensorSample topic of each channel (channels of one topic are published together, in order)'),
     P('coils', 4, 'D/A channels (coils) the device must have', '', 1, 64),
     P('command_timeout_s', 0.03, 'wall time without a coil command after which the driver holds the safe '

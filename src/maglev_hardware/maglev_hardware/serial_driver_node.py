@@ -43,6 +43,7 @@ from std_msgs.msg import Header
 
 from maglev_common.messages import MessageBuilder, sample_stamp
 from maglev_common.node import CLOCK_QOS, SAMPLE_QOS, StageDiagnostics, declare_parameters, run_node
+from maglev_common.topics import COIL_COMMAND
 from maglev_common.validation import ConfigError
 
 from . import protocol as p
@@ -73,7 +74,7 @@ class SerialDriverNode(LifecycleNode):
                                   [self.values['channel_ids'][i] for i in places], places))
         self._clock_pub = self.create_publisher(ClockMsg, '/clock', CLOCK_QOS)
         # (Its name kept: a composed graph's executor serves it in-process and destroys its DDS reader.)
-        self._command_topic = self.create_subscription(CoilCommand, 'coil_command', self._on_command,
+        self._command_topic = self.create_subscription(CoilCommand, COIL_COMMAND, self._on_command,
                                                        SAMPLE_QOS).topic_name
         self.diagnostics = StageDiagnostics(self, hardware_id=self.values['port'])
         self._lock = threading.Lock()     # the serial port's writes and the link state

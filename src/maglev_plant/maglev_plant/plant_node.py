@@ -36,8 +36,9 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Header
 
 from maglev_common.messages import MessageBuilder, sample_stamp
-from maglev_common.node import (CLOCK_QOS, SAMPLE_QOS, StageDiagnostics, StopNode,
-                                declare_parameters, run_node, wall_time)
+from maglev_common.node import (CLOCK_QOS, SAMPLE_QOS, StageDiagnostics, StopNode, declare_parameters, run_node,
+                                wall_time)
+from maglev_common.topics import COIL_COMMAND, RECORD_PROGRESS, TRUTH
 
 from .config import (BALL_PLANT_PARAMETERS, BEAM_PLANT_PARAMETERS, PLANT_PARAMETERS, PLATE_PLANT_PARAMETERS,
                      build_ball_plant, build_beam_plant, build_plant, build_plate_plant)
@@ -78,10 +79,10 @@ class PlantNode(Node):
         self._clock_every = max(1, round(self.values['clock_period_s'] * self.plant.rate))
         self._clock_msg = None
         self._clock_pub = self.create_publisher(ClockMsg, '/clock', CLOCK_QOS)
-        self._truth_pub = self.create_publisher(PlantTruth, 'truth', SAMPLE_QOS)
-        self.create_subscription(CoilCommand, 'coil_command', self._on_command, SAMPLE_QOS)
+        self._truth_pub = self.create_publisher(PlantTruth, TRUTH, SAMPLE_QOS)
+        self.create_subscription(CoilCommand, COIL_COMMAND, self._on_command, SAMPLE_QOS)
         if self._window:
-            self.create_subscription(RecordProgress, 'record_progress', self._on_progress, 10)
+            self.create_subscription(RecordProgress, RECORD_PROGRESS, self._on_progress, 10)
         self.diagnostics = StageDiagnostics(self)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(min(0.05, self.values['resend_period_s'], self.values['handshake_period_s']),

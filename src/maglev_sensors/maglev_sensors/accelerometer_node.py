@@ -6,6 +6,7 @@ accel_1..accel_4, V).
 """
 
 from maglev_common.node import run_node
+from maglev_common.topics import ACCELEROMETER_VOLTS
 
 from .config import ACCELEROMETER_PARAMETERS, build_accelerometers
 from .sensor_node import SensorModelNode
@@ -16,7 +17,7 @@ class AccelerometerNode(SensorModelNode):
 
     def __init__(self, **node_options):
         super().__init__('accelerometer_node', ACCELEROMETER_PARAMETERS, build_accelerometers,
-                         'sensor_accelerations', 'accelerometers/volts', **node_options)
+                         'sensor_accelerations', ACCELEROMETER_VOLTS, **node_options)
 
 
 def main(args=None):

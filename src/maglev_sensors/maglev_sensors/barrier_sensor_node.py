@@ -5,6 +5,7 @@ Subscribes ``truth`` (true gaps at the sensors, m) and publishes
 """
 
 from maglev_common.node import run_node
+from maglev_common.topics import POSITION_SENSOR_VOLTS
 
 from .config import BARRIER_PARAMETERS, build_barriers
 from .sensor_node import SensorModelNode
@@ -15,7 +16,7 @@ class BarrierSensorNode(SensorModelNode):
 
     def __init__(self, **node_options):
         super().__init__('barrier_sensor_node', BARRIER_PARAMETERS, build_barriers,
-                         'sensor_gaps', 'position_sensors/volts', **node_options)
+                         'sensor_gaps', POSITION_SENSOR_VOLTS, **node_options)
 
 
 def main(args=None):

@@ -10,6 +10,7 @@ import math
 from maglev_common.coordinates import CORNER_ACCELS, CORNER_GAPS, VEHICLE_DOFS, four_corner_geometry
 from maglev_common.parameters import ParameterSpec as P
 from maglev_common.schedule import StepSchedule
+from maglev_common.topics import POSITION_SENSOR_VOLTS
 from maglev_common.validation import ConfigError
 
 from .accelerometer import AccelerometerArray
@@ -227,7 +228,7 @@ BARRIER_PARAMETERS = [
 
 POSITION_MEASUREMENT_PARAMETERS = [
     P('control_rate_hz', 100.0, 'rate of the samples (the velocity difference uses it)', 'Hz', 1.0, 1e5),
-    P('input_topic', 'position_sensors/volts', 'SensorSample topic of the position sensors'),
+    P('input_topic', POSITION_SENSOR_VOLTS, 'SensorSample topic of the position sensors'),
     P('channel_ids', ['gap_1'], 'expected channel ids on the input topic; published on gap_state'),
     P('dof_names', ['heave'], 'coordinates published on dof_state'),
     P('slopes', [10e-3 / 4.4], 'calibration slope of each channel, gap = slope * volts + offset', 'm/V',

@@ -5,6 +5,7 @@ Subscribes ``truth`` (true gaps at the sensors, m) and publishes
 """
 
 from maglev_common.node import run_node
+from maglev_common.topics import GAP_SENSOR_VOLTS
 
 from .config import GAP_SENSOR_PARAMETERS, build_gap_sensors
 from .sensor_node import SensorModelNode
@@ -15,7 +16,7 @@ class GapSensorNode(SensorModelNode):
 
     def __init__(self, **node_options):
         super().__init__('gap_sensor_node', GAP_SENSOR_PARAMETERS, build_gap_sensors,
-                         'sensor_gaps', 'gap_sensors/volts', **node_options)
+                         'sensor_gaps', GAP_SENSOR_VOLTS, **node_options)
 
 
 def main(args=None):

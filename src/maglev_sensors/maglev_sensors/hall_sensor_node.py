@@ -6,6 +6,7 @@ channel ``hall_1``, V).
 """
 
 from maglev_common.node import run_node
+from maglev_common.topics import POSITION_SENSOR_VOLTS
 
 from .config import HALL_PARAMETERS, build_hall
 from .sensor_node import SensorModelNode
@@ -16,7 +17,7 @@ class HallSensorNode(SensorModelNode):
 
     def __init__(self, **node_options):
         super().__init__('hall_sensor_node', HALL_PARAMETERS, build_hall, 'sensor_gaps',
-                         'position_sensors/volts', extra_field='coil_currents', **node_options)
+                         POSITION_SENSOR_VOLTS, extra_field='coil_currents', **node_options)
 
 
 def main(args=None):

@@ -24,15 +24,15 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from maglev_common.messages import MessageBuilder
-from maglev_common.node import (SAMPLE_QOS, SampleAssembler, SampleCache, StageDiagnostics,
-                                declare_parameters, run_node)
-from maglev_common.validation import ConfigError
+from maglev_common.node import SAMPLE_QOS, SampleAssembler, SampleCache, StageDiagnostics, declare_parameters, run_node
 from maglev_common.timebase import stamp_seconds
+from maglev_common.topics import ACCELEROMETER_VOLTS, DOF_STATE, GAP_SENSOR_VOLTS, GAP_STATE
+from maglev_common.validation import ConfigError
 
 from .config import MEASUREMENT_PARAMETERS, build_measurement
 from .sensor_node import sensor_sample_problem
 
-_INPUTS = ('gap_sensors/volts', 'accelerometers/volts')
+_INPUTS = (GAP_SENSOR_VOLTS, ACCELEROMETER_VOLTS)
 build_dof_state = MessageBuilder(DofState)
 
 
@@ -48,8 +48,8 @@ class MeasurementNode(Node):
         self._dof_names = list(self.values['dof_names'])
         self._gap_names = list(self.values['gap_channel_ids'])
         self._inputs = SampleAssembler(_INPUTS)
-        self._dof_pub = self.create_publisher(DofState, 'dof_state', SAMPLE_QOS)
-        self._gap_pub = self.create_publisher(DofState, 'gap_state', SAMPLE_QOS)
+        self._dof_pub = self.create_publisher(DofState, DOF_STATE, SAMPLE_QOS)
+        self._gap_pub = self.create_publisher(DofState, GAP_STATE, SAMPLE_QOS)
         for topic in _INPUTS:
             self.create_subscription(SensorSample, topic,
                                      lambda msg, topic=topic: self._on_sample(topic, msg), SAMPLE_QOS)

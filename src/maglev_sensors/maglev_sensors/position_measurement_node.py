@@ -11,6 +11,7 @@ from rclpy.node import Node
 
 from maglev_common.messages import MessageBuilder
 from maglev_common.node import SAMPLE_QOS, SampleCache, StageDiagnostics, declare_parameters, run_node
+from maglev_common.topics import DOF_STATE, GAP_STATE
 
 from .config import POSITION_MEASUREMENT_PARAMETERS, build_position_measurement
 from .sensor_node import sensor_sample_problem
@@ -28,8 +29,8 @@ class PositionMeasurementNode(Node):
         self._channels = list(self.values['channel_ids'])
         self._dof_names = list(self.values['dof_names'])
         self._topic = self.values['input_topic']
-        self._dof_pub = self.create_publisher(DofState, 'dof_state', SAMPLE_QOS)
-        self._gap_pub = self.create_publisher(DofState, 'gap_state', SAMPLE_QOS)
+        self._dof_pub = self.create_publisher(DofState, DOF_STATE, SAMPLE_QOS)
+        self._gap_pub = self.create_publisher(DofState, GAP_STATE, SAMPLE_QOS)
         self.create_subscription(SensorSample, self._topic, self._on_sample, SAMPLE_QOS)
         self.diagnostics = StageDiagnostics(self)
         self._cache = SampleCache(self.diagnostics)

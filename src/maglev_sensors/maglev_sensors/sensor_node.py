@@ -14,6 +14,7 @@ from rclpy.node import Node
 from maglev_common.messages import MessageBuilder
 from maglev_common.node import SAMPLE_QOS, SampleCache, StageDiagnostics, declare_parameters
 from maglev_common.timebase import stamp_seconds
+from maglev_common.topics import TRUTH
 from maglev_common.validation import ConfigError
 
 build_sensor_sample = MessageBuilder(SensorSample)
@@ -54,7 +55,7 @@ class SensorModelNode(Node):
         self._field = truth_field
         self._extra = extra_field
         self._publisher = self.create_publisher(SensorSample, topic, SAMPLE_QOS)
-        self.create_subscription(PlantTruth, 'truth', self._on_truth, SAMPLE_QOS)
+        self.create_subscription(PlantTruth, TRUTH, self._on_truth, SAMPLE_QOS)
         self.diagnostics = StageDiagnostics(self)
         self._cache = SampleCache(self.diagnostics)
 

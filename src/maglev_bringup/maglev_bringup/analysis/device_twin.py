@@ -18,6 +18,7 @@ import numpy as np
 from maglev_bringup.device.device import EmulatedDevice
 from maglev_bringup.simulate.closed_loop import ClosedLoop
 from maglev_common.timebase import sample_stamp_ns, split_ns, stamp_seconds
+from maglev_common.topics import COIL_COMMAND, DOF_STATE, GAP_STATE, NAMESPACE, effort, qualified
 
 from .bag import read_messages
 
@@ -65,13 +66,14 @@ def device_twin(plan, samples, fraction=0.0):
     return {column: np.array(values, dtype=float) for column, values in rows.items()}
 
 
-def wall_clock_samples(bag_path, plan, namespace='/maglev'):
+def wall_clock_samples(bag_path, plan, namespace=NAMESPACE):
     """``{column: {sample: values}}`` of a wall-clock run's bag, the first message of each sample (the
     start handshake sends sample 0 again until it is answered; the repeats carry the same data)."""
-    sensor_topics = [f'{namespace}/{topic}' for topic in plan.sensor_topics]
-    handlers = {f'{namespace}/dof_state': ('measured_position', 'measured_velocity'),
-                f'{namespace}/gap_state': ('measured_gaps',), f'{namespace}/coil_command': ('coil_volts',)}
-    effort_topics = {f'{namespace}/{dof}/effort': dof for dof in plan.controlled}
+    sensor_topics = [qualified(topic, namespace) for topic in plan.sensor_topics]
+    handlers = {qualified(DOF_STATE, namespace): ('measured_position', 'measured_velocity'),
+                qualified(GAP_STATE, namespace): ('measured_gaps',),
+                qualified(COIL_COMMAND, namespace): ('coil_volts',)}
+    effort_topics = {qualified(effort(dof), namespace): dof for dof in plan.controlled}
     out = {column: {} for column in COLUMNS}
     sensors, efforts = {}, {}
     for topic, _, _, msg in read_messages(bag_path, set(sensor_topics) | set(handlers) | set(effort_topics)):
@@ -80,10 +82,10 @@ def wall_clock_samples(bag_path, plan, namespace='/maglev'):
             sensors.setdefault(k, {}).setdefault(topic, list(msg.volts))
         elif topic in effort_topics:
             efforts.setdefault(k, {}).setdefault(effort_topics[topic], msg.effort)
-        elif topic.endswith('coil_command'):
+        elif topic == qualified(COIL_COMMAND, namespace):
             if not msg.safe_state:
                 out['coil_volts'].setdefault(k, list(msg.volts))
-        elif topic.endswith('gap_state'):
+        elif topic == qualified(GAP_STATE, namespace):
             out['measured_gaps'].setdefault(k, list(msg.position))
         else:
             out['measured_position'].setdefault(k, list(msg.position))

@@ -28,6 +28,7 @@ import numpy as np  # noqa: E402
 
 from maglev_bringup.compile.scenario import compile_scenario, config_dir, load_yaml  # noqa: E402
 from maglev_bringup.simulate.record import RecordBuilder  # noqa: E402
+from maglev_common.topics import CLOCK, qualified
 
 from .accounting import TopicLedger, audit, clock_period_samples, stamp_sample  # noqa: E402
 from .bag import read_messages, readable_bag  # noqa: E402
@@ -90,10 +91,10 @@ class Run:
         builder = RecordBuilder(plan.dofs, plan.gaps, plan.controlled)
         rate = plan.control_rate_hz
         clock_every = clock_period_samples(plan)
-        ledgers = {topic: TopicLedger(topic, clock_every if topic == '/clock' else 1)
-                   for topic in [*builder.handlers, '/clock', *(f'/maglev/{t}' for t in plan.sensor_topics)]}
+        ledgers = {topic: TopicLedger(topic, clock_every if topic == CLOCK else 1)
+                   for topic in [*builder.handlers, CLOCK, *(qualified(t) for t in plan.sensor_topics)]}
         for topic, _, _, message in read_messages(bag, topics=set(ledgers), progress=progress):
-            if topic == '/clock':
+            if topic == CLOCK:
                 ledgers[topic].add(stamp_sample(message.clock.sec * 1_000_000_000 + message.clock.nanosec, rate))
                 continue
             if getattr(message, 'safe_state', False):

@@ -29,7 +29,7 @@ class Role(enum.Enum):
 SIMULATED_ROLES = (Role.PLANT, Role.SENSOR)
 
 
-@dataclass
+@dataclass(kw_only=True)
 class NodeLaunch:
     """One node of the graph: what it is, how it is started and its parameter values.
 

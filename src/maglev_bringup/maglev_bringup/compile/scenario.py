@@ -19,6 +19,7 @@ import yaml
 
 from maglev_common.actuation import NEXT_TICK, ON_ARRIVAL, actuation_mode
 from maglev_common.parameters import resolve
+from maglev_common.topics import COIL_COMMAND, effort
 from maglev_common.validation import ConfigError, choice, in_range, known_keys, positive, vector
 from maglev_controllers.config import ALLOCATION_PARAMETERS, CONTROLLER_TYPES
 
@@ -227,9 +228,10 @@ def compile_documents(spec, rig, ctrl, default_name):
                 in_range(f'references.{dof}[{j}].value', value, *stages.gap_stops,
                          unit='(between the mechanical stops)')
         name = f'{dof}_{type_name}'
-        nodes.append(NodeLaunch(name, Role.CONTROLLER, controller_type.plugin,
-                                resolve(controller_type.parameters, values, name), f'{dof}/effort',
-                                f'{dof} controller', 'maglev_controllers', controller_type.executable, dof=dof))
+        nodes.append(NodeLaunch(name=name, role=Role.CONTROLLER, plugin=controller_type.plugin,
+                                parameters=resolve(controller_type.parameters, values, name), topic=effort(dof),
+                                stage=f'{dof} controller', package='maglev_controllers',
+                                executable=controller_type.executable, dof=dof))
     allocation = section('controllers', ctrl, 'allocation')
     expected = methods[tuple(controlled)]
     allocation['method'] = choice('controllers.allocation.type', allocation.pop('type', expected), (expected,))
@@ -237,9 +239,11 @@ def compile_documents(spec, rig, ctrl, default_name):
     allocation.setdefault('gap_names', list(stages.gaps))
     for key, value in stages.allocation_defaults.items():
         allocation.setdefault(key, value)
-    nodes.append(NodeLaunch('allocation_node', Role.ALLOCATION, 'maglev_controllers.allocation_node:AllocationNode',
-                            resolve(ALLOCATION_PARAMETERS, allocation, 'allocation_node'), 'coil_command',
-                            'allocation', 'maglev_controllers', 'allocation_node'))
+    nodes.append(NodeLaunch(name='allocation_node', role=Role.ALLOCATION,
+                            plugin='maglev_controllers.allocation_node:AllocationNode',
+                            parameters=resolve(ALLOCATION_PARAMETERS, allocation, 'allocation_node'),
+                            topic=COIL_COMMAND, stage='allocation', package='maglev_controllers',
+                            executable='allocation_node'))
 
     metrics = known_keys('metrics', spec.get('metrics', {}), ('reference_step', 'disturbance', 'rms'))
     _check_metrics(metrics, duration, stages.dofs + stages.gaps)

@@ -21,6 +21,7 @@ import importlib
 import sys
 
 from maglev_common.node import run_nodes
+from maglev_common.topics import NAMESPACE
 
 
 def node_factory(spec, namespace, context=None):
@@ -53,7 +54,7 @@ def main(argv=None):
         argv, ros_args = argv[:index], argv[index:]
     parser = argparse.ArgumentParser(prog='container', description=__doc__.split('\n\n')[0])
     parser.add_argument('--node', action='append', required=True, help='<module>:<Class>:<node name>:<params file>')
-    parser.add_argument('--namespace', default='/maglev')
+    parser.add_argument('--namespace', default=NAMESPACE)
     args = parser.parse_args(argv)
     factories = [node_factory(spec, args.namespace) for spec in args.node]
     return run_nodes(factories, ['container'] + ros_args, intra_process=True, end_process=True)

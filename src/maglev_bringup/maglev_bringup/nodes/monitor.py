@@ -17,7 +17,8 @@ from maglev_bringup.analysis.accounting import TopicLedger, cdr_sample, clock_pe
 from maglev_bringup.analysis.bag import offered_qos
 from maglev_bringup.simulate.record import RecordBuilder
 from maglev_common.node import CLOCK_QOS, DIAGNOSTICS_QOS, SAMPLE_QOS
-from maglev_common.topics import NAMESPACE
+from maglev_common.topics import (CLOCK, COIL_COMMAND, DIAGNOSTICS, DOF_STATE, GAP_STATE, NAMESPACE, RECORD_PROGRESS,
+                                  TRUTH, effort, qualified)
 
 #: The monitor says how far it is at least every this many samples, and every PROGRESS_REPEAT_S.
 PROGRESS_STEP = 16
@@ -71,40 +72,40 @@ class GraphMonitor:
         rate = plan.control_rate_hz
         self.heard = {}         # node name -> time.monotonic() of its latest status
         types = {} if hardware and bag is None else {
-            f'{NAMESPACE}/dof_state': DofState, f'{NAMESPACE}/gap_state': DofState,
-            f'{NAMESPACE}/coil_command': CoilCommand,
-            **{f'{NAMESPACE}/{dof}/effort': DofEffort for dof in plan.controlled}}
+            qualified(DOF_STATE): DofState, qualified(GAP_STATE): DofState,
+            qualified(COIL_COMMAND): CoilCommand,
+            **{qualified(effort(dof)): DofEffort for dof in plan.controlled}}
         if not hardware:
-            types[f'{NAMESPACE}/truth'] = PlantTruth
+            types[qualified(TRUTH)] = PlantTruth
         if bag is not None:
             # Only the bag needs these: a topic nobody outside a container reads is not published
             # on DDS at all (maglev_common.executor), so without a bag they cost nothing.
-            types['/clock'] = Clock
-            types.update({f'{NAMESPACE}/{topic}': SensorSample for topic in plan.sensor_topics})
+            types[CLOCK] = Clock
+            types.update({qualified(topic): SensorSample for topic in plan.sensor_topics})
         clock_every = clock_period_samples(plan)
-        self.ledgers = {topic: TopicLedger(topic, clock_every if topic == '/clock' else 1) for topic in types}
+        self.ledgers = {topic: TopicLedger(topic, clock_every if topic == CLOCK else 1) for topic in types}
         # A driver's run is judged by the device's log, not by a record: its messages are only counted
         # and written to the bag (held in memory, the record would grow with every sample).
-        handlers = {} if hardware else dict(self.builder.handlers, **{f'{NAMESPACE}/truth': self._on_truth})
+        handlers = {} if hardware else dict(self.builder.handlers, **{qualified(TRUTH): self._on_truth})
         for topic, msg_type in types.items():
             if bag is not None:
-                publishers = CLOCK_QOS if topic == '/clock' else SAMPLE_QOS    # what the stages publish with
+                publishers = CLOCK_QOS if topic == CLOCK else SAMPLE_QOS    # what the stages publish with
                 bag.add_topic(topic, _type_name(msg_type), [offered_qos(publishers)])
             if in_process:
                 number = (lambda msg: stamp_sample(msg.clock.sec * 1_000_000_000 + msg.clock.nanosec, rate)) \
-                    if topic == '/clock' else (lambda msg: msg.sample)
+                    if topic == CLOCK else (lambda msg: msg.sample)
             else:
-                number = (lambda data: clock_sample(data, rate)) if topic == '/clock' else cdr_sample
+                number = (lambda data: clock_sample(data, rate)) if topic == CLOCK else cdr_sample
             node.create_subscription(msg_type, topic, self._callback(topic, msg_type, handlers.get(topic), number,
                                                                      raw=not in_process),
                                      SAMPLE_QOS, raw=not in_process, callback_group=callback_group)
         if bag is not None:
-            bag.add_topic('/diagnostics', _type_name(DiagnosticArray), [offered_qos(DIAGNOSTICS_QOS)])
+            bag.add_topic(DIAGNOSTICS, _type_name(DiagnosticArray), [offered_qos(DIAGNOSTICS_QOS)])
         if in_process:
-            node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics_message, SAMPLE_QOS,
+            node.create_subscription(DiagnosticArray, DIAGNOSTICS, self._on_diagnostics_message, SAMPLE_QOS,
                                      callback_group=callback_group)
         else:
-            node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics_raw, SAMPLE_QOS, raw=True,
+            node.create_subscription(DiagnosticArray, DIAGNOSTICS, self._on_diagnostics_raw, SAMPLE_QOS, raw=True,
                                      callback_group=callback_group)
         self.complete_through = -1
         self._at_floor = len(self.ledgers)
@@ -112,7 +113,7 @@ class GraphMonitor:
         self._published_progress = -2
         self._last = round(plan.duration_s * rate)
         if flow_control and not hardware:
-            self._progress = node.create_publisher(RecordProgress, 'record_progress', 10)
+            self._progress = node.create_publisher(RecordProgress, RECORD_PROGRESS, 10)
             # Re-said now and then: the plant may match after a progress message went out.
             node.create_timer(PROGRESS_REPEAT_S, self._publish_progress,
                               clock=RosClock(clock_type=ClockType.STEADY_TIME))
@@ -176,12 +177,12 @@ class GraphMonitor:
 
     def _on_diagnostics_raw(self, data):
         if self._bag is not None:
-            self._bag.write('/diagnostics', time.time_ns(), data)
+            self._bag.write(DIAGNOSTICS, time.time_ns(), data)
         self._on_diagnostics(deserialize_message(data, DiagnosticArray))
 
     def _on_diagnostics_message(self, msg):
         if self._bag is not None:
-            self._bag.write('/diagnostics', time.time_ns(), serialize_message(msg))
+            self._bag.write(DIAGNOSTICS, time.time_ns(), serialize_message(msg))
         self._on_diagnostics(msg)
 
     def _on_diagnostics(self, msg):

@@ -29,7 +29,7 @@ from maglev_bringup.nodes.monitor import GraphMonitor
 from maglev_bringup.simulate.record import RunRecord
 from maglev_common.executor import make_executor, spin_until
 from maglev_common.node import StopNode, profiling, write_callback_profile
-from maglev_common.topics import NAMESPACE
+from maglev_common.topics import DIAGNOSTICS, NAMESPACE
 from maglev_common.validation import ConfigError
 from maglev_plant.plant_node import EXIT_COMMAND_TIMEOUT, EXIT_DIVERGED, EXIT_RECORDER_TIMEOUT, EXIT_UNPHYSICAL
 
@@ -457,7 +457,7 @@ def run_rig(plan, out_dir, domain_id=None, composed=False, progress=None):
             if status.name.rsplit('/', 1)[-1] == plan.plant().name and values.get('final') == 'true':
                 final.setdefault('exit_status', int(values.get('exit_status', 0)))
                 final.setdefault('at', time.monotonic())
-    node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 100)
+    node.create_subscription(DiagnosticArray, DIAGNOSTICS, on_diagnostics, 100)
     try:
         start_logged(commands, logs_dir, env, processes, logs)
         plant = processes[plant_name]

@@ -45,7 +45,7 @@ from maglev_bringup.simulate.closed_loop import ClosedLoop
 from maglev_common.actuation import NEXT_TICK
 from maglev_common.executor import make_executor, spin_until
 from maglev_common.node import STALLED
-from maglev_common.topics import NAMESPACE
+from maglev_common.topics import DEVICE_LOG, DIAGNOSTICS, NAMESPACE, qualified
 
 from .cpu_time import process_tree
 from .fault_injection import FaultInjector
@@ -61,7 +61,7 @@ SILENT_S = 3.0   # a node without /diagnostics this long (they come every second
 #: controller's NaN, refused by the allocation, is what the driver's 30 ms command watchdog answers).
 CAUSE_WINDOW_S = 1.0
 RIG_SIDE = 'maglev_rig'         # the rig side's runner node of a split wall-clock run
-DEVICE_LOG_TOPIC = f'{NAMESPACE}/device_log'   # the device's log, rig side to control side, once per run
+DEVICE_LOG_TOPIC = qualified(DEVICE_LOG)   # the device's log, rig side to control side, once per run
 DEVICE_LOG_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
 DEVICE_LOG_TIMEOUT_S = 30.0     # the wait for the device log to cross, after the landing
@@ -157,16 +157,17 @@ def driver_parameters(plan, port, watchdog_s=None):
 def recorder_launch(scenario, bag_path):
     """The :mod:`~maglev_bringup.nodes.graph_recorder_node` of a composed graph recording ``scenario`` (path)
     into ``bag_path``, as a :class:`~maglev_bringup.compile.plan.NodeLaunch` for the container."""
-    return NodeLaunch(RECORDER, Role.RECORDER, 'maglev_bringup.nodes.graph_recorder_node:GraphRecorderNode',
-                      {'scenario': os.path.abspath(scenario), 'output': os.path.abspath(bag_path)}, 'diagnostics',
-                      'recorder')
+    return NodeLaunch(name=RECORDER, role=Role.RECORDER,
+                      plugin='maglev_bringup.nodes.graph_recorder_node:GraphRecorderNode',
+                      parameters={'scenario': os.path.abspath(scenario), 'output': os.path.abspath(bag_path)},
+                      topic='diagnostics', stage='recorder')
 
 
 def driver_launch(plan, port, watchdog_s=None):
     """The serial driver's :class:`~maglev_bringup.compile.plan.NodeLaunch`, in place of the plan's plant and sensor nodes."""
-    return NodeLaunch(DRIVER, Role.DRIVER, 'maglev_hardware.serial_driver_node:SerialDriverNode',
-                      driver_parameters(plan, port, watchdog_s), plan.sensor_topics[0], 'serial driver',
-                      'maglev_hardware', DRIVER)
+    return NodeLaunch(name=DRIVER, role=Role.DRIVER, plugin='maglev_hardware.serial_driver_node:SerialDriverNode',
+                      parameters=driver_parameters(plan, port, watchdog_s), topic=plan.sensor_topics[0],
+                      stage='serial driver', package='maglev_hardware', executable=DRIVER)
 
 
 def _emulator_command(scenario, link, log_path, options):
@@ -198,7 +199,7 @@ def _watch_loop(node, plan, result, streaming):
                 if status.message.startswith(STALLED):
                     stalled_s = next((float(kv.value) for kv in status.values if kv.key == 'last_stall_ms'), 0.0) / 1e3
                 result.reports.append(Report(time.monotonic(), name, ord(status.level), status.message, stalled_s))
-    node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 100)
+    node.create_subscription(DiagnosticArray, DIAGNOSTICS, on_diagnostics, 100)
 
     def on_first_sample(msg):
         streaming.append(time.monotonic())
@@ -483,7 +484,7 @@ def _exited(processes):
 def _graph_up(node, plan):
     """True once the driver and every stage of the graph publish their output topics (publishers,
     not subscriptions: inside a container the subscriptions served in-process have no DDS reader)."""
-    topics = [f'{NAMESPACE}/{topic}' for topic in plan.sensor_topics]
+    topics = [qualified(topic) for topic in plan.sensor_topics]
     topics += [stage_topic(n) for n in plan.nodes if n.role not in SIMULATED_ROLES]
     return all(node.count_publishers(topic) >= 1 for topic in topics)
 

@@ -18,7 +18,7 @@ from ament_index_python.packages import PackageNotFoundError, get_package_prefix
 
 from maglev_bringup.compile.scenario import config_dir
 from maglev_common.executor import spin_until
-from maglev_common.topics import NAMESPACE
+from maglev_common.topics import NAMESPACE, qualified
 
 from . import fastdds_shm
 
@@ -103,7 +103,7 @@ def write_params_file(path, node_name, parameters):
     """
     values = {k: v for k, v in parameters.items() if not (isinstance(v, list) and not v)}
     with open(path, 'w', encoding='utf-8') as stream:
-        yaml.safe_dump({f'{NAMESPACE}/{node_name}': {'ros__parameters': values}}, stream,
+        yaml.safe_dump({qualified(node_name): {'ros__parameters': values}}, stream,
                        sort_keys=True)
 
 

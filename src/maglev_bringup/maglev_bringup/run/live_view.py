@@ -16,6 +16,7 @@ and the record lose nothing.
 import sys
 
 from maglev_bringup.analysis.bag import typestore
+from maglev_common.topics import DIAGNOSTICS
 from maglev_common.validation import ConfigError, integer, require_module
 
 DEFAULT_PORT = 8765
@@ -126,7 +127,7 @@ def foxglove_layout(plan, namespace):
              plot('controlled coordinates and references', 'm or rad', coordinates),
              plot('coil commands', 'V', volts)]
     diagnostics = layouts.DiagnosticsSummaryPanel(title='stages', config=layouts.DiagnosticsSummaryConfig(
-        topic_to_render='/diagnostics', sort_by_level=True))
+        topic_to_render=DIAGNOSTICS, sort_by_level=True))
     return layouts.Layout(content=layouts.SplitContainer(direction='row', items=[
         layouts.SplitItem(proportion=2, content=layouts.SplitContainer(
             direction='column', items=[layouts.SplitItem(content=p) for p in plots])),

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from maglev_common.timebase import stamp_seconds
+from maglev_common.topics import COIL_COMMAND, DOF_STATE, GAP_STATE, NAMESPACE, TRUTH, effort, qualified
 
 
 @dataclass
@@ -82,16 +83,16 @@ class RecordBuilder:
         Namespace of the graph's topics.
     """
 
-    def __init__(self, dof_names, gap_names, controlled, namespace='/maglev'):
+    def __init__(self, dof_names, gap_names, controlled, namespace=NAMESPACE):
         self._controlled = list(controlled)
         self.record = RunRecord(list(dof_names), list(gap_names), self._controlled)
         self.last_truth = -1
         self._efforts = {}
-        self.handlers = {f'{namespace}/truth': self.on_truth,
-                         f'{namespace}/dof_state': self.on_dof_state,
-                         f'{namespace}/gap_state': self.on_gap_state,
-                         f'{namespace}/coil_command': self.on_command}
-        self.handlers.update({f'{namespace}/{dof}/effort': self.on_effort for dof in self._controlled})
+        self.handlers = {qualified(TRUTH, namespace): self.on_truth,
+                         qualified(DOF_STATE, namespace): self.on_dof_state,
+                         qualified(GAP_STATE, namespace): self.on_gap_state,
+                         qualified(COIL_COMMAND, namespace): self.on_command}
+        self.handlers.update({qualified(effort(dof), namespace): self.on_effort for dof in self._controlled})
 
     def on_truth(self, msg):
         add, k = self.record.add, msg.sample

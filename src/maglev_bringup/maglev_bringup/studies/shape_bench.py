@@ -23,6 +23,7 @@ import tempfile
 import time
 
 from maglev_common.coordinates import VEHICLE_DOFS
+from maglev_common.topics import CLOCK, NAMESPACE
 
 SAMPLES = 2000
 DOFS = VEHICLE_DOFS
@@ -88,14 +89,14 @@ def _node(name, inputs, outputs, plant):
 
     class Relay(Node):
         def __init__(self):
-            super().__init__(name, namespace='/maglev')
+            super().__init__(name, namespace=NAMESPACE)
             self.outputs = [(self.create_publisher(types[t], t, SAMPLE_QOS), types[t]) for t in outputs]
             self.held = {}
             self.done = Future()
             for topic in inputs:
                 self.create_subscription(types[topic], topic, self._input(topic), SAMPLE_QOS)
             if plant:
-                self.clock = self.create_publisher(Clock, '/clock', CLOCK_QOS)
+                self.clock = self.create_publisher(Clock, CLOCK, CLOCK_QOS)
                 self.k, self.first = 0, None
                 self.create_timer(0.2, self._start, clock=SteadyClock(clock_type=ClockType.STEADY_TIME))
 

@@ -12,6 +12,7 @@ from maglev_bringup.compile.scenario_fields import (fault_kind, plant_disturbanc
                                                     section, steps)
 from maglev_common.coordinates import CORNER_ACCELS, CORNER_GAPS, VEHICLE_DOFS, four_corner_geometry
 from maglev_common.parameters import resolve
+from maglev_common.topics import ACCELEROMETER_VOLTS, GAP_SENSOR_VOLTS, GAP_STATE, TRUTH
 from maglev_common.validation import finite, known_keys, positive, vector
 from maglev_controllers.config import ALLOCATION_DOFS
 from maglev_plant.config import PLANT_PARAMETERS, build_plant
@@ -60,16 +61,20 @@ def stages(spec, rig, settings):
     plant_values = resolve(PLANT_PARAMETERS, plant, 'plant_node')
     measurement_values = resolve(MEASUREMENT_PARAMETERS, measurement, 'measurement_node')
     nodes = [
-        NodeLaunch('plant_node', Role.PLANT, 'maglev_plant.plant_node:PlantNode', plant_values, 'truth',
-                   'plant', 'maglev_plant', 'plant_node'),
-        NodeLaunch('gap_sensor_node', Role.SENSOR, 'maglev_sensors.gap_sensor_node:GapSensorNode',
-                   resolve(GAP_SENSOR_PARAMETERS, gap_sensors, 'gap_sensor_node'), 'gap_sensors/volts',
-                   'gap sensors', 'maglev_sensors', 'gap_sensor_node'),
-        NodeLaunch('accelerometer_node', Role.SENSOR, 'maglev_sensors.accelerometer_node:AccelerometerNode',
-                   resolve(ACCELEROMETER_PARAMETERS, accelerometers, 'accelerometer_node'),
-                   'accelerometers/volts', 'accelerometers', 'maglev_sensors', 'accelerometer_node'),
-        NodeLaunch('measurement_node', Role.MEASUREMENT, 'maglev_sensors.measurement_node:MeasurementNode',
-                   measurement_values, 'gap_state', 'measurement', 'maglev_sensors', 'measurement_node'),
+        NodeLaunch(name='plant_node', role=Role.PLANT, plugin='maglev_plant.plant_node:PlantNode',
+                   parameters=plant_values, topic=TRUTH, stage='plant', package='maglev_plant',
+                   executable='plant_node'),
+        NodeLaunch(name='gap_sensor_node', role=Role.SENSOR, plugin='maglev_sensors.gap_sensor_node:GapSensorNode',
+                   parameters=resolve(GAP_SENSOR_PARAMETERS, gap_sensors, 'gap_sensor_node'), topic=GAP_SENSOR_VOLTS,
+                   stage='gap sensors', package='maglev_sensors', executable='gap_sensor_node'),
+        NodeLaunch(name='accelerometer_node', role=Role.SENSOR,
+                   plugin='maglev_sensors.accelerometer_node:AccelerometerNode',
+                   parameters=resolve(ACCELEROMETER_PARAMETERS, accelerometers, 'accelerometer_node'),
+                   topic=ACCELEROMETER_VOLTS, stage='accelerometers', package='maglev_sensors',
+                   executable='accelerometer_node'),
+        NodeLaunch(name='measurement_node', role=Role.MEASUREMENT,
+                   plugin='maglev_sensors.measurement_node:MeasurementNode', parameters=measurement_values,
+                   topic=GAP_STATE, stage='measurement', package='maglev_sensors', executable='measurement_node'),
     ]
     sensors = four_corner_geometry(measurement_values['sensor_lateral'], measurement_values['sensor_longitudinal'])
     # Start in equilibrium: each reference at the initial position (a corner's at its

@@ -11,11 +11,11 @@ from typing import Callable
 from maglev_bringup.compile.plan import NodeLaunch, RigModels, RigStages, Role, SensorStage
 from maglev_bringup.compile.scenario_fields import plant_disturbances, plant_run_values, refuse, rig_sections, section
 from maglev_common.parameters import resolve
+from maglev_common.topics import GAP_STATE, POSITION_SENSOR_VOLTS, TRUTH
 from maglev_common.validation import ConfigError, finite, known_keys
 from maglev_sensors.config import POSITION_MEASUREMENT_PARAMETERS, build_position_measurement
 
 SECTIONS = ('plant', 'position_sensors', 'measurement')
-SENSOR_TOPIC = 'position_sensors/volts'
 #: Measurement values a rig file may not set: they follow from the scenario and the sensors.
 DERIVED_MEASUREMENT_KEYS = ('control_rate_hz', 'channel_ids', 'dof_names', 'sensor_geometry', 'input_topic')
 
@@ -54,9 +54,10 @@ def measurement_values(rig, settings, lines, channel_ids, dof_names, geometry):
 
 def measurement_launch(values):
     """The position measurement's :class:`~maglev_bringup.compile.plan.NodeLaunch`."""
-    return NodeLaunch('position_measurement_node', Role.MEASUREMENT,
-                      'maglev_sensors.position_measurement_node:PositionMeasurementNode', values, 'gap_state',
-                      'measurement', 'maglev_sensors', 'position_measurement_node')
+    return NodeLaunch(name='position_measurement_node', role=Role.MEASUREMENT,
+                      plugin='maglev_sensors.position_measurement_node:PositionMeasurementNode', parameters=values,
+                      topic=GAP_STATE, stage='measurement', package='maglev_sensors',
+                      executable='position_measurement_node')
 
 
 def single_coil_stages(kind, spec, rig, settings, parts):
@@ -82,10 +83,10 @@ def single_coil_stages(kind, spec, rig, settings, parts):
     plant_executable, plant_plugin, plant_parameters = parts.plant
     plant_values = resolve(plant_parameters, plant, 'plant_node')
     nodes = [
-        NodeLaunch('plant_node', Role.PLANT, plant_plugin, plant_values, 'truth', 'plant', 'maglev_plant',
-                   plant_executable),
-        NodeLaunch(executable, Role.SENSOR, plugin, sensor, SENSOR_TOPIC, 'position sensor', 'maglev_sensors',
-                   executable),
+        NodeLaunch(name='plant_node', role=Role.PLANT, plugin=plant_plugin, parameters=plant_values, topic=TRUTH,
+                   stage='plant', package='maglev_plant', executable=plant_executable),
+        NodeLaunch(name=executable, role=Role.SENSOR, plugin=plugin, parameters=sensor, topic=POSITION_SENSOR_VOLTS,
+                   stage='position sensor', package='maglev_sensors', executable=executable),
         measurement_launch(measurement),
     ]
     start = plant_values['initial_position'][0]

@@ -10,13 +10,14 @@ from maglev_bringup.compile.plan import NodeLaunch, RigKind, RigStages, Role
 from maglev_bringup.compile.scenario_fields import plant_disturbances, plant_run_values, refuse, rig_sections, section
 from maglev_common.coordinates import CORNER_GAPS
 from maglev_common.parameters import resolve
+from maglev_common.topics import POSITION_SENSOR_VOLTS, TRUTH
 from maglev_common.validation import ConfigError, finite, known_keys
 from maglev_plant.config import PLATE_DOFS, PLATE_PLANT_PARAMETERS, build_plate_plant
 from maglev_plant.plate import point_geometry
 from maglev_sensors.barrier_sensor import barrier_calibration
 from maglev_sensors.config import BARRIER_PARAMETERS, build_barriers
 
-from .single_coil import SECTIONS, SENSOR_TOPIC, measurement_launch, measurement_values, position_sensor_models
+from .single_coil import SECTIONS, measurement_launch, measurement_values, position_sensor_models
 
 PLATE_GAPS = CORNER_GAPS[:3]
 
@@ -45,10 +46,13 @@ def stages(spec, rig, settings):
     measurement = measurement_values(rig, settings, [barrier_calibration(*w) for w in windows], PLATE_GAPS,
                                      PLATE_DOFS, [x for row in sensors for x in row])
     nodes = [
-        NodeLaunch('plant_node', Role.PLANT, 'maglev_plant.plant_node:PlatePlantNode', plant_values, 'truth',
-                   'plant', 'maglev_plant', 'plate_plant_node'),
-        NodeLaunch('barrier_sensor_node', Role.SENSOR, 'maglev_sensors.barrier_sensor_node:BarrierSensorNode',
-                   barrier, SENSOR_TOPIC, 'position sensors', 'maglev_sensors', 'barrier_sensor_node'),
+        NodeLaunch(name='plant_node', role=Role.PLANT, plugin='maglev_plant.plant_node:PlatePlantNode',
+                   parameters=plant_values, topic=TRUTH, stage='plant', package='maglev_plant',
+                   executable='plate_plant_node'),
+        NodeLaunch(name='barrier_sensor_node', role=Role.SENSOR,
+                   plugin='maglev_sensors.barrier_sensor_node:BarrierSensorNode', parameters=barrier,
+                   topic=POSITION_SENSOR_VOLTS, stage='position sensors', package='maglev_sensors',
+                   executable='barrier_sensor_node'),
         measurement_launch(measurement),
     ]
     # Start in equilibrium: references at the initial gaps and coordinates; a point loop's
