@@ -17,9 +17,9 @@ os.chdir(REPO)
 
 
 def pytest_collection_modifyitems(items):
-    """A test that is not ``graph``, ``realtime``, ``distributed`` or ``install`` is ``unit`` (pytest.ini)."""
+    """A test that is not ``graph``, ``realtime``, ``timing``, ``distributed`` or ``install`` is ``unit`` (pytest.ini)."""
     for item in items:
-        if not any(item.get_closest_marker(m) for m in ('graph', 'realtime', 'distributed', 'install')):
+        if not any(item.get_closest_marker(m) for m in ('graph', 'realtime', 'timing', 'distributed', 'install')):
             item.add_marker(pytest.mark.unit)
 
 

@@ -9,9 +9,9 @@ import pytest
 
 from maglev_bringup.run.pause_probe import THRESHOLD_S, Pause, PauseLog, PauseProbe
 
-pytestmark = pytest.mark.unit
 
-
+# The length of a real 0.3 s SIGSTOP, measured on the wall clock: a machine pause can lengthen it.
+@pytest.mark.timing
 def test_a_probe_stopped_for_0_3_s_logs_a_pause_of_0_3_s_at_that_time(tmp_path):
     with PauseProbe(str(tmp_path / 'pauses.json')) as probe:
         time.sleep(0.5)                 # started and sleeping
