@@ -1,4 +1,5 @@
-"""The hardware boundary: protocol, emulated device, lifecycle serial driver, the graph through them."""
+"""The wall-clock runner (maglev_bringup.run.hil): its verdicts and how it names failures, and runs of
+the graph through the lifecycle serial driver and the emulated device on the wall clock."""
 
 import json
 import os
@@ -10,100 +11,20 @@ import numpy as np
 import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from lifecycle_msgs.msg import State
-from lifecycle_msgs.srv import GetState
-from maglev_msgs.msg import CoilCommand, SensorSample
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.lifecycle import TransitionCallbackReturn
-from rclpy.parameter import Parameter
 from std_msgs.msg import Float64
 
 from maglev_bringup.run import hil as hil_runner
 from maglev_bringup.analysis.bag import read_messages
-from maglev_bringup.analysis.device_twin import device_twin
 from maglev_bringup.compile.scenario import compile_scenario
-from maglev_bringup.device.emulator import HANDSHAKE_TICKS
 from maglev_bringup.run.fault_injection import Fault
 from maglev_bringup.run.hil import _unmatched, closed_loop_window, realtime_stability, run_hil, settled_offset, summary
-from maglev_bringup.run.launcher import executable_path, udp_only
+from maglev_bringup.run.launcher import udp_only
 from maglev_common.node import StageDiagnostics
-from maglev_hardware import protocol as p
 from maglev_hardware.config import DRIVER_PARAMETERS
-from maglev_hardware.serial_driver_node import SerialDriverNode
 
 BALL = 'config/scenarios/mota_ball_redesign.yaml'
 DRIVER_NAME = 'serial_driver_node'
 VEHICLE = 'config/scenarios/costa_realtime.yaml'
-
-
-def test_frames_round_trip_and_damage_is_counted_not_fatal():
-    frames = [p.encode(p.SAMPLES, seq, p.samples_payload(seq, [seq, -seq, 4095])) for seq in range(5)]
-    stream = frames[0] + b'\x00\x13garbage' + frames[1]
-    bad = bytearray(frames[2])
-    bad[9] ^= 0xFF                                            # corrupted payload: CRC fails
-    stream += bytes(bad) + frames[4]                          # frame 3 lost
-    decoder = p.FrameDecoder()
-    out = []
-    for i in range(0, len(stream), 5):                        # delivered in arbitrary pieces
-        out += decoder.feed(stream[i:i + 5])
-    assert [f.seq for f in out] == [0, 1, 4]
-    assert p.parse_samples(out[2].payload) == (4, (4, -4, 4095))
-    assert decoder.stats.crc_errors == 1 and decoder.stats.lost_frames == 2 and decoder.stats.skipped_bytes >= 9
-    info = p.DeviceInfo(p.VERSION, 8, 4, 16, 16, 1000.0, (-10.0, 10.0), (0.0, 5.0))
-    assert p.parse_info(p.info_payload(info)) == info
-
-
-def test_converters_quantise_and_clip():
-    adc = p.Converter(-5.0, 5.0, 13, signed=True)             # seed 003's MultiQ-3 A/D
-    assert adc.to_code(-5.0) == -4096 and adc.to_code(5.0) == 4095 and adc.to_code(99.0) == 4095
-    assert abs(adc.to_volts(adc.to_code(1.234)) - 1.234) <= adc.lsb / 2
-    dac = p.Converter(0.0, 5.0, 12, signed=False)
-    assert dac.to_code(-1.0) == 0 and dac.to_code(5.0) == 4095
-
-
-def _device_loop(plan, fraction):
-    """The device's true sensor gaps over the plan's duration, its loop stepped in lockstep
-    (:func:`~maglev_bringup.analysis.device_twin.device_twin`) with every D/A command arriving ``fraction`` of a
-    period after its sample."""
-    return device_twin(plan, round(plan.duration_s * plan.control_rate_hz), fraction)['true_sensor_gaps']
-
-
-def test_the_device_path_levitates_the_vehicle_and_a_half_period_of_latency_does_not():
-    """Codes, converters and the arrival-time hold are right (the vehicle levitates with prompt commands);
-    the seed-001 loop at 125 Hz does not survive commands that arrive half a period late (docs/hardware.md)."""
-    plan = compile_scenario(VEHICLE, [('actuation', 'on_arrival')])
-    plan.control_rate_hz = 125.0
-    for node in plan.nodes:
-        if 'control_rate_hz' in node.parameters:
-            node.parameters['control_rate_hz'] = 125.0
-    prompt = _device_loop(plan, 0.0)
-    assert np.all((prompt > 4.0e-3) & (prompt < 6.5e-3))
-    assert np.allclose(prompt[-1], 5.5e-3, atol=0.4e-3)
-    assert np.min(_device_loop(plan, 0.5)) < 0.5e-3           # lost: on the rail
-
-
-def test_on_arrival_the_vehicle_at_250_hz_holds_commands_1_6_ms_into_the_period_and_is_lost_at_2_4_ms():
-    """What ``on_arrival`` actuation leaves to the graph's latency: the continuous design at 250 Hz, every
-    command arriving the same time after its sample: 1.6 ms (0.4 period) levitates, 2.4 ms (0.6 period)
-    puts a corner on the rail.  A graph one process per node answers 1.6-3.1 ms into the period (p50)."""
-    plan = compile_scenario(VEHICLE, [('actuation', 'on_arrival'), ('control_rate_hz', 250.0)])
-    held = _device_loop(plan, 0.4)
-    assert np.all((held > 4.0e-3) & (held < 6.5e-3))
-    assert np.min(_device_loop(plan, 0.6)) < 0.5e-3           # lost: on the rail
-
-
-def test_next_tick_the_device_path_does_not_depend_on_when_in_the_period_commands_arrive():
-    """The timing contract: with ``next_tick`` the command of tick k acts from tick k + 1, so commands
-    arriving at once or 0.9 of a period late give the same record, bit for bit, and it levitates
-    (``costa_realtime``, 500 Hz); the lockstep twin is that loop (maglev_bringup.analysis.device_twin)."""
-    plan = compile_scenario(VEHICLE)
-    assert plan.actuation == 'next_tick' and plan.control_rate_hz == 500.0
-    at_once, late_in_period = _device_loop(plan, 0.0), _device_loop(plan, 0.9)
-    np.testing.assert_array_equal(at_once, late_in_period)
-    assert np.all((at_once > 4.0e-3) & (at_once < 6.5e-3))
-    assert np.allclose(at_once[-1], 5.5e-3, atol=0.4e-3)
-    twin = device_twin(plan, 200, fraction=0.5)
-    np.testing.assert_array_equal(twin['sensor_volts'], device_twin(plan, 200)['sensor_volts'])
 
 
 def test_a_node_says_which_inputs_are_unmatched_and_the_runner_names_them():
@@ -288,164 +209,6 @@ def test_a_lost_device_ends_in_the_safe_state_without_a_crash(hil, faults, reaso
     errors = [(level, message) for level, message, _ in result.diagnostics if message.startswith(reason)]
     assert errors and errors[0][0] == b'\x02'                               # ERROR
     assert all(code in (0, None) for code in result.exit_codes.values()), result.exit_codes
-
-
-@pytest.fixture
-def ball_device(tmp_path):
-    """The ball's device emulator on a pty, and rclpy initialised for an in-process driver node:
-    yields the driver's parameter overrides for it (port, rate, channels, coils)."""
-    link = str(tmp_path / 'daq')
-    emulator = subprocess.Popen([executable_path('maglev_bringup', 'device_emulator'), '--scenario', BALL,
-                                 '--link', link], stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
-    try:
-        deadline = time.monotonic() + 20.0
-        while not os.path.lexists(link) and time.monotonic() < deadline:
-            time.sleep(0.05)
-        rclpy.init()
-        try:
-            yield [Parameter('port', value=link), Parameter('control_rate_hz', value=100.0),
-                   Parameter('channel_ids', value=['gap_1']), Parameter('channel_topics', value=['position_sensors/volts']),
-                   Parameter('coils', value=1), Parameter('safe_volts', value=[0.0]),
-                   Parameter('landing_volts', value=[0.0])]
-        finally:
-            rclpy.shutdown()
-    finally:
-        emulator.terminate()
-        emulator.wait(timeout=10)
-
-
-def _with(overrides, **values):
-    replaced = {name: Parameter(name, value=value) for name, value in values.items()}
-    return [replaced.pop(p.name, p) for p in overrides] + list(replaced.values())
-
-
-class DriverObserver:
-    """What a driver node shows from outside: its samples, its diagnostics, its lifecycle state."""
-
-    def __init__(self, driver):
-        self.node = rclpy.create_node('observer')
-        self.samples, self.messages = [], []
-        self.node.create_subscription(SensorSample, 'position_sensors/volts', lambda m: self.samples.append(m.sample),
-                                      1000)
-        self.node.create_subscription(DiagnosticArray, '/diagnostics',
-                                      lambda m: self.messages.extend(s.message for s in m.status), 100)
-        self._state = self.node.create_client(GetState, f'{driver.get_name()}/get_state')
-        self.executor = SingleThreadedExecutor()
-        for node in (driver, self.node):
-            self.executor.add_node(node)
-
-    def spin_until(self, condition, timeout_s=10.0):
-        deadline = time.monotonic() + timeout_s
-        while not condition() and time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.02)
-        return condition()
-
-    def state(self):
-        assert self.spin_until(self._state.service_is_ready), 'no get_state service'
-        future = self._state.call_async(GetState.Request())
-        assert self.spin_until(future.done), 'get_state did not answer'
-        return future.result().current_state.id
-
-    def destroy(self):
-        self.executor.shutdown()
-        self.node.destroy_node()
-
-
-@pytest.mark.graph
-def test_the_driver_refuses_a_device_that_does_not_match(ball_device):
-    """configure checks the device's INFO against the parameters and fails naming the mismatch."""
-    node = SerialDriverNode(parameter_overrides=_with(ball_device, channel_ids=['gap_1', 'gap_2'],
-                                                      channel_topics=['position_sensors/volts'] * 2))
-    observer = DriverObserver(node)
-    assert node.trigger_configure() == TransitionCallbackReturn.FAILURE
-    assert 'the device has 1 channels and 1 coils, the parameters expect 2 and 1' in node.diagnostics.message
-    assert observer.state() == State.PRIMARY_STATE_UNCONFIGURED
-    observer.destroy()
-    node.destroy_node()
-
-
-@pytest.mark.graph
-def test_the_driver_streams_again_after_deactivate_and_activate(ball_device):
-    """Lifecycle cycling against the emulated device: configure, activate (samples stream), deactivate
-    (lands, STOP), activate again (a second session streams from where the device's clock is), cleanup."""
-    node = SerialDriverNode(parameter_overrides=_with(ball_device, landing_ramp_s=0.1, landing_hold_s=0.1))
-    observer = DriverObserver(node)
-    assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS
-    sessions = []
-    for _ in range(2):
-        observer.samples.clear()
-        assert node.trigger_activate() == TransitionCallbackReturn.SUCCESS
-        assert observer.spin_until(lambda: len(observer.samples) > 20), 'no samples streamed'
-        sessions.append((observer.samples[0], observer.samples[-1]))
-        before = len(observer.messages)
-        assert node.trigger_deactivate() == TransitionCallbackReturn.SUCCESS
-        assert observer.spin_until(lambda: 'landed, coils off' in observer.messages[before:]), observer.messages
-    assert sessions[1][0] > sessions[0][1]   # the device's clock ran on between the sessions
-    assert not [m for m in observer.messages if m.startswith('safe state')]
-    assert node.trigger_cleanup() == TransitionCallbackReturn.SUCCESS
-    assert observer.state() == State.PRIMARY_STATE_UNCONFIGURED
-    observer.destroy()
-    node.destroy_node()
-
-
-def _first_safe_state(ball_device, answers):
-    """The driver on the emulated ball, beside an ``allocation_node`` that answers each sample for which
-    ``answers(sample)`` is true: the first safe-state message on the driver's /diagnostics."""
-    node = SerialDriverNode(parameter_overrides=ball_device)
-    observer = DriverObserver(node)
-    allocation = rclpy.create_node('allocation_node')
-    commands = allocation.create_publisher(CoilCommand, 'coil_command', 10)
-
-    def answer(msg):
-        if answers(msg.sample):
-            commands.publish(CoilCommand(sample=msg.sample, volts=[0.0]))
-    allocation.create_subscription(SensorSample, 'position_sensors/volts', answer, 10)
-    observer.executor.add_node(allocation)
-    try:
-        assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS
-        assert node.trigger_activate() == TransitionCallbackReturn.SUCCESS
-        assert observer.spin_until(lambda: [m for m in observer.messages if m.startswith('safe state')]), \
-            observer.messages
-        return next(m for m in observer.messages if m.startswith('safe state'))
-    finally:
-        node.trigger_deactivate()
-        observer.destroy()
-        allocation.destroy_node()
-        node.destroy_node()
-
-
-@pytest.mark.graph
-def test_the_command_watchdog_names_the_last_tick_commanded_and_who_publishes_the_commands(ball_device):
-    """A graph that answers 100 samples and then falls silent: the driver latches its safe state, and the
-    reason says which tick was commanded last, where the device was, and which node owes the commands."""
-    answered = []
-
-    def first_hundred(sample):
-        if len(answered) < 100:     # (the watchdog arms after 25 answered in time)
-            answered.append(sample)
-            return True
-        return False
-    reason = _first_safe_state(ball_device, first_hundred)
-    match = re.fullmatch(r'safe state: no coil command for 30 ms \(the last for tick (\d+), the device at tick '
-                         r'(\d+), \d+ stale since; published by allocation_node\)', reason)
-    assert match, reason
-    last, device = map(int, match.groups())
-    assert last in answered and device >= last + 2      # 30 ms at 100 Hz: 3 ticks, give or take one
-
-
-@pytest.mark.graph
-def test_a_loop_that_misses_a_third_of_its_deadlines_is_landed_naming_the_count(ball_device):
-    """An allocation that answers two samples in three: no command stops for 30 ms, but a third of the
-    ticks hold the previous command a period longer, above max_missed_fraction (20 %) of a 0.5 s window
-    (50 ticks at 100 Hz): the driver latches its safe state and says how many it missed, and who owes them.
-    (The start handshake's ticks are all answered: the device's clock starts once they are.)"""
-    reason = _first_safe_state(ball_device, lambda sample: sample < HANDSHAKE_TICKS or sample % 3 != 0)
-    match = re.fullmatch(r'safe state: the loop missed (\d+) of its last 50 deadlines \((\d+)%, at most 20%: no '
-                         r'command for the tick before the next sample\) \(the last for tick \d+, the device at tick '
-                         r'\d+, \d+ stale since; published by allocation_node\)', reason)
-    assert match, reason
-    missed, percent = map(int, match.groups())
-    assert 11 <= missed <= 50 and percent == round(100 * missed / 50)   # just over 10, or a third: ~17
 
 
 class _Subscriber:
