@@ -8,6 +8,7 @@ import subprocess
 
 import pytest
 
+import pauses
 from maglev_bringup.studies.two_hosts import NoNamespaces, run_split, two_hosts
 
 pytestmark = pytest.mark.graph
@@ -62,26 +63,39 @@ def test_a_split_run_names_what_it_needs_and_never_widens_discovery(scenario_fil
 @pytest.mark.realtime
 def test_a_wall_clock_run_split_across_two_hosts_levitates_and_records_everything(namespaces, tmp_path):
     """The driver and the device on the rig host, the controllers and the lifecycle manager on the
-    other: the device's log crosses to the control side, which judges the run by it.  Up to three runs
-    to get one that the machine held (a stall of a busy two-core machine trips the 30 ms watchdogs and
-    lands the ball early); the last one is checked, and the whole-run figures only if it levitated."""
-    for attempt in range(3):
-        out = tmp_path / f'run{attempt}'
-        (rig_code, rig_output), (control_code, control_output) = run_split(
-            namespaces, os.path.join('config', 'scenarios', 'mota_ball_redesign.yaml'), str(out),
-            ['--realtime', '--composed'])
-        metrics = json.loads((out / 'control' / 'metrics.json').read_text())
-        if metrics['stable']:
-            break
+    other: the device's log crosses to the control side, which judges the run by it; the ball must
+    levitate.  A stall of the machine (a hypervisor stopping every process) trips the 30 ms watchdogs
+    and lands the ball early: an attempt that did not levitate is run again only if the pause probe
+    saw the machine pause while its loop ran (test/pauses.py), else the test fails with its reason."""
+    scenario = os.path.join('config', 'scenarios', 'mota_ball_redesign.yaml')
+
+    def attempt(n):
+        out = tmp_path / f'run{n}'
+        rig, control = run_split(namespaces, scenario, str(out), ['--realtime', '--composed'])
+        path = out / 'control' / 'metrics.json'
+        metrics = json.loads(path.read_text()) if path.exists() else None
+        return out, rig, control, metrics
+
+    def judge(run):
+        out, (rig_code, rig_output), (control_code, control_output), metrics = run
+        if metrics is None:
+            return False, f'the control side wrote no metrics.json (exit {control_code}): {control_output[-2000:]}', None
+        rig_log = out / 'rig' / 'device.json'
+        window = pauses.device_window(json.loads(rig_log.read_text())) if rig_log.exists() else None
+        return bool(metrics.get('stable')), metrics.get('failure') or metrics.get('stability'), window
+    # Retried only after an attempt during whose loop the pause probe saw the machine pause (a fair
+    # retry: the watchdogs did their job); an attempt lost with no machine pause fails here at once.
+    out, (rig_code, rig_output), (control_code, control_output), metrics = pauses.until_held(
+        attempt, judge, tmp_path, 'the split wall-clock run levitating')
+    assert metrics['stable']
     assert rig_code == 0, rig_output
-    # The exit status follows the verdict.
-    assert control_code == (0 if metrics['stable'] else 1), control_output
+    assert control_code == 0, control_output       # the exit status follows the verdict
     assert metrics['nodes'] == 'control' and metrics['mode'] == 'realtime, composed, control side'
     # The device's log is the rig host's, the same on both sides; the latency figures come from it.
     rig_log = json.loads((out / 'rig' / 'device.json').read_text())
     assert json.loads((out / 'control' / 'device.json').read_text()) == rig_log
     assert 'landing_wall_s' in rig_log
-    assert metrics['timing']['samples'] > (600 if metrics['stable'] else 0)
+    assert metrics['timing']['samples'] > 600
     # Every message of every node, the driver's across the link included, is in the control side's bag.
     assert metrics['messages']['/maglev/position_sensors/volts']['recorded'] > 600
     assert all(m['recorded'] == m['published'] for m in metrics['messages'].values()), metrics['messages']
