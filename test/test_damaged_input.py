@@ -91,7 +91,7 @@ BUILDERS = {
     'position_measurement_node': (sensors.POSITION_MEASUREMENT_PARAMETERS, sensors.build_position_measurement),
     'allocation_node': (controllers.ALLOCATION_PARAMETERS, controllers.build_allocation),
     'serial_driver_node': (hardware.DRIVER_PARAMETERS, hardware.check_driver),
-    **{t.executable: (t.parameters, t.build) for t in controllers.CONTROLLER_TYPES.values()},
+    **{t.executable: (t.parameters, t.build) for t in controllers.controller_types().values()},
 }
 
 

@@ -9,6 +9,7 @@ everything from its ``RIG_KIND``.
 
 import json
 import os
+import re
 import subprocess
 import sys
 
@@ -82,12 +83,13 @@ def test_the_toy_rig_compiles_to_its_own_nodes_and_models(toy_scenario):
 def test_an_unknown_or_broken_rig_kind_is_a_named_error(private_config, tmp_path, monkeypatch):
     from maglev_bringup.compile.scenario import compile_scenario
     monkeypatch.syspath_prepend(HERE)
-    for kind, message in (('laser_bal', "'laser_bal' is not a built-in rig kind"),
+    for kind, message in (('laser_bal', "'laser_bal' is not a registered rig kind (entry points maglev.rig_kinds: "
+                                        "ems_vehicle, levitated_ball, pivoted_beam, triangular_plate)"),
                           ('toy_rigs.nowhere', "cannot import the rig kind module 'toy_rigs.nowhere'"),
                           ('maglev_bringup.compile.plan', "module 'maglev_bringup.compile.plan' defines no RIG_KIND")):
         (private_config / 'rigs' / 'laser_ball.yaml').write_text(yaml.safe_dump(dict(RIG, kind=kind)))
         path = tmp_path / 'scenario.yaml'
         path.write_text(yaml.safe_dump(SCENARIO))
-        with pytest.raises(ConfigError, match=r'rig\.kind: ' + message.replace('.', r'\.')):
+        with pytest.raises(ConfigError, match=r'rig\.kind: ' + re.escape(message)):
             compile_scenario(str(path))
     assert 'toy_rigs.nowhere' not in sys.modules

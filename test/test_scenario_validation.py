@@ -108,7 +108,8 @@ def test_controller_type_and_the_set_shape_are_checked(private_config):
     text = controllers.read_text()
     controllers.write_text(text.replace('heave: {type: hinf', 'heave: {type: lqg'))
     assert _error('config/scenarios/costa_sensor_offset_hinf.yaml') == \
-        "controllers.controllers.heave.type: 'lqg' is not one of 'rlq', 'hinf', 'state_feedback', 'pid', 'lead'"
+        "controllers.controllers.heave.type: 'lqg' is not a registered controller type " \
+        "(entry points maglev.controller_types: hinf, lead, pid, rlq, state_feedback)"
     controllers.write_text(text.replace('dofs: [heave, roll, pitch]', 'dofs: [heave, roll]'))
     assert _error('config/scenarios/costa_sensor_offset_hinf.yaml').startswith(
         "controllers.dofs: ['heave', 'roll'] is not a controller set of the ems_vehicle rig")

@@ -42,5 +42,13 @@ setup(
             'recorder_node = maglev_bringup.nodes.recorder_node:main',
             'device_emulator = maglev_bringup.device.emulator:main',
         ],
+        # The rig kinds a rig file names (kind: <name>); another package adds its own to this group
+        # (docs/extending.md).
+        'maglev.rig_kinds': [
+            'ems_vehicle = maglev_bringup.compile.rigs.ems_vehicle:RIG_KIND',
+            'levitated_ball = maglev_bringup.compile.rigs.levitated_ball:RIG_KIND',
+            'pivoted_beam = maglev_bringup.compile.rigs.pivoted_beam:RIG_KIND',
+            'triangular_plate = maglev_bringup.compile.rigs.triangular_plate:RIG_KIND',
+        ],
     },
 )

@@ -27,5 +27,14 @@ setup(
             'lead_node = maglev_controllers.lead_node:main',
             'allocation_node = maglev_controllers.allocation_node:main',
         ],
+        # The controller types a controller set names (type: <name>); another package adds its own
+        # to this group (docs/extending.md).
+        'maglev.controller_types': [
+            'rlq = maglev_controllers.config:RLQ_TYPE',
+            'hinf = maglev_controllers.config:HINF_TYPE',
+            'state_feedback = maglev_controllers.config:STATE_FEEDBACK_TYPE',
+            'pid = maglev_controllers.config:PID_TYPE',
+            'lead = maglev_controllers.config:LEAD_TYPE',
+        ],
     },
 )

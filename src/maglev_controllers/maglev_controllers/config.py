@@ -21,6 +21,7 @@ from typing import Callable, NamedTuple
 
 import numpy as np
 
+from maglev_common import plugins
 from maglev_common.actuation import ACTUATIONS, NEXT_TICK, ON_ARRIVAL
 from maglev_common.coordinates import CORNER_GAPS, VEHICLE_DOFS, four_corner_geometry
 from maglev_common.parameters import ParameterSpec as P
@@ -42,14 +43,20 @@ class BuiltController(NamedTuple):
 
 
 class ControllerType(NamedTuple):
-    """A controller ``type`` of a controller set: its node and how its law is built."""
+    """A controller ``type`` of a controller set: its node and how its law is built.
 
-    executable: str      # console script of maglev_controllers
+    Registered by name in the entry-point group ``maglev.controller_types``
+    (:func:`controller_types`); ``package`` is the package whose console script ``executable``
+    is: ``None`` is the top-level package of ``plugin``.
+    """
+
+    executable: str      # console script of the node (in package)
     plugin: str          # 'module:Class' of the node
     parameters: list     # ParameterSpec of the node
     build: Callable      # build(validated values) -> BuiltController
     next_tick: bool      # designs for actuation: next_tick (the one-period delay); else on_arrival only
     hand_over: Callable = None   # hand_over(validated values) -> values with the runner's design; None: none
+    package: str = None  # the package of executable; None: plugin's top-level package
 
 
 def state_topic(dof):
@@ -57,9 +64,11 @@ def state_topic(dof):
     return GAP_STATE if dof in CORNER_GAPS else DOF_STATE
 
 
-def _loop_parameters(inertia_description, actuation=ON_ARRIVAL):
+def loop_parameters(inertia_description, actuation=ON_ARRIVAL):
     """Parameters every per-DOF controller node has (the coordinate, rate, timing, start and reference);
-    ``actuation`` is the default of the node's ``actuation``."""
+    ``actuation`` is the default of the node's ``actuation``.  The scenario compiler sets them for each
+    controller it adds (``initial_effort`` only if the type has it); a controller type of another
+    package starts its :class:`ParameterSpec` list with them."""
     return [
         P('actuation', actuation, 'when the plant applies the command of sample k: next_tick (at tick k+1: the '
           'design includes the one-period delay) or on_arrival (at once: the continuous design)',
@@ -77,7 +86,7 @@ def _loop_parameters(inertia_description, actuation=ON_ARRIVAL):
         P('reference_steps.ramps_s', [], 'ramp duration to each value (empty or 0: steps)', 's', 0.0, 1e6),
     ]
 
-RLQ_PARAMETERS = _loop_parameters('mass (heave; M/4 for a corner) or moment of inertia of the DOF '
+RLQ_PARAMETERS = loop_parameters('mass (heave; M/4 for a corner) or moment of inertia of the DOF '
                                   'used in the design', NEXT_TICK) + [
     P('auxiliary_zero', -32.0, 'double auxiliary zero of the root-square-locus design', 'rad/s', -1e4, -1e-9),
     P('inverse_rho', 184000.0, '1/rho, the gain of the root-square locus', '', 1e-12, 1e15),
@@ -93,7 +102,7 @@ RLQ_PARAMETERS = _loop_parameters('mass (heave; M/4 for a corner) or moment of i
       'control_rate_hz the gains were designed for (the node refuses them if its own differ)'),
 ]
 
-HINF_PARAMETERS = _loop_parameters('mass or moment of inertia of the DOF: the plant 1/(I s^2) for which '
+HINF_PARAMETERS = loop_parameters('mass or moment of inertia of the DOF: the plant 1/(I s^2) for which '
                                    'K_c is chosen') + [
     P('gain_rule', 'max_phase_margin', 'max_phase_margin: K_c of maximum phase margin on the plant 1/(I s^2) '
       '(the seed does not print K_c); explicit: gain as given', choices=('max_phase_margin', 'explicit')),
@@ -127,7 +136,9 @@ ALLOCATION_PARAMETERS = [
 ]
 
 
-def _reference(values, node):
+def reference_schedule(values, node):
+    """The reference :class:`~maglev_common.schedule.StepSchedule` of a controller node from its validated
+    :func:`loop_parameters` values (``node`` names the fields in errors)."""
     return StepSchedule(f'{node}.reference_steps', values['reference'], values['reference_steps.times_s'],
                         values['reference_steps.values'], values['reference_steps.ramps_s'])
 
@@ -214,7 +225,7 @@ def build_rlq(values):
                            closed_loop_poles=poles if next_tick else loop_poles(gains, values['inertia'], sign),
                            period_s=1.0 / rate if next_tick else None)
     controller = RlqController(gains, rate, values['initial_effort'])
-    return BuiltController(controller, design, _reference(values, 'rlq_node'))
+    return BuiltController(controller, design, reference_schedule(values, 'rlq_node'))
 
 
 def hand_over_rlq(values):
@@ -257,10 +268,10 @@ def build_hinf(values):
         gain = choice.gain
     controller = HinfController(gain, dof_input_sign(values['dof']), values['control_rate_hz'],
                                 values['initial_effort'])
-    return BuiltController(controller, choice, _reference(values, 'hinf_node'))
+    return BuiltController(controller, choice, reference_schedule(values, 'hinf_node'))
 
 
-STATE_FEEDBACK_PARAMETERS = [p for p in _loop_parameters('', NEXT_TICK) if p.name not in ('inertia', 'initial_effort')] + [
+STATE_FEEDBACK_PARAMETERS = [p for p in loop_parameters('', NEXT_TICK) if p.name not in ('inertia', 'initial_effort')] + [
     P('mass', 0.04, 'ball mass of the design model (seed 002)', 'kg', 0.0, 100.0),
     P('force_constant', 1e-4, 'k of F = k (i / x)^2 of the design model', 'N m^2/A^2', 0.0, 10.0),
     P('coil_resistance', 1.2, 'R of the design model', 'ohm', 0.0, 1e4),
@@ -303,7 +314,7 @@ def build_state_feedback(values):
         raise ConfigError('state_feedback_node.control_rate_hz', error.message) from None
     controller = ObserverStateFeedback(design, values['equilibrium_gap'], values['coil_resistance'] * i0,
                                        values['min_volts'], values['max_volts'])
-    return BuiltController(controller, design, _reference(values, 'state_feedback_node'))
+    return BuiltController(controller, design, reference_schedule(values, 'state_feedback_node'))
 
 
 def build_allocation(values):
@@ -341,7 +352,7 @@ def build_allocation(values):
                                   values['negative_force'])
 
 
-PID_PARAMETERS = [p for p in _loop_parameters('') if p.name not in ('inertia', 'initial_effort')] + [
+PID_PARAMETERS = [p for p in loop_parameters('') if p.name not in ('inertia', 'initial_effort')] + [
     P('kp', 37.15, 'proportional gain on the error in sensor volts (seed 000 tuning 3)', 'V/V', -1e6, 1e6),
     P('ki', 87.09, 'integral gain', 'V/(V s)', 0.0, 1e6),
     P('kd', 3.82, 'derivative gain (on the measurement)', 'V s/V', 0.0, 1e6),
@@ -385,10 +396,10 @@ def build_pid(values):
     controller = PidController(values['kp'], values['ki'], values['kd'], values['sensor_gain'],
                                values['control_rate_hz'], values['derivative_cutoff_rad_s'], bias,
                                values['min_volts'], values['max_volts'])
-    return BuiltController(controller, design, _reference(values, 'pid_node'))
+    return BuiltController(controller, design, reference_schedule(values, 'pid_node'))
 
 
-LEAD_PARAMETERS = _loop_parameters('mass or moment of inertia of the coordinate (design: modal)') + [
+LEAD_PARAMETERS = loop_parameters('mass or moment of inertia of the coordinate (design: modal)') + [
     P('design', 'explicit', 'explicit (gain, zero_rad_s, pole_rad_s as given: the seed-003 point loops) or '
       'modal (designed on inertia, a pure inertia behind the exact-inverse allocation, for the closed-loop '
       'poles of the seed\'s 1-DOF loop at seed_point_gain)', choices=('explicit', 'modal')),
@@ -421,25 +432,54 @@ def build_lead(values):
         gain, zero, pole = design.gain, design.zero, design.pole
     controller = LeadCompensator(gain, zero, pole, values['control_rate_hz'], values['initial_effort'],
                                  values['min_effort'], values['max_effort'])
-    return BuiltController(controller, design, _reference(values, 'lead_node'))
+    return BuiltController(controller, design, reference_schedule(values, 'lead_node'))
 
 
-#: Controller ``type`` of a controller set -> its node and law.
-CONTROLLER_TYPES = {
-    'rlq': ControllerType('rlq_node', 'maglev_controllers.rlq_node:RlqNode', RLQ_PARAMETERS, build_rlq, True,
-                          hand_over_rlq),
-    'hinf': ControllerType('hinf_node', 'maglev_controllers.hinf_node:HinfNode', HINF_PARAMETERS, build_hinf, False),
-    'state_feedback': ControllerType('state_feedback_node', 'maglev_controllers.state_feedback_node:StateFeedbackNode',
-                                     STATE_FEEDBACK_PARAMETERS, build_state_feedback, True),
-    'pid': ControllerType('pid_node', 'maglev_controllers.pid_node:PidNode', PID_PARAMETERS, build_pid, False),
-    'lead': ControllerType('lead_node', 'maglev_controllers.lead_node:LeadNode', LEAD_PARAMETERS, build_lead, False),
-}
+# The built-in controller types, registered in maglev_controllers' setup.py (entry points
+# maglev.controller_types): a controller set's ``type`` finds them as it finds any other.
+RLQ_TYPE = ControllerType('rlq_node', 'maglev_controllers.rlq_node:RlqNode', RLQ_PARAMETERS, build_rlq, True,
+                          hand_over_rlq)
+HINF_TYPE = ControllerType('hinf_node', 'maglev_controllers.hinf_node:HinfNode', HINF_PARAMETERS, build_hinf, False)
+STATE_FEEDBACK_TYPE = ControllerType('state_feedback_node', 'maglev_controllers.state_feedback_node:StateFeedbackNode',
+                                     STATE_FEEDBACK_PARAMETERS, build_state_feedback, True)
+PID_TYPE = ControllerType('pid_node', 'maglev_controllers.pid_node:PidNode', PID_PARAMETERS, build_pid, False)
+LEAD_TYPE = ControllerType('lead_node', 'maglev_controllers.lead_node:LeadNode', LEAD_PARAMETERS, build_lead, False)
+
+
+@functools.cache
+def controller_types():
+    """Controller ``type`` name -> :class:`ControllerType`: every entry of the entry-point group
+    ``maglev.controller_types`` of the installed distributions, loaded once (the built-in types are
+    this package's; :mod:`maglev_common.plugins`).  An entry that cannot be loaded or is not a
+    :class:`ControllerType` is a :class:`ConfigError` naming it and its distribution."""
+    loaded = {}
+    for name, entry in plugins.entries(plugins.CONTROLLER_TYPES_GROUP).items():
+        controller_type = plugins.load(entry, ControllerType)
+        if controller_type.package is None:
+            controller_type = controller_type._replace(package=controller_type.plugin.split('.')[0].split(':')[0])
+        loaded[name] = controller_type
+    return loaded
+
+
+def controller_type(name, field_name='type'):
+    """The registered :class:`ControllerType` called ``name``; an unknown name is a :class:`ConfigError`
+    of ``field_name`` listing the registered types."""
+    types = controller_types()
+    if not isinstance(name, str) or name not in types:
+        raise plugins.unknown(field_name, name, plugins.CONTROLLER_TYPES_GROUP, types, 'controller type')
+    return types[name]
+
+
+def controller_type_of(plugin):
+    """The registered :class:`ControllerType` whose node is ``plugin`` ('module:Class')."""
+    for candidate in controller_types().values():
+        if candidate.plugin == plugin:
+            return candidate
+    raise ValueError(f'no registered controller type has the node {plugin!r}; the types are '
+                     f'{sorted(controller_types())}')
 
 
 def build_controller(plugin, values):
-    """The :class:`BuiltController` of the controller node ``plugin`` ('module:Class', as in
-    :data:`CONTROLLER_TYPES`) from its validated parameter ``values``."""
-    for controller_type in CONTROLLER_TYPES.values():
-        if controller_type.plugin == plugin:
-            return controller_type.build(values)
-    raise ValueError(f'no controller type has the node {plugin!r}; the types are {sorted(CONTROLLER_TYPES)}')
+    """The :class:`BuiltController` of the controller node ``plugin`` ('module:Class', as in its
+    :class:`ControllerType`) from its validated parameter ``values``."""
+    return controller_type_of(plugin).build(values)

@@ -11,20 +11,23 @@ as YAML doubles (``repr``, which reads back exactly), so the node runs bit for b
 have designed.  Started by itself without them (``ros2 run maglev_controllers rlq_node -p ...``)
 a node designs on its own.
 
-A controller type hands over through its ``ControllerType.hand_over``
-(:data:`maglev_controllers.config.CONTROLLER_TYPES`).
+A controller type hands over through its ``ControllerType.hand_over`` (the registered types:
+:func:`maglev_controllers.config.controller_types`).
 """
 
-from maglev_controllers.config import CONTROLLER_TYPES
+from maglev_controllers.config import controller_types
 from maglev_sensors.config import hand_over_measurement
 
-#: Node plugin (``module:Class``) -> ``hand_over(values) -> values`` with the runner's design.
-HAND_OVERS = {**{t.plugin: t.hand_over for t in CONTROLLER_TYPES.values() if t.hand_over},
-              'maglev_sensors.measurement_node:MeasurementNode': hand_over_measurement}
+
+def hand_overs():
+    """Node plugin (``module:Class``) -> ``hand_over(values) -> values`` with the runner's design: the
+    registered controller types' that have one, and the measurement node's."""
+    return {**{t.plugin: t.hand_over for t in controller_types().values() if t.hand_over},
+            'maglev_sensors.measurement_node:MeasurementNode': hand_over_measurement}
 
 
 def handed_over(launch):
     """The parameter values of ``launch`` (a :class:`~maglev_bringup.compile.plan.NodeLaunch`) with the design
-    its node would make at start-up made here instead, if its plugin has one in :data:`HAND_OVERS`."""
-    hand_over = HAND_OVERS.get(launch.plugin)
+    its node would make at start-up made here instead, if its plugin has one in :func:`hand_overs`."""
+    hand_over = hand_overs().get(launch.plugin)
     return dict(launch.parameters if hand_over is None else hand_over(launch.parameters))

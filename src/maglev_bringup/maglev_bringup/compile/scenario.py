@@ -21,7 +21,8 @@ from maglev_common.actuation import NEXT_TICK, ON_ARRIVAL, actuation_mode
 from maglev_common.parameters import resolve
 from maglev_common.topics import COIL_COMMAND, effort
 from maglev_common.validation import ConfigError, choice, in_range, known_keys, positive, vector
-from maglev_controllers.config import ALLOCATION_PARAMETERS, CONTROLLER_TYPES
+from maglev_controllers.config import ALLOCATION_PARAMETERS, controller_types
+from maglev_controllers.config import controller_type as registered_controller_type
 
 from .overrides import DOCUMENT_PREFIXES, apply_edits, unaliased
 from .plan import GraphPlan, NodeLaunch, Role, RunSettings
@@ -215,8 +216,8 @@ def compile_documents(spec, rig, ctrl, default_name):
         if dof not in controllers:
             raise ConfigError(f'controllers.controllers.{dof}', f'is required: the set controls {controlled}')
         values = section('controllers.controllers', controllers, dof)
-        type_name = choice(f'controllers.controllers.{dof}.type', values.pop('type', 'rlq'), tuple(CONTROLLER_TYPES))
-        controller_type = CONTROLLER_TYPES[type_name]
+        type_name = values.pop('type', 'rlq')
+        controller_type = registered_controller_type(type_name, f'controllers.controllers.{dof}.type')
         times, reference_steps, ramps = steps(f'references.{dof}', references.get(dof, []), 'value', ramps=True)
         values.update({'dof': dof, 'control_rate_hz': rate, 'actuation': actuation, 'reference': stages.start[dof],
                        'reference_steps.times_s': times, 'reference_steps.values': reference_steps,
@@ -230,7 +231,7 @@ def compile_documents(spec, rig, ctrl, default_name):
         name = f'{dof}_{type_name}'
         nodes.append(NodeLaunch(name=name, role=Role.CONTROLLER, plugin=controller_type.plugin,
                                 parameters=resolve(controller_type.parameters, values, name), topic=effort(dof),
-                                stage=f'{dof} controller', package='maglev_controllers',
+                                stage=f'{dof} controller', package=controller_type.package,
                                 executable=controller_type.executable, dof=dof))
     allocation = section('controllers', ctrl, 'allocation')
     expected = methods[tuple(controlled)]
@@ -266,9 +267,9 @@ def _actuation(spec, ctrl):
     types = {}
     for dof, values in (ctrl.get('controllers') or {}).items():
         type_name = values.get('type', 'rlq') if isinstance(values, dict) else 'rlq'
-        if type_name in CONTROLLER_TYPES:
+        if isinstance(type_name, str) and type_name in controller_types():
             types[dof] = type_name
-    unable = {dof: t for dof, t in types.items() if not CONTROLLER_TYPES[t].next_tick}
+    unable = {dof: t for dof, t in types.items() if not controller_types()[t].next_tick}
     if 'actuation' not in spec:
         return ON_ARRIVAL if unable else NEXT_TICK
     actuation = actuation_mode('actuation', spec['actuation'])
@@ -276,7 +277,7 @@ def _actuation(spec, ctrl):
         dof, type_name = next(iter(unable.items()))
         raise ConfigError('actuation', f'next_tick: the {dof} controller is of type {type_name}, which cannot be '
                                        'designed for the one-period delay (types that can: '
-                                       f'{sorted(t for t, c in CONTROLLER_TYPES.items() if c.next_tick)}); '
+                                       f'{sorted(t for t, c in controller_types().items() if c.next_tick)}); '
                                        'use actuation: on_arrival')
     return actuation
 

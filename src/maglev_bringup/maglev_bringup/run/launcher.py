@@ -2,11 +2,12 @@
 
 Each node gets a standard ROS 2 params file and its command line (its installed
 executable, ``ros2 run`` style, or the container holding it alone when it has
-none); :func:`start_process` runs a command in a session of its own that dies with the
+none; :func:`executable_command`); :func:`start_process` runs a command in a session of its own that dies with the
 runner; :func:`stop_processes` ends processes with SIGINT, then SIGTERM, then SIGKILL.
 """
 
 import ctypes
+import importlib.metadata
 import os
 import signal
 import subprocess
@@ -38,6 +39,38 @@ def executable_path(package, executable):
         raise RuntimeError(f'package {package!r} is not built or not sourced: run ./setup.sh and '
                            f'source ./env.sh') from None
     return os.path.join(prefix, 'lib', package, executable)
+
+
+def console_script(distribution, executable):
+    """The ``console_scripts`` entry point ``executable`` of the installed distribution ``distribution``
+    (found by ``importlib.metadata`` on ``sys.path``), or ``None``."""
+    try:
+        dist = importlib.metadata.distribution(distribution)
+    except importlib.metadata.PackageNotFoundError:
+        return None
+    return next((e for e in dist.entry_points if e.group == 'console_scripts' and e.name == executable), None)
+
+
+def executable_command(package, executable):
+    """The command that starts the executable ``executable`` of ``package``.
+
+    A package built by colcon (in the ament index): its console script
+    ``<prefix>/lib/<package>/<executable>``, where ``ros2 run`` looks.  Otherwise a distribution
+    called ``package`` installed with pip or setuptools (a plug-in's, ``site-packages`` in the
+    environment or on ``PYTHONPATH``): its console script's entry point, run by this interpreter as
+    the script pip writes would run it, wherever that script went.
+    """
+    try:
+        return [executable_path(package, executable)]
+    except RuntimeError:
+        entry = console_script(package, executable)
+        if entry is None:
+            raise RuntimeError(f'{package!r} is neither a package built by colcon (run ./setup.sh and source '
+                               f'./env.sh) nor an installed distribution with the console script '
+                               f'{executable!r} (pip install it, or put its site-packages on PYTHONPATH)') from None
+    code = ('import sys; from importlib.metadata import EntryPoint; '
+            f'sys.exit(EntryPoint({entry.name!r}, {entry.value!r}, "console_scripts").load()())')
+    return [sys.executable, '-c', code]
 
 
 def run_environment(domain_id=None):
@@ -129,7 +162,7 @@ def node_command(launch, params_file):
     """The command line of ``launch`` in a process of its own, with its params file and sim time."""
     if launch.executable is None:
         return container_command([container_spec(launch, params_file)])
-    return [executable_path(launch.package, launch.executable), '--ros-args', '-r', f'__node:={launch.name}',
+    return [*executable_command(launch.package, launch.executable), '--ros-args', '-r', f'__node:={launch.name}',
             '-r', f'__ns:={NAMESPACE}', '--params-file', params_file, '-p', 'use_sim_time:=true']
 
 

@@ -29,7 +29,7 @@ from numba import njit
 from maglev_common.actuation import NEXT_TICK
 from maglev_controllers import allocation
 from maglev_controllers.allocation import ExactInverseAllocation, MinMaxAllocation
-from maglev_controllers.config import CONTROLLER_TYPES
+from maglev_controllers.config import controller_type
 from maglev_plant.body import STATIC_STAGE, advance_rk4, finite_state, measure, rows_dot
 
 from .record import RunRecord
@@ -250,7 +250,7 @@ def compiled_loop(plan, models, controllers, allocation):
     with RLQ controllers."""
     if plan.kind != 'ems_vehicle':
         return None
-    if any(n.plugin != CONTROLLER_TYPES['rlq'].plugin for n in plan.controller_nodes()):
+    if any(n.plugin != controller_type('rlq').plugin for n in plan.controller_nodes()):
         return None
     return CompiledLoop(plan, models, controllers, allocation)
 
