@@ -14,6 +14,11 @@ python-control and scipy (about 1.2 s to import), which the allocation node's
 process has no use for.  A type's ``hand_over`` gives the node the design made by the
 runner (``maglev run``, which imports python-control anyway) as parameters, so that the
 node's process does not import it: rlq_node's ``design: handed_over``.
+
+A controller set's ``type`` is a name registered in the entry-point group
+``maglev.controller_types`` (:func:`controller_types`): the built-in types below
+(``RLQ_TYPE`` ...) in this package's ``setup.py``, others in their own packages'
+(``docs/extending.md``).
 """
 
 import functools
