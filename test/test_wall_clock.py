@@ -13,6 +13,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from std_msgs.msg import Float64
 
+import pauses
 from maglev_bringup.run import hil as hil_runner
 from maglev_bringup.analysis.bag import read_messages
 from maglev_bringup.compile.scenario import compile_scenario
@@ -64,18 +65,21 @@ def hil(tmp_path):
     return run
 
 
-def _levitating(hil, scenario=BALL, duration=3.5, attempts=3):
+def _levitating(hil, tmp_path, scenario=BALL, duration=3.5):
     """A run of ``scenario`` that held the rig over its whole closed-loop window (the verdict of
-    maglev run --realtime).  A wall-clock loop on a busy two-core machine can miss its 30 ms watchdogs
-    (then the run says so): up to ``attempts`` runs to get one, else the test fails with the last
-    run's reason."""
+    maglev run --realtime), else the test fails with the run's reason.  A machine pause (a hypervisor
+    stopping every process) trips the 30 ms watchdogs, as it should on a rig: a run lost while the
+    pause probe saw the machine pause is tried again, up to three runs (test/pauses.py); a run lost
+    with no machine pause fails the test at once."""
     plan = compile_scenario(scenario)
-    for _ in range(attempts):
-        result = hil(scenario, duration=duration)
+
+    def judge(result):
         stable, reason = realtime_stability(plan, result.log, result.landing_s, result.safe_states)
-        if stable:
-            return result
-    pytest.fail(f'{plan.scenario} not levitating in {attempts} wall-clock runs: {reason}')
+        return stable, reason, pauses.device_window(result.log)
+    # Retried only after a run during whose loop the pause probe saw the machine pause (the failure
+    # was the machine's); the failure message names each such pause, or says that there was none.
+    return pauses.until_held(lambda n: hil(scenario, duration=duration), judge, tmp_path,
+                             f'{plan.scenario} levitating on the wall clock')
 
 
 def _messages(result):
@@ -83,8 +87,8 @@ def _messages(result):
 
 
 @pytest.mark.realtime
-def test_the_ball_levitates_through_the_emulated_device(hil):
-    result = _levitating(hil, BALL, duration=7.0)      # the whole scenario: judged settled at its end
+def test_the_ball_levitates_through_the_emulated_device(hil, tmp_path):
+    result = _levitating(hil, tmp_path, BALL, duration=7.0)      # the whole scenario: judged settled at its end
     assert not result.failure, result.failure
     assert all(code in (0, None) for code in result.exit_codes.values()), result.exit_codes
     first, last = closed_loop_window(result.log, result.landing_s)
@@ -137,10 +141,10 @@ def test_a_composed_run_whose_container_is_killed_keeps_a_bag_that_opens(tmp_pat
 
 
 @pytest.mark.realtime
-def test_the_vehicle_levitates_through_the_emulated_device(hil):
+def test_the_vehicle_levitates_through_the_emulated_device(hil, tmp_path):
     """Seed 001's vehicle at 500 Hz (next_tick) on the wall clock, composed: driver + emulated DAQ +
     measurement + the four RLQ loops + allocation hold it through a heave step 5 -> 5.5 mm, then land it."""
-    result = _levitating(hil, VEHICLE, duration=4.0)
+    result = _levitating(hil, tmp_path, VEHICLE, duration=4.0)
     assert not result.failure, result.failure
     assert all(code in (0, None) for code in result.exit_codes.values()), result.exit_codes
     first, last = closed_loop_window(result.log, result.landing_s)
