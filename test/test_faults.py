@@ -4,6 +4,7 @@ support without touching the coil."""
 
 import pytest
 
+import pauses
 from maglev_bringup.analysis.landing import landing
 from maglev_bringup.compile.scenario import compile_scenario
 from maglev_bringup.run.fault_injection import Fault
@@ -15,7 +16,6 @@ pytestmark = pytest.mark.realtime
 BALL = 'config/scenarios/mota_ball_redesign.yaml'
 AT_S = 2.0
 WATCHDOG_PERIODS = 3 + 2       # 30 ms at 100 Hz, and the tick the fault falls in and the next
-ATTEMPTS = 3
 
 
 @pytest.fixture(autouse=True)
@@ -38,16 +38,22 @@ def udp_only_dds(monkeypatch):
 def test_a_fault_is_named_and_the_ball_lands_clear_of_its_coil(tmp_path, fault, named):
     plan = compile_scenario(BALL)
     safe = plan.allocation().parameters['safe_volts']
-    # What a fault does can only be judged on a ball that was levitating when it came: a busy machine
-    # can lose the loop before (a run then says so); up to three runs to get one that held it.
-    for attempt in range(ATTEMPTS):
-        result = run_hil(BALL, str(tmp_path / f'run{attempt}'), duration=AT_S + 2.0, inject=fault,
-                         after_landing_s=1.0)
+    # What a fault does can only be judged on a ball that was levitating when it came.  A machine
+    # pause (a hypervisor stopping every process) before the fault trips the 30 ms watchdogs and lands
+    # the ball: a run lost before its fault is tried again only if the pause probe saw the machine
+    # pause between the loop's start and the fault, up to three runs (test/pauses.py); one lost with
+    # no machine pause fails the test at once, saying so.
+    def attempt(n):
+        result = run_hil(BALL, str(tmp_path / f'run{n}'), duration=AT_S + 2.0, inject=fault, after_landing_s=1.0)
         assert result.fault_at_s is not None, f'the fault was never injected: {result.failure}'
-        figures = landing(result.log, result.fault_at_s, plan.gap_stops, safe)
-        if figures.levitating_before:
-            break
-    assert figures.levitating_before, f'the ball was not levitating before the fault in {ATTEMPTS} runs'
+        return result, landing(result.log, result.fault_at_s, plan.gap_stops, safe)
+
+    def judge(run):
+        result, figures = run
+        return (figures.levitating_before, f'the ball was not levitating before the fault ({result.failure})',
+                pauses.device_window(result.log, end_s=result.fault_at_s))
+    result, figures = pauses.until_held(attempt, judge, tmp_path, 'the ball levitating when the fault came')
+    assert figures.levitating_before
     stable, reason = realtime_stability(plan, result.log, result.landing_s, result.safe_states)
     assert not stable
     said = result.failure + ' ' + reason
