@@ -17,7 +17,6 @@ import time
 import traceback
 from dataclasses import dataclass
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 
 from maglev_bringup.analysis.accounting import audit
@@ -27,15 +26,15 @@ from maglev_bringup.compile.plan import SIMULATED_ROLES, Role
 from maglev_bringup.nodes.container import node_factory
 from maglev_bringup.nodes.monitor import GraphMonitor
 from maglev_bringup.simulate.record import RunRecord
-from maglev_common.executor import make_executor, spin_until
-from maglev_common.node import StopNode, profiling, write_callback_profile
+from maglev_common.executor import spin_until
+from maglev_common.node import StopNode, profiling
 from maglev_common.topics import DIAGNOSTICS, NAMESPACE
 from maglev_common.validation import ConfigError
 from maglev_plant.plant_node import EXIT_COMMAND_TIMEOUT, EXIT_DIVERGED, EXIT_RECORDER_TIMEOUT, EXIT_UNPHYSICAL
 
-from .launcher import (container_command, container_spec, node_command, run_environment, stage_topic, start_process,
-                       stop_processes, write_params_file)
+from .launcher import container_command, container_spec, node_command, stage_topic, write_params_file
 from .live_view import live_view, message_sink
+from .session import RunSession
 
 #: Samples the plant may run ahead of the monitor (below the publishers' history depth of 1000).
 RECORD_WINDOW = 250
@@ -176,7 +175,7 @@ class GraphResult:
 DISCOVERY_TIMEOUT_S = 60.0
 
 
-def _wait_for_stages(plan, node, executor, processes, exit_codes):
+def _wait_for_stages(plan, session, exit_codes):
     """Wait until every stage publishes its output topic; '' or the reason it did not."""
     deadline = time.monotonic() + DISCOVERY_TIMEOUT_S
     waiting = [n for n in plan.nodes if n.role is not Role.PLANT]
@@ -184,20 +183,20 @@ def _wait_for_stages(plan, node, executor, processes, exit_codes):
 
     def discovered():
         for launch in list(waiting):
-            process = processes.get(launch.name)   # None: on the other host
+            process = session.processes.get(launch.name)   # None: on the other host
             code = process.poll() if process is not None else None
             if code is not None:
                 exit_codes[launch.name] = code
                 outcome.append(f'{launch.stage} ({launch.name}) exited with status {code}')
                 return True
-            if node.count_publishers(stage_topic(launch)) > 0:
+            if session.node.count_publishers(stage_topic(launch)) > 0:
                 waiting.remove(launch)
         if waiting and time.monotonic() > deadline:
             names = ', '.join(f'{n.stage} ({n.name})' for n in waiting)
             outcome.append(f'not up after {DISCOVERY_TIMEOUT_S:g} s: {names}')
         return bool(outcome) or not waiting
 
-    spin_until(executor, discovered)
+    session.spin_until(discovered)
     return outcome[0] if outcome else ''
 
 
@@ -242,15 +241,6 @@ def launch_commands(plan, launches, out_dir, composed):
     return {launch.name: node_command(launch, params_file) for launch, params_file in written}, logs_dir
 
 
-def start_logged(commands, logs_dir, env, processes, logs):
-    """Start every command of ``commands`` with its output in ``logs_dir/<name>.log``; the
-    processes go into ``processes`` by name and the open log files into ``logs``."""
-    for name, command in commands.items():
-        log = open(os.path.join(logs_dir, f'{name}.log'), 'w', encoding='utf-8')
-        logs.append(log)
-        processes[name] = start_process(command, log, env)
-
-
 def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_path=None, nodes='all',
               live_port=None):
     """Run ``plan`` as a node graph; returns a :class:`GraphResult`.
@@ -284,24 +274,22 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
         specs = [container_spec(*w) for w in written]
     else:
         commands, logs_dir = launch_commands(plan, local_nodes(plan, nodes), out_dir, composed)
-
-    env = run_environment(domain_id)
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=int(env.get('ROS_DOMAIN_ID', '0') or 0))
-    node = executor = bag = monitor = graph = plant = None
-    processes, logs = {}, []
-    exit_codes = {}
-    failure = ''
-    messages = {}
+    failure, messages, exit_codes, ended = '', {}, {}, {}
     start = time.monotonic()
-    try:
-        node = rclpy.create_node('maglev_run', namespace=NAMESPACE, context=context)
-        executor = make_executor(context, logger=node.get_logger(), intra_process=in_process,
-                                 profile=in_process and profiling())
-        executor.add_node(node)
+    with RunSession('maglev_run', domain_id, intra_process=in_process,
+                    profile=in_process and profiling()) as session:
+        executor = session.executor
         live = live_view(live_port)
         bag = message_sink(BagWriterProcess(bag_path) if bag_path else None, live)
-        monitor = GraphMonitor(node, plan, bag, in_process=in_process)
+        if bag is not None:
+            session.on_close(lambda: close_bag(bag))
+
+        def run_ended():   # the run's wall time: to its processes' and nodes' end, the bag's close aside
+            ended['wall'] = time.monotonic()
+            return ''
+        session.on_close(run_ended)
+        monitor = GraphMonitor(session.node, plan, bag, in_process=in_process)
+        graph = plant = None
 
         # Every process at once (their start-up is most of a short run's wall time): the plant
         # re-sends sample 0 until the monitor holds it on every topic, so a stage that comes up
@@ -309,32 +297,33 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
         # nodes are built here, and the plant starts sample 0 once its truth readers are matched.
         if in_process:
             try:
-                graph = plant = ComposedGraph(specs, context, executor,
+                graph = plant = ComposedGraph(specs, session.context, executor,
                                               os.path.join(logs_dir, 'container.log'))
+                session.on_close(lambda: graph.destroy() or '')
             except ConfigError as error:
                 failure = f'invalid parameter {error}'
         else:
-            start_logged(commands, logs_dir, env, processes, logs)
+            session.start(commands, logs_dir)
         if nodes != 'all':
             plant = RemotePlant(monitor, plant_name)
         elif not in_process:
-            plant = processes[plant_name]
+            plant = session.processes[plant_name]
         if not in_process:
-            failure = _wait_for_stages(plan, node, executor, processes, exit_codes)
+            failure = _wait_for_stages(plan, session, exit_codes)
         last = round(plan.duration_s * plan.control_rate_hz)
 
         def finished():
             if plant is None or plant.poll() is not None:
                 return True
-            for name, process in processes.items():
-                if process is not plant and name not in exit_codes and process.poll() is not None:
-                    exit_codes[name] = process.returncode
+            for name, code in session.exited().items():
+                if session.processes[name] is not plant:
+                    exit_codes.setdefault(name, code)
             if progress is not None:
                 progress(monitor.last_truth, last)
             return bool(exit_codes)
 
         if not failure:
-            (graph.spin_until if graph is not None else lambda until: spin_until(executor, until))(finished)
+            (graph.spin_until if graph is not None else session.spin_until)(finished)
         if exit_codes and not failure:
             name, code = next(iter(exit_codes.items()))
             failure = f'{plan.node(name).stage} ({name}) exited with status {code}'
@@ -344,63 +333,53 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
             failure = (f'the rig side went silent: plant ({plant_name}) not heard on /diagnostics for '
                        f'{REMOTE_SILENT_S:g} s (last sample {monitor.last_truth})')
         elif plant_code == EXIT_COMMAND_TIMEOUT:
-            _wait_for_finals(executor, monitor, [plant_name])
+            _wait_for_finals(session, monitor, [plant_name])
             failure = 'lockstep stalled at sample %d: %s' % (
                 monitor.last_truth, _silent_stage(plan, monitor, exit_codes, monitor.last_truth))
         elif plant_code in (EXIT_UNPHYSICAL, EXIT_RECORDER_TIMEOUT):
-            _wait_for_finals(executor, monitor, [plant_name])
+            _wait_for_finals(session, monitor, [plant_name])
             failure = f'{plant_status} exited with status {plant_code}: {monitor.heartbeats.get(plant_name, ("", "?"))[1]}'
         elif graph is not None and graph.error:
             failure = f'a node of the composed graph raised {graph.error} (traceback in logs/container.log)'
         elif plant_code not in (0, EXIT_DIVERGED, None):   # diverged: a result, the record ends early
             failure = f'{plant_status} exited with status {plant_code}'
         if plant_code in (0, EXIT_DIVERGED):
-            _wait_for_finals(executor, monitor, [plant_name])
+            _wait_for_finals(session, monitor, [plant_name])
             final_sample = monitor.heartbeats.get(plant_name, (0, '', monitor.last_truth))[2]
-            failure = _read_to(executor, monitor, final_sample)
+            failure = _read_to(session, monitor, final_sample)
             if progress is not None:
                 progress(monitor.last_truth, last)
-            stop_processes(processes, executor)
-            _wait_for_finals(executor, monitor, [n.name for n in plan.nodes])
+            session.stop()
+            _wait_for_finals(session, monitor, [n.name for n in plan.nodes])
             messages, problems = audit(monitor.ledgers.values(), final_sample, monitor.published())
             missing_counts = [n.name for n in plan.nodes if n.name not in monitor.finals]
             if missing_counts:
                 problems.append(f'no final counts from {", ".join(missing_counts)}')
             if problems and not failure:
                 failure = 'incomplete record: ' + '; '.join(problems)
-    finally:
-        stop_processes(processes, executor)
-        if graph is not None:
-            graph.destroy()
-        wall = time.monotonic() - start
-        if bag is not None:
-            try:
-                bag.close()
-            except WriterError as error:
-                failure = failure or str(error)
-        for name, process in processes.items():
-            exit_codes.setdefault(name, process.returncode)
-        for log in logs:
-            log.close()
-        if executor is not None:
-            executor.shutdown()
-            write_callback_profile(executor)
-        if node is not None:
-            node.destroy_node()
-        rclpy.shutdown(context=context)
-    closed = monitor.closed_wall if monitor else None
+    failure = failure or session.close_failure
+    exit_codes = dict(session.exit_codes(), **exit_codes)
+    closed = monitor.closed_wall
     loop_wall = (monitor.last_truth_wall - closed) if closed is not None and monitor.last_truth_wall else 0.0
     startup = (closed - start) if closed is not None else None
-    return GraphResult(record=monitor.record if monitor else None, completed=not failure, failure=failure,
-                       wall_time_s=wall, loop_wall_time_s=loop_wall, node_exit_codes=exit_codes,
+    return GraphResult(record=monitor.record, completed=not failure, failure=failure,
+                       wall_time_s=ended['wall'] - start, loop_wall_time_s=loop_wall, node_exit_codes=exit_codes,
                        messages=messages, startup_s=startup)
 
 
-def _read_to(executor, monitor, last, timeout_s=CONTENT_TIMEOUT_S):
+def close_bag(bag):
+    """Close the run's bag; '' or the bag writer's failure."""
+    try:
+        bag.close()
+    except WriterError as error:
+        return str(error)
+    return ''
+
+
+def _read_to(session, monitor, last, timeout_s=CONTENT_TIMEOUT_S):
     """Spin until the monitor holds every sample through ``last`` on every recorded topic; '' or the
     failure naming what is still missing after ``timeout_s``."""
-    deadline = time.monotonic() + timeout_s
-    spin_until(executor, lambda: not monitor.behind(last) or time.monotonic() > deadline)
+    session.spin_until(lambda: not monitor.behind(last), timeout_s)
     behind = monitor.behind(last)
     if not behind:
         return ''
@@ -409,10 +388,9 @@ def _read_to(executor, monitor, last, timeout_s=CONTENT_TIMEOUT_S):
         f'within {timeout_s:g} s of the end' for ledger in behind)
 
 
-def _wait_for_finals(executor, monitor, names, timeout_s=FINALS_TIMEOUT_S):
+def _wait_for_finals(session, monitor, names, timeout_s=FINALS_TIMEOUT_S):
     """Spin until the final status of every node in ``names`` has arrived (or ``timeout_s``)."""
-    deadline = time.monotonic() + timeout_s
-    spin_until(executor, lambda: set(names) <= monitor.finals or time.monotonic() > deadline)
+    session.spin_until(lambda: set(names) <= monitor.finals, timeout_s)
 
 
 @dataclass
@@ -438,51 +416,38 @@ def run_rig(plan, out_dir, domain_id=None, composed=False, progress=None):
     side's.
     """
     commands, logs_dir = launch_commands(plan, local_nodes(plan, 'rig'), out_dir, composed)
-    env = run_environment(domain_id)
-    processes, logs, exit_codes, failure = {}, [], {}, ''
+    failure = ''
     start = time.monotonic()
     plant_name = 'container' if composed else plan.plant().name
     # The plant's final status says that it has ended and how; its process (or the rig's container)
     # then has RIG_ENDING_S to exit by itself before it is stopped.
     final, early = {}, []
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=int(env.get('ROS_DOMAIN_ID', '0') or 0))
-    node = rclpy.create_node('maglev_rig', namespace=NAMESPACE, context=context)
-    executor = make_executor(context, logger=node.get_logger())
-    executor.add_node(node)
-
-    def on_diagnostics(msg):
-        for status in msg.status:
-            values = {kv.key: kv.value for kv in status.values}
-            if status.name.rsplit('/', 1)[-1] == plan.plant().name and values.get('final') == 'true':
-                final.setdefault('exit_status', int(values.get('exit_status', 0)))
-                final.setdefault('at', time.monotonic())
-    node.create_subscription(DiagnosticArray, DIAGNOSTICS, on_diagnostics, 100)
-    try:
-        start_logged(commands, logs_dir, env, processes, logs)
-        plant = processes[plant_name]
+    with RunSession('maglev_rig', domain_id) as session:
+        def on_diagnostics(msg):
+            for status in msg.status:
+                values = {kv.key: kv.value for kv in status.values}
+                if status.name.rsplit('/', 1)[-1] == plan.plant().name and values.get('final') == 'true':
+                    final.setdefault('exit_status', int(values.get('exit_status', 0)))
+                    final.setdefault('at', time.monotonic())
+        session.node.create_subscription(DiagnosticArray, DIAGNOSTICS, on_diagnostics, 100)
+        session.start(commands, logs_dir)
+        plant = session.processes[plant_name]
 
         def ended():
             if plant.poll() is not None or ('at' in final and time.monotonic() - final['at'] > RIG_ENDING_S):
                 return True
-            early[:] = [n for n, p in processes.items() if p is not plant and p.poll() is not None]
+            early[:] = [n for n in session.exited() if n != plant_name]
             if early and 'at' not in final:
                 return True
             if progress is not None:
                 progress(time.monotonic() - start)
             return False
-        spin_until(executor, ended)
+        session.spin_until(ended)
         if early and 'at' not in final:
-            failure = f'{plan.node(early[0]).stage} ({early[0]}) exited with status {processes[early[0]].returncode}'
-    finally:
-        stop_processes(processes, executor)
-        for name, process in processes.items():
-            exit_codes[name] = process.returncode
-        for log in logs:
-            log.close()
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.shutdown(context=context)
+            name = early[0]
+            failure = f'{plan.node(name).stage} ({name}) exited with status {session.processes[name].returncode}'
+        session.stop()
+        exit_codes = session.exit_codes()
     plant_exit = final.get('exit_status', exit_codes.get(plant_name))
     if not failure and plant_exit not in (0, EXIT_DIVERGED):
         failure = f'plant ({plant_name}) exited with status {plant_exit} (logs/{plant_name}.log)'

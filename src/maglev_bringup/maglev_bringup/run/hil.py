@@ -22,7 +22,6 @@ from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from lifecycle_msgs.msg import State, Transition, TransitionEvent
 from lifecycle_msgs.srv import ChangeState
@@ -32,7 +31,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
 from maglev_bringup.analysis.accounting import audit, audit_counts, clock_period_samples
-from maglev_bringup.analysis.bag import BagWriterProcess, WriterError, is_bag_writer, needs_recovery, recover
+from maglev_bringup.analysis.bag import BagWriterProcess, is_bag_writer, needs_recovery, recover
 from maglev_bringup.analysis.device_twin import device_twin, first_parting, wall_clock_samples
 from maglev_bringup.analysis.metrics import (ANGLE_TOLERANCE_RAD, FINAL_WINDOW_S, HEAVE_TOLERANCE_M, contact_verdict,
                                              judged, nominal_signals, write_metrics)
@@ -43,15 +42,15 @@ from maglev_bringup.nodes.graph_recorder_node import NODE_NAME as RECORDER, reco
 from maglev_bringup.nodes.monitor import GraphMonitor
 from maglev_bringup.simulate.closed_loop import ClosedLoop
 from maglev_common.actuation import NEXT_TICK
-from maglev_common.executor import make_executor, spin_until
 from maglev_common.node import STALLED
 from maglev_common.topics import DEVICE_LOG, DIAGNOSTICS, NAMESPACE, qualified
 
 from .cpu_time import process_tree
 from .fault_injection import FaultInjector
-from .graph import FINALS_TIMEOUT_S, launch_commands, start_logged
-from .launcher import executable_path, run_environment, stage_topic, stop_processes
+from .graph import FINALS_TIMEOUT_S, close_bag, launch_commands
+from .launcher import executable_path, stage_topic
 from .live_view import live_view, message_sink
+from .session import RunSession
 
 DRIVER = 'serial_driver_node'
 DISCOVERY_TIMEOUT_S = 60.0
@@ -235,7 +234,6 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
     plan = compile_scenario(scenario)
     duration = plan.duration_s if duration is None else duration
     link, log_path = os.path.join(out_dir, 'daq'), os.path.join(out_dir, 'device.json')
-    env = run_environment(domain_id)
     control = [n for n in plan.nodes if n.role not in SIMULATED_ROLES]
     contained = composed and bag_path is not None     # the recorder runs in the graph's container
     recorder = [recorder_launch(scenario, bag_path)] if contained else []
@@ -243,57 +241,55 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
     commands, logs_dir = launch_commands(
         plan, (control if nodes == 'control' else [driver_launch(plan, link, watchdog_s)] + control) + recorder, out_dir,
         composed)
-    processes, logs, result = {}, [], HilResult(log={})
+    result = HilResult(log={})
     live = live_view(live_port)   # refused (port in use, no foxglove-sdk) before anything starts
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=int(env.get('ROS_DOMAIN_ID', '0') or 0))
-    node = rclpy.create_node('maglev_hil', namespace=NAMESPACE, context=context)
-    executor = make_executor(context, logger=node.get_logger())
-    executor.add_node(node)
-    bag = message_sink(BagWriterProcess(bag_path) if bag_path and not contained else None, live)
-    monitor = GraphMonitor(node, plan, bag, hardware=True)
-    streaming, device_log = [], []
     writers = set()     # pids of the container's bag writer (it outlives a killed container)
-    _watch_loop(node, plan, result, streaming)
-    if nodes == 'control':
-        node.create_subscription(String, DEVICE_LOG_TOPIC, lambda msg: device_log.append(json.loads(msg.data)),
-                                 DEVICE_LOG_QOS)
+    with RunSession('maglev_hil', domain_id, stop_grace_s=EMULATOR_GRACE) as session:
+        node, processes = session.node, session.processes
+        bag = message_sink(BagWriterProcess(bag_path) if bag_path and not contained else None, live)
+        if bag is not None:
+            session.on_close(lambda: close_bag(bag))
+        monitor = GraphMonitor(node, plan, bag, hardware=True)
+        streaming, device_log = [], []
+        _watch_loop(node, plan, result, streaming)
+        if nodes == 'control':
+            node.create_subscription(String, DEVICE_LOG_TOPIC, lambda msg: device_log.append(json.loads(msg.data)),
+                                     DEVICE_LOG_QOS)
 
-    def trouble():
-        """'' while every node runs and reports, else what went wrong (naming the node)."""
-        for name, process in processes.items():
-            if name != 'device_emulator' and process.poll() is not None:
-                return f'{name} exited with status {process.returncode} while the loop ran'
-        now = time.monotonic()
-        silent = [name for name in node_names if now - monitor.heard.get(name, streaming[0]) > SILENT_S]
-        if silent:
-            return f'{", ".join(silent)} went silent: no /diagnostics for {SILENT_S:g} s while the loop ran'
-        return ''
+        def trouble():
+            """'' while every node runs and reports, else what went wrong (naming the node)."""
+            for name, code in session.exited().items():
+                if name != 'device_emulator':
+                    return f'{name} exited with status {code} while the loop ran'
+            now = time.monotonic()
+            silent = [name for name in node_names if now - monitor.heard.get(name, streaming[0]) > SILENT_S]
+            if silent:
+                return f'{", ".join(silent)} went silent: no /diagnostics for {SILENT_S:g} s while the loop ran'
+            return ''
 
-    try:
+        def exited():   # a process of the graph has ended (the emulator ends only when stopped)
+            return any(name != 'device_emulator' for name in session.exited())
+
         if nodes != 'control':
             options = dict(faults or {}, **({} if watchdog_s is None else {'watchdog_s': watchdog_s}))
-            _start_emulator(_emulator_command(scenario, link, log_path, options), out_dir, env, processes, logs)
-        start_logged(commands, logs_dir, env, processes, logs)
+            _start_emulator(session, _emulator_command(scenario, link, log_path, options), out_dir)
+        session.start(commands, logs_dir)
         # As a lifecycle manager would: once the graph is up, configure and activate the driver.
         deadline = time.monotonic() + DISCOVERY_TIMEOUT_S
-        spin_until(executor, lambda: _graph_up(node, plan) or time.monotonic() > deadline or _exited(processes))
+        session.spin_until(lambda: _graph_up(node, plan) or exited(), deadline - time.monotonic())
         # The nodes' own view: every input matched to its publisher (their heartbeats say so once a second).
-        spin_until(executor, lambda: not _unmatched(monitor, node_names) or time.monotonic() > deadline
-                   or _exited(processes))
+        session.spin_until(lambda: not _unmatched(monitor, node_names) or exited(), deadline - time.monotonic())
         unmatched = _unmatched(monitor, node_names)
-        if unmatched and not _exited(processes):
+        if unmatched and not exited():
             result.failure = f'the graph was not matched within {DISCOVERY_TIMEOUT_S:g} s: {unmatched}'
-        settle = time.monotonic() + SETTLE_S
-        spin_until(executor, lambda: time.monotonic() > settle)
+        session.spin_until(lambda: False, SETTLE_S)
         for transition in (Transition.TRANSITION_CONFIGURE, Transition.TRANSITION_ACTIVATE):
             if result.failure:
                 break
-            if not _transition(node, executor, transition):
+            if not _transition(session, transition):
                 result.failure = f'the driver refused transition {transition} (see logs/{DRIVER}.log)'
         if not result.failure:
-            deadline = time.monotonic() + 10.0
-            spin_until(executor, lambda: bool(streaming) or time.monotonic() > deadline or _exited(processes))
+            session.spin_until(lambda: bool(streaming) or exited(), 10.0)
             if not streaming:
                 result.failure = 'the driver never streamed (see logs/)'
         if not result.failure:
@@ -307,7 +303,7 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
                     result.failure = result.failure or trouble()
                     return time.monotonic() > end
                 return time.monotonic() > end or bool(trouble())
-            spin_until(executor, loop_over)
+            session.spin_until(loop_over)
             if injector is not None:
                 result.fault_at_s = injector.injected_at
                 injector.release()
@@ -320,15 +316,13 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
             driver = processes.get('container' if composed else DRIVER)    # None: on the rig's host
             if driver is not None and driver.poll() is not None:
                 pass    # gone: the device's own watchdog has switched the coils off
-            elif not _transition(node, executor, Transition.TRANSITION_DEACTIVATE) and not result.failure:
+            elif not _transition(session, Transition.TRANSITION_DEACTIVATE) and not result.failure:
                 result.failure = 'the driver did not deactivate'
-        end = time.monotonic() + after_landing_s
-        spin_until(executor, lambda: time.monotonic() > end)
+        session.spin_until(lambda: False, after_landing_s)
         if bag_path is not None and streaming:
             writers |= _process_snapshot(processes)[1]
-            stop_processes(processes, executor, EMULATOR_GRACE)
-            deadline = time.monotonic() + FINALS_TIMEOUT_S
-            spin_until(executor, lambda: set(node_names) <= monitor.finals or time.monotonic() > deadline)
+            session.stop()
+            session.spin_until(lambda: set(node_names) <= monitor.finals, FINALS_TIMEOUT_S)
             if contained:
                 result.messages, problems = audit_counts(recorded_counts(monitor.statuses.get(RECORDER, {})),
                                                          monitor.published())
@@ -340,30 +334,18 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
             if problems and not result.failure:
                 result.failure = 'incomplete record: ' + '; '.join(problems)
         if nodes == 'control' and streaming:
-            deadline = time.monotonic() + DEVICE_LOG_TIMEOUT_S
-            spin_until(executor, lambda: bool(device_log) or time.monotonic() > deadline)
-    finally:
-        stop_processes(processes, executor, EMULATOR_GRACE)
-        for name, process in processes.items():
-            result.exit_codes[name] = process.returncode
-        for log in logs:
-            log.close()
-        if bag is not None:
-            try:
-                bag.close()
-            except WriterError as error:
-                result.failure = result.failure or str(error)
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.shutdown(context=context)
-        if contained:
-            _wait_for_exit(writers, FINALS_TIMEOUT_S)   # a killed container's writer still closes its bag
-        if contained and needs_recovery(bag_path):
-            # The container died with the recorder in it: keep every complete message.
-            try:
-                recover(bag_path)
-            except ValueError as error:
-                result.failure = result.failure or f'the bag could not be recovered: {error}'
+            session.spin_until(lambda: bool(device_log), DEVICE_LOG_TIMEOUT_S)
+        session.stop()
+        result.exit_codes.update(session.exit_codes())
+    result.failure = result.failure or session.close_failure
+    if contained:
+        _wait_for_exit(writers, FINALS_TIMEOUT_S)   # a killed container's writer still closes its bag
+    if contained and needs_recovery(bag_path):
+        # The container died with the recorder in it: keep every complete message.
+        try:
+            recover(bag_path)
+        except ValueError as error:
+            result.failure = result.failure or f'the bag could not be recovered: {error}'
     if nodes == 'control':
         result.log = device_log[0] if device_log else {}
         result.landing_s = result.log.get('landing_wall_s')    # the landing on the rig host's clock
@@ -389,12 +371,12 @@ def read_device_log(path):
         return {}, f'the emulator\'s log {path} is not valid JSON ({error})'
 
 
-def _start_emulator(command, out_dir, env, processes, logs):
+def _start_emulator(session, command, out_dir):
     """Start the device emulator (it makes the link its command names) and wait for its link."""
     link = command[command.index('--link') + 1]
     if os.path.lexists(link):
         os.unlink(link)         # a stale link of an earlier run
-    start_logged({'device_emulator': command}, os.path.join(out_dir, 'logs'), env, processes, logs)
+    session.start({'device_emulator': command}, os.path.join(out_dir, 'logs'))
     deadline = time.monotonic() + 10.0
     while not os.path.lexists(link) and time.monotonic() < deadline:
         time.sleep(0.02)
@@ -416,38 +398,33 @@ def run_device_side(scenario, out_dir, faults=None, domain_id=None, progress=Non
     """
     plan = compile_scenario(scenario)
     link, log_path = os.path.join(out_dir, 'daq'), os.path.join(out_dir, 'device.json')
-    env = run_environment(domain_id)
     commands, logs_dir = launch_commands(plan, [driver_launch(plan, link)], out_dir, composed=False)
-    processes, logs, result = {}, [], HilResult(log={})
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=int(env.get('ROS_DOMAIN_ID', '0') or 0))
-    node = rclpy.create_node(RIG_SIDE, namespace=NAMESPACE, context=context)
-    executor = make_executor(context, logger=node.get_logger())
-    executor.add_node(node)
-    streaming, landed = [], []
-    _watch_loop(node, plan, result, streaming)
+    result = HilResult(log={})
+    with RunSession(RIG_SIDE, domain_id, stop_grace_s=EMULATOR_GRACE) as session:
+        node = session.node
+        streaming, landed = [], []
+        _watch_loop(node, plan, result, streaming)
 
-    def on_transition(msg):
-        if msg.goal_state.id == State.TRANSITION_STATE_DEACTIVATING and result.landing_s is None:
-            result.landing_s = time.monotonic()
-        if msg.goal_state.id == State.PRIMARY_STATE_INACTIVE and result.landing_s is not None:
-            landed.append(time.monotonic())
-    node.create_subscription(TransitionEvent, f'{NAMESPACE}/{DRIVER}/transition_event', on_transition, 10)
-    log_publisher = node.create_publisher(String, DEVICE_LOG_TOPIC, DEVICE_LOG_QOS)
-    start = time.monotonic()
+        def on_transition(msg):
+            if msg.goal_state.id == State.TRANSITION_STATE_DEACTIVATING and result.landing_s is None:
+                result.landing_s = time.monotonic()
+            if msg.goal_state.id == State.PRIMARY_STATE_INACTIVE and result.landing_s is not None:
+                landed.append(time.monotonic())
+        node.create_subscription(TransitionEvent, f'{NAMESPACE}/{DRIVER}/transition_event', on_transition, 10)
+        log_publisher = node.create_publisher(String, DEVICE_LOG_TOPIC, DEVICE_LOG_QOS)
+        start = time.monotonic()
 
-    def ended():
-        if progress is not None:
-            progress(time.monotonic() - start)
-        if landed or any(p.poll() is not None for p in processes.values()):
-            return True
-        waited = time.monotonic() - (streaming[0] if streaming else start)
-        return waited > plan.duration_s + CONTROL_GRACE_S + (0 if streaming else DISCOVERY_TIMEOUT_S)
-    try:
-        _start_emulator(_emulator_command(scenario, link, log_path, faults), out_dir, env, processes, logs)
-        start_logged(commands, logs_dir, env, processes, logs)
-        spin_until(executor, ended)
-        exited = [f'{name} exited with status {p.returncode}' for name, p in processes.items() if p.poll() is not None]
+        def ended():
+            if progress is not None:
+                progress(time.monotonic() - start)
+            if landed or session.exited():
+                return True
+            waited = time.monotonic() - (streaming[0] if streaming else start)
+            return waited > plan.duration_s + CONTROL_GRACE_S + (0 if streaming else DISCOVERY_TIMEOUT_S)
+        _start_emulator(session, _emulator_command(scenario, link, log_path, faults), out_dir)
+        session.start(commands, logs_dir)
+        session.spin_until(ended)
+        exited = [f'{name} exited with status {code}' for name, code in session.exited().items()]
         if exited:
             result.failure = exited[0]
         elif not streaming:
@@ -455,9 +432,8 @@ def run_device_side(scenario, out_dir, faults=None, domain_id=None, progress=Non
         elif not landed:
             result.failure = (f'the control side did not end the run within {CONTROL_GRACE_S:g} s of its '
                               f'{plan.duration_s:g} s (the driver\'s watchdog landed the vehicle)')
-        stop_processes(processes, executor, EMULATOR_GRACE)    # the driver publishes its final counts as it stops
-        for name, process in processes.items():
-            result.exit_codes[name] = process.returncode
+        session.stop()    # the driver publishes its final counts as it stops
+        result.exit_codes.update(session.exit_codes())
         result.log, problem = read_device_log(log_path)
         result.failure = result.failure or problem
         if result.landing_s is not None and result.log:
@@ -467,18 +443,7 @@ def run_device_side(scenario, out_dir, faults=None, domain_id=None, progress=Non
         log_publisher.publish(String(data=json.dumps(result.log)))
         if not log_publisher.wait_for_all_acked(Duration(seconds=DEVICE_LOG_TIMEOUT_S)) and not result.failure:
             result.failure = f'the control side did not take the device log within {DEVICE_LOG_TIMEOUT_S:g} s'
-    finally:
-        stop_processes(processes, executor, EMULATOR_GRACE)
-        for log in logs:
-            log.close()
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.shutdown(context=context)
     return result
-
-
-def _exited(processes):
-    return any(p.poll() is not None for name, p in processes.items() if name != 'device_emulator')
 
 
 def _graph_up(node, plan):
@@ -505,17 +470,16 @@ def _unmatched(monitor, names):
     return '; '.join(missing)
 
 
-def _transition(node, executor, transition, timeout=20.0):
+def _transition(session, transition, timeout=20.0):
     """Ask the driver for a lifecycle transition; True once it answered success."""
-    client = node.create_client(ChangeState, f'{NAMESPACE}/{DRIVER}/change_state')
+    client = session.node.create_client(ChangeState, f'{NAMESPACE}/{DRIVER}/change_state')
     deadline = time.monotonic() + timeout
-    spin_until(executor, lambda: client.service_is_ready() or time.monotonic() > deadline)
-    if not client.service_is_ready():
+    if not session.spin_until(client.service_is_ready, timeout):
         return False
     future = client.call_async(ChangeState.Request(transition=Transition(id=transition)))
-    spin_until(executor, lambda: future.done() or time.monotonic() > deadline)
+    session.spin_until(future.done, deadline - time.monotonic())
     ok = future.done() and future.result() is not None and future.result().success
-    node.destroy_client(client)
+    session.node.destroy_client(client)
     return ok
 
 
