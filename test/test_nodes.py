@@ -15,8 +15,7 @@ from rcl_interfaces.srv import DescribeParameters, SetParameters
 
 from maglev_bringup.compile.plan import Role
 from maglev_bringup.compile.scenario import compile_scenario
-from maglev_bringup.run.graph import write_node_params
-from maglev_bringup.run.launcher import executable_path
+from maglev_bringup.run.launcher import executable_path, write_node_params
 from maglev_common.node import SAMPLE_QOS
 from maglev_controllers.config import build_rlq
 

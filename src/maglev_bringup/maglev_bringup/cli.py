@@ -101,7 +101,8 @@ def _split_run(args):
         print(f"wrote {os.path.join(args.out, 'metrics.json')}")
         return 0
     from maglev_bringup.compile.scenario import compile_scenario
-    from maglev_bringup.run.graph import local_nodes, run_rig
+    from maglev_bringup.run.graph import run_rig
+    from maglev_bringup.run.launcher import local_nodes
     plan = compile_scenario(args.scenario, args.overrides)
     print(f'maglev run: {plan.scenario}, rig side ({", ".join(n.name for n in local_nodes(plan, "rig"))}); '
           'waiting for the control side')

@@ -20,9 +20,8 @@ from dataclasses import dataclass
 from diagnostic_msgs.msg import DiagnosticArray
 
 from maglev_bringup.analysis.accounting import audit
-from maglev_bringup.analysis.bag import BagWriterProcess, WriterError
-from maglev_bringup.compile.handover import handed_over
-from maglev_bringup.compile.plan import SIMULATED_ROLES, Role
+from maglev_bringup.analysis.bag import BagWriterProcess
+from maglev_bringup.compile.plan import Role
 from maglev_bringup.nodes.container import node_factory
 from maglev_bringup.nodes.monitor import GraphMonitor
 from maglev_bringup.simulate.record import RunRecord
@@ -32,43 +31,18 @@ from maglev_common.topics import DIAGNOSTICS, NAMESPACE
 from maglev_common.validation import ConfigError
 from maglev_plant.plant_node import EXIT_COMMAND_TIMEOUT, EXIT_DIVERGED, EXIT_RECORDER_TIMEOUT, EXIT_UNPHYSICAL
 
-from .launcher import container_command, container_spec, node_command, stage_topic, write_params_file
+from .launcher import container_spec, launch_commands, local_nodes, stage_topic, write_node_params
 from .live_view import live_view, message_sink
-from .session import RunSession
+from .session import FINALS_TIMEOUT_S, RunSession, close_bag
 
-#: Samples the plant may run ahead of the monitor (below the publishers' history depth of 1000).
-RECORD_WINDOW = 250
-#: Wall time allowed, after the plant finished, for the last samples and for the nodes' final counts.
+#: Wall time allowed, after the plant finished, for the last samples.
 CONTENT_TIMEOUT_S = 10.0
-FINALS_TIMEOUT_S = 5.0
-#: Which nodes a run starts on this host: every node, the rig's (plant and sensor models) or the
-#: control side's (measurement, controllers, allocation, with the runner and its recorder).
-NODE_SETS = ('all', 'rig', 'control')
 #: A plant on another host that is not heard on /diagnostics this long (it reports every second)
 #: has gone: the control side's run fails instead of waiting.
 REMOTE_SILENT_S = 10.0
 #: Wall time the rig side's processes have, after the plant's final status, to end by themselves
 #: (their shutdown flush waits up to 5 s for readers on the other host) before they are stopped.
 RIG_ENDING_S = 10.0
-
-
-def local_nodes(plan, nodes):
-    """The plan's nodes that run on this host for the node set ``nodes`` (:data:`NODE_SETS`)."""
-    if nodes == 'all':
-        return list(plan.nodes)
-    rig = [n for n in plan.nodes if n.role in SIMULATED_ROLES]
-    return rig if nodes == 'rig' else [n for n in plan.nodes if n not in rig]
-
-
-def node_parameters(plan, launch):
-    """The parameter values a run gives ``launch``: the plan's, with the design the node would make at
-    start-up made here (:mod:`~maglev_bringup.compile.handover`), and for the plant its lockstep with the
-    run's recorder (the sensor models and the monitor to wait for, the record window)."""
-    parameters = handed_over(launch)
-    if launch.role is Role.PLANT:
-        parameters['wait_for_subscribers'] = len(plan.sensor_topics) + 1   # sensor models + the monitor
-        parameters['record_window'] = RECORD_WINDOW
-    return parameters
 
 
 class RemotePlant:
@@ -217,30 +191,6 @@ def _silent_stage(plan, monitor, exit_codes, stalled_sample):
     return 'every stage reported the sample; the coil command did not reach the plant'
 
 
-def write_node_params(plan, launches, out_dir):
-    """Write each node's params file to ``out_dir/params/<node>.yaml``; returns
-    ``[(launch, params file)]`` and the directory for the logs (``out_dir/logs``, made)."""
-    params_dir, logs_dir = os.path.join(out_dir, 'params'), os.path.join(out_dir, 'logs')
-    os.makedirs(params_dir, exist_ok=True)
-    os.makedirs(logs_dir, exist_ok=True)
-    written = []
-    for launch in launches:
-        params_file = os.path.join(params_dir, f'{launch.name}.yaml')
-        write_params_file(params_file, launch.name, node_parameters(plan, launch))
-        written.append((launch, params_file))
-    return written, logs_dir
-
-
-def launch_commands(plan, launches, out_dir, composed):
-    """The commands that start ``launches`` (by process name) and the directory for their logs
-    (:func:`write_node_params`): one command per node, or with ``composed`` one ``container``
-    command holding them all."""
-    written, logs_dir = write_node_params(plan, launches, out_dir)
-    if composed:
-        return {'container': container_command([container_spec(*w) for w in written])}, logs_dir
-    return {launch.name: node_command(launch, params_file) for launch, params_file in written}, logs_dir
-
-
 def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_path=None, nodes='all',
               live_port=None):
     """Run ``plan`` as a node graph; returns a :class:`GraphResult`.
@@ -365,15 +315,6 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
     return GraphResult(record=monitor.record, completed=not failure, failure=failure,
                        wall_time_s=ended['wall'] - start, loop_wall_time_s=loop_wall, node_exit_codes=exit_codes,
                        messages=messages, startup_s=startup)
-
-
-def close_bag(bag):
-    """Close the run's bag; '' or the bag writer's failure."""
-    try:
-        bag.close()
-    except WriterError as error:
-        return str(error)
-    return ''
 
 
 def _read_to(session, monitor, last, timeout_s=CONTENT_TIMEOUT_S):

@@ -47,10 +47,9 @@ from maglev_common.topics import DEVICE_LOG, DIAGNOSTICS, NAMESPACE, qualified
 
 from .cpu_time import process_tree
 from .fault_injection import FaultInjector
-from .graph import FINALS_TIMEOUT_S, close_bag, launch_commands
-from .launcher import executable_path, stage_topic
+from .launcher import executable_path, launch_commands, stage_topic
 from .live_view import live_view, message_sink
-from .session import RunSession
+from .session import FINALS_TIMEOUT_S, RunSession, close_bag
 
 DRIVER = 'serial_driver_node'
 DISCOVERY_TIMEOUT_S = 60.0

@@ -1,9 +1,10 @@
-"""Starting and stopping the node processes of a plan: the layer the graph and HIL runners share.
+"""Starting and stopping the node processes of a plan: the layer every runner shares.
 
-Each node gets a standard ROS 2 params file and its command line (its installed
-executable, ``ros2 run`` style, or the container holding it alone when it has
-none; :func:`executable_command`); :func:`start_process` runs a command in a session of its own that dies with the
-runner; :func:`stop_processes` ends processes with SIGINT, then SIGTERM, then SIGKILL.
+Each node gets a standard ROS 2 params file (:func:`write_node_params`, with the values the run adds:
+:func:`node_parameters`) and its command line (:func:`launch_commands`: its installed executable,
+``ros2 run`` style, or the container holding it alone when it has none; :func:`executable_command`);
+:func:`start_process` runs a command in a session of its own that dies with the runner;
+:func:`stop_processes` ends processes with SIGINT, then SIGTERM, then SIGKILL.
 """
 
 import ctypes
@@ -17,6 +18,8 @@ import time
 import yaml
 from ament_index_python.packages import PackageNotFoundError, get_package_prefix
 
+from maglev_bringup.compile.handover import handed_over
+from maglev_bringup.compile.plan import SIMULATED_ROLES, Role
 from maglev_bringup.compile.scenario import config_dir
 from maglev_common.executor import spin_until
 from maglev_common.topics import NAMESPACE, qualified
@@ -24,6 +27,11 @@ from maglev_common.topics import NAMESPACE, qualified
 from . import fastdds_shm
 
 STOP_GRACE_S = 5.0
+#: Samples the plant may run ahead of the monitor (below the publishers' history depth of 1000).
+RECORD_WINDOW = 250
+#: Which nodes a run starts on this host: every node, the rig's (plant and sensor models) or the
+#: control side's (measurement, controllers, allocation, with the runner and its recorder).
+NODE_SETS = ('all', 'rig', 'control')
 PR_SET_PDEATHSIG = 1
 #: Fast DDS defaults of the node processes (config/dds: reliable writers' heartbeat period).
 DDS_PROFILES = ('dds', 'fastdds_profiles.xml')
@@ -203,3 +211,46 @@ def stop_processes(processes, executor=None, grace_s=None):
             time.sleep(0.02)
     if any(p.poll() is None for p in processes.values()):
         print('warning: some node processes did not stop', file=sys.stderr)
+
+
+def local_nodes(plan, nodes):
+    """The plan's nodes that run on this host for the node set ``nodes`` (:data:`NODE_SETS`)."""
+    if nodes == 'all':
+        return list(plan.nodes)
+    rig = [n for n in plan.nodes if n.role in SIMULATED_ROLES]
+    return rig if nodes == 'rig' else [n for n in plan.nodes if n not in rig]
+
+
+def node_parameters(plan, launch):
+    """The parameter values a run gives ``launch``: the plan's, with the design the node would make at
+    start-up made here (:mod:`~maglev_bringup.compile.handover`), and for the plant its lockstep with the
+    run's recorder (the sensor models and the monitor to wait for, the record window)."""
+    parameters = handed_over(launch)
+    if launch.role is Role.PLANT:
+        parameters['wait_for_subscribers'] = len(plan.sensor_topics) + 1   # sensor models + the monitor
+        parameters['record_window'] = RECORD_WINDOW
+    return parameters
+
+
+def write_node_params(plan, launches, out_dir):
+    """Write each node's params file to ``out_dir/params/<node>.yaml``; returns
+    ``[(launch, params file)]`` and the directory for the logs (``out_dir/logs``, made)."""
+    params_dir, logs_dir = os.path.join(out_dir, 'params'), os.path.join(out_dir, 'logs')
+    os.makedirs(params_dir, exist_ok=True)
+    os.makedirs(logs_dir, exist_ok=True)
+    written = []
+    for launch in launches:
+        params_file = os.path.join(params_dir, f'{launch.name}.yaml')
+        write_params_file(params_file, launch.name, node_parameters(plan, launch))
+        written.append((launch, params_file))
+    return written, logs_dir
+
+
+def launch_commands(plan, launches, out_dir, composed):
+    """The commands that start ``launches`` (by process name) and the directory for their logs
+    (:func:`write_node_params`): one command per node, or with ``composed`` one ``container``
+    command holding them all."""
+    written, logs_dir = write_node_params(plan, launches, out_dir)
+    if composed:
+        return {'container': container_command([container_spec(*w) for w in written])}, logs_dir
+    return {launch.name: node_command(launch, params_file) for launch, params_file in written}, logs_dir

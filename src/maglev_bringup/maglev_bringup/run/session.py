@@ -22,11 +22,15 @@ import time
 
 import rclpy
 
+from maglev_bringup.analysis.bag import WriterError
 from maglev_common.executor import make_executor, spin_until
 from maglev_common.node import write_callback_profile
 from maglev_common.topics import NAMESPACE
 
 from .launcher import run_environment, start_process, stop_processes
+
+#: Wall time allowed for the nodes' final statuses (their counts) once they are asked to stop.
+FINALS_TIMEOUT_S = 5.0
 
 
 class RunSession:
@@ -131,3 +135,12 @@ class RunSession:
             self.node = None
         if self.context.ok():
             rclpy.shutdown(context=self.context)
+
+
+def close_bag(bag):
+    """Close the run's bag; '' or the bag writer's failure."""
+    try:
+        bag.close()
+    except WriterError as error:
+        return str(error)
+    return ''
