@@ -80,18 +80,19 @@ def test_a_recovered_bag_keeps_the_profiles(tmp_path):
 
 @pytest.mark.graph
 def test_a_runs_bag_lists_the_profiles_its_stages_publish_with(tmp_path):
-    """The runner's monitor registers every topic with the profile its publishers are created with."""
+    """The runner's recorder and node statuses register every topic with the profile its publishers are created with."""
     import rclpy
 
     from maglev_bringup.compile.scenario import compile_scenario
-    from maglev_bringup.nodes.monitor import GraphMonitor
+    from maglev_bringup.nodes.monitor import LockstepRecord, NodeStatuses
     plan = compile_scenario('config/scenarios/costa_sensor_offset.yaml')
     context = rclpy.Context()
     rclpy.init(context=context)
     node = rclpy.create_node('monitor_probe', context=context)
     bag = BagWriter(str(tmp_path / 'bag'))
     try:
-        GraphMonitor(node, plan, bag=bag)
+        LockstepRecord(node, plan, bag=bag)
+        NodeStatuses(node, bag=bag)
     finally:
         bag.close()
         node.destroy_node()

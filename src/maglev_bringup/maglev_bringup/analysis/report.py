@@ -98,7 +98,7 @@ class Run:
                 ledgers[topic].add(stamp_sample(message.clock.sec * 1_000_000_000 + message.clock.nanosec, rate))
                 continue
             if getattr(message, 'safe_state', False):
-                continue    # the allocation's fallback: no sample's answer (maglev_bringup.nodes.monitor.GraphMonitor)
+                continue    # the allocation's fallback: no sample's answer (maglev_bringup.nodes.monitor.SampleTopics)
             ledgers[topic].add(message.sample)
             if topic in builder.handlers:
                 builder.handlers[topic](message)

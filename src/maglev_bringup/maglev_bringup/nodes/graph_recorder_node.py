@@ -1,6 +1,6 @@
 """graph_recorder_node: a run's recorder inside the graph's container (the wall-clock graph, composed).
 
-The runner's :class:`~maglev_bringup.nodes.monitor.GraphMonitor` as a node of its own, loaded into the
+The runner's :mod:`~maglev_bringup.nodes.monitor` as a node of its own, loaded into the
 container beside the nodes it records, as rosbag2's recorder component is loaded into an rclcpp
 container for intra-process recording.  The lean executor hands it every message of the graph's
 in-process publishers as the object published (the nodes' own stamps and sample numbers), when the
@@ -27,7 +27,7 @@ from rclpy.node import Node
 
 from maglev_bringup.analysis.bag import open_output_bag
 from maglev_bringup.compile.scenario import compile_scenario
-from maglev_bringup.nodes.monitor import GraphMonitor
+from maglev_bringup.nodes.monitor import NodeStatuses, SampleTopics, sample_topics
 from maglev_common.executor import BackgroundCallbackGroup
 from maglev_common.node import StageDiagnostics, declare_parameters
 from maglev_common.parameters import ParameterSpec as P
@@ -76,10 +76,12 @@ class GraphRecorderNode(Node):
         plan = compile_scenario(self.values['scenario'])
         self.bag = open_output_bag(f'{NODE_NAME}.output', self.values['output'])
         # Recorded when the loop is idle (the lean executor's background readers): no sample waits for its record.
-        self.monitor = GraphMonitor(self, plan, self.bag, flow_control=False, hardware=True, in_process=True,
-                                    callback_group=BackgroundCallbackGroup())
-        self.diagnostics = _RecorderDiagnostics(self, self.monitor.ledgers.values())
-        self.diagnostics.set(DiagnosticStatus.OK, f'recording {len(self.monitor.ledgers)} sample topics and '
+        background = BackgroundCallbackGroup()
+        self.samples = SampleTopics(self, plan, sample_topics(plan, self.bag, lockstep=False), self.bag,
+                                    in_process=True, callback_group=background)
+        self.statuses = NodeStatuses(self, self.bag, in_process=True, callback_group=background)
+        self.diagnostics = _RecorderDiagnostics(self, self.samples.ledgers.values())
+        self.diagnostics.set(DiagnosticStatus.OK, f'recording {len(self.samples.ledgers)} sample topics and '
                                                   f'/diagnostics to {self.values["output"]}')
 
     def destroy_node(self):

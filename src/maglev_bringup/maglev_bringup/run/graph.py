@@ -23,7 +23,7 @@ from maglev_bringup.analysis.accounting import audit
 from maglev_bringup.analysis.bag import BagWriterProcess
 from maglev_bringup.compile.plan import Role
 from maglev_bringup.nodes.container import node_factory
-from maglev_bringup.nodes.monitor import GraphMonitor
+from maglev_bringup.nodes.monitor import LockstepRecord, NodeStatuses
 from maglev_bringup.simulate.record import RunRecord
 from maglev_common.executor import spin_until
 from maglev_common.node import StopNode, profiling
@@ -49,16 +49,16 @@ class RemotePlant:
     """The plant of a ``--nodes control`` run, on the rig's host: it has ended when its final status
     (with its exit status) arrives, or gone when it is not heard for :data:`REMOTE_SILENT_S`."""
 
-    def __init__(self, monitor, name):
-        self.monitor, self.name = monitor, name
+    def __init__(self, statuses, name):
+        self.statuses, self.name = statuses, name
         self.since = time.monotonic()
         self.silent = False
 
     def poll(self):
         """The plant's exit status once it has ended, else None."""
-        if self.name in self.monitor.finals:
-            return int(self.monitor.statuses[self.name].get('exit_status', 0))
-        heard = self.monitor.heard.get(self.name, self.since)
+        if self.name in self.statuses.finals:
+            return int(self.statuses.statuses[self.name].get('exit_status', 0))
+        heard = self.statuses.heard.get(self.name, self.since)
         if time.monotonic() - heard > REMOTE_SILENT_S:
             self.silent = True
             return -1
@@ -174,7 +174,7 @@ def _wait_for_stages(plan, session, exit_codes):
     return outcome[0] if outcome else ''
 
 
-def _silent_stage(plan, monitor, exit_codes, stalled_sample):
+def _silent_stage(plan, statuses, exit_codes, stalled_sample):
     """Name the first stage in data-flow order that did not deliver ``stalled_sample``."""
     for launch in plan.nodes:
         if launch.role is Role.PLANT:
@@ -182,7 +182,7 @@ def _silent_stage(plan, monitor, exit_codes, stalled_sample):
         code = exit_codes.get(launch.name)
         if code is not None:
             return f'{launch.stage} ({launch.name}) exited with status {code}'
-        beat = monitor.heartbeats.get(launch.name)
+        beat = statuses.heartbeats.get(launch.name)
         if beat is None:
             return f'{launch.stage} ({launch.name}) never reported on /diagnostics'
         level, message, last = beat
@@ -238,7 +238,8 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
             ended['wall'] = time.monotonic()
             return ''
         session.on_close(run_ended)
-        monitor = GraphMonitor(session.node, plan, bag, in_process=in_process)
+        recorder = LockstepRecord(session.node, plan, bag, in_process=in_process)
+        statuses = NodeStatuses(session.node, bag, in_process=in_process)
         graph = plant = None
 
         # Every process at once (their start-up is most of a short run's wall time): the plant
@@ -255,7 +256,7 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
         else:
             session.start(commands, logs_dir)
         if nodes != 'all':
-            plant = RemotePlant(monitor, plant_name)
+            plant = RemotePlant(statuses, plant_name)
         elif not in_process:
             plant = session.processes[plant_name]
         if not in_process:
@@ -269,7 +270,7 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
                 if session.processes[name] is not plant:
                     exit_codes.setdefault(name, code)
             if progress is not None:
-                progress(monitor.last_truth, last)
+                progress(recorder.last_truth, last)
             return bool(exit_codes)
 
         if not failure:
@@ -281,47 +282,47 @@ def run_graph(plan, out_dir, progress=None, domain_id=None, composed=False, bag_
         plant_status = 'the composed graph' if in_process else f'plant ({plant_name})'
         if isinstance(plant, RemotePlant) and plant.silent:
             failure = (f'the rig side went silent: plant ({plant_name}) not heard on /diagnostics for '
-                       f'{REMOTE_SILENT_S:g} s (last sample {monitor.last_truth})')
+                       f'{REMOTE_SILENT_S:g} s (last sample {recorder.last_truth})')
         elif plant_code == EXIT_COMMAND_TIMEOUT:
-            _wait_for_finals(session, monitor, [plant_name])
+            _wait_for_finals(session, statuses, [plant_name])
             failure = 'lockstep stalled at sample %d: %s' % (
-                monitor.last_truth, _silent_stage(plan, monitor, exit_codes, monitor.last_truth))
+                recorder.last_truth, _silent_stage(plan, statuses, exit_codes, recorder.last_truth))
         elif plant_code in (EXIT_UNPHYSICAL, EXIT_RECORDER_TIMEOUT):
-            _wait_for_finals(session, monitor, [plant_name])
-            failure = f'{plant_status} exited with status {plant_code}: {monitor.heartbeats.get(plant_name, ("", "?"))[1]}'
+            _wait_for_finals(session, statuses, [plant_name])
+            failure = f'{plant_status} exited with status {plant_code}: {statuses.heartbeats.get(plant_name, ("", "?"))[1]}'
         elif graph is not None and graph.error:
             failure = f'a node of the composed graph raised {graph.error} (traceback in logs/container.log)'
         elif plant_code not in (0, EXIT_DIVERGED, None):   # diverged: a result, the record ends early
             failure = f'{plant_status} exited with status {plant_code}'
         if plant_code in (0, EXIT_DIVERGED):
-            _wait_for_finals(session, monitor, [plant_name])
-            final_sample = monitor.heartbeats.get(plant_name, (0, '', monitor.last_truth))[2]
-            failure = _read_to(session, monitor, final_sample)
+            _wait_for_finals(session, statuses, [plant_name])
+            final_sample = statuses.heartbeats.get(plant_name, (0, '', recorder.last_truth))[2]
+            failure = _read_to(session, recorder, final_sample)
             if progress is not None:
-                progress(monitor.last_truth, last)
+                progress(recorder.last_truth, last)
             session.stop()
-            _wait_for_finals(session, monitor, [n.name for n in plan.nodes])
-            messages, problems = audit(monitor.ledgers.values(), final_sample, monitor.published())
-            missing_counts = [n.name for n in plan.nodes if n.name not in monitor.finals]
+            _wait_for_finals(session, statuses, [n.name for n in plan.nodes])
+            messages, problems = audit(recorder.ledgers.values(), final_sample, statuses.published())
+            missing_counts = [n.name for n in plan.nodes if n.name not in statuses.finals]
             if missing_counts:
                 problems.append(f'no final counts from {", ".join(missing_counts)}')
             if problems and not failure:
                 failure = 'incomplete record: ' + '; '.join(problems)
     failure = failure or session.close_failure
     exit_codes = dict(session.exit_codes(), **exit_codes)
-    closed = monitor.closed_wall
-    loop_wall = (monitor.last_truth_wall - closed) if closed is not None and monitor.last_truth_wall else 0.0
+    closed = recorder.closed_wall
+    loop_wall = (recorder.last_truth_wall - closed) if closed is not None and recorder.last_truth_wall else 0.0
     startup = (closed - start) if closed is not None else None
-    return GraphResult(record=monitor.record, completed=not failure, failure=failure,
+    return GraphResult(record=recorder.record, completed=not failure, failure=failure,
                        wall_time_s=ended['wall'] - start, loop_wall_time_s=loop_wall, node_exit_codes=exit_codes,
                        messages=messages, startup_s=startup)
 
 
-def _read_to(session, monitor, last, timeout_s=CONTENT_TIMEOUT_S):
-    """Spin until the monitor holds every sample through ``last`` on every recorded topic; '' or the
+def _read_to(session, recorder, last, timeout_s=CONTENT_TIMEOUT_S):
+    """Spin until ``recorder`` holds every sample through ``last`` on every recorded topic; '' or the
     failure naming what is still missing after ``timeout_s``."""
-    session.spin_until(lambda: not monitor.behind(last), timeout_s)
-    behind = monitor.behind(last)
+    session.spin_until(lambda: not recorder.behind(last), timeout_s)
+    behind = recorder.behind(last)
     if not behind:
         return ''
     return 'incomplete record: ' + '; '.join(
@@ -329,9 +330,9 @@ def _read_to(session, monitor, last, timeout_s=CONTENT_TIMEOUT_S):
         f'within {timeout_s:g} s of the end' for ledger in behind)
 
 
-def _wait_for_finals(session, monitor, names, timeout_s=FINALS_TIMEOUT_S):
+def _wait_for_finals(session, statuses, names, timeout_s=FINALS_TIMEOUT_S):
     """Spin until the final status of every node in ``names`` has arrived (or ``timeout_s``)."""
-    session.spin_until(lambda: set(names) <= monitor.finals, timeout_s)
+    session.spin_until(lambda: set(names) <= statuses.finals, timeout_s)
 
 
 @dataclass

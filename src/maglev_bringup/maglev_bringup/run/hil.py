@@ -39,7 +39,7 @@ from maglev_bringup.analysis.realtime_report import latency_figure
 from maglev_bringup.compile.plan import SIMULATED_ROLES, NodeLaunch, Role
 from maglev_bringup.compile.scenario import compile_scenario, write_scenario_record
 from maglev_bringup.nodes.graph_recorder_node import NODE_NAME as RECORDER, recorded_counts
-from maglev_bringup.nodes.monitor import GraphMonitor
+from maglev_bringup.nodes.monitor import NodeStatuses, SampleTopics, sample_topics
 from maglev_bringup.simulate.closed_loop import ClosedLoop
 from maglev_common.actuation import NEXT_TICK
 from maglev_common.node import STALLED
@@ -248,7 +248,8 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
         bag = message_sink(BagWriterProcess(bag_path) if bag_path and not contained else None, live)
         if bag is not None:
             session.on_close(lambda: close_bag(bag))
-        monitor = GraphMonitor(node, plan, bag, hardware=True)
+        recorder = SampleTopics(node, plan, sample_topics(plan, bag, lockstep=False), bag)
+        statuses = NodeStatuses(node, bag)
         streaming, device_log = [], []
         _watch_loop(node, plan, result, streaming)
         if nodes == 'control':
@@ -261,7 +262,7 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
                 if name != 'device_emulator':
                     return f'{name} exited with status {code} while the loop ran'
             now = time.monotonic()
-            silent = [name for name in node_names if now - monitor.heard.get(name, streaming[0]) > SILENT_S]
+            silent = [name for name in node_names if now - statuses.heard.get(name, streaming[0]) > SILENT_S]
             if silent:
                 return f'{", ".join(silent)} went silent: no /diagnostics for {SILENT_S:g} s while the loop ran'
             return ''
@@ -277,8 +278,8 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
         deadline = time.monotonic() + DISCOVERY_TIMEOUT_S
         session.spin_until(lambda: _graph_up(node, plan) or exited(), deadline - time.monotonic())
         # The nodes' own view: every input matched to its publisher (their heartbeats say so once a second).
-        session.spin_until(lambda: not _unmatched(monitor, node_names) or exited(), deadline - time.monotonic())
-        unmatched = _unmatched(monitor, node_names)
+        session.spin_until(lambda: not _unmatched(statuses, node_names) or exited(), deadline - time.monotonic())
+        unmatched = _unmatched(statuses, node_names)
         if unmatched and not exited():
             result.failure = f'the graph was not matched within {DISCOVERY_TIMEOUT_S:g} s: {unmatched}'
         session.spin_until(lambda: False, SETTLE_S)
@@ -321,13 +322,13 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
         if bag_path is not None and streaming:
             writers |= _process_snapshot(processes)[1]
             session.stop()
-            session.spin_until(lambda: set(node_names) <= monitor.finals, FINALS_TIMEOUT_S)
+            session.spin_until(lambda: set(node_names) <= statuses.finals, FINALS_TIMEOUT_S)
             if contained:
-                result.messages, problems = audit_counts(recorded_counts(monitor.statuses.get(RECORDER, {})),
-                                                         monitor.published())
+                result.messages, problems = audit_counts(recorded_counts(statuses.statuses.get(RECORDER, {})),
+                                                         statuses.published())
             else:
-                result.messages, problems = audit(monitor.ledgers.values(), -1, monitor.published(), continuity=False)
-            missing = [name for name in node_names if name not in monitor.finals]
+                result.messages, problems = audit(recorder.ledgers.values(), -1, statuses.published(), continuity=False)
+            missing = [name for name in node_names if name not in statuses.finals]
             if missing:
                 problems.append(f'no final counts from {", ".join(missing)}')
             if problems and not result.failure:
@@ -453,7 +454,7 @@ def _graph_up(node, plan):
     return all(node.count_publishers(topic) >= 1 for topic in topics)
 
 
-def _unmatched(monitor, names):
+def _unmatched(statuses, names):
     """'' once every node of ``names`` has said on /diagnostics that each of its subscriptions has a
     publisher matched (``unmatched_inputs`` empty), else what is missing, by node.  DDS matches pairs
     of processes in its own time, often more than a second after the runner sees every endpoint,
@@ -461,7 +462,7 @@ def _unmatched(monitor, names):
     the coils off)."""
     missing = []
     for name in names:
-        inputs = monitor.statuses.get(name, {}).get('unmatched_inputs')
+        inputs = statuses.statuses.get(name, {}).get('unmatched_inputs')
         if inputs is None:
             missing.append(f'{name} never reported on /diagnostics')
         elif inputs:
