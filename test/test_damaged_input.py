@@ -22,7 +22,8 @@ from maglev_hardware import protocol as p
 from maglev_plant import config as plant
 from maglev_sensors import config as sensors
 
-INFO_SIZE = len(p.info_payload(p.DeviceInfo(p.VERSION, 1, 1, 16, 16, 100.0, (-1.0, 1.0), (0.0, 1.0))))
+INFO_SIZE = len(p.info_payload(p.DeviceInfo(version=p.VERSION, channels=1, coils=1, adc_bits=16, dac_bits=16, rate_hz=100.0,
+                                            adc_range=(-1.0, 1.0), dac_range=(0.0, 1.0))))
 PAYLOADS = {p.HELLO: st.just(b''), p.START: st.just(b''), p.STOP: st.just(b''),
             p.INFO: st.binary(min_size=INFO_SIZE, max_size=INFO_SIZE),
             p.SAMPLES: st.integers(0, 16).flatmap(lambda n: st.binary(min_size=4 + 2 * n, max_size=4 + 2 * n)),

@@ -66,7 +66,9 @@ def test_high_pass_integrator_does_not_drift_on_a_dc_error():
 
 
 def _processor(rate=1000.0, **kwargs):
-    return MeasurementProcessor(GAP_SLOPES, GAP_OFFSETS, [0.88, 0.90, 0.88, 0.89], SENSORS, rate, **kwargs)
+    return MeasurementProcessor(gap_slopes=GAP_SLOPES, gap_offsets=GAP_OFFSETS,
+                                accel_sensitivities=[0.88, 0.90, 0.88, 0.89], sensor_geometry=SENSORS,
+                                sample_rate_hz=rate, **kwargs)
 
 
 def test_reference_is_the_start_up_mean_and_velocity_follows_acceleration():

@@ -53,7 +53,8 @@ def test_hall_line_of_table_5_is_eq_7_1_and_the_model_keeps_its_residuals():
 
 
 def test_pid_has_no_derivative_kick_and_stops_integrating_when_saturated():
-    pid = PidController(1.0, 10.0, 0.5, H, 1000.0, 1000.0, bias=0.1, min_output=0.0, max_output=0.2)
+    pid = PidController(kp=1.0, ki=10.0, kd=0.5, sensor_gain=H, sample_rate_hz=1000.0, derivative_cutoff_rad_s=1000.0,
+                        bias=0.1, min_output=0.0, max_output=0.2)
     assert pid.step(0.001, 0.001) == pytest.approx(0.1)        # at rest: the bias
     kick = pid.step(0.0011, 0.001)                              # set-point step: P only, no D kick
     assert kick == pytest.approx(0.1 + H * 0.0001 + 10.0 * 0.5e-3 * H * 0.0001, rel=1e-9)

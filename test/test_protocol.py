@@ -16,7 +16,8 @@ def test_frames_round_trip_and_damage_is_counted_not_fatal():
     assert [f.seq for f in out] == [0, 1, 4]
     assert p.parse_samples(out[2].payload) == (4, (4, -4, 4095))
     assert decoder.stats.crc_errors == 1 and decoder.stats.lost_frames == 2 and decoder.stats.skipped_bytes >= 9
-    info = p.DeviceInfo(p.VERSION, 8, 4, 16, 16, 1000.0, (-10.0, 10.0), (0.0, 5.0))
+    info = p.DeviceInfo(version=p.VERSION, channels=8, coils=4, adc_bits=16, dac_bits=16, rate_hz=1000.0,
+                        adc_range=(-10.0, 10.0), dac_range=(0.0, 5.0))
     assert p.parse_info(p.info_payload(info)) == info
 
 

@@ -398,9 +398,10 @@ def build_pid(values):
     beam = BeamParameters(mass=args[0], magnet_arm=args[1], cm_offset=args[2], inertia=args[3],
                           force_constant=args[4], resistance=args[5], inductance=args[6], gravity=args[7])
     bias = values['coil_resistance'] * beam.equilibrium_current(values['equilibrium_angle'])
-    controller = PidController(values['kp'], values['ki'], values['kd'], values['sensor_gain'],
-                               values['control_rate_hz'], values['derivative_cutoff_rad_s'], bias,
-                               values['min_volts'], values['max_volts'])
+    controller = PidController(kp=values['kp'], ki=values['ki'], kd=values['kd'], sensor_gain=values['sensor_gain'],
+                               sample_rate_hz=values['control_rate_hz'],
+                               derivative_cutoff_rad_s=values['derivative_cutoff_rad_s'], bias=bias,
+                               min_output=values['min_volts'], max_output=values['max_volts'])
     return BuiltController(controller, design, reference_schedule(values, 'pid_node'))
 
 
@@ -435,20 +436,25 @@ def build_lead(values):
         design = design_modal_lead(values['inertia'], point_loop_poles(values['seed_point_gain']),
                                    dof_input_sign(values['dof']))
         gain, zero, pole = design.gain, design.zero, design.pole
-    controller = LeadCompensator(gain, zero, pole, values['control_rate_hz'], values['initial_effort'],
-                                 values['min_effort'], values['max_effort'])
+    controller = LeadCompensator(gain=gain, zero=zero, pole=pole, sample_rate_hz=values['control_rate_hz'],
+                                 bias=values['initial_effort'], min_effort=values['min_effort'],
+                                 max_effort=values['max_effort'])
     return BuiltController(controller, design, reference_schedule(values, 'lead_node'))
 
 
 # The built-in controller types, registered in maglev_controllers' setup.py (entry points
 # maglev.controller_types): a controller set's ``type`` finds them as it finds any other.
-RLQ_TYPE = ControllerType('rlq_node', 'maglev_controllers.rlq_node:RlqNode', RLQ_PARAMETERS, build_rlq, True,
-                          hand_over_rlq)
-HINF_TYPE = ControllerType('hinf_node', 'maglev_controllers.hinf_node:HinfNode', HINF_PARAMETERS, build_hinf, False)
-STATE_FEEDBACK_TYPE = ControllerType('state_feedback_node', 'maglev_controllers.state_feedback_node:StateFeedbackNode',
-                                     STATE_FEEDBACK_PARAMETERS, build_state_feedback, True)
-PID_TYPE = ControllerType('pid_node', 'maglev_controllers.pid_node:PidNode', PID_PARAMETERS, build_pid, False)
-LEAD_TYPE = ControllerType('lead_node', 'maglev_controllers.lead_node:LeadNode', LEAD_PARAMETERS, build_lead, False)
+RLQ_TYPE = ControllerType(executable='rlq_node', plugin='maglev_controllers.rlq_node:RlqNode',
+                          parameters=RLQ_PARAMETERS, build=build_rlq, next_tick=True, hand_over=hand_over_rlq)
+HINF_TYPE = ControllerType(executable='hinf_node', plugin='maglev_controllers.hinf_node:HinfNode',
+                           parameters=HINF_PARAMETERS, build=build_hinf, next_tick=False)
+STATE_FEEDBACK_TYPE = ControllerType(executable='state_feedback_node',
+                                     plugin='maglev_controllers.state_feedback_node:StateFeedbackNode',
+                                     parameters=STATE_FEEDBACK_PARAMETERS, build=build_state_feedback, next_tick=True)
+PID_TYPE = ControllerType(executable='pid_node', plugin='maglev_controllers.pid_node:PidNode',
+                          parameters=PID_PARAMETERS, build=build_pid, next_tick=False)
+LEAD_TYPE = ControllerType(executable='lead_node', plugin='maglev_controllers.lead_node:LeadNode',
+                           parameters=LEAD_PARAMETERS, build=build_lead, next_tick=False)
 
 
 @functools.cache

@@ -90,8 +90,9 @@ def parse_info(payload):
     if len(payload) != _INFO.size:
         raise ConfigError('device.info', f'INFO has {len(payload)} bytes, expected {_INFO.size}')
     version, channels, coils, adc_bits, dac_bits, rate, a_low, a_high, d_low, d_high = _INFO.unpack(payload)
-    return DeviceInfo(version, channels, coils, adc_bits, dac_bits, rate / 1000.0, (a_low / 1000.0, a_high / 1000.0),
-                      (d_low / 1000.0, d_high / 1000.0))
+    return DeviceInfo(version=version, channels=channels, coils=coils, adc_bits=adc_bits, dac_bits=dac_bits,
+                      rate_hz=rate / 1000.0, adc_range=(a_low / 1000.0, a_high / 1000.0),
+                      dac_range=(d_low / 1000.0, d_high / 1000.0))
 
 
 def samples_payload(tick, codes):

@@ -139,20 +139,20 @@ def _same_length(name, values, keys):
 def build_gap_sensors(values):
     """A :class:`GapSensorArray` from validated gap_sensor_node parameters."""
     _same_length('gap_sensor_node', values, ('channel_ids', 'slopes', 'offsets'))
-    return GapSensorArray(values['slopes'], values['offsets'],
-                          0.0 if values['ideal'] else values['noise_volts'],
-                          _adc(values, 'gap_sensor_node'), values['noise_seed'],
-                          _faults(values, 'gap_sensor_node'))
+    return GapSensorArray(slopes=values['slopes'], offsets=values['offsets'],
+                          noise_volts=0.0 if values['ideal'] else values['noise_volts'],
+                          adc=_adc(values, 'gap_sensor_node'), seed=values['noise_seed'],
+                          faults=_faults(values, 'gap_sensor_node'))
 
 
 def build_accelerometers(values):
     """An :class:`AccelerometerArray` from validated accelerometer_node parameters."""
     _same_length('accelerometer_node', values, ('channel_ids', 'sensitivities', 'rest_volts'))
-    return AccelerometerArray(values['sensitivities'], values['rest_volts'],
-                              0.0 if values['ideal'] else values['noise_density'],
-                              values['bandwidth_hz'], values['gravity'],
-                              _adc(values, 'accelerometer_node'), values['noise_seed'],
-                              _faults(values, 'accelerometer_node'))
+    return AccelerometerArray(sensitivities=values['sensitivities'], rest_volts=values['rest_volts'],
+                              noise_density=0.0 if values['ideal'] else values['noise_density'],
+                              bandwidth_hz=values['bandwidth_hz'], gravity=values['gravity'],
+                              adc=_adc(values, 'accelerometer_node'), seed=values['noise_seed'],
+                              faults=_faults(values, 'accelerometer_node'))
 
 
 def hand_over_measurement(values):
@@ -200,15 +200,19 @@ def build_measurement(values):
         if values.get(key):
             schedules[i] = StepSchedule(f'measurement_node.gap_offset.{ch}', 0.0, values[key],
                                         values[f'gap_offset.{ch}.values_m'])
-    health = [ChannelHealth(values[f'{kind}_channel_ids'], values[f'{kind}_dead_volts'],
-                            values[f'{kind}_clipped_volts'], values['frozen_samples'],
-                            max(1, math.ceil(values[f'{kind}_dead_time_s'] * values['control_rate_hz'] - 1e-9)),
-                            values[f'{kind}_dead_step_volts'], f'measurement_node.{kind}_')
-              for kind in ('gap', 'accel')]
+    gap_health, accel_health = [
+        ChannelHealth(names=values[f'{kind}_channel_ids'], dead_volts=values[f'{kind}_dead_volts'],
+                      clipped_volts=values[f'{kind}_clipped_volts'], frozen_samples=values['frozen_samples'],
+                      dead_samples=max(1, math.ceil(values[f'{kind}_dead_time_s'] * values['control_rate_hz'] - 1e-9)),
+                      dead_step_volts=values[f'{kind}_dead_step_volts'], field=f'measurement_node.{kind}_')
+        for kind in ('gap', 'accel')]
     return MeasurementProcessor(
-        values['gap_slopes'], values['gap_offsets'], values['accel_sensitivities'], geometry,
-        values['control_rate_hz'], values['cutoff_rad_s'], max(values['reference_time_s'], 1e-9),
-        values['gravity'], schedules, *health, velocity_filter)
+        gap_slopes=values['gap_slopes'], gap_offsets=values['gap_offsets'],
+        accel_sensitivities=values['accel_sensitivities'], sensor_geometry=geometry,
+        sample_rate_hz=values['control_rate_hz'], cutoff_rad_s=values['cutoff_rad_s'],
+        reference_time_s=max(values['reference_time_s'], 1e-9), gravity=values['gravity'],
+        gap_offsets_schedule=schedules, gap_health=gap_health, accel_health=accel_health,
+        velocity_filter=velocity_filter)
 
 
 #: Light barrier of the ball rig (seed 002 gives no characteristic: assumed values).
@@ -248,9 +252,10 @@ def build_barriers(values):
     n = len(values['channel_ids'])
     for key in ('window_low', 'window_height', 'dark_volts', 'light_volts'):
         _length('barrier_sensor_node', values, key, n)
-    return LightBarrierArray(values['window_low'], values['window_height'], values['dark_volts'],
-                             values['light_volts'], 0.0 if values['ideal'] else values['noise_volts'],
-                             _adc(values, 'barrier_sensor_node'), values['noise_seed'])
+    return LightBarrierArray(window_low=values['window_low'], window_height=values['window_height'],
+                             dark_volts=values['dark_volts'], light_volts=values['light_volts'],
+                             noise_volts=0.0 if values['ideal'] else values['noise_volts'],
+                             adc=_adc(values, 'barrier_sensor_node'), seed=values['noise_seed'])
 
 
 def build_position_measurement(values):
@@ -291,7 +296,8 @@ def build_hall(values):
     if len(values['channel_ids']) != 1:
         raise ConfigError('hall_sensor_node.channel_ids', 'one channel (the beam has one sensor)')
     ideal = values['ideal']
-    return HallSensor(values['calibration_angles'], values['calibration_volts'],
-                      0.0 if ideal else values['coil_crosstalk'], 0.0 if ideal else values['noise_volts'],
-                      1e9 if ideal else values['supply_volts'], _adc(values, 'hall_sensor_node'),
-                      values['noise_seed'], linear=ideal)
+    return HallSensor(calibration_angles=values['calibration_angles'], calibration_volts=values['calibration_volts'],
+                      coil_crosstalk=0.0 if ideal else values['coil_crosstalk'],
+                      noise_volts=0.0 if ideal else values['noise_volts'],
+                      supply_volts=1e9 if ideal else values['supply_volts'], adc=_adc(values, 'hall_sensor_node'),
+                      seed=values['noise_seed'], linear=ideal)

@@ -53,4 +53,5 @@ def build_pd(values):
 
 #: The controller type ``pd``: the node's console script, its class, its parameters and builder;
 #: it does not design for ``actuation: next_tick`` (the scenario's actuation is then on_arrival).
-PD_TYPE = ControllerType('pd_node', 'maglev_pd_plugin.pd_node:PdNode', PD_PARAMETERS, build_pd, False)
+PD_TYPE = ControllerType(executable='pd_node', plugin='maglev_pd_plugin.pd_node:PdNode', parameters=PD_PARAMETERS,
+                         build=build_pd, next_tick=False)

@@ -61,8 +61,9 @@ class EmulatedDevice:
         self.channel_ids = [c for stage in self.sensors for c in stage.channel_ids]
         self.coils = len(self.plant.body.coil_volts)
         max_volts = plan.allocation().parameters['max_volts']
-        self.info = DeviceInfo(VERSION, len(self.channel_ids), self.coils, ADC_BITS, DAC_BITS, plan.control_rate_hz,
-                               ADC_RANGE, (0.0, max_volts))
+        self.info = DeviceInfo(version=VERSION, channels=len(self.channel_ids), coils=self.coils, adc_bits=ADC_BITS,
+                               dac_bits=DAC_BITS, rate_hz=plan.control_rate_hz, adc_range=ADC_RANGE,
+                               dac_range=(0.0, max_volts))
         self.adc = Converter(*ADC_RANGE, ADC_BITS, signed=True)
         self.dac = Converter(0.0, max_volts, DAC_BITS, signed=False)
         self.watchdog_ticks = max(1, round(watchdog_s * plan.control_rate_hz))
