@@ -31,6 +31,9 @@
     file of structs, or a directory of CSV or Parquet files.
 ``maglev bench [--duration S] [--write BENCHMARKS.md]``
     Lockstep cost of the graph at 1 and 5 kHz against the no-ROS floor.
+``maglev fault-campaign [--quick] [--write docs/reliability.md]``
+    Every fault (a process killed or stopped, NaN, a sensor, the device) on the wall clock, one
+    fresh graph each: named by the run, and the rig brought down on its pads.
 
 Exit status: 0 when the run completed (stable or not: a diverging run is a
 result), 1 when it failed (a stage went silent or crashed), 2 for bad input.
@@ -247,7 +250,21 @@ def build_parser():
     bench.add_argument('--realtime', action='store_true',
                        help='also time the wall-clock loop through the emulated device (bag recorded)')
     bench.set_defaults(func=_command('studies.bench', 'command_bench'))
+    _study_parsers(sub)
     return parser
+
+
+def _study_parsers(sub):
+    """The studies on the wall clock and under load, each writing its section of a document."""
+    faults = sub.add_parser('fault-campaign', help='every fault on the wall clock, and the rig brought down on '
+                                                   'its pads')
+    faults.add_argument('--rig', action='append', choices=('ball', 'vehicle'), help='rig (default: both)')
+    faults.add_argument('--mode', choices=('composed', 'nodes', 'both'), default='both')
+    faults.add_argument('--at', type=float, default=2.5, help='fault time after the first sample, s')
+    faults.add_argument('--quick', action='store_true', help='a few faults only')
+    faults.add_argument('--keep', metavar='DIR', help='keep every run\'s directory (logs, device.json) under DIR')
+    faults.add_argument('--write', metavar='FILE', help='replace the section in FILE (docs/reliability.md)')
+    faults.set_defaults(func=_command('studies.fault_campaign', 'command_fault_campaign'))
 
 
 def _interrupt(signum, frame):

@@ -16,13 +16,15 @@ first tick from which the coil command stays at the safe level (``safe_volts``, 
 in periods, whether the rig was levitating in the 0.5 s before the fault (if not, the row shows a
 loop already lost, not the fault's effect), the lowest true magnet gap after the fault (against the rail stop), whether the rig
 ended on its pads, and the largest gap rate of a magnet as it touched them.  ``--write
-docs/reliability.md`` replaces its section there; ``--quick`` runs a few faults of the ball only::
+docs/reliability.md`` replaces its section there; ``--quick`` runs a few faults of each rig and mode::
 
-    source ./env.sh && python scripts/fault_campaign.py --write docs/reliability.md
+    source ./env.sh && maglev fault-campaign --write docs/reliability.md
 
-Every case runs in a process of its own, DDS over UDP on the loopback interface only
-(:func:`maglev_bringup.run.launcher.udp_only`): a process killed while it creates a Fast DDS
-shared-memory port leaves the port's semaphore taken, and later processes that open it wait for ever.
+Every case runs in a process of its own (``python -m maglev_bringup.studies.fault_campaign --case RIG
+COMPOSED INDEX --at S --out DIR``, which writes the case's row to ``DIR/row.pickle``), DDS over UDP on
+the loopback interface only (:func:`maglev_bringup.run.launcher.udp_only`): a process killed while it
+creates a Fast DDS shared-memory port leaves the port's semaphore taken, and later processes that open
+it wait for ever.
 """
 
 import argparse
@@ -48,7 +50,7 @@ RIGS = {'ball': 'config/scenarios/mota_ball_redesign.yaml', 'vehicle': 'config/s
 STOPS_S = (0.2, 0.5, 2.0)
 WATCH_S = 2.5           # the run goes on this long after the fault (the landing is in the log)
 BEGIN, END = '<!-- fault campaign: begin -->', '<!-- fault campaign: end -->'
-os.environ.update(udp_only())
+CASE_MODULE = 'maglev_bringup.studies.fault_campaign'     # run as a script, one case (main)
 
 
 def faults(plan, composed, at_s):
@@ -111,7 +113,7 @@ def run_case(rig, composed, index, at_s, out):
 
 
 def measure(rigs, modes, at_s, quick, keep=None):
-    """Every case in a process of its own (``--case``): a fault that takes the runner down with it
+    """Every case in a process of its own (:func:`main`): a fault that takes the runner down with it
     is that case's row, not the end of the campaign."""
     rows = []
     with tempfile.TemporaryDirectory() as scratch:
@@ -125,8 +127,8 @@ def measure(rigs, modes, at_s, quick, keep=None):
                 for i in indices:
                     out = os.path.join(tmp, f'{rig}_{int(composed)}_{i}')
                     row_file = os.path.join(out, 'row.pickle')
-                    done = subprocess.run([sys.executable, __file__, '--case', rig, str(int(composed)), str(i),
-                                           '--at', str(at_s), '--out', out], capture_output=True, text=True)
+                    done = subprocess.run([sys.executable, '-m', CASE_MODULE, '--case', rig, str(int(composed)),
+                                           str(i), '--at', str(at_s), '--out', out], capture_output=True, text=True)
                     if done.returncode == 0 and os.path.exists(row_file):
                         with open(row_file, 'rb') as stream:
                             rows.append(pickle.load(stream))
@@ -161,34 +163,41 @@ def table(rows, plans):
     return '\n'.join(lines)
 
 
-def main():
-    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    parser.add_argument('--rig', action='append', choices=sorted(RIGS), help='rig (default: both)')
-    parser.add_argument('--mode', choices=('composed', 'nodes', 'both'), default='both')
-    parser.add_argument('--at', type=float, default=2.5, help='fault time after the first sample, s')
-    parser.add_argument('--quick', action='store_true', help='a few faults only')
-    parser.add_argument('--keep', metavar='DIR', help='keep every run\'s directory (logs, device.json) under DIR')
-    parser.add_argument('--write', metavar='FILE', help='replace the section in FILE (docs/reliability.md)')
-    parser.add_argument('--case', nargs=3, metavar=('RIG', 'COMPOSED', 'INDEX'), help=argparse.SUPPRESS)
-    parser.add_argument('--out', help=argparse.SUPPRESS)
-    args = parser.parse_args()
-    if args.case:
-        rig, composed, index = args.case
-        row = run_case(rig, composed == '1', int(index), args.at, args.out)
-        with open(os.path.join(args.out, 'row.pickle'), 'wb') as stream:
-            pickle.dump(row, stream)
-        return
+def command_fault_campaign(args):
+    """``maglev fault-campaign``."""
+    os.environ.update(udp_only())     # the cases' processes inherit it
     modes = {'composed': (True,), 'nodes': (False,), 'both': (False, True)}[args.mode]
     load = os.getloadavg()[0]
     rows, plans = measure(args.rig or sorted(RIGS), modes, args.at, args.quick, args.keep)
     section = (f'## Fault campaign ({datetime.date.today().isoformat()})\n\n'
-               f'`python scripts/fault_campaign.py` on {machine()}, load average {load:.1f} at the start; each '
+               f'`maglev fault-campaign` on {machine()}, load average {load:.1f} at the start; each '
                f'fault {args.at:g} s after the first sample, the run watched for {WATCH_S:g} s after it, then '
                'the driver asked to land.\n\n' + table(rows, plans) + '\n')
     print(section)
     if args.write:
         write_section(args.write, section, BEGIN, END)
+    return 0
+
+
+def main(argv=None):
+    """One case of the campaign in this process (what :func:`measure` runs): its row into ``OUT/row.pickle``."""
+    parser = argparse.ArgumentParser(prog='python -m maglev_bringup.studies.fault_campaign',
+                                     description='one case of maglev fault-campaign')
+    parser.add_argument('--case', nargs=3, required=True, metavar=('RIG', 'COMPOSED', 'INDEX'),
+                        help=f'rig ({", ".join(sorted(RIGS))}), 1 composed or 0 one process per node, the '
+                             'index of the fault')
+    parser.add_argument('--at', type=float, default=2.5, help='fault time after the first sample, s')
+    parser.add_argument('--out', required=True, help='the case\'s run directory')
+    args = parser.parse_args(argv)
+    os.environ.update(udp_only())
+    rig, composed, index = args.case
+    if rig not in RIGS:
+        parser.error(f'--case: no rig {rig!r} (choose from {", ".join(sorted(RIGS))})')
+    row = run_case(rig, composed == '1', int(index), args.at, args.out)
+    with open(os.path.join(args.out, 'row.pickle'), 'wb') as stream:
+        pickle.dump(row, stream)
+    return 0
 
 
 if __name__ == '__main__':
-    main()
+    raise SystemExit(main())
