@@ -34,6 +34,9 @@
 ``maglev fault-campaign [--quick] [--write docs/reliability.md]``
     Every fault (a process killed or stopped, NaN, a sensor, the device) on the wall clock, one
     fresh graph each: named by the run, and the rig brought down on its pads.
+``maglev soak [--minutes M] [--watchdog-ms MS] [--write docs/reliability.md]``
+    The ball and the vehicle on the wall clock for M minutes each: memory, latency, late rate and
+    the record's completeness minute by minute, and their slopes.
 
 Exit status: 0 when the run completed (stable or not: a diverging run is a
 result), 1 when it failed (a stage went silent or crashed), 2 for bad input.
@@ -265,6 +268,13 @@ def _study_parsers(sub):
     faults.add_argument('--keep', metavar='DIR', help='keep every run\'s directory (logs, device.json) under DIR')
     faults.add_argument('--write', metavar='FILE', help='replace the section in FILE (docs/reliability.md)')
     faults.set_defaults(func=_command('studies.fault_campaign', 'command_fault_campaign'))
+    soak = sub.add_parser('soak', help='long wall-clock runs: memory, latency and late rate over time, nothing lost')
+    soak.add_argument('--minutes', type=float, default=30.0, help='wall-clock minutes per scenario (default 30)')
+    soak.add_argument('--scenario', action='append', help='scenario file (default: the ball and the vehicle)')
+    soak.add_argument('--watchdog-ms', type=float,
+                      help='the driver\'s and the device\'s watchdogs, ms (default 30, as shipped)')
+    soak.add_argument('--write', metavar='FILE', help='replace the section in FILE (docs/reliability.md)')
+    soak.set_defaults(func=_command('studies.soak', 'command_soak'))
 
 
 def _interrupt(signum, frame):
