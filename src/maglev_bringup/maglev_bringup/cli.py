@@ -37,6 +37,8 @@
 ``maglev soak [--minutes M] [--watchdog-ms MS] [--write docs/reliability.md]``
     The ball and the vehicle on the wall clock for M minutes each: memory, latency, late rate and
     the record's completeness minute by minute, and their slopes.
+``maglev split-latency [--runs N] [--write BENCHMARKS.md]``
+    Wall-clock latency of runs split across two network namespaces (root), beside one host.
 
 Exit status: 0 when the run completed (stable or not: a diverging run is a
 result), 1 when it failed (a stage went silent or crashed), 2 for bad input.
@@ -275,6 +277,11 @@ def _study_parsers(sub):
                       help='the driver\'s and the device\'s watchdogs, ms (default 30, as shipped)')
     soak.add_argument('--write', metavar='FILE', help='replace the section in FILE (docs/reliability.md)')
     soak.set_defaults(func=_command('studies.soak', 'command_soak'))
+    split = sub.add_parser('split-latency', help='wall-clock latency of a run split across two hosts (root: '
+                                                 'network namespaces), beside the same run on one host')
+    split.add_argument('--runs', type=int, default=3, help='runs per scenario and host layout')
+    split.add_argument('--write', metavar='FILE', help='replace the section in FILE (BENCHMARKS.md)')
+    split.set_defaults(func=_command('studies.split_latency', 'command_split_latency'))
 
 
 def _interrupt(signum, frame):

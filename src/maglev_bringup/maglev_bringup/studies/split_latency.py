@@ -9,10 +9,9 @@ each with its bag; the table gives the device's figures (late commands over the 
 window, sensor-to-command latency p50/p99/max) and the verdict.  ``--write BENCHMARKS.md``
 replaces its section there::
 
-    source ./env.sh && python scripts/split_latency.py --write BENCHMARKS.md
+    source ./env.sh && maglev split-latency --write BENCHMARKS.md
 """
 
-import argparse
 import datetime
 import json
 import os
@@ -67,22 +66,16 @@ def table(rows):
     return '\n'.join(lines)
 
 
-def main():
-    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    parser.add_argument('--runs', type=int, default=3, help='runs per scenario and host layout')
-    parser.add_argument('--write', metavar='FILE', help='replace the section in FILE (BENCHMARKS.md)')
-    args = parser.parse_args()
+def command_split_latency(args):
+    """``maglev split-latency``."""
     load = os.getloadavg()[0]
     rows = measure(args.runs)
     section = (f'### Wall clock across two hosts ({datetime.date.today().isoformat()})\n\n'
-               f'`python scripts/split_latency.py --runs {args.runs}` on {machine()}: composed, bag recorded, '
+               f'`maglev split-latency --runs {args.runs}` on {machine()}: composed, bag recorded, '
                'the two hosts two network namespaces joined by a veth pair (DDS over UDP); load average '
                f'{load:.1f} at the start.\n\n'
                f'{table(rows)}\n')
     print(section)
     if args.write:
         write_section(args.write, section, BEGIN, END)
-
-
-if __name__ == '__main__':
-    main()
+    return 0
