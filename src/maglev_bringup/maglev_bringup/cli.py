@@ -39,6 +39,8 @@
     the record's completeness minute by minute, and their slopes.
 ``maglev split-latency [--runs N] [--write BENCHMARKS.md]``
     Wall-clock latency of runs split across two network namespaces (root), beside one host.
+``maglev timing-contract [--runs N] [--write BENCHMARKS.md]``
+    Missed deadlines, latency, levitation and the lockstep twin of ``maglev run --realtime``.
 
 Exit status: 0 when the run completed (stable or not: a diverging run is a
 result), 1 when it failed (a stage went silent or crashed), 2 for bad input.
@@ -282,6 +284,11 @@ def _study_parsers(sub):
     split.add_argument('--runs', type=int, default=3, help='runs per scenario and host layout')
     split.add_argument('--write', metavar='FILE', help='replace the section in FILE (BENCHMARKS.md)')
     split.set_defaults(func=_command('studies.split_latency', 'command_split_latency'))
+    timing = sub.add_parser('timing-contract', help='missed deadlines, latency, levitation and the lockstep twin '
+                                                    'on the wall clock')
+    timing.add_argument('--runs', type=int, default=5, help='runs per case')
+    timing.add_argument('--write', metavar='FILE', help='replace the section in FILE (BENCHMARKS.md)')
+    timing.set_defaults(func=_command('studies.timing_contract', 'command_timing_contract'))
 
 
 def _interrupt(signum, frame):

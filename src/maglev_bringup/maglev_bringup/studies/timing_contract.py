@@ -7,10 +7,9 @@ over the closed-loop window, the sensor-to-command latency, the whole-window ver
 (metrics.json ``twin``: equal, or the sample at which it parts and the first missed deadline).
 ``--write BENCHMARKS.md`` replaces its section there::
 
-    source ./env.sh && python scripts/timing_contract.py --runs 5 --write BENCHMARKS.md
+    source ./env.sh && maglev timing-contract --runs 5 --write BENCHMARKS.md
 """
 
-import argparse
 import datetime
 import json
 import os
@@ -115,21 +114,15 @@ def summary(rows):
     return '\n'.join(lines)
 
 
-def main():
-    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    parser.add_argument('--runs', type=int, default=5, help='runs per case')
-    parser.add_argument('--write', metavar='FILE', help='replace the section in FILE (BENCHMARKS.md)')
-    args = parser.parse_args()
+def command_timing_contract(args):
+    """``maglev timing-contract``."""
     load = os.getloadavg()[0]
     rows = measure(args.runs)
     section = (f'### The timing contract on the wall clock ({datetime.date.today().isoformat()})\n\n'
-               f'`python scripts/timing_contract.py --runs {args.runs}` on {machine()}: `maglev run --realtime`, '
+               f'`maglev timing-contract --runs {args.runs}` on {machine()}: `maglev run --realtime`, '
                f'bag recorded, runs one after another; load average {load:.1f} at the start.\n\n'
                f'{summary(rows)}\n\nEvery run:\n\n{table(rows)}\n')
     print(section)
     if args.write:
         write_section(args.write, section, BEGIN, END)
-
-
-if __name__ == '__main__':
-    main()
+    return 0
