@@ -41,6 +41,8 @@
     Wall-clock latency of runs split across two network namespaces (root), beside one host.
 ``maglev timing-contract [--runs N] [--write BENCHMARKS.md]``
     Missed deadlines, latency, levitation and the lockstep twin of ``maglev run --realtime``.
+``maglev lockstep-under-load [--runs N] [--busy N] [--write docs/reliability.md]``
+    Lockstep runs beside busy loops in every mode: complete records, the same numbers as no-ROS.
 
 Exit status: 0 when the run completed (stable or not: a diverging run is a
 result), 1 when it failed (a stage went silent or crashed), 2 for bad input.
@@ -289,6 +291,13 @@ def _study_parsers(sub):
     timing.add_argument('--runs', type=int, default=5, help='runs per case')
     timing.add_argument('--write', metavar='FILE', help='replace the section in FILE (BENCHMARKS.md)')
     timing.set_defaults(func=_command('studies.timing_contract', 'command_timing_contract'))
+    load = sub.add_parser('lockstep-under-load', help='lockstep runs beside busy loops: every sample recorded, '
+                                                      'the same numbers in every mode')
+    load.add_argument('--runs', type=int, default=5, help='runs per scenario and graph mode')
+    load.add_argument('--busy', type=int, default=2, help='busy-loop processes beside the runs')
+    load.add_argument('--scenario', action='append', help='scenario file (default: the two of the issue)')
+    load.add_argument('--write', metavar='FILE', help='replace the section in FILE (docs/reliability.md)')
+    load.set_defaults(func=_command('studies.lockstep_under_load', 'command_lockstep_under_load'))
 
 
 def _interrupt(signum, frame):

@@ -9,10 +9,9 @@ and whether its metrics (``stable``, ``samples``, every signal's figures) are id
 no-ROS run's.  ``--write docs/reliability.md`` replaces its section there.  About 45 minutes
 for the two default scenarios, five runs each::
 
-    source ./env.sh && python scripts/lockstep_under_load.py --write docs/reliability.md
+    source ./env.sh && maglev lockstep-under-load --write docs/reliability.md
 """
 
-import argparse
 import datetime
 import json
 import os
@@ -71,22 +70,14 @@ def table(rows):
     return '\n'.join(lines)
 
 
-def main():
-    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    parser.add_argument('--runs', type=int, default=5, help='runs per scenario and graph mode')
-    parser.add_argument('--busy', type=int, default=2, help='busy-loop processes beside the runs')
-    parser.add_argument('--scenario', action='append', help='scenario file (default: the two of the issue)')
-    parser.add_argument('--write', metavar='FILE', help='replace the section in FILE (docs/reliability.md)')
-    args = parser.parse_args()
+def command_lockstep_under_load(args):
+    """``maglev lockstep-under-load``."""
     rows = measure(args.scenario or SCENARIOS, args.runs, args.busy)
     text = table(rows)
     print(text)
     if args.write:
         stamp = datetime.date.today().isoformat()
-        write_section(args.write, f'## Lockstep runs under load ({stamp})\n\n`python scripts/lockstep_under_load.py '
+        write_section(args.write, f'## Lockstep runs under load ({stamp})\n\n`maglev lockstep-under-load '
                       f'--runs {args.runs} --busy {args.busy}` on {machine()}, {args.busy} busy-loop processes '
                       f'beside every run, each run with its bag.\n\n{text}\n', BEGIN, END)
-
-
-if __name__ == '__main__':
-    main()
+    return 0
