@@ -1,4 +1,4 @@
-"""A subset of the wall-clock fault campaign (scripts/fault_campaign.py) in CI: each fault is named
+"""A subset of the wall-clock fault campaign (`maglev fault-campaign`) in CI: each fault is named
 by the run, the coils are at the safe level within a few periods, and the ball comes down on its
 support without touching the coil."""
 
@@ -20,7 +20,7 @@ WATCHDOG_PERIODS = 3 + 2       # 30 ms at 100 Hz, and the tick the fault falls i
 
 @pytest.fixture(autouse=True)
 def udp_only_dds(monkeypatch):
-    """DDS over UDP only, as scripts/fault_campaign.py runs: a process killed while it creates a Fast
+    """DDS over UDP only, as `maglev fault-campaign` runs: a process killed while it creates a Fast
     DDS shared-memory port (a sender creates the port of a reader it has not reached yet) leaves the
     port's semaphore taken, on which every later opener of that port waits for ever."""
     for name, value in udp_only().items():

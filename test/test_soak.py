@@ -1,4 +1,4 @@
-"""A minute on the wall clock (the CI version of scripts/soak.py): nothing lost, levitating
+"""A minute on the wall clock (the CI version of `maglev soak`): nothing lost, levitating
 throughout, memory flat, the per-interval figures taken from the device's log."""
 
 import numpy as np
