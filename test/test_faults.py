@@ -2,13 +2,14 @@
 by the run, the coils are at the safe level within a few periods, and the ball comes down on its
 support without touching the coil."""
 
+import pauses
 import pytest
 
-import pauses
 from maglev_bringup.analysis.landing import landing
+from maglev_bringup.analysis.wall_clock import realtime_stability
 from maglev_bringup.compile.scenario import compile_scenario
 from maglev_bringup.run.fault_injection import Fault
-from maglev_bringup.run.hil import realtime_stability, run_hil
+from maglev_bringup.run.hil import run_hil
 from maglev_bringup.run.launcher import udp_only
 
 pytestmark = pytest.mark.realtime

@@ -8,17 +8,18 @@ import subprocess
 import time
 
 import numpy as np
+import pauses
 import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from std_msgs.msg import Float64
 
-import pauses
-from maglev_bringup.run import hil as hil_runner
 from maglev_bringup.analysis.bag import read_messages
+from maglev_bringup.analysis.wall_clock import closed_loop_window, realtime_stability, settled_offset, summary
 from maglev_bringup.compile.scenario import compile_scenario
+from maglev_bringup.run import hil as hil_runner
 from maglev_bringup.run.fault_injection import Fault
-from maglev_bringup.run.hil import _unmatched, closed_loop_window, realtime_stability, run_hil, settled_offset, summary
+from maglev_bringup.run.hil import _unmatched, run_hil
 from maglev_bringup.run.launcher import udp_only
 from maglev_common.node import StageDiagnostics
 from maglev_hardware.config import DRIVER_PARAMETERS

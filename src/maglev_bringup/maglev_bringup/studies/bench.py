@@ -21,7 +21,7 @@ start-up (to the loop's first closing: sample 0 answered by every stage) beside 
 and ``serial_driver_node`` (what ``maglev run --realtime`` does) at 250 Hz, 500 Hz (its own rate),
 1 kHz and 5 kHz, composed and one process per node, bag recorded, with the late commands, the
 sensor-to-command latency and whether the vehicle levitated over the whole run
-(:func:`~maglev_bringup.run.hil.realtime_stability`, and if not why).  A late command is one that did
+(:func:`~maglev_bringup.analysis.wall_clock.realtime_stability`, and if not why).  A late command is one that did
 not reach the device before the next sample was due (the device held the previous one), counted
 from the first to the last command; the latency is that of every command that arrived.
 """
@@ -270,7 +270,8 @@ REALTIME_RATES_HZ = (250.0, 500.0, 1000.0, 5000.0)
 def realtime(duration=3.0, out_dir=None):
     """Rows ``(rate, mode, timing summary, verdict)`` of the wall-clock runs (bag recorded); the verdict is
     'yes' or 'no: <why>'."""
-    from maglev_bringup.run.hil import cpu_per_period_ms, realtime_stability, run_hil, summary
+    from maglev_bringup.analysis.wall_clock import realtime_stability, summary
+    from maglev_bringup.run.hil import cpu_per_period_ms, run_hil
     rows = []
     with tempfile.TemporaryDirectory(dir=out_dir) as tmp:
         for rate in REALTIME_RATES_HZ:

@@ -25,9 +25,9 @@ import tempfile
 
 import yaml
 
+from maglev_bringup.analysis.metrics import json_safe
 from maglev_bringup.analysis.report import Run, write_figures
 from maglev_bringup.compile.scenario import compile_scenario, config_dir, load_yaml
-from maglev_bringup.analysis.metrics import json_safe
 from maglev_bringup.run.runs import run_mode, run_scenario
 from maglev_common.validation import ConfigError, known_keys, non_negative
 

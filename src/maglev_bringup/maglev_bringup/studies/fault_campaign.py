@@ -38,10 +38,11 @@ import tempfile
 import yaml
 
 from maglev_bringup.analysis.landing import landing
+from maglev_bringup.analysis.wall_clock import realtime_stability
 from maglev_bringup.compile.plan import SIMULATED_ROLES, Role
 from maglev_bringup.compile.scenario import compile_scenario
 from maglev_bringup.run.fault_injection import Fault
-from maglev_bringup.run.hil import DRIVER, realtime_stability, run_hil
+from maglev_bringup.run.hil import DRIVER, run_hil
 from maglev_bringup.run.launcher import udp_only
 from maglev_bringup.studies.bench import machine, write_section
 from maglev_common.validation import ConfigError

@@ -40,9 +40,10 @@ import numpy as np
 import psutil
 import yaml
 
+from maglev_bringup.analysis.wall_clock import closed_loop_window, realtime_stability
 from maglev_bringup.compile.scenario import compile_scenario
 from maglev_bringup.device.device import WATCHDOG_S
-from maglev_bringup.run.hil import closed_loop_window, realtime_stability, run_hil
+from maglev_bringup.run.hil import run_hil
 from maglev_bringup.run.pause_probe import PauseProbe
 from maglev_bringup.studies.bench import machine, write_section
 
