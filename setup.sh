@@ -190,7 +190,8 @@ fi
   run_logged "$LOGDIR/compile-loop.log" "$VPY" -c '
 import os
 from maglev_bringup.simulate.closed_loop import compile_kernels
-from maglev_bringup.compile.scenario import compile_scenario, config_dir
+from maglev_bringup.compile.scenario import compile_scenario
+from maglev_bringup.share import config_dir
 compile_kernels(compile_scenario(os.path.join(config_dir(), "scenarios", "costa_sensor_offset.yaml"),
                                  [("duration_s", 0.01), ("metrics", {}), ("disturbances", {})]))' )
 say "setup done in $((SECONDS - START)) s"

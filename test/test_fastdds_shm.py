@@ -111,8 +111,8 @@ def test_the_udp_only_profiles_keep_the_default_profiles_writer_settings():
     profile (the heartbeat period the shutdown relies on) must not drift from the default's."""
     import xml.etree.ElementTree as ElementTree
 
-    from maglev_bringup.compile.scenario import config_dir
     from maglev_bringup.run.launcher import DDS_PROFILES, UDP_LOOPBACK_PROFILES
+    from maglev_bringup.share import config_dir
 
     def writer(parts):
         root = ElementTree.parse(os.path.join(config_dir(), *parts)).getroot()

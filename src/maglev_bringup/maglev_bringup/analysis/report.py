@@ -26,7 +26,8 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402  (backend first)
 import numpy as np  # noqa: E402
 
-from maglev_bringup.compile.scenario import compile_scenario, config_dir, load_yaml  # noqa: E402
+from maglev_bringup.compile.scenario import compile_scenario, load_yaml  # noqa: E402
+from maglev_bringup.share import config_dir
 from maglev_bringup.simulate.record import RecordBuilder  # noqa: E402
 from maglev_common.topics import CLOCK, qualified
 

@@ -17,12 +17,13 @@ import shutil
 
 import yaml
 
+from maglev_bringup.share import config_dir
 from maglev_common.actuation import NEXT_TICK, ON_ARRIVAL, actuation_mode
 from maglev_common.parameters import resolve
 from maglev_common.topics import COIL_COMMAND, effort
 from maglev_common.validation import ConfigError, choice, in_range, known_keys, positive, vector
-from maglev_controllers.config import ALLOCATION_PARAMETERS, controller_types
-from maglev_controllers.config import controller_type as registered_controller_type
+from maglev_controllers.config import (ALLOCATION_PARAMETERS, controller_type as registered_controller_type,
+                                       controller_types)
 
 from .overrides import DOCUMENT_PREFIXES, apply_edits, unaliased
 from .plan import GraphPlan, NodeLaunch, Role, RunSettings
@@ -33,23 +34,6 @@ from .stages import build_stages
 SCENARIO_KEYS = ('name', 'description', 'rig', 'controllers', 'duration_s', 'control_rate_hz', 'actuation',
                  'sensors', 'noise_seed', 'initial', 'references', 'disturbances', 'sensor_faults',
                  'coil_kv', 'metrics', 'timeouts', 'overrides')
-
-
-def config_dir():
-    """The rigs, controllers and scenarios: ``MAGLEV_CONFIG_DIR``, else the installed
-    ``share/maglev_bringup/config`` (found through the ament index), else this source tree's."""
-    candidates = [os.environ.get('MAGLEV_CONFIG_DIR')]
-    try:
-        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
-        candidates.append(os.path.join(get_package_share_directory('maglev_bringup'), 'config'))
-    except (ImportError, PackageNotFoundError):
-        pass
-    candidates.append(os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', '..', 'config'))
-    for candidate in candidates:
-        if candidate and os.path.isdir(os.path.join(candidate, 'rigs')):
-            return os.path.abspath(candidate)
-    raise ConfigError('config', 'cannot find the config/ directory (no share/maglev_bringup/config in '
-                                'AMENT_PREFIX_PATH); set MAGLEV_CONFIG_DIR')
 
 
 def load_yaml(path, field_name):

@@ -20,7 +20,7 @@ from ament_index_python.packages import PackageNotFoundError, get_package_prefix
 
 from maglev_bringup.compile.handover import handed_over
 from maglev_bringup.compile.plan import SIMULATED_ROLES, Role
-from maglev_bringup.compile.scenario import config_dir
+from maglev_bringup.share import config_dir
 from maglev_common.executor import spin_until
 from maglev_common.topics import NAMESPACE, qualified
 

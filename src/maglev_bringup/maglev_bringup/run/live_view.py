@@ -16,7 +16,7 @@ and the record lose nothing.
 import sys
 
 from maglev_bringup.analysis.bag import typestore
-from maglev_common.topics import DIAGNOSTICS
+from maglev_common.topics import COIL_COMMAND, DIAGNOSTICS, DOF_STATE, GAP_STATE, TRUTH, effort, qualified
 from maglev_common.validation import ConfigError, integer, require_module
 
 DEFAULT_PORT = 8765
@@ -117,12 +117,15 @@ def foxglove_layout(plan, namespace):
         return layouts.PlotPanel(title=f'{title} [{unit}]', config=layouts.PlotConfig(paths=[
             layouts.PlotSeries(value=value, label=label, timestamp_method='headerStamp') for value, label in series]))
 
-    gaps = [(f'{namespace}/gap_state.position[{i}]', f'{gap} measured') for i, gap in enumerate(plan.gaps)]
-    gaps += [(f'{namespace}/truth.sensor_gaps[{i}]', f'{gap} true') for i, gap in enumerate(plan.gaps)]
-    coordinates = [(f'{namespace}/dof_state.position[{plan.dofs.index(c)}]' if c in plan.dofs else
-                    f'{namespace}/gap_state.position[{plan.gaps.index(c)}]', f'{c} measured') for c in plan.controlled]
-    coordinates += [(f'{namespace}/{c}/effort.reference', f'{c} reference') for c in plan.controlled]
-    volts = [(f'{namespace}/coil_command.volts[{i}]', f'coil {i + 1}') for i in range(len(plan.gaps))]
+    def path(topic, field):   # a message field of a graph topic, as Foxglove's plots name it
+        return f'{qualified(topic, namespace)}.{field}'
+
+    gaps = [(path(GAP_STATE, f'position[{i}]'), f'{gap} measured') for i, gap in enumerate(plan.gaps)]
+    gaps += [(path(TRUTH, f'sensor_gaps[{i}]'), f'{gap} true') for i, gap in enumerate(plan.gaps)]
+    coordinates = [(path(DOF_STATE, f'position[{plan.dofs.index(c)}]') if c in plan.dofs else
+                    path(GAP_STATE, f'position[{plan.gaps.index(c)}]'), f'{c} measured') for c in plan.controlled]
+    coordinates += [(path(effort(c), 'reference'), f'{c} reference') for c in plan.controlled]
+    volts = [(path(COIL_COMMAND, f'volts[{i}]'), f'coil {i + 1}') for i in range(len(plan.gaps))]
     plots = [plot('gaps', 'rad' if plan.gap_unit == 'mrad' else 'm', gaps),
              plot('controlled coordinates and references', 'm or rad', coordinates),
              plot('coil commands', 'V', volts)]

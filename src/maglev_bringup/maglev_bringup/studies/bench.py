@@ -35,8 +35,9 @@ import time
 
 import yaml
 
-from maglev_bringup.compile.scenario import compile_scenario, config_dir
+from maglev_bringup.compile.scenario import compile_scenario
 from maglev_bringup.run.graph import run_graph
+from maglev_bringup.share import config_dir
 from maglev_bringup.simulate.closed_loop import ClosedLoop
 
 from . import shape_bench

@@ -27,8 +27,9 @@ import yaml
 
 from maglev_bringup.analysis.metrics import json_safe
 from maglev_bringup.analysis.report import Run, write_figures
-from maglev_bringup.compile.scenario import compile_scenario, config_dir, load_yaml
+from maglev_bringup.compile.scenario import compile_scenario, load_yaml
 from maglev_bringup.run.runs import run_mode, run_scenario
+from maglev_bringup.share import config_dir
 from maglev_common.validation import ConfigError, known_keys, non_negative
 
 #: Table 6.1 names of the vehicle's signals (others are shown by their own name).

@@ -40,8 +40,8 @@ import numpy as np
 
 from maglev_bringup.analysis.metrics import json_safe
 from maglev_bringup.compile.overrides import get_value, parse_path
-from maglev_bringup.compile.scenario import (compile_documents, compile_scenario, config_dir, load_yaml,
-                                             scenario_documents)
+from maglev_bringup.compile.scenario import compile_documents, compile_scenario, load_yaml, scenario_documents
+from maglev_bringup.share import config_dir
 from maglev_common.validation import ConfigError, choice, known_keys, require_module
 
 SWEEP_KEYS = ('name', 'description', 'scenario', 'mode', 'grid', 'monte_carlo', 'figure_metric')
