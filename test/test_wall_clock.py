@@ -177,6 +177,9 @@ def test_a_wall_clock_run_records_its_lockstep_twin_until_its_first_missed_deadl
     assert metrics['timing']['missed_deadlines'] == metrics['timing']['late_commands']
     # Against a plain lockstep run (no DAQ between its stages): overlaid and diffed by maglev report; the
     # converters' quantisation parts the records from sample 0, by tens of micrometres of measured heave.
+    # A missed deadline holds a command a period longer and moves the loop by more than that (on a busy
+    # machine, 134 missed of 2010 gave 0.14 mm): the report must still hold every sample of both runs,
+    # and the quantisation's bound is asserted of a run that missed none.
     lockstep = tmp_path / 'lockstep'
     done = subprocess.run(['maglev', 'run', VEHICLE, '--out', str(lockstep), '--composed'], capture_output=True,
                           text=True, timeout=300)
@@ -187,7 +190,9 @@ def test_a_wall_clock_run_records_its_lockstep_twin_until_its_first_missed_deadl
     report = (tmp_path / 'report' / 'report.md').read_text()
     assert '## Against lockstep' in report and (tmp_path / 'report' / 'compare.png').stat().st_size > 10000
     row = re.search(r'\| measured_position \| (\d+) \| (\d+) \| ([0-9.e+-]+) \|', report)
-    assert row and int(row.group(1)) > 1500 and int(row.group(2)) == 0 and float(row.group(3)) < 1e-4, report
+    assert row and int(row.group(1)) > 1500 and int(row.group(2)) == 0, report
+    if missed is None:
+        assert float(row.group(3)) < 1e-4, report
 
 
 @pytest.mark.parametrize('faults, reported', [
