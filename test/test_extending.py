@@ -7,15 +7,14 @@ graph (the laser node in a container of its own) and the composed graph take
 everything from its ``RIG_KIND``.
 """
 
-import json
 import os
 import re
-import subprocess
 import sys
 
 import numpy as np
 import pytest
 import yaml
+from modes import run_in_every_mode
 
 from maglev_common.validation import ConfigError
 
@@ -50,15 +49,7 @@ def toy_scenario(private_config, tmp_path, monkeypatch):
 
 @pytest.mark.graph
 def test_a_rig_kind_of_ones_own_runs_in_every_mode_with_the_same_result(toy_scenario, tmp_path):
-    metrics = {}
-    for mode, flags in (('no-ros', ['--no-ros']), ('graph', []), ('composed', ['--composed'])):
-        out = tmp_path / mode
-        done = subprocess.run(['maglev', 'run', toy_scenario, '--out', str(out), '--no-bag', *flags],
-                              capture_output=True, text=True, timeout=300)
-        assert done.returncode == 0, f'{mode}: {done.stdout}\n{done.stderr}'
-        metrics[mode] = json.loads((out / 'metrics.json').read_text())
-        assert metrics[mode]['stable'] is True, (mode, metrics[mode].get('stability'))
-        assert metrics[mode]['samples'] == 301, mode
+    metrics = run_in_every_mode(toy_scenario, tmp_path, samples=301)
     step = metrics['no-ros']['signals']['heave']['reference_step']
     assert 0.0 < step['overshoot_pct'] < 40.0 and step['settling_time_s'] < 1.5, step   # docs/rigs.md: 17 %, 1.07 s
     # The graph runs the same models on the same samples: the same numbers, in every mode.

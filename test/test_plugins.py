@@ -9,7 +9,6 @@ repository names it.  The registry's errors are checked on distributions made he
 
 import glob
 import importlib.util
-import json
 import os
 import shutil
 import subprocess
@@ -18,6 +17,7 @@ import textwrap
 
 import pytest
 import yaml
+from modes import run_in_every_mode
 
 from maglev_common.validation import ConfigError
 
@@ -64,15 +64,7 @@ def pd_plugin(private_config, tmp_path, monkeypatch):
 
 @pytest.mark.graph
 def test_a_controller_type_of_another_package_runs_in_every_mode_with_the_same_result(pd_plugin, tmp_path):
-    metrics = {}
-    for mode, flags in (('no-ros', ['--no-ros']), ('graph', []), ('composed', ['--composed'])):
-        out = tmp_path / mode
-        done = subprocess.run(['maglev', 'run', pd_plugin, '--out', str(out), '--no-bag', *flags],
-                              capture_output=True, text=True, timeout=300)
-        assert done.returncode == 0, f'{mode}: {done.stdout}\n{done.stderr}'
-        metrics[mode] = json.loads((out / 'metrics.json').read_text())
-        assert metrics[mode]['stable'] is True, (mode, metrics[mode].get('stability'))
-        assert metrics[mode]['samples'] == 301, mode
+    metrics = run_in_every_mode(pd_plugin, tmp_path, samples=301)
     heave = metrics['no-ros']['signals']['heave']
     assert abs(heave['final'] - 0.013) < 2e-4, heave              # the feedforward holds the new gap
     assert heave['reference_step']['overshoot_pct'] < 10.0, heave  # poles -80, -20 +- 20j rad/s
