@@ -1,9 +1,15 @@
 """A scenario run in every mode of `maglev run`, for the tests that hold the modes equal."""
 
 import json
+import os
 import subprocess
 
 MODES = (('no-ros', ['--no-ros']), ('graph', []), ('composed', ['--composed']))
+
+
+def importable_by_the_nodes(monkeypatch, directory):
+    """Put ``directory`` first on ``PYTHONPATH``, for the runner's node processes (a package of one's own)."""
+    monkeypatch.setenv('PYTHONPATH', os.pathsep.join(filter(None, [directory, os.environ.get('PYTHONPATH')])))
 
 
 def run_in_every_mode(scenario, out_dir, samples):

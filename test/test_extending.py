@@ -14,7 +14,7 @@ import sys
 import numpy as np
 import pytest
 import yaml
-from modes import run_in_every_mode
+from modes import importable_by_the_nodes, run_in_every_mode
 
 from maglev_common.validation import ConfigError
 
@@ -40,7 +40,7 @@ SCENARIO = {
 def toy_scenario(private_config, tmp_path, monkeypatch):
     """The toy rig in a private config/, its package importable here and in the node processes."""
     monkeypatch.syspath_prepend(HERE)
-    monkeypatch.setenv('PYTHONPATH', os.pathsep.join(filter(None, [HERE, os.environ.get('PYTHONPATH')])))
+    importable_by_the_nodes(monkeypatch, HERE)
     (private_config / 'rigs' / 'laser_ball.yaml').write_text(yaml.safe_dump(RIG))
     path = tmp_path / 'laser_ball_step.yaml'
     path.write_text(yaml.safe_dump(SCENARIO))

@@ -17,7 +17,7 @@ import textwrap
 
 import pytest
 import yaml
-from modes import run_in_every_mode
+from modes import importable_by_the_nodes, run_in_every_mode
 
 from maglev_common.validation import ConfigError
 
@@ -55,7 +55,7 @@ def pd_plugin(private_config, tmp_path, monkeypatch):
     """The PD plug-in installed in tmp_path (on PYTHONPATH for the runner and its nodes) and a scenario
     whose controller set, in a private config/, selects ``type: pd``."""
     site = install(PLUGIN, str(tmp_path / 'prefix'), str(tmp_path))
-    monkeypatch.setenv('PYTHONPATH', os.pathsep.join(filter(None, [site, os.environ.get('PYTHONPATH')])))
+    importable_by_the_nodes(monkeypatch, site)
     (private_config / 'controllers' / 'pd_ball.yaml').write_text(yaml.safe_dump(CONTROLLERS))
     path = tmp_path / 'pd_ball_step.yaml'
     path.write_text(yaml.safe_dump(SCENARIO))

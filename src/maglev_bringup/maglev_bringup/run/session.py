@@ -105,7 +105,7 @@ class RunSession:
 
     def stop(self):
         """Stop every process still running (SIGINT, SIGTERM, SIGKILL), spinning meanwhile."""
-        stop_processes(self.processes, self.executor if self.executor is not None else None, self._stop_grace_s)
+        stop_processes(self.processes, self.executor, self._stop_grace_s)
 
     def on_close(self, close):
         """Call ``close()`` at :meth:`close`, once the processes are stopped; it returns '' or what failed
