@@ -4,10 +4,13 @@
 # include paths, then runs `colcon build` on src/.  Safe to re-run: the install is skipped
 # while the requirements files are unchanged, and colcon only rebuilds what changed.
 #
-# Usage: ./setup.sh [--ros-distro-path DIR | --no-system-ros]
+# Usage: ./setup.sh [--ros-distro-path DIR | --no-system-ros] [--firmware]
 #   --ros-distro-path DIR  use the ROS 2 install at DIR (DIR/setup.bash); default: use
 #                          /opt/ros/jazzy if /opt/ros/jazzy/setup.bash exists
 #   --no-system-ros        use the PyPI wheels even if /opt/ros/jazzy exists
+#   --firmware             also install the DAQ firmware's cross toolchain and QEMU (Debian packages
+#                          gcc-arm-none-eabi, libnewlib-arm-none-eabi, qemu-system-arm; apt-get as
+#                          root or through sudo) and build the STM32F4 image (docs/firmware.md)
 # Environment: PYTHON=/path/to/python3 picks the interpreter for a new .venv.
 set -euo pipefail
 
@@ -43,13 +46,15 @@ source_lax() {
 # ---------------------------------------------------------------- arguments
 ROS_DISTRO_PATH=""
 FORCE_WHEELS=0
+FIRMWARE=0
 while [ $# -gt 0 ]; do
   case "$1" in
     --ros-distro-path) [ $# -ge 2 ] || die "--ros-distro-path needs a directory"
                        ROS_DISTRO_PATH="$2"; shift 2 ;;
     --ros-distro-path=*) ROS_DISTRO_PATH="${1#*=}"; shift ;;
     --no-system-ros) FORCE_WHEELS=1; shift ;;
-    -h|--help) sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    --firmware) FIRMWARE=1; shift ;;
+    -h|--help) sed -n '2,15p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) die "unknown argument: $1 (see ./setup.sh --help)" ;;
   esac
 done
@@ -182,6 +187,36 @@ else
   grep -E '^Summary:' "$LOGDIR/colcon-build.log" | sed 's/^/[setup] /' || true
   say "colcon build took $((SECONDS - BUILD_START)) s"
   echo "$BUILD_NOW" >"$BUILD_STAMP"
+fi
+# The DAQ firmware's portable core for the host (firmware/build/host/libmaglev_daq.so): the device
+# emulator runs it through ctypes.  make rebuilds it only when its sources change.
+command -v "${CC:-gcc}" >/dev/null 2>&1 || command -v cc >/dev/null 2>&1 \
+  || die "no C compiler (gcc) for the firmware's core: install gcc (Debian: apt-get install gcc make)"
+command -v make >/dev/null 2>&1 || die "make not found: install make (Debian: apt-get install make)"
+run_logged "$LOGDIR/firmware-host.log" make -C "$ROOT/firmware" host
+# --firmware: the cross toolchain and QEMU from the distribution's packages, then the board's image.
+if [ "$FIRMWARE" = 1 ]; then
+  missing=()
+  command -v arm-none-eabi-gcc >/dev/null 2>&1 || missing+=(gcc-arm-none-eabi)
+  { command -v arm-none-eabi-gcc >/dev/null 2>&1 \
+      && echo 'int main(void){return 0;}' | arm-none-eabi-gcc --specs=nano.specs -x c -o /dev/null - \
+           >/dev/null 2>&1; } || missing+=(libnewlib-arm-none-eabi)
+  command -v qemu-system-arm >/dev/null 2>&1 || missing+=(qemu-system-arm)
+  if [ "${#missing[@]}" -gt 0 ]; then
+    command -v apt-get >/dev/null 2>&1 \
+      || die "--firmware needs ${missing[*]} and this machine has no apt-get: install them by hand"
+    if [ "$(id -u)" = 0 ]; then SUDO=(); else SUDO=(sudo); fi
+    say "installing ${missing[*]} with apt-get (log: log/setup/apt.log; ~1 min)"
+    apt_install=("${SUDO[@]}" env DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends "${missing[@]}")
+    if ! "${apt_install[@]}" >"$LOGDIR/apt.log" 2>&1; then    # stale package lists: update once, then again
+      run_logged "$LOGDIR/apt-update.log" "${SUDO[@]}" apt-get update
+      run_logged "$LOGDIR/apt.log" "${apt_install[@]}"
+    fi
+  else
+    say "firmware toolchain present (arm-none-eabi-gcc, newlib, qemu-system-arm)"
+  fi
+  run_logged "$LOGDIR/firmware-stm32.log" make -C "$ROOT/firmware" stm32
+  say "firmware image: firmware/build/stm32f4/maglev_daq.elf"
 fi
 # The plant's numba kernels and the vehicle's compiled loop compile once into numba's cache beside
 # the installed modules (~2 s and ~10 s), here rather than in the first run; a no-op when current.

@@ -1,7 +1,8 @@
 # The maglev DAQ firmware (docs/firmware.md).
 #
-#   make host     build/host/libmaglev_daq.so: the portable core for the host (the device emulator
-#                 loads it with ctypes; the firmware tests hold it against the Python protocol)
+#   make host     build/host/libmaglev_daq.so: the portable core for the host, with host/layout.c
+#                 (the device emulator loads it with ctypes; the firmware tests hold it against the
+#                 Python protocol)
 #   make stm32    build/stm32f4/maglev_daq.elf and .bin: the image for an STM32F405/F407 board
 #                 (Debian's gcc-arm-none-eabi and libnewlib-arm-none-eabi)
 #   make clean
@@ -21,9 +22,9 @@ all: host
 
 host: $(BUILD)/host/libmaglev_daq.so
 
-$(BUILD)/host/libmaglev_daq.so: $(CORE_SOURCES) $(CORE_HEADERS) Makefile
+$(BUILD)/host/libmaglev_daq.so: $(CORE_SOURCES) $(CORE_HEADERS) host/layout.c Makefile
 	@mkdir -p $(dir $@)
-	$(HOST_CC) $(HOST_CFLAGS) -shared -o $@.tmp $(CORE_SOURCES)
+	$(HOST_CC) $(HOST_CFLAGS) -shared -o $@.tmp $(CORE_SOURCES) host/layout.c
 	@mv $@.tmp $@
 
 -include stm32f4/stm32f4.mk

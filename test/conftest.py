@@ -23,6 +23,23 @@ def pytest_collection_modifyitems(items):
             item.add_marker(pytest.mark.unit)
 
 
+_skipped_firmware = []
+
+
+def pytest_runtest_logreport(report):
+    """Keep the ``firmware`` tests that were skipped (a machine without the toolchain skips them)."""
+    if report.skipped and 'firmware' in report.keywords:
+        _skipped_firmware.append(report.nodeid)
+
+
+def pytest_sessionfinish(session, exitstatus):
+    """With ``MAGLEV_REQUIRE_FIRMWARE=1`` (CI: .ci/run) a skipped ``firmware`` test fails the run, named."""
+    if os.environ.get('MAGLEV_REQUIRE_FIRMWARE') == '1' and _skipped_firmware:
+        print(f'\nMAGLEV_REQUIRE_FIRMWARE=1: {len(_skipped_firmware)} firmware tests were skipped '
+              f'(./setup.sh --firmware installs what they need): ' + ', '.join(_skipped_firmware))
+        session.exitstatus = pytest.ExitCode.TESTS_FAILED
+
+
 @pytest.fixture
 def scenario_file(tmp_path):
     """Write a variant of a shipped scenario; returns its path."""

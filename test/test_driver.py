@@ -16,7 +16,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.parameter import Parameter
 
-from maglev_bringup.device.emulator import HANDSHAKE_TICKS
+from maglev_bringup.device.device import HANDSHAKE_TICKS
 from maglev_bringup.run.launcher import executable_path
 from maglev_hardware.serial_driver_node import SerialDriverNode
 

@@ -27,3 +27,15 @@ def test_converters_quantise_and_clip():
     assert abs(adc.to_volts(adc.to_code(1.234)) - 1.234) <= adc.lsb / 2
     dac = p.Converter(0.0, 5.0, 12, signed=False)
     assert dac.to_code(-1.0) == 0 and dac.to_code(5.0) == 4095
+
+
+def test_the_vehicle_at_the_seeds_5_khz_fits_a_2_mbaud_uart_in_bytes_not_in_time():
+    """docs/firmware.md's link budget: 8 channels and 4 coils at 5 kHz are 28 + 20 bytes a period,
+    140 and 100 kB/s; a 2 Mbit/s 8N1 UART carries them (70 % and 50 %, full duplex), but the two frames
+    take 240 us on the wire, more than the 200 us period the next-tick contract gives a command."""
+    budget = p.link_budget(channels=8, coils=4, rate_hz=5000.0, baud=2_000_000)
+    assert (budget.samples_bytes, budget.command_bytes) == (28, 20)
+    assert budget.to_host_bytes_s == 140_000 and budget.to_device_bytes_s == 100_000
+    assert abs(budget.to_host_load - 0.70) < 1e-9 and abs(budget.to_device_load - 0.50) < 1e-9
+    assert abs(budget.wire_s - 240e-6) < 1e-12 and budget.wire_s > 1 / 5000.0
+    assert p.link_budget(channels=8, coils=4, rate_hz=5000.0, baud=921_600).to_host_load > 1.0

@@ -157,6 +157,31 @@ class Converter:
         return self.low + (code + self.offset) * self.lsb
 
 
+@dataclass(frozen=True)
+class LinkBudget:
+    """What one control period asks of a serial link (:func:`link_budget`)."""
+
+    samples_bytes: int        # one SAMPLES frame, bytes
+    command_bytes: int        # one COMMAND frame, bytes
+    to_host_bytes_s: float    # device -> host, bytes/s
+    to_device_bytes_s: float  # host -> device, bytes/s
+    to_host_load: float       # fraction of the link's rate, device -> host (a UART is full duplex)
+    to_device_load: float     # fraction of the link's rate, host -> device
+    wire_s: float             # SAMPLES out plus COMMAND back on the wire, s: what the period leaves the host is
+                              # the period minus this
+
+
+def link_budget(channels, coils, rate_hz, baud, bits_per_byte=10):
+    """The serial link's load at ``rate_hz`` for ``channels`` A/D channels and ``coils`` coils, at ``baud``
+    bit/s with ``bits_per_byte`` bits on the wire per byte (8N1: 10)."""
+    samples = len(encode(SAMPLES, 0, samples_payload(0, [0] * channels)))
+    command = len(encode(COMMAND, 0, command_payload(0, [0] * coils)))
+    bytes_s = baud / bits_per_byte
+    return LinkBudget(samples_bytes=samples, command_bytes=command, to_host_bytes_s=samples * rate_hz,
+                      to_device_bytes_s=command * rate_hz, to_host_load=samples * rate_hz / bytes_s,
+                      to_device_load=command * rate_hz / bytes_s, wire_s=(samples + command) / bytes_s)
+
+
 def _possible_length(kind, length):
     """True if a frame of type ``kind`` can have a payload of ``length`` bytes (the table above)."""
     if kind in (HELLO, START, STOP):

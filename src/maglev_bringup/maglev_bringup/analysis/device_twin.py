@@ -3,9 +3,10 @@
 With ``actuation: next_tick`` (:mod:`maglev_common.actuation`) the command of sample ``k`` acts from
 tick ``k + 1`` whatever its latency inside the period, so a wall-clock run through the emulated
 device and the same loop stepped in lockstep are one discrete-time system.  :func:`device_twin`
-steps that loop without a clock: the scenario's :class:`~maglev_bringup.device.device.EmulatedDevice` (its
-plant, sensor models and noise seeds, its A/D and D/A converters) and the graph's own stages as
-plain objects (measurement, controllers, allocation), in the graph's order and float64 arithmetic.
+steps that loop without a clock: the scenario's :class:`~maglev_bringup.device.device.EmulatedDevice` (the
+firmware's core, the plant, sensor models and noise seeds, the A/D and D/A converters), given START
+and then each COMMAND as frames, and the graph's own stages as plain objects (measurement,
+controllers, allocation), in the graph's order and float64 arithmetic.
 A wall-clock run whose every command met its deadline records the same samples as the twin, bit
 for bit: the sensor volts (the A/D codes), the measured coordinates, the efforts and the coil
 commands.  :func:`first_parting` names the first sample where they differ: a missed deadline of
@@ -15,10 +16,12 @@ changes the plant from ``t_m+2`` on, so the records part at sample ``m + 2`` at 
 
 import numpy as np
 
+from maglev_bringup.device import firmware
 from maglev_bringup.device.device import EmulatedDevice
 from maglev_bringup.simulate.closed_loop import ClosedLoop
 from maglev_common.timebase import sample_stamp_ns, split_ns, stamp_seconds
 from maglev_common.topics import COIL_COMMAND, DOF_STATE, GAP_STATE, NAMESPACE, effort, qualified
+from maglev_hardware.protocol import COMMAND, START, Frame, command_payload
 
 from .bag import read_messages
 
@@ -43,9 +46,12 @@ def device_twin(plan, samples, fraction=0.0):
     sizes = [len(stage.channel_ids) for stage in device.sensors]
     names = loop.dofs + loop.gap_names
     rows = {column: [] for column in COLUMNS + ('true_sensor_gaps',)}
+    seq = 0
+    flags = device.on_frame(Frame(START, 0, b''))
     for k in range(samples):
-        volts = [device.adc.to_volts(c) for c in device.sample()]
-        device.integrate()
+        if not flags & firmware.TICK or device.failure:
+            break
+        volts = [device.adc.to_volts(c) for c in device.codes]
         split, start = [], 0
         for size in sizes:
             split.append(volts[start:start + size])
@@ -61,8 +67,11 @@ def device_twin(plan, samples, fraction=0.0):
         for column, value in zip(rows, (volts, state.dof_position, state.dof_velocity, state.gap_position,
                                         efforts, command, device.truth.sensor_gaps)):
             rows[column].append(list(value))
-        device.command([device.dac.to_code(v) for v in command], fraction)
-        device.advance()
+        seq += 1
+        flags = device.on_frame(Frame(COMMAND, seq, command_payload(k, [device.dac.to_code(v) for v in command])),
+                                fraction)
+        if not flags & firmware.TICK:           # the clock runs: the next tick a period on
+            flags = device.on_period()
     return {column: np.array(values, dtype=float) for column, values in rows.items()}
 
 

@@ -1,18 +1,16 @@
-"""device_emulator: a maglev DAQ on a pseudo-terminal, with the plant and sensor models inside.
+"""device_emulator: a maglev DAQ on a pseudo-terminal, the firmware's core inside with the plant and sensor models.
 
 Hardware-in-the-loop without hardware: the emulator opens a pseudo-terminal,
 links its device end to ``--link`` (give that path to ``serial_driver_node`` as
-``port``), and speaks the protocol of :mod:`maglev_hardware.protocol` there on
-the wall clock: after START, every control period it sends one SAMPLES frame
-of the scenario's sensors and applies each COMMAND as the scenario's ``actuation`` says
-(``next_tick``: the command of tick k at tick k + 1, held one period; ``on_arrival``: when it
-arrives; :mod:`maglev_bringup.device.device`).  The first START begins with the start handshake: the
-first :data:`HANDSHAKE_TICKS` ticks go in lockstep, each sample sent (and sent again every
-:data:`HANDSHAKE_RESEND_S`) until its command arrives, then the next; the device's clock starts
-with the last one's answer (the next tick one period later), as a rig waits on its pads for its
-loop: the record starts at sample 0 from the scenario's initial state whatever the graph's
-start-up took, and each process's first pass through its code is not on the clock.
-It counts, per sample, whether the command of that sample arrived before the
+``port``), and runs the DAQ firmware's own logic there on the wall clock (``firmware/core``
+through :mod:`maglev_bringup.device.firmware`; :mod:`maglev_bringup.device.device` puts the
+scenario's plant and sensors behind it): its decoder takes the bytes, its device answers HELLO,
+START and STOP, steps the start handshake (the first ticks in lockstep, each sample sent again
+until its command arrives: the record starts at sample 0 from the scenario's initial state
+whatever the graph's start-up took), sends one SAMPLES frame every control period once its clock
+runs, applies each COMMAND as the scenario's ``actuation`` says and runs the watchdog.  The
+emulator is the hardware layer around it: the tick timer, the link and its faults, and the log.
+It records, per sample, whether the command of that sample arrived before the
 next sample was due (``late`` otherwise, a missed deadline: the device holds the previous one),
 and the latency of every command from its SAMPLES frame (late ones included), and writes them
 with the plant's true state (``true_gaps`` at the sensors, ``true_position`` of every coordinate,
@@ -47,10 +45,8 @@ from maglev_bringup.compile.scenario import compile_scenario
 from maglev_common.validation import ConfigError
 from maglev_hardware import protocol as p
 
+from . import firmware
 from .device import WATCHDOG_S, EmulatedDevice
-
-HANDSHAKE_TICKS = 10        # ticks stepped in lockstep before the clock starts (the start handshake)
-HANDSHAKE_RESEND_S = 0.1    # a handshake tick's sample is sent again this often until its command arrives
 
 
 class TickSeries:
@@ -101,85 +97,106 @@ def log_record(log):
 
 
 class Emulator:
-    """The wall-clock loop of :class:`EmulatedDevice` on a file descriptor (the pty's master side)."""
+    """The wall-clock loop of :class:`EmulatedDevice` on a file descriptor (the pty's master side): the
+    hardware layer's timer, its link (with the faults), and the log of what happened at every tick."""
 
     def __init__(self, device, fd, faults=None):
         self.device = device
         self.fd = fd
         self.faults = {'corrupt_every': 0, 'drop_every': 0, 'silent_after': None, 'disconnect_after': None}
         self.faults.update({k: v for k, v in (faults or {}).items() if v is not None})
-        self.decoder = p.FrameDecoder()
+        self.decoder = firmware.FrameDecoder()
         self.period = 1.0 / device.info.rate_hz
-        self.streaming = False
-        self.seq = 0
         self.log = {'late': TickSeries(boolean=True), 'latency_s': TickSeries(), 'true_gaps': TickSeries(vector=True),
                     'true_position': TickSeries(vector=True), 'magnet_gaps': TickSeries(vector=True),
                     'at_stop': TickSeries(vector=True, boolean=True), 'volts': TickSeries(vector=True),
                     'time_s': TickSeries(), 'wall_s': TickSeries()}
-        self._sent_at = {}
-        self._codes = None            # the A/D codes of the latest sample
+        self._sent_at = {}            # tick -> time.monotonic() its SAMPLES went out (a command's latency from it)
         self._samples_frames = 0      # SAMPLES frames sent (the link faults count them)
-        self._answered = None         # the last tick whose command came in time
         self._start = None            # time.monotonic() of the handshake's end: the device's clock runs from it
-        self._started = False         # the first START has come (the handshake begins)
-        self._first = None            # (payload, last sent at) of the handshake tick's sample
+        self._next_period = None      # when the tick timer's next period ends
         self._stop = False
 
-    def _send(self, kind, payload=b''):
-        frame = bytearray(p.encode(kind, self.seq, payload))
-        self.seq += 1
-        if kind == p.SAMPLES:
-            # Counted in frames, not ticks: a handshake tick's sample sent again is another frame (a
-            # tick whose every copy were dropped would hold the handshake for ever).
-            self._samples_frames += 1
-            n = self._samples_frames
-            if self.faults['drop_every'] and n % self.faults['drop_every'] == 0:
-                return
-            if self.faults['corrupt_every'] and n % self.faults['corrupt_every'] == 0:
-                frame[len(frame) // 2] ^= 0x40
-        if self.fd is None:
+    def _elapsed(self, now):
+        return 0.0 if self._start is None else now - self._start
+
+    def _transmit(self, now):
+        """Put the device's outbox on the link, with the link's faults."""
+        for frame in self.device.outbox:
+            frame = bytearray(frame)
+            if frame[2] == p.SAMPLES:
+                silent = self.faults['silent_after']
+                if silent is not None and self._elapsed(now) >= silent:
+                    continue
+                # Counted in frames, not ticks: a handshake tick's sample sent again is another frame (a
+                # tick whose every copy were dropped would hold the handshake for ever).
+                self._samples_frames += 1
+                n = self._samples_frames
+                if self.faults['drop_every'] and n % self.faults['drop_every'] == 0:
+                    continue
+                if self.faults['corrupt_every'] and n % self.faults['corrupt_every'] == 0:
+                    frame[len(frame) // 2] ^= 0x40
+            if self.fd is None:
+                continue
+            try:
+                written = os.write(self.fd, bytes(frame))
+            except (BlockingIOError, OSError):
+                written = 0
+            if written < len(frame):
+                # The host does not read: like a UART FIFO the device overruns rather than stall its clock.
+                self.log['overruns'] = self.log.get('overruns', 0) + 1
+
+    def _after(self, flags, now):
+        """Log and send what a call to the device did."""
+        device = self.device
+        if device.failure:
+            at_s = device.plant.time(device.tick)
+            if 'diverged' in device.failure:
+                self.log['diverged_at_s'] = at_s
+            else:
+                self.log['unphysical'] = {'at_s': at_s, 'reason': device.failure['unphysical']}
+            self._stop = True
             return
-        try:
-            written = os.write(self.fd, bytes(frame))
-        except (BlockingIOError, OSError):
-            written = 0
-        if written < len(frame):
-            # The host does not read: like a UART FIFO the device overruns rather than stall its clock.
-            self.log['overruns'] = self.log.get('overruns', 0) + 1
+        if flags & firmware.CLOCK_START:
+            self._start = now               # the clock starts: the next tick a period on
+            self._next_period = now + self.period
+        if flags & firmware.TICK:
+            self._log_tick(now)
+        self._transmit(now)
+
+    def _log_tick(self, now):
+        device, log = self.device, self.log
+        if log['time_s']:
+            log['late'].append(device.core.last_missed)
+            self._sent_at.pop(device.tick - 1000, None)   # a late answer still counts its latency
+        log['true_gaps'].append(device.truth.sensor_gaps)
+        log['true_position'].append(device.truth.position)
+        log['magnet_gaps'].append(device.truth.magnet_gaps)
+        log['at_stop'].append([bool(x) for x in device.truth.at_stop])
+        log['volts'].append(device.held)     # the coil command in force as the tick begins
+        if device.tripped_at is not None and 'watchdog_at_s' not in log:
+            log['watchdog_at_s'] = device.tripped_at
+        log['time_s'].append(device.plant.time(device.tick))
+        log['wall_s'].append(now)          # CLOCK_MONOTONIC: comparable with the runner's
+        if device.core.streaming and self.fd is not None:
+            self._sent_at[device.tick] = now
 
     def _on_frame(self, frame, now):
-        if frame.kind == p.HELLO:
-            self._send(p.INFO, p.info_payload(self.device.info))
-        elif frame.kind == p.START:
-            self.streaming = True
-            self._started = True
-        elif frame.kind == p.STOP:
-            self.streaming = False
-            self.device.switch_off()
-        elif frame.kind == p.COMMAND and self.streaming:
-            tick, codes = p.parse_command(frame.payload)
-            if len(codes) != self.device.coils or tick not in self._sent_at:
-                return
-            if self._start is None:         # a handshake tick's answer (in lockstep: at once)
-                self._sent_at.pop(tick)
-                self._answered = tick
-                self.device.command(codes, 0.0)
-                self._first = None
-                if tick + 1 >= HANDSHAKE_TICKS:
-                    self._start = now       # the clock starts: the next tick a period on
-                return
-            latency = now - self._sent_at.pop(tick)
-            self.log['latency_s'].append(latency)
-            if tick == self.device.tick:        # in time: applied from now on
-                self._answered = tick
-                self.device.command(codes, latency / self.period)
+        device = self.device
+        sent = self._sent_at.get(device.tick)
+        fraction = (now - sent) / self.period if self._start is not None and sent is not None else 0.0
+        flags = device.on_frame(frame, fraction)
+        if flags & (firmware.APPLIED | firmware.LATE):
+            sent = self._sent_at.pop(device.core.last_command_tick, None)
+            if sent is not None and self._start is not None:
+                self.log['latency_s'].append(now - sent)
+        self._after(flags, now)
 
     def _disconnect(self):
         """The cable is pulled: the port closes, the device runs on (its watchdog switches the coils
         off, the plant settles on its pads) until it is stopped."""
         os.close(self.fd)
         self.fd = None
-        self.streaming = False
         self.log['disconnected_at_s'] = self.device.plant.time(self.device.tick)
 
     def _read(self, timeout):
@@ -197,76 +214,32 @@ class Emulator:
         now = time.monotonic()
         for frame in self.decoder.feed(data):
             self._on_frame(frame, now)
+            if self._stop:
+                return
 
     def run(self, duration=None):
-        """Serve until a signal or ``duration`` seconds after the first START."""
-        next_tick = None
+        """Serve until a signal or ``duration`` seconds after the device's clock started."""
         while not self._stop:
             now = time.monotonic()
-            if not self._started:
+            if self.device.core.mode == firmware.IDLE:
                 self._read(0.05)    # before the first START nothing runs
                 continue
-            if self._start is None:
-                self._handshake(now)
+            if self._start is not None:
+                elapsed = now - self._start
+                if duration is not None and elapsed >= duration:
+                    break
+                if self.faults['disconnect_after'] is not None and elapsed >= self.faults['disconnect_after'] \
+                        and self.fd is not None:
+                    self._disconnect()
+            if self._next_period is None:
+                self._next_period = now + self.period   # the timer runs from the first START
+            if now >= self._next_period:
+                self._next_period += self.period
+                if self._next_period < now - 10 * self.period:
+                    self._next_period = now     # far behind (the machine stalled): do not burst
+                self._after(self.device.on_period(), now)
                 continue
-            elapsed = now - self._start
-            if duration is not None and elapsed >= duration:
-                break
-            if self.faults['disconnect_after'] is not None and elapsed >= self.faults['disconnect_after'] \
-                    and self.fd is not None:
-                self._disconnect()
-            if next_tick is None:
-                next_tick = self._start + self.period    # tick 1 (tick 0 was the handshake's)
-            if now >= next_tick:
-                self._tick(now, elapsed)
-                next_tick += self.period
-                if next_tick < now - 10 * self.period:
-                    next_tick = now     # far behind (the machine stalled): do not burst
-            self._read(next_tick - time.monotonic())
-
-    def _handshake(self, now):
-        """Before the clock starts: the next handshake tick's sample out once the previous one is
-        answered, then again every :data:`HANDSHAKE_RESEND_S` until its command arrives (``_on_frame``)."""
-        if self._first is None:
-            self._tick(now, 0.0)
-            self._first = (p.samples_payload(self.device.tick, self._codes), now)
-        elif self.streaming and now - self._first[1] >= HANDSHAKE_RESEND_S:
-            self._send(p.SAMPLES, self._first[0])
-            self._first = (self._first[0], now)
-        self._read(self._first[1] + HANDSHAKE_RESEND_S - time.monotonic())
-
-    def _tick(self, now, elapsed):
-        device = self.device
-        if self.log['time_s']:
-            self.log['late'].append(device.tick != self._answered)
-            self._sent_at.pop(device.tick - 1000, None)   # a late answer still counts its latency
-            device.advance()
-            if not device.plant.body.is_finite():
-                # The rig itself failed (e.g. the ball stuck to the coil after commands stopped):
-                # a broken device, not an emulator error.
-                self.log['diverged_at_s'] = device.plant.time(device.tick)
-                self._stop = True
-                return
-            violation = device.plant.body.physical_violation()
-            if violation:
-                # The model left the physical range: never a result (the run fails on it).
-                self.log['unphysical'] = {'at_s': device.plant.time(device.tick), 'reason': violation}
-                self._stop = True
-                return
-        codes = self._codes = device.sample()
-        self.log['true_gaps'].append(device.truth.sensor_gaps)
-        self.log['true_position'].append(device.truth.position)
-        self.log['magnet_gaps'].append(device.truth.magnet_gaps)
-        self.log['at_stop'].append([bool(x) for x in device.truth.at_stop])
-        self.log['volts'].append(device.held)     # the coil command in force as the tick begins
-        if device.tripped_at is not None and 'watchdog_at_s' not in self.log:
-            self.log['watchdog_at_s'] = device.tripped_at
-        self.log['time_s'].append(device.plant.time(device.tick))
-        self.log['wall_s'].append(now)          # CLOCK_MONOTONIC: comparable with the runner's
-        if self.streaming and (self.faults['silent_after'] is None or elapsed < self.faults['silent_after']):
-            self._sent_at[device.tick] = now
-            self._send(p.SAMPLES, p.samples_payload(device.tick, codes))
-        device.integrate()
+            self._read(self._next_period - time.monotonic())
 
 
 def main(argv=None):
