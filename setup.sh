@@ -161,17 +161,21 @@ if [ "$MODE" = wheels ]; then
 fi
 export COLCON_EXTENSION_BLOCKLIST="colcon_core.event_handler.desktop_notification${COLCON_EXTENSION_BLOCKLIST:+:$COLCON_EXTENSION_BLOCKLIST}"
 [ -d "$ROOT/src" ] || die "no src/ directory in $ROOT"
-COLCON_ARGS=(build --base-paths src --event-handlers console_cohesion+
+# firmware/ is a package too (maglev_firmware: the DAQ firmware's core for the host, which the device
+# emulator loads); it needs a C compiler.
+command -v "${CC:-cc}" >/dev/null 2>&1 || command -v gcc >/dev/null 2>&1 \
+  || die "no C compiler for the firmware's core (firmware/): install gcc (Debian: apt-get install gcc)"
+COLCON_ARGS=(build --base-paths src firmware --event-handlers console_cohesion+
   --cmake-args -DBUILD_TESTING=OFF "-DPython3_EXECUTABLE=$VPY" "-DPYTHON_EXECUTABLE=$VPY")
 # Skip colcon entirely when nothing it reads has changed since the last successful build
-# (sources under src/, config/, the installed requirements, the colcon arguments).
+# (sources under src/ and firmware/, config/, the installed requirements, the colcon arguments).
 BUILD_STAMP="$ROOT/build/.maglev-build.sha256"
 BUILD_NOW="$( { echo "$STAMP_NOW ${COLCON_ARGS[*]}";
-                find src -type f ! -path '*/__pycache__/*' ! -name '*.pyc' -print0 2>/dev/null \
+                find src firmware -type f ! -path '*/__pycache__/*' ! -name '*.pyc' ! -path 'firmware/build/*' -print0 2>/dev/null \
                   | LC_ALL=C sort -z | xargs -0 -r sha256sum; } | sha256sum | cut -d' ' -f1)"
 installed_all() {   # every package under src/ has its install space (one removed by hand is rebuilt)
   local package
-  for package in src/*/package.xml; do
+  for package in src/*/package.xml firmware/package.xml; do
     [ -d "$ROOT/install/$(basename "$(dirname "$package")")" ] || return 1
   done
 }
@@ -188,12 +192,6 @@ else
   say "colcon build took $((SECONDS - BUILD_START)) s"
   echo "$BUILD_NOW" >"$BUILD_STAMP"
 fi
-# The DAQ firmware's portable core for the host (firmware/build/host/libmaglev_daq.so): the device
-# emulator runs it through ctypes.  make rebuilds it only when its sources change.
-command -v "${CC:-gcc}" >/dev/null 2>&1 || command -v cc >/dev/null 2>&1 \
-  || die "no C compiler (gcc) for the firmware's core: install gcc (Debian: apt-get install gcc make)"
-command -v make >/dev/null 2>&1 || die "make not found: install make (Debian: apt-get install make)"
-run_logged "$LOGDIR/firmware-host.log" make -C "$ROOT/firmware" host
 # --firmware: the cross toolchain and QEMU from the distribution's packages, then the board's image.
 if [ "$FIRMWARE" = 1 ]; then
   missing=()

@@ -1,10 +1,8 @@
-"""The DAQ firmware's core (firmware/core, built for the host by ./setup.sh) held against the host's
+"""The DAQ firmware's core (firmware/core, built for the host by colcon: ./setup.sh) held against the host's
 protocol (maglev_hardware.protocol) with the damaged-input generators of test_damaged_input: frames
 either side encodes the other decodes, damage is skipped and counted alike, a frame whose CRC fails
 is never acted on, a command of the wrong coil count is refused; and the device's timing contract
 (the start handshake, the latch, the watchdog) tick by tick."""
-
-import os
 
 import pytest
 from hypothesis import given, settings
@@ -20,10 +18,7 @@ pytestmark = pytest.mark.firmware
 
 @pytest.fixture(scope='module', autouse=True)
 def core_library():
-    """The host build of the core; without it (no ./setup.sh) the tests are skipped naming it."""
-    path = fw.library_path()
-    if not os.path.isfile(path):
-        pytest.skip(f'{path} not built: run ./setup.sh (make -C firmware host)')
+    """The host build of the core (the maglev_firmware package, built by ./setup.sh)."""
     return fw.library()
 
 

@@ -87,6 +87,7 @@ def standard_install(tmp_path_factory):
     repo = ws / 'src' / 'maglev'
     repo.mkdir(parents=True)
     shutil.copytree(os.path.join(REPO, 'src'), repo / 'src', ignore=shutil.ignore_patterns('__pycache__'))
+    shutil.copytree(os.path.join(REPO, 'firmware'), repo / 'firmware', ignore=shutil.ignore_patterns('build'))
     os.symlink(os.readlink(os.path.join(REPO, 'config')), repo / 'config')
     python = str(underlay / 'bin' / 'python')
     _run([str(underlay / 'bin' / 'colcon'), 'build', '--cmake-args', '-DBUILD_TESTING=OFF',
@@ -151,6 +152,12 @@ def test_the_installed_layout_is_a_standard_one(standard_install):
     assert (ws / 'install' / 'maglev_bringup' / 'share' / 'maglev_bringup' / 'config' / 'rigs' /
             'costa_vehicle.yaml').is_file()
     assert not (ws / 'config').exists()   # nothing installed outside the packages
+    # The firmware's core for the host (the device emulator's) is a package of the workspace, found by the index.
+    prelude = standard_install[0]
+    found = _shell(prelude, "python3 -c 'from maglev_bringup.device import firmware as f; f.library(); "
+                            "print(f.library_path())'", ws)
+    assert found.returncode == 0, found.stderr[-2000:]
+    assert found.stdout.strip() == str(ws / 'install' / 'maglev_firmware' / 'lib' / 'libmaglev_daq.so')
     # The premise: the interpreter colcon ran under cannot import the user's dependencies.
     assert subprocess.run([str(underlay / 'bin' / 'python'), '-c', 'import control'],
                           capture_output=True).returncode != 0

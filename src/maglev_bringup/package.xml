@@ -17,6 +17,7 @@
   <exec_depend>maglev_sensors</exec_depend>
   <exec_depend>maglev_controllers</exec_depend>
   <exec_depend>maglev_hardware</exec_depend>
+  <exec_depend>maglev_firmware</exec_depend>
   <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-scipy</exec_depend>

@@ -3,10 +3,10 @@
 The device emulator and the lockstep device twin run the firmware's own logic through this
 binding: its frame decoder, its encoder, and its device (ticks, start handshake, watchdog,
 actuation; ``firmware/core/device.h`` says how a hardware layer drives it).  The library is
-``firmware/build/host/libmaglev_daq.so`` of the checkout named by ``MAGLEV_ROOT`` (``env.sh``
-sets it), or the file ``MAGLEV_DAQ_LIBRARY`` names; ``./setup.sh`` builds it (``make -C firmware
-host``).  The ctypes structures below mirror the C ones and are checked against the library's own
-sizes and offsets when it is loaded.
+``lib/libmaglev_daq.so`` of the ``maglev_firmware`` package (``firmware/CMakeLists.txt``, built
+by colcon with the workspace: ``./setup.sh``), found through the ament index, or the file
+``MAGLEV_DAQ_LIBRARY`` names.  The ctypes structures below mirror the C ones and are checked
+against the library's own sizes and offsets when it is loaded.
 """
 
 import ctypes
@@ -74,13 +74,17 @@ class _Device(ctypes.Structure):
 
 
 def library_path():
-    """Path of the host build of the core: ``MAGLEV_DAQ_LIBRARY``, else under ``MAGLEV_ROOT``."""
+    """Path of the host build of the core: ``MAGLEV_DAQ_LIBRARY``, else the installed ``maglev_firmware``'s."""
     if os.environ.get('MAGLEV_DAQ_LIBRARY'):
         return os.environ['MAGLEV_DAQ_LIBRARY']
-    root = os.environ.get('MAGLEV_ROOT')
-    if not root:
-        raise ConfigError('MAGLEV_ROOT', 'not set: source env.sh (or set MAGLEV_DAQ_LIBRARY to libmaglev_daq.so)')
-    return os.path.join(root, 'firmware', 'build', 'host', 'libmaglev_daq.so')
+    try:
+        from ament_index_python.packages import PackageNotFoundError, get_package_prefix
+        return os.path.join(get_package_prefix('maglev_firmware'), 'lib', 'libmaglev_daq.so')
+    except (ImportError, PackageNotFoundError):
+        raise ConfigError('firmware.library', 'the maglev_firmware package is not installed (no '
+                                              'lib/libmaglev_daq.so in AMENT_PREFIX_PATH): build the workspace '
+                                              '(./setup.sh, or colcon build with firmware/ among its packages), or '
+                                              'set MAGLEV_DAQ_LIBRARY') from None
 
 
 @lru_cache(maxsize=None)
@@ -88,8 +92,7 @@ def library():
     """The loaded core, its functions typed and its structures checked against the C layout."""
     path = library_path()
     if not os.path.isfile(path):
-        raise ConfigError('firmware.library', f'{path} not found: build it with ./setup.sh '
-                                              '(make -C firmware host)')
+        raise ConfigError('firmware.library', f'{path} not found: build the workspace (./setup.sh)')
     lib = ctypes.CDLL(path)
     size, u8p = ctypes.c_size_t, ctypes.POINTER(ctypes.c_uint8)
     signatures = {
@@ -116,7 +119,7 @@ def library():
         function.restype = size
         if function() != python:
             raise ConfigError('firmware.library', f'{path}: {name} is {function()} bytes in C, {python} in the '
-                                                  'binding (rebuild it: make -C firmware host)')
+                                                  'binding (rebuild the workspace: ./setup.sh)')
     return lib
 
 
