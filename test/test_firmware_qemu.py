@@ -38,7 +38,7 @@ FIRMWARE = os.path.join(REPO, 'firmware')
 LOOP_RATE_HZ = 250               # the image the closed-loop tests run (see the module's docstring)
 TIM4_CCR1 = 0x40000834           # TIM4's CCR1..CCR4: the D/A codes of coils 1..4
 RATE_TOLERANCE = 0.15            # samples counted over host time against the rate
-WATCHDOG_MARGIN_S = 0.15         # host-side slack on the firmware's watchdog time (QMP polls, scheduling)
+WATCHDOG_MARGIN_S = 0.08          # host-side slack on the firmware's watchdog time (RX of a command, QMP polls)
 
 pytestmark = [pytest.mark.firmware, pytest.mark.realtime]
 
@@ -54,13 +54,9 @@ def _board_constants():
 BOARD = _board_constants()
 
 
-def _ticks(seconds, rate):
-    """Python's rounding of a time to ticks, as the emulator and board.h convert them."""
-    return round(seconds * rate)
-
-
 def _watchdog_ticks(rate):
-    return max(1, _ticks(BOARD['BOARD_WATCHDOG_MS'] / 1000.0, rate))
+    """The firmware's watchdog in ticks, as the emulator and board.h round it."""
+    return max(1, round(BOARD['BOARD_WATCHDOG_MS'] / 1000.0 * rate))
 
 
 @pytest.fixture(scope='module')
@@ -280,7 +276,8 @@ def test_hello_is_answered_with_the_boards_info(host):
 def test_the_start_handshake_then_samples_at_the_rate_on_qemus_clock(host):
     """The default (1 kHz) image: after START, SAMPLES 0 again every 0.1 s until its COMMAND comes,
     then ticks 1..9 one per answer, then the clock runs: over 2 s of host time the samples come at the
-    rate (within 15 %), every tick once, none lost; the A/D codes are QEMU's ADC counts - 2048."""
+    rate (within 15 %), every tick once, none lost.  The A/D codes are the counts - 2048 of IN0..IN7 in
+    order: QEMU's ADC (which the firmware cannot steer) returns 7 more at each read, from 7."""
     host, _, info = host(BOARD['MLV_RATE_HZ'])
     host.send(host.frame(p.START))
     assert wait_for(lambda: len(host.samples) >= 3, 2.0), host.samples
@@ -288,7 +285,7 @@ def test_the_start_handshake_then_samples_at_the_rate_on_qemus_clock(host):
     assert [tick for _, tick, _ in first] == [0, 0, 0]                    # unanswered: sent again
     gaps = [b[0] - a[0] for a, b in zip(first, first[1:])]
     assert all(0.05 < gap < 0.3 for gap in gaps), gaps                    # every 0.1 s of QEMU's clock
-    assert all(-2048 <= code <= 2047 for code in first[0][2]) and len(first[0][2]) == 8
+    assert list(first[0][2]) == [7 * (i + 1) - 2048 for i in range(8)]    # -2041, -2034, ...
     _handshake(host, [0, 0, 0, 0], start=False)
     host.reply = None     # unanswered from here on (the watchdog trips; the samples stream on)
     start = time.monotonic()
@@ -357,9 +354,11 @@ def test_commands_reach_the_pwm_and_damaged_or_wrong_length_ones_do_not(host):
 
 @pytest.mark.timing
 def test_the_watchdog_switches_the_outputs_off_and_keeps_them_off_until_stop_and_start(host):
-    """Commands stop: within the watchdog time (30 ms: 8 ticks at 250 Hz) plus a margin the CCRs are 0;
-    commands resume: they stay 0 (the latch) while the samples stream; STOP stops the stream, START
-    streams again from the device's current tick (no second handshake) and the outputs follow again."""
+    """Commands stop: after the watchdog time (30 ms: 8 ticks at 250 Hz, less two ticks) and within it plus
+    80 ms (measured: ~37 ms after the last command was sent, that command's ~1.3 ms in QEMU included) the
+    CCRs are 0; commands resume: they stay 0 (the latch) while the samples stream; STOP stops the stream,
+    START streams again from the device's current tick (no second handshake) and the outputs follow
+    again."""
     host, board, info = host(LOOP_RATE_HZ)
     _handshake(host, A)
     assert _outputs_become(board, A), board.outputs()
@@ -371,6 +370,7 @@ def test_the_watchdog_switches_the_outputs_off_and_keeps_them_off_until_stop_and
     off_after = time.monotonic() - stopped
     watchdog_s = _watchdog_ticks(info.rate_hz) / info.rate_hz
     assert off_after < watchdog_s + WATCHDOG_MARGIN_S, f'outputs off {off_after * 1e3:.0f} ms after the last command'
+    assert off_after > watchdog_s - 2 / info.rate_hz, f'outputs off already {off_after * 1e3:.0f} ms after it'
 
     host.answer_with(A)
     count = len(host.samples)

@@ -6,9 +6,11 @@
  *     mlv_device_on_period, first: the latch of a tick is on its timer edge;
  *   - the received bytes (USART1's ring buffer) go into an mlv_decoder, every frame to
  *     mlv_device_on_frame;
- *   - after every call: MLV_TX queues d->tx (the loop moves it into USART1 as it empties), d->outputs goes to TIM4's CCR1..4, MLV_CLOCK_START
- *     restarts the tick timer, and MLV_TICK samples IN0..IN7 (after the outputs are written: the
- *     latch first, then the sample) into mlv_device_sample, whose frame goes out in turn.
+ *   - after every call: MLV_TX queues d->tx (the loop moves it into USART1 as it empties),
+ *     d->outputs goes to TIM4's CCR1..4, MLV_CLOCK_START restarts the tick timer, and MLV_TICK
+ *     samples IN0..IN7 (after the outputs are written: the latch first, then the sample) into
+ *     mlv_device_sample, whose frame goes out in turn;
+ *   - the A/D counts 0..4095 travel as the protocol's signed codes, count - 2048.
  *
  * No heap: the device, the decoder and the frame are static.
  */
