@@ -173,6 +173,7 @@ class Host:
         self.last_command_at = None
         self._seq = 0
         self._lock = threading.Lock()
+        self._write_lock = threading.Lock()     # the reader's answers and the test's frames: whole
         self._running = True
         self._thread = threading.Thread(target=self._read, daemon=True)
         self._thread.start()
@@ -188,7 +189,8 @@ class Host:
         return self.frame(p.COMMAND, p.command_payload(tick, codes))
 
     def send(self, data):
-        self.port.write(data)
+        with self._write_lock:
+            self.port.write(data)
 
     def answer_with(self, codes):
         """Answer every sample with a COMMAND of these codes."""
@@ -220,8 +222,8 @@ class Host:
         assert self.infos, f'no INFO answered HELLO within {timeout_s:g} s'
         return self.infos[0]
 
-    def ticks(self, since=0.0):
-        return [tick for t, tick, _ in self.samples if t >= since]
+    def ticks(self):
+        return [tick for _, tick, _ in self.samples]
 
     def stop(self):
         self._running = False

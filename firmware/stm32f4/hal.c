@@ -87,7 +87,7 @@ static void clock_init(void)
         pll = PLL_CFG(HSI_HZ);
         hal_state.clock = HAL_CLOCK_PLL_HSI;
     }
-    RCC_PLLCFGR = pll;
+    RCC_PLLCFGR = (RCC_PLLCFGR & ~RCC_PLLCFGR_FIELDS) | pll;   /* reserved bits kept at reset */
     RCC_CR |= RCC_CR_PLLON;
     if (wait_for(&RCC_CR, RCC_CR_PLLRDY, RCC_CR_PLLRDY, CLOCK_POLLS)) {
         /* AHB 168 MHz, APB1 42 MHz (its timers 84 MHz), APB2 84 MHz. */

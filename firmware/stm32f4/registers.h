@@ -34,6 +34,7 @@
 #define RCC_PLLCFGR_PLLP_SHIFT 16u     /* 0: /2, 1: /4, 2: /6, 3: /8 (SYSCLK <= 168 MHz) */
 #define RCC_PLLCFGR_PLLSRC_HSE (1u << 22)
 #define RCC_PLLCFGR_PLLQ_SHIFT 24u     /* 2..15: the 48 MHz clock (USB OTG FS, SDIO, RNG) */
+#define RCC_PLLCFGR_FIELDS 0x0F437FFFu /* PLLM, PLLN, PLLP, PLLSRC, PLLQ: the rest is reserved */
 
 #define RCC_CFGR_SW_MASK (3u << 0)
 #define RCC_CFGR_SW_PLL (2u << 0)
@@ -69,7 +70,6 @@
 #define GPIOA_BASE 0x40020000u
 #define GPIOB_BASE 0x40020400u
 #define GPIO_MODER(base) REG((base) + 0x00u)    /* 2 bits per pin: 0 input, 1 output, 2 AF, 3 analog */
-#define GPIO_OTYPER(base) REG((base) + 0x04u)
 #define GPIO_OSPEEDR(base) REG((base) + 0x08u)  /* 2 bits per pin: 0 low .. 3 very high */
 #define GPIO_PUPDR(base) REG((base) + 0x0Cu)    /* 2 bits per pin: 0 none, 1 pull-up, 2 pull-down */
 #define GPIO_BSRR(base) REG((base) + 0x18u)     /* low half sets, high half resets a pin */
@@ -95,7 +95,6 @@
 #define USART_CR1_RE (1u << 2)
 #define USART_CR1_TE (1u << 3)
 #define USART_CR1_RXNEIE (1u << 5)
-#define USART_CR1_TXEIE (1u << 7)
 #define USART_CR1_UE (1u << 13)
 #define USART1_IRQN 37u
 
@@ -144,10 +143,8 @@
 #define SYST_CSR_ENABLE (1u << 0)
 #define SYST_CSR_TICKINT (1u << 1)
 #define SYST_CSR_CLKSOURCE (1u << 2)         /* the processor clock (HCLK), not HCLK / 8 */
-#define SYST_RVR_MAX 0x00FFFFFFu
 
 #define NVIC_ISER(n) REG(0xE000E100u + 4u * (n))
-#define NVIC_ICPR(n) REG(0xE000E280u + 4u * (n))
 #define NVIC_IPR_BYTE(irq) (*(volatile uint8_t *)(uintptr_t)(0xE000E400u + (irq)))
 
 #define SCB_ICSR REG(0xE000ED04u)
