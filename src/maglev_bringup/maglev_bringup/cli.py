@@ -65,12 +65,16 @@ def command_run(args):
     try:
         if args.nodes != 'all':
             return _split_run(args)
+        if args.device and not args.realtime:
+            raise ConfigError('--device', 'is the serial port of a real device for a wall-clock run: add --realtime')
         if args.realtime:
             if args.no_ros:
                 raise ConfigError('--realtime', 'runs the graph on the wall clock; it cannot be --no-ros')
+            if args.device and not os.path.exists(args.device):
+                raise ConfigError('--device', f'{args.device}: no such serial port')
             from maglev_bringup.run.hil import run_realtime
             failure = run_realtime(args.scenario, args.out, args.composed, not args.no_bag, args.domain_id,
-                                   overrides=args.overrides, live_port=live_port)['failure']
+                                   overrides=args.overrides, live_port=live_port, device=args.device)['failure']
         else:
             failure = run_scenario(args.scenario, args.out, run_mode(args.no_ros, args.composed), not args.no_bag,
                                    args.domain_id, overrides=args.overrides, live_port=live_port).failure
@@ -89,6 +93,8 @@ def _split_run(args):
     from maglev_bringup.run.launcher import split_run_problem
     if args.no_ros:
         raise ConfigError('--nodes', 'splits the node graph; it cannot be --no-ros')
+    if args.device:
+        raise ConfigError('--device', 'a real device runs with its driver on this host: leave out --nodes')
     if args.live and args.nodes == 'rig':
         raise ConfigError('--live', 'is served by the side that records: use it with --nodes control')
     live_port = args.live_port if args.live else None
@@ -211,6 +217,9 @@ def build_parser():
     run.add_argument('--realtime', action='store_true',
                      help='on the wall clock: the plant and sensor models run in the device emulator behind '
                           'serial_driver_node, holding the last command; writes the loop timing')
+    run.add_argument('--device', metavar='PORT',
+                     help='with --realtime: the serial port of a real device (a board running the firmware, '
+                          'docs/firmware.md) in place of the emulator; no truth, so no levitation verdict')
     _run_options(run)
     run.set_defaults(func=command_run)
     compare = sub.add_parser('compare', help='one experiment under several controller sets (Table 6.1)')

@@ -157,7 +157,8 @@ class SerialDriverNode(LifecycleNode):
         self._join_reader()
         self._landing = None
         self._switch_off()
-        self.diagnostics.set(DiagnosticStatus.OK, 'landed, coils off')
+        # The session's counts, exact, and the link's (otherwise reported only when it had errors).
+        self.diagnostics.set(DiagnosticStatus.OK, 'landed, coils off', **self._counts, **vars(self._decoder.stats))
         return super().on_deactivate(state)
 
     def on_cleanup(self, state):

@@ -203,7 +203,7 @@ def _watch_loop(node, plan, result, streaming):
 
 
 def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domain_id=None, bag_path=None,
-            nodes='all', inject=None, after_landing_s=0.5, live_port=None, watchdog_s=None):
+            nodes='all', inject=None, after_landing_s=0.5, live_port=None, watchdog_s=None, device=None):
     """Run ``scenario`` (path) through the emulated device for ``duration`` s of wall clock (default: its own).
 
     With ``bag_path`` every topic of the graph is recorded there (rosbag2, MCAP), as ``maglev run`` does,
@@ -226,10 +226,14 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
     ``nodes='control'``: the control side of a run split across two hosts; the driver and the
     device are on the other host (:func:`run_device_side`), which sends the device's log after the
     landing (``result.log``).
+
+    ``device``: the serial port of a real device (a board running the firmware, docs/firmware.md) in
+    place of the emulator; there is then no device log (``result.log`` is empty: no truth), and the
+    driver's own counts are in ``result.diagnostics``.
     """
     plan = compile_scenario(scenario)
     duration = plan.duration_s if duration is None else duration
-    link, log_path = os.path.join(out_dir, 'daq'), os.path.join(out_dir, 'device.json')
+    link, log_path = device or os.path.join(out_dir, 'daq'), os.path.join(out_dir, 'device.json')
     control = [n for n in plan.nodes if n.role not in SIMULATED_ROLES]
     contained = composed and bag_path is not None     # the recorder runs in the graph's container
     recorder = [recorder_launch(scenario, bag_path)] if contained else []
@@ -267,7 +271,7 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
         def exited():   # a process of the graph has ended (the emulator ends only when stopped)
             return any(name != 'device_emulator' for name in session.exited())
 
-        if nodes != 'control':
+        if nodes != 'control' and device is None:
             options = dict(faults or {}, **({} if watchdog_s is None else {'watchdog_s': watchdog_s}))
             _start_emulator(session, _emulator_command(scenario, link, log_path, options), out_dir)
         session.start(commands, logs_dir)
@@ -351,10 +355,57 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
                 json.dump(result.log, stream)
         if not device_log and not result.failure:
             result.failure = f'the rig side sent no device log within {DEVICE_LOG_TIMEOUT_S:g} s of the landing'
-    else:
+    elif device is None:
         result.log, problem = read_device_log(log_path)
         result.failure = result.failure or problem
     return result
+
+
+def driver_counts(result):
+    """The driver's last reported counts (``samples``, ``commands``, ``stale_commands``,
+    ``missed_deadlines``, and the link's ``frames``, ``crc_errors``, ``lost_frames``, ``skipped_bytes``),
+    as integers; ``{}`` if it reported none."""
+    counts = {}
+    for _, _, values in result.diagnostics:
+        counts.update({key: int(values[key]) for key in DRIVER_COUNTS if key in values})
+    return counts
+
+
+#: What the driver counts and reports (serial_driver_node's /diagnostics values).
+DRIVER_COUNTS = ('samples', 'commands', 'stale_commands', 'missed_deadlines', 'frames', 'crc_errors', 'lost_frames',
+                 'skipped_bytes')
+
+
+def _hardware_metrics(plan, result, mode, device, out):
+    """metrics.json of a wall-clock run through a real device: the host's view only.  A real device has no
+    truth to judge levitation by, so ``stable`` is None (the record is the bag's measured gaps: ``maglev
+    report``); the run fails on a failure of the graph or a safe state while the loop ran.  The timing is
+    the driver's counts over its whole session, the landing included (the device's own latency is
+    measured by the device, which a real one does not report)."""
+    counts = driver_counts(result)
+    samples = counts.get('samples', 0)
+    missed = counts.get('missed_deadlines', 0)
+    safe = result.safe_states
+    failure = result.failure or (f'a safe state while the loop ran ({safe[0]})' if safe else '') \
+        or ('' if samples else 'the driver reported no samples')
+    timing = {'samples': samples, 'commands': counts.get('commands', 0),
+              'stale_commands': counts.get('stale_commands', 0), 'missed_deadlines': missed,
+              'missed_rate': missed / samples if samples else float('nan'),
+              'cpu_per_period_ms': cpu_per_period_ms(result, plan.control_rate_hz), 'loop_s': result.loop_s,
+              'samples_per_s': samples / result.loop_s if result.loop_s > 0 else float('nan')}
+    reason = f'no truth: a real device on {device} (judge the rig by its measured gaps: maglev report)'
+    metrics = {'rig': plan.rig, 'controller': plan.controller, 'scenario': plan.scenario, 'mode': mode,
+               'device': device, 'control_rate_hz': plan.control_rate_hz, 'actuation': plan.actuation,
+               'stable': None, 'stability': reason, 'timing': timing, 'failure': failure,
+               'node_exit_codes': result.exit_codes, 'messages': result.messages,
+               'link': {k: counts[k] for k in ('frames', 'crc_errors', 'lost_frames', 'skipped_bytes') if k in counts},
+               'safe_states': safe}
+    write_metrics(os.path.join(out, 'metrics.json'), metrics)
+    print(f"stable: unknown ({reason}); the driver counted {samples} samples ({timing['samples_per_s']:.1f}/s over "
+          f"{result.loop_s:.2f} s), {timing['commands']} commands, {missed} missed deadlines")
+    if failure:
+        print(f'maglev run: FAILED: {failure} (logs in {os.path.join(out, "logs")})')
+    return metrics
 
 
 def read_device_log(path):
@@ -514,8 +565,10 @@ def cpu_per_period_ms(result, rate_hz):
     return out
 
 
-def run_realtime(scenario, out, composed=False, bag=True, domain_id=None, nodes='all', overrides=(), live_port=None):
-    """``maglev run --realtime``: the scenario on the wall clock through the emulated device.
+def run_realtime(scenario, out, composed=False, bag=True, domain_id=None, nodes='all', overrides=(), live_port=None,
+                 device=None):
+    """``maglev run --realtime``: the scenario on the wall clock through the emulated device, or through
+    the real one on the serial port ``device`` (:func:`_hardware_metrics`).
 
     ``overrides``: ``[(path, value)]`` set on the scenario (``--set``).
     Writes ``scenario.yaml`` (the scenario as run, with its overrides: what the nodes and the
@@ -541,13 +594,16 @@ def run_realtime(scenario, out, composed=False, bag=True, domain_id=None, nodes=
     mode = 'realtime, composed' if composed else 'realtime'
     if nodes == 'control':
         mode += ', control side'
+    through = f'the device on {device}' if device else 'the emulated device'
     print(f'maglev run: {plan.scenario} ({plan.rig}, {plan.controller}), {plan.duration_s:g} s at '
-          f'{plan.control_rate_hz:g} Hz on the wall clock through the emulated device ({mode})')
+          f'{plan.control_rate_hz:g} Hz on the wall clock through {through} ({mode})')
     bag_path = os.path.join(out, 'bag') if bag else None
     if bag_path and os.path.exists(bag_path):
         shutil.rmtree(bag_path)     # the output directory belongs to this run
     result = run_hil(scenario, out, composed=composed, domain_id=domain_id, bag_path=bag_path, nodes=nodes,
-                     live_port=live_port)
+                     live_port=live_port, device=device)
+    if device:
+        return _hardware_metrics(plan, result, mode, device, out)
     stable, reason = realtime_stability(plan, result.log, result.landing_s, result.safe_states)
     stable = stable and not result.failure
     failure = result.failure or ('' if stable else f'not levitating: {reason}')
