@@ -6,15 +6,17 @@ INFO (firmware/stm32f4/board.h); START runs the start handshake, then samples st
 QEMU's clock; the commands reach TIM4's CCR1..4; a damaged COMMAND or one of the wrong coil count is
 not acted on; without commands the firmware's watchdog switches the outputs off and keeps them off,
 commands or not, until STOP and START.  Then serial_driver_node in process on the pty, answered by a
-small allocation node: it configures (INFO matches), streams, the outputs follow its commands, and its
-safe state holds the outputs at its safe volts when the answers stop.
+small allocation node: it configures (INFO matches), streams, the outputs follow its commands, and go
+to a safe level when the answers stop (its safe state or the firmware's watchdog: a race, see the test).
 
 Two images: the default one (``make -C firmware stm32``, 1 kHz) for INFO and the sample rate, and one
-built at 250 Hz (build/stm32f4-250hz) for everything that answers the samples: QEMU 7.2's USART
-model hands the guest one received byte at a time, ~64 us each on this machine (15 kB/s), so a
-20-byte COMMAND takes ~1.3 ms to arrive, longer than a 1 kHz period: at 1 kHz every command would be
-late (the device's samples go out at the full rate; its receive path is QEMU's limit, not the board's:
-at 2 Mbit/s a COMMAND takes 0.1 ms on the wire).
+built at 100 Hz (build/stm32f4-100hz) for the tests that answer the samples.  QEMU 7.2's USART model
+hands the guest one received byte at a time, ~64 us each on this machine (15 kB/s), so a 20-byte
+COMMAND takes ~1.3 ms to arrive, longer than a 1 kHz period: at 1 kHz every command would be late (the
+samples go out at the full rate; the receive path is QEMU's limit, not the board's: at 2 Mbit/s a
+COMMAND takes 0.1 ms on the wire).  At 250 Hz the protocol tests passed on an idle machine, but with
+the machine busy the host's answers (and serial_driver_node's round trip through DDS, all in this one
+Python process) came late often enough to trip the watchdogs; 100 Hz leaves 10 ms for each.
 
 Needs arm-none-eabi-gcc and qemu-system-arm (``./setup.sh --firmware``); skipped without them.
 """
@@ -35,9 +37,12 @@ from maglev_hardware import protocol as p
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 FIRMWARE = os.path.join(REPO, 'firmware')
-LOOP_RATE_HZ = 250               # the image the closed-loop tests run (see the module's docstring)
+LOOP_RATE_HZ = 100               # the image of the tests that answer the samples (the module's docstring)
 TIM4_CCR1 = 0x40000834           # TIM4's CCR1..CCR4: the D/A codes of coils 1..4
 RATE_TOLERANCE = 0.15            # samples counted over host time against the rate
+# QEMU's timers run on the host's clock and its vCPU needs ~20 % of a core at 1 kHz: with every core
+# busy elsewhere its periods stretch (two busy loops on this 2-core machine: ~450 samples/s of 1000).
+STARVED = "(QEMU's timers and vCPU run on the host: is every core busy?)"
 WATCHDOG_MARGIN_S = 0.08          # host-side slack on the firmware's watchdog time (RX of a command, QMP polls)
 
 pytestmark = [pytest.mark.firmware, pytest.mark.realtime]
@@ -61,16 +66,17 @@ def _watchdog_ticks(rate):
 
 @pytest.fixture(scope='module')
 def images():
-    """The default image and the LOOP_RATE_HZ one, built by make: {rate: path of the ELF}."""
+    """The default image and the LOOP_RATE_HZ one beside it (make's STM32_BUILD), built by make:
+    {rate: path of the ELF}."""
     missing = [tool for tool in ('arm-none-eabi-gcc', 'qemu-system-arm') if shutil.which(tool) is None]
     if missing:
         pytest.skip(f'{" and ".join(missing)} not on PATH: ./setup.sh --firmware installs the firmware toolchain')
     built = {}
-    for rate, extra in ((BOARD['MLV_RATE_HZ'], []),
-                        (LOOP_RATE_HZ, [f'RATE_HZ={LOOP_RATE_HZ}', f'STM32_BUILD=build/stm32f4-{LOOP_RATE_HZ}hz'])):
+    for rate in (BOARD['MLV_RATE_HZ'], LOOP_RATE_HZ):
+        directory = 'stm32f4' if rate == BOARD['MLV_RATE_HZ'] else f'stm32f4-{rate}hz'
+        extra = [] if rate == BOARD['MLV_RATE_HZ'] else [f'RATE_HZ={rate}', f'STM32_BUILD=build/{directory}']
         run = subprocess.run(['make', '-C', FIRMWARE, 'stm32', *extra], capture_output=True, text=True, timeout=120)
         assert run.returncode == 0, run.stdout + run.stderr
-        directory = 'stm32f4' if not extra else f'stm32f4-{LOOP_RATE_HZ}hz'
         built[rate] = os.path.join(FIRMWARE, 'build', directory, 'maglev_daq.elf')
     return built
 
@@ -293,7 +299,7 @@ def test_the_start_handshake_then_samples_at_the_rate_on_qemus_clock(host):
     start = time.monotonic()
     time.sleep(2.0)
     rate = sum(1 for t, _, _ in host.samples if start <= t < start + 2.0) / 2.0
-    assert abs(rate - info.rate_hz) <= RATE_TOLERANCE * info.rate_hz, f'{rate:g} samples/s'
+    assert abs(rate - info.rate_hz) <= RATE_TOLERANCE * info.rate_hz, f'{rate:g} samples/s {STARVED}'
     everything = host.ticks()
     handshake = [tick for tick in everything if tick < BOARD['BOARD_HANDSHAKE_TICKS']]
     assert sorted(set(handshake)) == list(range(BOARD['BOARD_HANDSHAKE_TICKS']))
@@ -322,9 +328,9 @@ def _outputs_over(board, seconds):
 
 def test_commands_reach_the_pwm_and_damaged_or_wrong_length_ones_do_not(host):
     """Answered samples' codes appear in TIM4's CCR1..4 (a new one too); a COMMAND with a damaged CRC sent
-    before the valid one (every fourth tick: QEMU's receive path takes ~1.3 ms a command) is never acted
-    on, nor one of 3 or 5 coils: the outputs stay the valid codes (had the device taken any of them, it
-    would have refused the valid one as the tick's second)."""
+    before the valid one of each tick is never acted on, nor one of 3 or 5 coils: the outputs stay the
+    valid codes (had the device taken any of them, it would have refused the valid one as the tick's
+    second)."""
     host, board, _ = host(LOOP_RATE_HZ)
     _handshake(host, A)
     assert _outputs_become(board, A), board.outputs()
@@ -332,8 +338,6 @@ def test_commands_reach_the_pwm_and_damaged_or_wrong_length_ones_do_not(host):
     assert _outputs_become(board, B), board.outputs()
 
     def damaged(tick, h):
-        if tick % 4:
-            return h.command(tick, B)
         bad = bytearray(h.command(tick, C))
         bad[-1] ^= 0xFF                                      # the CRC
         return bytes(bad) + h.command(tick, B)
@@ -343,9 +347,7 @@ def test_commands_reach_the_pwm_and_damaged_or_wrong_length_ones_do_not(host):
     assert seen and all(o == B for o in seen), [o for o in seen if o != B][:3]
 
     def wrong_length(tick, h):
-        if tick % 4:
-            return h.command(tick, B)
-        return h.command(tick, C[:3] if tick % 8 else C + [555]) + h.command(tick, B)   # 3 or 5 coils
+        return h.command(tick, C[:3] if tick % 2 else C + [555]) + h.command(tick, B)   # 3 or 5 coils
     host.reply = wrong_length
     seen = _outputs_over(board, 0.5)
     assert seen and all(o == B for o in seen), [o for o in seen if o != B][:3]
@@ -356,11 +358,11 @@ def test_commands_reach_the_pwm_and_damaged_or_wrong_length_ones_do_not(host):
 
 @pytest.mark.timing
 def test_the_watchdog_switches_the_outputs_off_and_keeps_them_off_until_stop_and_start(host):
-    """Commands stop: after the watchdog time (30 ms: 8 ticks at 250 Hz, less two ticks) and within it plus
-    80 ms (measured: ~37 ms after the last command was sent, that command's ~1.3 ms in QEMU included) the
-    CCRs are 0; commands resume: they stay 0 (the latch) while the samples stream; STOP stops the stream,
-    START streams again from the device's current tick (no second handshake) and the outputs follow
-    again."""
+    """Commands stop: after the watchdog time (30 ms: 3 ticks at 100 Hz, less two ticks) and within it
+    plus 80 ms the CCRs are 0 (measured: ~41 ms after the last command was sent: the tick it answered
+    ends first, and QEMU takes ~1.3 ms to pass a command on); commands resume: they stay 0 (the latch)
+    while the samples stream; STOP stops the stream, START streams again from the device's current tick
+    (no second handshake) and the outputs follow again."""
     host, board, info = host(LOOP_RATE_HZ)
     _handshake(host, A)
     assert _outputs_become(board, A), board.outputs()
@@ -371,7 +373,8 @@ def test_the_watchdog_switches_the_outputs_off_and_keeps_them_off_until_stop_and
     assert wait_for(lambda: board.outputs() == [0, 0, 0, 0], 1.0, poll_s=0.002), board.outputs()
     off_after = time.monotonic() - stopped
     watchdog_s = _watchdog_ticks(info.rate_hz) / info.rate_hz
-    assert off_after < watchdog_s + WATCHDOG_MARGIN_S, f'outputs off {off_after * 1e3:.0f} ms after the last command'
+    assert off_after < watchdog_s + WATCHDOG_MARGIN_S, \
+        f'outputs off {off_after * 1e3:.0f} ms after the last command {STARVED}'
     assert off_after > watchdog_s - 2 / info.rate_hz, f'outputs off already {off_after * 1e3:.0f} ms after it'
 
     host.answer_with(A)
@@ -401,7 +404,7 @@ def test_the_watchdog_switches_the_outputs_off_and_keeps_them_off_until_stop_and
 @pytest.mark.graph
 @pytest.mark.timing
 def test_the_serial_driver_runs_the_firmware_and_its_safe_state_holds_the_outputs(boot):
-    """serial_driver_node in process on the 250 Hz image's pty (the vehicle's default 8 channels and 4
+    """serial_driver_node in process on the 100 Hz image's pty (the vehicle's default 8 channels and 4
     coils; safe_volts 0.25 V, not 0, so that the CCRs tell the driver's safe state from the firmware's
     watchdog, which gives 0):
 
@@ -471,7 +474,7 @@ def test_the_serial_driver_runs_the_firmware_and_its_safe_state_holds_the_output
         start = time.monotonic()
         time.sleep(1.0)
         rate = sum(1 for t, _ in samples if start <= t < start + 1.0)
-        assert abs(rate - LOOP_RATE_HZ) <= RATE_TOLERANCE * LOOP_RATE_HZ, f'{rate} samples/s'
+        assert abs(rate - LOOP_RATE_HZ) <= RATE_TOLERANCE * LOOP_RATE_HZ, f'{rate} samples/s {STARVED}'
         assert _outputs_become(board, expected), board.outputs()
         assert not safe_states(), messages
 

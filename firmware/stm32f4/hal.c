@@ -13,8 +13,9 @@ hal_status hal_state;
  * ms) and the PLL's lock (< 1 ms). */
 #define CLOCK_POLLS 200000u
 /* A conversion at ADCCLK 21 MHz, 56 + 12 cycles, takes 3.2 us: its end (EOC) is waited for at most
- * 10 us, timed by SysTick (below).  QEMU's ADC model never sets EOC (its DR returns a value once
- * SWSTART is set): there every conversion waits the whole 10 us, 80 us a tick of host time. */
+ * 10 us, timed by SysTick (below).  QEMU's ADC model never sets EOC (its DR returns a value as soon
+ * as SWSTART is set), so in the emulator (HAL_CLOCK_EMULATED) the wait is skipped: it would time out
+ * every time, 80 us a tick, a fifth of a host core at 1 kHz. */
 #define ADC_EOC_TIMEOUT_CYCLES (BOARD_SYSCLK_HZ / 100000u)
 _Static_assert(BOARD_SYSCLK_HZ / 100000u <= BOARD_SYSCLK_HZ / MLV_RATE_HZ, "the bound is within a period");
 
@@ -288,7 +289,7 @@ void hal_adc_sample(uint16_t counts[8])
         ADC1_SQR3 = ch;
         ADC1_CR2 = ADC_CR2_ADON | ADC_CR2_SWSTART;
         uint32_t start = SYST_CVR;
-        while (!(ADC1_SR & ADC_SR_EOC)) {
+        while (hal_state.clock != HAL_CLOCK_EMULATED && !(ADC1_SR & ADC_SR_EOC)) {
             if (cycles_since(start, period) > bound) {
                 ++hal_state.adc_timeouts;
                 break;

@@ -17,7 +17,8 @@
 enum hal_clock {
     HAL_CLOCK_PLL_HSE = 0,   /* 168 MHz from the crystal (the normal case) */
     HAL_CLOCK_PLL_HSI = 1,   /* 168 MHz from the internal 16 MHz RC: the crystal did not start */
-    HAL_CLOCK_HSI = 2,       /* 16 MHz: the PLL did not lock (the rate is then that of 16 MHz) */
+    HAL_CLOCK_HSI = 2,       /* 16 MHz: the PLL did not lock (ticks still at the rate; the link at
+                              * most 1 Mbit/s, USART1_BRR clamped at 1.0) */
     HAL_CLOCK_EMULATED = 3   /* QEMU: no RCC to program (see hal.c), SYSCLK fixed at 168 MHz */
 };
 
