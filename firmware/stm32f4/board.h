@@ -70,6 +70,9 @@
 _Static_assert(BOARD_SYSCLK_HZ % MLV_RATE_HZ == 0u, "RATE_HZ must divide 168 MHz");
 _Static_assert(BOARD_SYSCLK_HZ / MLV_RATE_HZ - 1u <= 0x00FFFFFFu, "RATE_HZ too low for SysTick (>= 11 Hz)");
 _Static_assert(MLV_RATE_HZ <= 100000u, "RATE_HZ above 100 kHz");
+/* A SAMPLES frame (8 + 4 + 2 per channel bytes, 10 bits each on the line) every tick must fit the link. */
+_Static_assert((8u + 4u + 2u * BOARD_CHANNELS) * 10u * (unsigned long long)MLV_RATE_HZ <= MLV_BAUD,
+               "BAUD too low for RATE_HZ: the samples would not fit the link");
 _Static_assert(MLV_HSE_HZ % 1000000u == 0u && MLV_HSE_HZ >= 4000000u && MLV_HSE_HZ <= 26000000u,
                "HSE_HZ must be a whole number of MHz in 4..26 MHz");
 
