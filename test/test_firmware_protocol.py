@@ -24,12 +24,13 @@ def core_library():
 
 INFO = p.DeviceInfo(version=p.VERSION, channels=8, coils=4, adc_bits=16, dac_bits=12, rate_hz=5000.0,
                     adc_range=(-20.0, 20.0), dac_range=(0.0, 24.0))
-WATCHDOG, STARTUP, ARM, HANDSHAKE, RESEND = 3, 6, 5, 4, 7
+WATCHDOG, STARTUP, ARM, HANDSHAKE, RESEND, HANDSHAKE_WATCHDOG = 3, 6, 5, 4, 7, 20
 
 
 def _device(actuation=fw.NEXT_TICK, initial=(100, 200, 300, 400)):
     return fw.DeviceCore(INFO, actuation, watchdog_ticks=WATCHDOG, startup_ticks=STARTUP, arm_commands=ARM,
-                         handshake_ticks=HANDSHAKE, resend_periods=RESEND, initial_codes=list(initial))
+                         handshake_ticks=HANDSHAKE, resend_periods=RESEND,
+                         handshake_watchdog_periods=HANDSHAKE_WATCHDOG, initial_codes=list(initial))
 
 
 def _frame(kind, payload=b'', seq=0):
@@ -164,6 +165,23 @@ def test_the_handshake_steps_its_ticks_on_the_answers_and_resends_the_waiting_sa
     assert device.on_frame(_command(0, [8, 8, 8, 8])) == fw.LATE    # the repeat's answer has passed
 
 
+def test_in_the_handshake_the_device_waits_for_ever_on_its_rest_outputs_but_not_on_a_command():
+    device = _device()
+    device.on_frame(_frame(p.START))
+    _sample(device)
+    for _ in range(10 * HANDSHAKE_WATCHDOG):         # tick 0 unanswered: the rest outputs, no watchdog
+        assert not device.on_period() & fw.TRIPPED
+    assert device.outputs == [100, 200, 300, 400] and device.tripped_tick is None
+    device.on_frame(_command(0, [9, 9, 9, 9]))       # tick 1 sampled at once, its command in force
+    _sample(device)
+    trips = [bool(device.on_period() & fw.TRIPPED) for _ in range(HANDSHAKE_WATCHDOG)]
+    assert trips == [False] * (HANDSHAKE_WATCHDOG - 1) + [True]   # the host went quiet: outputs off, latched
+    assert device.outputs == [0, 0, 0, 0] and device.tripped_tick == 1
+    assert device.on_frame(_command(1, [9, 9, 9, 9])) & fw.TICK     # the handshake goes on, the outputs stay off
+    _sample(device)
+    assert device.outputs == [0, 0, 0, 0]
+
+
 def test_next_tick_latches_a_command_at_the_next_tick_and_holds_on_a_missed_deadline():
     device = _running()
     assert device.outputs == [1, 2, 3, 4]
@@ -225,7 +243,8 @@ def test_stop_switches_the_outputs_off_and_the_ticks_go_on_without_samples_or_wa
 def test_a_configuration_out_of_range_is_refused_naming_it():
     with pytest.raises(ConfigError, match='1..64 and 1..64'):
         fw.DeviceCore(p.DeviceInfo(version=1, channels=0, coils=4, adc_bits=16, dac_bits=16, rate_hz=1.0,
-                                   adc_range=(0.0, 1.0), dac_range=(0.0, 1.0)), fw.NEXT_TICK, 1, 1, 1, 1, 1, [0] * 4)
+                                   adc_range=(0.0, 1.0), dac_range=(0.0, 1.0)), fw.NEXT_TICK, 1, 1, 1, 1, 1, 1,
+                      [0] * 4)
     with pytest.raises(ConfigError, match='refused its configuration'):
         fw.DeviceCore(INFO, fw.NEXT_TICK, watchdog_ticks=5, startup_ticks=4, arm_commands=1, handshake_ticks=1,
-                      resend_periods=1, initial_codes=[0] * 4)
+                      resend_periods=1, handshake_watchdog_periods=1, initial_codes=[0] * 4)

@@ -21,7 +21,7 @@ int mlv_device_init(mlv_device *d, const mlv_device_config *config)
         || info->adc_bits < 1 || info->adc_bits > 16 || info->dac_bits < 1 || info->dac_bits > 16
         || info->rate_mhz == 0 || config->actuation > MLV_ON_ARRIVAL || config->watchdog_ticks < 1
         || config->startup_ticks < config->watchdog_ticks || config->handshake_ticks < 1
-        || config->resend_periods < 1)
+        || config->resend_periods < 1 || config->handshake_watchdog_periods < 1)
         return -1;
     uint32_t top = (1u << info->dac_bits) - 1u;
     for (unsigned i = 0; i < info->coils; ++i)
@@ -111,7 +111,7 @@ static unsigned on_command(mlv_device *d, const mlv_frame *frame)
         d->mode = MLV_RUNNING;
         return MLV_APPLIED | MLV_CLOCK_START;
     }
-    d->periods_waiting = 0;
+    d->periods_waiting = d->periods_unanswered = 0;
     return MLV_APPLIED | advance(d);
 }
 
@@ -150,12 +150,22 @@ unsigned mlv_device_on_period(mlv_device *d)
     switch (d->mode) {
     case MLV_RUNNING:
         return advance(d);
-    case MLV_HANDSHAKE:
-        if (!d->streaming || !d->sampled || ++d->periods_waiting < d->config.resend_periods)
+    case MLV_HANDSHAKE: {
+        unsigned flags = 0;
+        if (!d->streaming || !d->sampled)
             return 0;
+        if (d->in_time && !d->tripped && ++d->periods_unanswered >= d->config.handshake_watchdog_periods) {
+            d->tripped = 1;                /* a command's outputs, and the host gone quiet */
+            d->tripped_tick = d->tick;
+            outputs_off(d);
+            flags |= MLV_TRIPPED;
+        }
+        if (++d->periods_waiting < d->config.resend_periods)
+            return flags;
         d->periods_waiting = 0;
         ++d->counts.samples_sent;
-        return transmit(d, MLV_SAMPLES, d->sample_payload, d->sample_length);
+        return flags | transmit(d, MLV_SAMPLES, d->sample_payload, d->sample_length);
+    }
     default:
         return 0;
     }

@@ -25,7 +25,9 @@
  *   - The watchdog: while streaming, config.watchdog_ticks ticks in a row without a command in time
  *     switch the outputs off (config.startup_ticks until config.arm_commands commands have come in
  *     time) and latch them off until STOP: a rig that has dropped is not lifted again by the next
- *     command of a loop that wound up meanwhile.
+ *     command of a loop that wound up meanwhile.  In the handshake, once a command has been taken
+ *     (the outputs are a command's: the rig may be off its pads), config.handshake_watchdog_periods
+ *     periods without the next answer do the same: a host that dies there leaves no coil on.
  *   - STOP (the landing): the outputs go off at once, the stream stops; the ticks go on.  The next
  *     START streams again from the current tick with the watchdog reset (the handshake is once).
  */
@@ -62,6 +64,7 @@ typedef struct {
     uint32_t arm_commands;
     uint32_t handshake_ticks;          /* >= 1 */
     uint32_t resend_periods;           /* >= 1 */
+    uint32_t handshake_watchdog_periods;   /* >= 1: the handshake's allowance between answers */
     uint16_t initial_codes[MLV_MAX_COILS];   /* the outputs from reset to the first command */
 } mlv_device_config;
 
@@ -87,6 +90,7 @@ typedef struct {
     uint32_t since_command;      /* ticks in a row without a command in time */
     uint32_t in_time;            /* commands in time since START (arming the watchdog) */
     uint32_t periods_waiting;    /* handshake: periods since its sample went out */
+    uint32_t periods_unanswered; /* handshake: periods since the latest answer */
     uint32_t last_command_tick;  /* of the latest COMMAND of the right length */
     uint16_t seq;
     uint16_t outputs[MLV_MAX_COILS];

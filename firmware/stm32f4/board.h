@@ -47,6 +47,8 @@
 #define BOARD_ARM_COMMANDS 25u
 #define BOARD_HANDSHAKE_TICKS 10u
 #define BOARD_RESEND_MS 100u         /* a handshake sample is sent again this often until answered */
+#define BOARD_HANDSHAKE_WATCHDOG_MS 1000u   /* in the handshake, once a command is in force: the
+                                               longest wait for the next answer before outputs off */
 
 /* round(ms / 1000 * rate) as Python's round() does it (halves to even), for integer rates: the
  * constants are then those of the emulator (maglev_bringup.device.device), which computes
@@ -64,6 +66,7 @@
 #define BOARD_WATCHDOG_TICKS BOARD_AT_LEAST(BOARD_ROUND_HALF_EVEN(BOARD_WATCHDOG_MS), 1u)
 #define BOARD_STARTUP_TICKS BOARD_AT_LEAST(BOARD_ROUND_HALF_EVEN(BOARD_STARTUP_MS), BOARD_WATCHDOG_TICKS)
 #define BOARD_RESEND_PERIODS BOARD_AT_LEAST(BOARD_ROUND_HALF_EVEN(BOARD_RESEND_MS), 1u)
+#define BOARD_HANDSHAKE_WATCHDOG_PERIODS BOARD_AT_LEAST(BOARD_ROUND_HALF_EVEN(BOARD_HANDSHAKE_WATCHDOG_MS), 1u)
 
 /* SysTick counts SYSCLK: one period of the rate must be a whole number of cycles (so that INFO's
  * rate is the true one) and fit its 24-bit reload. */

@@ -46,6 +46,7 @@ static const mlv_device_config config = {
     .arm_commands = BOARD_ARM_COMMANDS,
     .handshake_ticks = BOARD_HANDSHAKE_TICKS,
     .resend_periods = BOARD_RESEND_PERIODS,
+    .handshake_watchdog_periods = BOARD_HANDSHAKE_WATCHDOG_PERIODS,
     .initial_codes = {0},                /* coils off from reset to the first command */
 };
 

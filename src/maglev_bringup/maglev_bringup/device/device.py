@@ -22,7 +22,9 @@ least a tick); until the loop has answered (:data:`ARM_COMMANDS` commands in tim
 total, so that a loop that is often late gets there too) the allowance is the longer
 :data:`STARTUP_WATCHDOG_S`, for a graph's slow first messages.  Once tripped it holds the coils off
 until STOP (a rig that has dropped is not lifted again by the next command of a loop that wound up
-meanwhile; the next START starts afresh).  It is short (30 ms by default) against the open-loop
+meanwhile; the next START starts afresh).  In the start handshake, once a command is in force, the
+allowance between answers is :data:`HANDSHAKE_WATCHDOG_S` (the graph's first passes are its slowest;
+the plant does not move while the device waits).  It is short (30 ms by default) against the open-loop
 instability of a levitated gap: held on its last command, an EMS gap diverges with a time constant
 of tens of ms (the ball's sqrt(x0 / 2 g) ~ 25 ms at 12 mm, the vehicle's ~16 ms at 5 mm), and a
 command that pulled the rig up pulls it into the rail.
@@ -46,6 +48,7 @@ ARM_COMMANDS = 25           # commands in time that arm it
 STARTUP_WATCHDOG_S = 0.25   # until then, the longer allowance for a graph's slow first commands
 HANDSHAKE_TICKS = 10        # ticks stepped in lockstep before the clock starts (the start handshake)
 HANDSHAKE_RESEND_S = 0.1    # a handshake tick's sample is sent again this often until its command arrives
+HANDSHAKE_WATCHDOG_S = 1.0  # in the handshake, once a command is in force: the longest wait for the next answer
 ADC_BITS = 16
 DAC_BITS = 16
 
@@ -86,6 +89,7 @@ class EmulatedDevice:
             self.info, firmware.NEXT_TICK if self.next_tick else firmware.ON_ARRIVAL, watchdog_ticks=watchdog_ticks,
             startup_ticks=max(watchdog_ticks, round(STARTUP_WATCHDOG_S * rate)), arm_commands=ARM_COMMANDS,
             handshake_ticks=HANDSHAKE_TICKS, resend_periods=max(1, round(HANDSHAKE_RESEND_S * rate)),
+            handshake_watchdog_periods=max(1, round(HANDSHAKE_WATCHDOG_S * rate)),
             initial_codes=[self.dac.to_code(v) for v in self.plant.body.coil_volts])
         self.held = self._volts()       # the command in force, V (what the plant is integrated with)
         self.truth = None               # the plant's truth at the latest sample

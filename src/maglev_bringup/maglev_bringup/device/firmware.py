@@ -52,7 +52,8 @@ class _Decoder(ctypes.Structure):
 class _Config(ctypes.Structure):
     _fields_ = [('info', _Info), ('actuation', ctypes.c_uint8)] + \
                [(name, ctypes.c_uint32) for name in ('watchdog_ticks', 'startup_ticks', 'arm_commands',
-                                                    'handshake_ticks', 'resend_periods')] + \
+                                                    'handshake_ticks', 'resend_periods',
+                                                    'handshake_watchdog_periods')] + \
                [('initial_codes', ctypes.c_uint16 * MAX_COILS)]
 
 
@@ -66,7 +67,7 @@ class _Device(ctypes.Structure):
                [(name, ctypes.c_uint8) for name in ('mode', 'streaming', 'sampled', 'answered', 'has_pending',
                                                    'last_missed', 'tripped')] + \
                [(name, ctypes.c_uint32) for name in ('tick', 'tripped_tick', 'since_command', 'in_time',
-                                                    'periods_waiting', 'last_command_tick')] + \
+                                                    'periods_waiting', 'periods_unanswered', 'last_command_tick')] + \
                [('seq', ctypes.c_uint16), ('outputs', ctypes.c_uint16 * MAX_COILS),
                 ('pending', ctypes.c_uint16 * MAX_COILS), ('sample_payload', ctypes.c_uint8 * MAX_PAYLOAD),
                 ('sample_length', ctypes.c_uint8), ('counts', _Counts), ('tx', ctypes.c_uint8 * MAX_FRAME),
@@ -193,14 +194,14 @@ class DeviceCore:
         What INFO reports (channels, coils, converters, rate).
     actuation : int
         :data:`NEXT_TICK` or :data:`ON_ARRIVAL`.
-    watchdog_ticks, startup_ticks, arm_commands, handshake_ticks, resend_periods : int
+    watchdog_ticks, startup_ticks, arm_commands, handshake_ticks, resend_periods, handshake_watchdog_periods : int
         The timing constants, in ticks (device.h).
     initial_codes : sequence of int
         The D/A codes from reset to the first command, one per coil.
     """
 
     def __init__(self, info, actuation, watchdog_ticks, startup_ticks, arm_commands, handshake_ticks,
-                 resend_periods, initial_codes):
+                 resend_periods, handshake_watchdog_periods, initial_codes):
         self._lib = library()
         if not 1 <= info.channels <= MAX_CHANNELS or not 1 <= info.coils <= MAX_COILS:
             raise ConfigError('device', f'{info.channels} channels and {info.coils} coils: the firmware takes '
@@ -209,13 +210,14 @@ class DeviceCore:
             raise ConfigError('device.initial_codes', f'{len(initial_codes)} codes for {info.coils} coils')
         config = _Config(info=_info(info), actuation=actuation, watchdog_ticks=watchdog_ticks,
                          startup_ticks=startup_ticks, arm_commands=arm_commands, handshake_ticks=handshake_ticks,
-                         resend_periods=resend_periods)
+                         resend_periods=resend_periods, handshake_watchdog_periods=handshake_watchdog_periods)
         config.initial_codes[:info.coils] = list(initial_codes)
         self._device = _Device()
         if self._lib.mlv_device_init(ctypes.byref(self._device), ctypes.byref(config)) != 0:
             raise ConfigError('device', f'the firmware refused its configuration: {info}, watchdog {watchdog_ticks}, '
                                         f'start-up {startup_ticks}, handshake {handshake_ticks}, resend '
-                                        f'{resend_periods} ticks (device.h: mlv_device_init)')
+                                        f'{resend_periods}, handshake watchdog {handshake_watchdog_periods} ticks '
+                                        '(device.h: mlv_device_init)')
         self._frame = _Frame()
         self._codes = (ctypes.c_int16 * info.channels)()
         self.coils = info.coils
