@@ -7,25 +7,17 @@ image of another rate is refused at configure, naming both rates."""
 
 import json
 import os
-import shutil
 import subprocess
 
 import pytest
+from test_firmware_qemu import FIRMWARE, Board, toolchain_missing
 
 from maglev_bringup.run.launcher import executable_path
-from test_firmware_qemu import FIRMWARE, Board
 
 pytestmark = [pytest.mark.firmware, pytest.mark.realtime]
 
 VEHICLE = 'config/scenarios/costa_realtime.yaml'    # 8 channels, 4 coils at 500 Hz: the board's counts
 VEHICLE_RATE_HZ = 500
-
-
-def toolchain_missing():
-    """'' if the cross compiler and QEMU are on PATH, else the skip's reason naming them."""
-    missing = [tool for tool in ('arm-none-eabi-gcc', 'qemu-system-arm') if shutil.which(tool) is None]
-    return f'{" and ".join(missing)} not on PATH: ./setup.sh --firmware installs the firmware toolchain' \
-        if missing else ''
 
 
 @pytest.fixture(scope='module')

@@ -7,11 +7,11 @@ is never acted on, a command of the wrong coil count is refused; and the device'
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from test_damaged_input import FRAMES
 
 from maglev_bringup.device import firmware as fw
 from maglev_common.validation import ConfigError
 from maglev_hardware import protocol as p
-from test_damaged_input import FRAMES
 
 pytestmark = pytest.mark.firmware
 

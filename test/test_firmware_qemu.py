@@ -64,13 +64,20 @@ def _watchdog_ticks(rate):
     return max(1, round(BOARD['BOARD_WATCHDOG_MS'] / 1000.0 * rate))
 
 
+def toolchain_missing():
+    """'' if the cross compiler and QEMU are on PATH, else the skip's reason naming them."""
+    missing = [tool for tool in ('arm-none-eabi-gcc', 'qemu-system-arm') if shutil.which(tool) is None]
+    return f'{" and ".join(missing)} not on PATH: ./setup.sh --firmware installs the firmware toolchain' \
+        if missing else ''
+
+
 @pytest.fixture(scope='module')
 def images():
     """The default image and the LOOP_RATE_HZ one beside it (make's STM32_BUILD), built by make:
     {rate: path of the ELF}."""
-    missing = [tool for tool in ('arm-none-eabi-gcc', 'qemu-system-arm') if shutil.which(tool) is None]
+    missing = toolchain_missing()
     if missing:
-        pytest.skip(f'{" and ".join(missing)} not on PATH: ./setup.sh --firmware installs the firmware toolchain')
+        pytest.skip(missing)
     built = {}
     for rate in (BOARD['MLV_RATE_HZ'], LOOP_RATE_HZ):
         directory = 'stm32f4' if rate == BOARD['MLV_RATE_HZ'] else f'stm32f4-{rate}hz'
