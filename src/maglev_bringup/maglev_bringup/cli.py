@@ -74,7 +74,8 @@ def command_run(args):
                 raise ConfigError('--device', f'{args.device}: no such serial port')
             from maglev_bringup.run.hil import run_realtime
             failure = run_realtime(args.scenario, args.out, args.composed, not args.no_bag, args.domain_id,
-                                   overrides=args.overrides, live_port=live_port, device=args.device)['failure']
+                                   overrides=args.overrides, live_port=live_port, device=args.device,
+                                   baud_rate=args.baud if args.device else None)['failure']
         else:
             failure = run_scenario(args.scenario, args.out, run_mode(args.no_ros, args.composed), not args.no_bag,
                                    args.domain_id, overrides=args.overrides, live_port=live_port).failure
@@ -220,6 +221,9 @@ def build_parser():
     run.add_argument('--device', metavar='PORT',
                      help='with --realtime: the serial port of a real device (a board running the firmware, '
                           'docs/firmware.md) in place of the emulator; no truth, so no levitation verdict')
+    run.add_argument('--baud', type=int, default=2_000_000, metavar='BIT_S',
+                     help='with --device: the port\'s baud rate (default 2000000, the firmware\'s USART1; a USB CDC '
+                          'port ignores it)')
     _run_options(run)
     run.set_defaults(func=command_run)
     compare = sub.add_parser('compare', help='one experiment under several controller sets (Table 6.1)')

@@ -132,9 +132,10 @@ def is_safe_state(message):
     return 'safe state' in message or 'safe command sent' in message
 
 
-def driver_parameters(plan, port, watchdog_s=None):
+def driver_parameters(plan, port, watchdog_s=None, baud_rate=None):
     """serial_driver_node values for the plan's rig: its channels, topics, coils and rate; with
-    ``watchdog_s`` its command and device time-outs (s) in place of the driver's defaults."""
+    ``watchdog_s`` its command and device time-outs (s) in place of the driver's defaults, with
+    ``baud_rate`` (bit/s) the port's rate (a pseudo-terminal ignores it)."""
     channels, topics = [], []
     for sensor in plan.role(Role.SENSOR):
         channels += list(sensor.parameters['channel_ids'])
@@ -146,6 +147,8 @@ def driver_parameters(plan, port, watchdog_s=None):
               'landing_volts': [0.0] * coils, 'clock_period_s': clock_period_samples(plan) / plan.control_rate_hz}
     if watchdog_s is not None:
         values.update(command_timeout_s=float(watchdog_s), device_timeout_s=float(watchdog_s))
+    if baud_rate is not None:
+        values['baud_rate'] = int(baud_rate)
     return values
 
 
@@ -158,10 +161,10 @@ def recorder_launch(scenario, bag_path):
                       topic='diagnostics', stage='recorder')
 
 
-def driver_launch(plan, port, watchdog_s=None):
+def driver_launch(plan, port, watchdog_s=None, baud_rate=None):
     """The serial driver's :class:`~maglev_bringup.compile.plan.NodeLaunch`, in place of the plan's plant and sensor nodes."""
     return NodeLaunch(name=DRIVER, role=Role.DRIVER, plugin='maglev_hardware.serial_driver_node:SerialDriverNode',
-                      parameters=driver_parameters(plan, port, watchdog_s), topic=plan.sensor_topics[0],
+                      parameters=driver_parameters(plan, port, watchdog_s, baud_rate), topic=plan.sensor_topics[0],
                       stage='serial driver', package='maglev_hardware', executable=DRIVER)
 
 
@@ -203,7 +206,8 @@ def _watch_loop(node, plan, result, streaming):
 
 
 def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domain_id=None, bag_path=None,
-            nodes='all', inject=None, after_landing_s=0.5, live_port=None, watchdog_s=None, device=None):
+            nodes='all', inject=None, after_landing_s=0.5, live_port=None, watchdog_s=None, device=None,
+            baud_rate=None):
     """Run ``scenario`` (path) through the emulated device for ``duration`` s of wall clock (default: its own).
 
     With ``bag_path`` every topic of the graph is recorded there (rosbag2, MCAP), as ``maglev run`` does,
@@ -228,7 +232,7 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
     landing (``result.log``).
 
     ``device``: the serial port of a real device (a board running the firmware, docs/firmware.md) in
-    place of the emulator; there is then no device log (``result.log`` is empty: no truth), and the
+    place of the emulator, at ``baud_rate`` bit/s; there is then no device log (``result.log`` is empty: no truth), and the
     driver's own counts are in ``result.diagnostics``.
     """
     plan = compile_scenario(scenario)
@@ -239,7 +243,7 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
     recorder = [recorder_launch(scenario, bag_path)] if contained else []
     node_names = [DRIVER] + [launch.name for launch in control + recorder]
     commands, logs_dir = launch_commands(
-        plan, (control if nodes == 'control' else [driver_launch(plan, link, watchdog_s)] + control) + recorder, out_dir,
+        plan, (control if nodes == 'control' else [driver_launch(plan, link, watchdog_s, baud_rate)] + control) + recorder, out_dir,
         composed)
     result = HilResult(log={})
     live = live_view(live_port)   # refused (port in use, no foxglove-sdk) before anything starts
@@ -566,9 +570,9 @@ def cpu_per_period_ms(result, rate_hz):
 
 
 def run_realtime(scenario, out, composed=False, bag=True, domain_id=None, nodes='all', overrides=(), live_port=None,
-                 device=None):
+                 device=None, baud_rate=None):
     """``maglev run --realtime``: the scenario on the wall clock through the emulated device, or through
-    the real one on the serial port ``device`` (:func:`_hardware_metrics`).
+    the real one on the serial port ``device`` at ``baud_rate`` bit/s (:func:`_hardware_metrics`).
 
     ``overrides``: ``[(path, value)]`` set on the scenario (``--set``).
     Writes ``scenario.yaml`` (the scenario as run, with its overrides: what the nodes and the
@@ -601,7 +605,7 @@ def run_realtime(scenario, out, composed=False, bag=True, domain_id=None, nodes=
     if bag_path and os.path.exists(bag_path):
         shutil.rmtree(bag_path)     # the output directory belongs to this run
     result = run_hil(scenario, out, composed=composed, domain_id=domain_id, bag_path=bag_path, nodes=nodes,
-                     live_port=live_port, device=device)
+                     live_port=live_port, device=device, baud_rate=baud_rate)
     if device:
         return _hardware_metrics(plan, result, mode, device, out)
     stable, reason = realtime_stability(plan, result.log, result.landing_s, result.safe_states)
