@@ -163,18 +163,20 @@ class FrameDecoder:
     def __init__(self):
         self._lib = library()
         self._decoder = _Decoder()
-        self._lib.mlv_decoder_init(ctypes.byref(self._decoder))
         self._frame = _Frame()
+        # The references every call passes, made once (the emulator feeds every read of its port).
+        self._decoder_ref, self._frame_ref = ctypes.byref(self._decoder), ctypes.byref(self._frame)
+        self._lib.mlv_decoder_init(self._decoder_ref)
 
     def feed(self, data):
         """Add received bytes; returns the complete frames they finish, in order."""
         frames, data = [], bytes(data)
         while data:
-            taken = self._lib.mlv_decoder_write(ctypes.byref(self._decoder), _bytes(data), len(data))
+            taken = self._lib.mlv_decoder_write(self._decoder_ref, _bytes(data), len(data))
             data = data[taken:]
-            while self._lib.mlv_decoder_next(ctypes.byref(self._decoder), ctypes.byref(self._frame)):
+            while self._lib.mlv_decoder_next(self._decoder_ref, self._frame_ref):
                 frame = self._frame
-                frames.append(Frame(frame.kind, frame.seq, bytes(frame.payload[:frame.length])))
+                frames.append(Frame(frame.kind, frame.seq, ctypes.string_at(frame.payload, frame.length)))
         return frames
 
     @property
@@ -221,27 +223,30 @@ class DeviceCore:
         self._frame = _Frame()
         self._codes = (ctypes.c_int16 * info.channels)()
         self.coils = info.coils
+        # The references every call passes, made once (a tick makes three or four calls).
+        self._device_ref, self._frame_ref = ctypes.byref(self._device), ctypes.byref(self._frame)
+        self._tx_address = ctypes.addressof(self._device) + _Device.tx.offset
 
     def on_frame(self, frame):
         """Flags of a received :class:`~maglev_hardware.protocol.Frame`."""
         f = self._frame
         f.kind, f.seq, f.length = frame.kind, frame.seq, len(frame.payload)
         ctypes.memmove(f.payload, frame.payload, len(frame.payload))
-        return self._lib.mlv_device_on_frame(ctypes.byref(self._device), ctypes.byref(f))
+        return self._lib.mlv_device_on_frame(self._device_ref, self._frame_ref)
 
     def on_period(self):
         """Flags of one period of the tick timer."""
-        return self._lib.mlv_device_on_period(ctypes.byref(self._device))
+        return self._lib.mlv_device_on_period(self._device_ref)
 
     def sample(self, codes):
         """Flags of the A/D codes of the tick that began."""
         self._codes[:] = codes
-        return self._lib.mlv_device_sample(ctypes.byref(self._device), self._codes)
+        return self._lib.mlv_device_sample(self._device_ref, self._codes)
 
     @property
     def tx(self):
         """The frame a call left to send (when it returned :data:`TX`)."""
-        return bytes(self._device.tx[:self._device.tx_length])
+        return ctypes.string_at(self._tx_address, self._device.tx_length)
 
     @property
     def outputs(self):
