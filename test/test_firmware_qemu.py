@@ -7,16 +7,27 @@ QEMU's clock; the commands reach TIM4's CCR1..4; a damaged COMMAND or one of the
 not acted on; without commands the firmware's watchdog switches the outputs off and keeps them off,
 commands or not, until STOP and START.  Then serial_driver_node in process on the pty, answered by a
 small allocation node: it configures (INFO matches), streams, the outputs follow its commands, and go
-to a safe level when the answers stop (its safe state or the firmware's watchdog: a race, see the test).
+to its safe level when the answers stop (its safe state, on an image whose watchdog is longer than
+the driver's: see below and the test).
 
-Two images: the default one (``make -C firmware stm32``, 1 kHz) for INFO and the sample rate, and one
-built at 100 Hz (build/stm32f4-100hz) for the tests that answer the samples.  QEMU 7.2's USART model
-hands the guest one received byte at a time, ~64 us each on this machine (15 kB/s), so a 20-byte
-COMMAND takes ~1.3 ms to arrive, longer than a 1 kHz period: at 1 kHz every command would be late (the
-samples go out at the full rate; the receive path is QEMU's limit, not the board's: at 2 Mbit/s a
-COMMAND takes 0.1 ms on the wire).  At 250 Hz the protocol tests passed on an idle machine, but with
-the machine busy the host's answers (and serial_driver_node's round trip through DDS, all in this one
-Python process) came late often enough to trip the watchdogs; 100 Hz leaves 10 ms for each.
+Three images: the default one (``make -C firmware stm32``, 1 kHz) for INFO, the start handshake and
+SysTick's period; one built at 100 Hz (build/stm32f4-100hz: board.h's timing otherwise) for the
+samples' rate in host time and the watchdog's test; and one at 100 Hz with a 1 s watchdog
+(``WATCHDOG_MS=1000``, build/stm32f4-100hz-watchdog1000ms) for the tests whose subject is not the
+watchdog's timing (the commands reaching the PWM, the damaged and wrong-length ones,
+serial_driver_node).  QEMU 7.2's USART model hands the guest one received byte at a time, ~64 us each
+on this machine (15 kB/s), so a 20-byte COMMAND takes ~1.3 ms to arrive, longer than a 1 kHz period: at
+1 kHz every command would be late (the samples go out at the full rate; the receive path is QEMU's
+limit, not the board's: at 2 Mbit/s a COMMAND takes 0.1 ms on the wire).  At 250 Hz the protocol tests
+passed on an idle machine, but with the machine busy the host's answers (and serial_driver_node's round
+trip through DDS, all in this one Python process) came late often enough to trip the watchdogs; 100 Hz
+leaves 10 ms for each.  With every core busy (../shared/tools/under-load) even 100 Hz was not enough:
+the 30 ms watchdog (3 ticks) tripped and latched the outputs off in the commands' test and
+serial_driver_node's, hence the 1 s watchdog of their image.  The watchdog's own test keeps board.h's
+30 ms.  Under that load QEMU also loses SysTick interrupts at 1 kHz (measured: 806..833 samples/s of
+1000 over 2 s, the firmware's tick count itself behind; 100 samples/s of 100 at 100 Hz): the rate in
+host time is measured on the 100 Hz image, the default image's period is read from SysTick's reload
+register.
 
 Needs arm-none-eabi-gcc and qemu-system-arm (``./setup.sh --firmware``); skipped without them.
 """
@@ -38,6 +49,9 @@ from maglev_hardware import protocol as p
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 FIRMWARE = os.path.join(REPO, 'firmware')
 LOOP_RATE_HZ = 100               # the image of the tests that answer the samples (the module's docstring)
+RELAXED_WATCHDOG_MS = 1000       # the watchdog of the image of the tests whose subject is not the watchdog
+RELAXED = f'{LOOP_RATE_HZ}hz-watchdog{RELAXED_WATCHDOG_MS}ms'      # that image's key in images()
+SYST_RVR = 0xE000E014            # SysTick's reload value: one tick is RVR + 1 cycles of SYSCLK
 TIM4_CCR1 = 0x40000834           # TIM4's CCR1..CCR4: the D/A codes of coils 1..4
 RATE_TOLERANCE = 0.15            # samples counted over host time against the rate
 # QEMU's timers run on the host's clock and its vCPU needs ~20 % of a core at 1 kHz: with every core
@@ -49,11 +63,12 @@ pytestmark = [pytest.mark.firmware, pytest.mark.realtime]
 
 
 def _board_constants():
-    """The ``#define`` integers of firmware/stm32f4/board.h (MLV_RATE_HZ: the default rate)."""
+    """The ``#define`` integers of firmware/stm32f4/board.h (MLV_RATE_HZ, MLV_WATCHDOG_MS: the defaults)."""
     with open(os.path.join(FIRMWARE, 'stm32f4', 'board.h'), encoding='utf-8') as stream:
         text = stream.read()
     return {name: int(value) for name, value in
-            re.findall(r'^#define\s+(BOARD_\w+|MLV_RATE_HZ)\s+\(?(-?\d+)u?\)?\s*(?:/\*.*)?$', text, re.M)}
+            re.findall(r'^#define\s+(BOARD_\w+|MLV_RATE_HZ|MLV_WATCHDOG_MS)\s+\(?(-?\d+)u?\)?\s*(?:/\*.*)?$',
+                       text, re.M)}
 
 
 BOARD = _board_constants()
@@ -61,7 +76,7 @@ BOARD = _board_constants()
 
 def _watchdog_ticks(rate):
     """The firmware's watchdog in ticks, as the emulator and board.h round it."""
-    return max(1, round(BOARD['BOARD_WATCHDOG_MS'] / 1000.0 * rate))
+    return max(1, round(BOARD['MLV_WATCHDOG_MS'] / 1000.0 * rate))
 
 
 def toolchain_missing():
@@ -73,18 +88,21 @@ def toolchain_missing():
 
 @pytest.fixture(scope='module')
 def images():
-    """The default image and the LOOP_RATE_HZ one beside it (make's STM32_BUILD), built by make:
-    {rate: path of the ELF}."""
+    """The default image, the LOOP_RATE_HZ one and the LOOP_RATE_HZ one with the RELAXED_WATCHDOG_MS
+    watchdog beside it (make's STM32_BUILD), built by make: {rate or RELAXED: path of the ELF}."""
     missing = toolchain_missing()
     if missing:
         pytest.skip(missing)
     built = {}
-    for rate in (BOARD['MLV_RATE_HZ'], LOOP_RATE_HZ):
-        directory = 'stm32f4' if rate == BOARD['MLV_RATE_HZ'] else f'stm32f4-{rate}hz'
-        extra = [] if rate == BOARD['MLV_RATE_HZ'] else [f'RATE_HZ={rate}', f'STM32_BUILD=build/{directory}']
+    for key, directory, extra in (
+            (BOARD['MLV_RATE_HZ'], 'stm32f4', []),
+            (LOOP_RATE_HZ, f'stm32f4-{LOOP_RATE_HZ}hz', [f'RATE_HZ={LOOP_RATE_HZ}']),
+            (RELAXED, f'stm32f4-{RELAXED}', [f'RATE_HZ={LOOP_RATE_HZ}', f'WATCHDOG_MS={RELAXED_WATCHDOG_MS}'])):
+        if directory != 'stm32f4':
+            extra = [*extra, f'STM32_BUILD=build/{directory}']
         run = subprocess.run(['make', '-C', FIRMWARE, 'stm32', *extra], capture_output=True, text=True, timeout=120)
         assert run.returncode == 0, run.stdout + run.stderr
-        built[rate] = os.path.join(FIRMWARE, 'build', directory, 'maglev_daq.elf')
+        built[key] = os.path.join(FIRMWARE, 'build', directory, 'maglev_daq.elf')
     return built
 
 
@@ -159,11 +177,12 @@ class Board:
 
 @pytest.fixture
 def boot(images):
-    """boot(rate, open_port=True): a :class:`Board` running the image of that rate, killed afterwards."""
+    """boot(image, open_port=True): a :class:`Board` running that image (a rate or RELAXED: images()),
+    killed afterwards."""
     boards = []
 
-    def start(rate, open_port=True):
-        boards.append(Board(images[rate], open_port))
+    def start(image, open_port=True):
+        boards.append(Board(images[image], open_port))
         return boards[-1]
     try:
         yield start
@@ -252,11 +271,11 @@ def wait_for(condition, timeout_s, poll_s=0.005):
 
 @pytest.fixture
 def host(boot):
-    """host(rate): a :class:`Host` on a booted board of that rate, past HELLO: (host, board, info)."""
+    """host(image): a :class:`Host` on a booted board of that image (boot), past HELLO: (host, board, info)."""
     hosts = []
 
-    def start(rate):
-        board = boot(rate)
+    def start(image):
+        board = boot(image)
         hosts.append(Host(board.port))
         return hosts[-1], board, hosts[-1].hello()
     try:
@@ -287,13 +306,30 @@ def test_hello_is_answered_with_the_boards_info(host):
     assert (info.channels, info.coils, info.rate_hz, info.adc_bits, info.dac_bits) == (8, 4, 1000.0, 12, 12)
 
 
+def _stream_unanswered(host, seconds):
+    """After the handshake: no answers for that long (the watchdog trips; the samples stream on).  Every
+    tick once, none lost; the samples received in that time as (host time, tick, codes)."""
+    host.reply = None
+    start = time.monotonic()
+    time.sleep(seconds)
+    everything = host.ticks()
+    handshake = [tick for tick in everything if tick < BOARD['BOARD_HANDSHAKE_TICKS']]
+    assert sorted(set(handshake)) == list(range(BOARD['BOARD_HANDSHAKE_TICKS']))
+    streamed = everything[len(handshake):]
+    assert streamed == list(range(streamed[0], streamed[0] + len(streamed))), 'a tick lost or repeated'
+    assert host.decoder.stats.crc_errors == host.decoder.stats.lost_frames == 0
+    return [s for s in host.samples if start <= s[0] < start + seconds]
+
+
 @pytest.mark.timing
 def test_the_start_handshake_then_samples_at_the_rate_on_qemus_clock(host):
     """The default (1 kHz) image: after START, SAMPLES 0 again every 0.1 s until its COMMAND comes,
-    then ticks 1..9 one per answer, then the clock runs: over 2 s of host time the samples come at the
-    rate (within 15 %), every tick once, none lost.  The A/D codes are the counts - 2048 of IN0..IN7 in
-    order: QEMU's ADC (which the firmware cannot steer) returns 7 more at each read, from 7."""
-    host, _, info = host(BOARD['MLV_RATE_HZ'])
+    then ticks 1..9 one per answer, then the clock runs: every tick once, none lost, and SysTick's
+    period is the rate's (its reload value + 1 = 168 MHz / rate cycles: exact, whatever the load; the
+    rate in host time is the next test's, on the 100 Hz image, the module's docstring).  The A/D codes
+    are the counts - 2048 of IN0..IN7 in order: QEMU's ADC (which the firmware cannot steer) returns 7
+    more at each read, from 7."""
+    host, board, info = host(BOARD['MLV_RATE_HZ'])
     host.send(host.frame(p.START))
     assert wait_for(lambda: len(host.samples) >= 3, 2.0), host.samples
     first = host.samples[:3]
@@ -302,17 +338,23 @@ def test_the_start_handshake_then_samples_at_the_rate_on_qemus_clock(host):
     assert all(0.05 < gap < 0.3 for gap in gaps), gaps                    # every 0.1 s of QEMU's clock
     assert list(first[0][2]) == [7 * (i + 1) - 2048 for i in range(8)]    # -2041, -2034, ...
     _handshake(host, [0, 0, 0, 0], start=False)
-    host.reply = None     # unanswered from here on (the watchdog trips; the samples stream on)
-    start = time.monotonic()
-    time.sleep(2.0)
-    rate = sum(1 for t, _, _ in host.samples if start <= t < start + 2.0) / 2.0
+    streamed = _stream_unanswered(host, 1.0)
+    assert len(streamed) > 0.5 * info.rate_hz, f'{len(streamed)} samples in 1 s {STARVED}'
+    text = board.command('human-monitor-command', **{'command-line': f'x /1wx {SYST_RVR:#x}'})
+    reload = int(text.split(':', 1)[1].split()[0], 16)
+    assert (reload + 1) * info.rate_hz == BOARD['BOARD_SYSCLK_HZ'], reload
+
+
+@pytest.mark.timing
+def test_the_samples_come_at_the_rate_in_host_time(host):
+    """The 100 Hz image (the rate QEMU keeps on a busy machine: the module's docstring), after the
+    handshake and unanswered: over 2 s of host time the samples come at INFO's rate (within 15 %),
+    every tick once, none lost."""
+    host, _, info = host(LOOP_RATE_HZ)
+    assert info.rate_hz == LOOP_RATE_HZ
+    _handshake(host, [0, 0, 0, 0])
+    rate = len(_stream_unanswered(host, 2.0)) / 2.0
     assert abs(rate - info.rate_hz) <= RATE_TOLERANCE * info.rate_hz, f'{rate:g} samples/s {STARVED}'
-    everything = host.ticks()
-    handshake = [tick for tick in everything if tick < BOARD['BOARD_HANDSHAKE_TICKS']]
-    assert sorted(set(handshake)) == list(range(BOARD['BOARD_HANDSHAKE_TICKS']))
-    streamed = everything[len(handshake):]
-    assert streamed == list(range(streamed[0], streamed[0] + len(streamed))), 'a tick lost or repeated'
-    assert host.decoder.stats.crc_errors == host.decoder.stats.lost_frames == 0
 
 
 A = [1000, 2000, 3000, 4000]
@@ -337,8 +379,9 @@ def test_commands_reach_the_pwm_and_damaged_or_wrong_length_ones_do_not(host):
     """Answered samples' codes appear in TIM4's CCR1..4 (a new one too); a COMMAND with a damaged CRC sent
     before the valid one of each tick is never acted on, nor one of 3 or 5 coils: the outputs stay the
     valid codes (had the device taken any of them, it would have refused the valid one as the tick's
-    second)."""
-    host, board, _ = host(LOOP_RATE_HZ)
+    second).  On the image with the 1 s watchdog (RELAXED: the subject is not the watchdog's timing;
+    with board.h's 30 ms a busy machine's late answers tripped it and every CCR read 0)."""
+    host, board, _ = host(RELAXED)
     _handshake(host, A)
     assert _outputs_become(board, A), board.outputs()
     host.answer_with(B)
@@ -411,18 +454,20 @@ def test_the_watchdog_switches_the_outputs_off_and_keeps_them_off_until_stop_and
 @pytest.mark.graph
 @pytest.mark.timing
 def test_the_serial_driver_runs_the_firmware_and_its_safe_state_holds_the_outputs(boot):
-    """serial_driver_node in process on the 100 Hz image's pty (the vehicle's default 8 channels and 4
-    coils; safe_volts 0.25 V, not 0, so that the CCRs tell the driver's safe state from the firmware's
-    watchdog, which gives 0):
+    """serial_driver_node in process on the pty of the 100 Hz image with the 1 s watchdog (RELAXED: the
+    subject is the driver, not the firmware's watchdog; with board.h's 30 ms a busy machine's late
+    round trips through DDS tripped it in step 1 and the CCRs read 0) (the vehicle's default 8 channels
+    and 4 coils; safe_volts 0.25 V, not 0, so that the CCRs tell the driver's safe state from the
+    firmware's watchdog, which gives 0):
 
     1. configure checks INFO; activate streams at the rate; an allocation node's coil_command answers each
        sample and TIM4's CCRs follow its volts;
     2. the allocation falls silent: the driver reports its safe state ("no coil command for 30 ms") and the
-       outputs go to a safe level and stay there.  Both watchdogs are 30 ms, so which one acts first is a
-       race: the driver's (the CCRs hold its safe_volts) or the firmware's (0, latched until STOP: the
-       driver's safe commands after it are taken but the outputs stay off).  Either is accepted here;
+       CCRs hold its safe_volts and stay there (the driver's 30 ms acts long before the image's 1 s
+       watchdog, which its safe commands then keep from tripping: with board.h's 30 ms the two raced,
+       the firmware's giving 0);
     3. deactivate lands (landing_volts 0, STOP: outputs 0); activate again streams without a second
-       handshake, the firmware's latch cleared, and the outputs follow the commands again;
+       handshake and the outputs follow the commands again;
     4. a coil_command with a NaN volt latches the driver's safe state at once, with no gap in the
        commands: the CCRs then hold its safe_volts (this one is the driver's safe state, not the firmware);
     5. destroying the node switches the coils off (0) and sends STOP."""
@@ -437,7 +482,7 @@ def test_the_serial_driver_runs_the_firmware_and_its_safe_state_holds_the_output
     from maglev_common.topics import COIL_COMMAND, GAP_SENSOR_VOLTS
     from maglev_hardware.serial_driver_node import SerialDriverNode
 
-    board = boot(LOOP_RATE_HZ, open_port=False)
+    board = boot(RELAXED, open_port=False)
     volts, safe, zeros = [1.0, 2.0, 3.0, 4.0], [0.25] * 4, [0, 0, 0, 0]
     rclpy.init()
     executor = SingleThreadedExecutor()
@@ -489,11 +534,9 @@ def test_the_serial_driver_runs_the_firmware_and_its_safe_state_holds_the_output
         state['volts'] = None
         assert wait_for(lambda: [m for m in safe_states() if m.startswith('safe state: no coil command for 30 ms')],
                         2.0), messages
-        time.sleep(0.1)
-        level = board.outputs()
-        assert level in (safe_codes, zeros), level
+        assert _outputs_become(board, safe_codes), board.outputs()
         held = _outputs_over(board, 0.3)
-        assert all(o == level for o in held), held
+        assert all(o == safe_codes for o in held), held
 
         # 3. land, and stream again
         assert driver.trigger_deactivate() == TransitionCallbackReturn.SUCCESS

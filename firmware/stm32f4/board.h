@@ -2,7 +2,9 @@
  * The STM32F405/F407 DAQ board: what INFO reports and the device's timing constants.
  *
  * The make variables (make stm32 RATE_HZ=... BAUD=... HSE_HZ=...) come in as MLV_RATE_HZ,
- * MLV_BAUD and MLV_HSE_HZ.
+ * MLV_BAUD and MLV_HSE_HZ; make WATCHDOG_MS=... (MLV_WATCHDOG_MS) lengthens the watchdog of an image
+ * built for a test whose subject is not the watchdog (test/test_firmware_qemu.py): the default is the
+ * emulator's and the board's, not to be changed.
  *
  * Pin map (hal.c):
  *   A/D   ADC1 IN0..IN7 on PA0..PA7: channel i of SAMPLES is INi.  The analog front end maps the
@@ -42,7 +44,10 @@
 #define BOARD_DAC_HIGH_MV 5000
 
 /* The device's timing (docs/hardware.md), in ms, converted to ticks below. */
-#define BOARD_WATCHDOG_MS 30u        /* without a command in time: outputs off (latched to STOP) */
+#ifndef MLV_WATCHDOG_MS
+#define MLV_WATCHDOG_MS 30u          /* without a command in time: outputs off (latched to STOP) */
+#endif
+#define BOARD_WATCHDOG_MS MLV_WATCHDOG_MS
 #define BOARD_STARTUP_MS 250u        /* the watchdog's allowance until BOARD_ARM_COMMANDS came */
 #define BOARD_ARM_COMMANDS 25u
 #define BOARD_HANDSHAKE_TICKS 10u
