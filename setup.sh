@@ -197,8 +197,8 @@ if [ "$FIRMWARE" = 1 ]; then
   missing=()
   command -v arm-none-eabi-gcc >/dev/null 2>&1 || missing+=(gcc-arm-none-eabi)
   { command -v arm-none-eabi-gcc >/dev/null 2>&1 \
-      && echo 'int main(void){return 0;}' | arm-none-eabi-gcc --specs=nano.specs -x c -o /dev/null - \
-           >/dev/null 2>&1; } || missing+=(libnewlib-arm-none-eabi)
+      && printf '#include <string.h>\nint f(void);\n' | arm-none-eabi-gcc -x c -c -o /dev/null - \
+           >/dev/null 2>&1; } || missing+=(libnewlib-arm-none-eabi)   # newlib: the C library's headers
   command -v qemu-system-arm >/dev/null 2>&1 || missing+=(qemu-system-arm)
   if [ "${#missing[@]}" -gt 0 ]; then
     command -v apt-get >/dev/null 2>&1 \
