@@ -27,7 +27,8 @@ def vehicle_image():
     if missing:
         pytest.skip(missing)
     run = subprocess.run(['make', '-C', FIRMWARE, 'stm32', f'RATE_HZ={VEHICLE_RATE_HZ}',
-                          f'STM32_BUILD=build/stm32f4-{VEHICLE_RATE_HZ}hz'], capture_output=True, text=True, timeout=120)
+                          f'STM32_BUILD=build/stm32f4-{VEHICLE_RATE_HZ}hz'],
+                         capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stdout + run.stderr
     return os.path.join(FIRMWARE, 'build', f'stm32f4-{VEHICLE_RATE_HZ}hz', 'maglev_daq.elf')
 

@@ -232,8 +232,8 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
     landing (``result.log``).
 
     ``device``: the serial port of a real device (a board running the firmware, docs/firmware.md) in
-    place of the emulator, at ``baud_rate`` bit/s; there is then no device log (``result.log`` is empty: no truth), and the
-    driver's own counts are in ``result.diagnostics``.
+    place of the emulator, at ``baud_rate`` bit/s; there is then no device log (``result.log`` is
+    empty: no truth), and the driver's own counts are in ``result.diagnostics``.
     """
     plan = compile_scenario(scenario)
     duration = plan.duration_s if duration is None else duration
@@ -242,9 +242,8 @@ def run_hil(scenario, out_dir, duration=None, composed=False, faults=None, domai
     contained = composed and bag_path is not None     # the recorder runs in the graph's container
     recorder = [recorder_launch(scenario, bag_path)] if contained else []
     node_names = [DRIVER] + [launch.name for launch in control + recorder]
-    commands, logs_dir = launch_commands(
-        plan, (control if nodes == 'control' else [driver_launch(plan, link, watchdog_s, baud_rate)] + control) + recorder, out_dir,
-        composed)
+    drivers = [] if nodes == 'control' else [driver_launch(plan, link, watchdog_s, baud_rate)]
+    commands, logs_dir = launch_commands(plan, drivers + control + recorder, out_dir, composed)
     result = HilResult(log={})
     live = live_view(live_port)   # refused (port in use, no foxglove-sdk) before anything starts
     writers = set()     # pids of the container's bag writer (it outlives a killed container)
@@ -395,8 +394,7 @@ def _hardware_metrics(plan, result, mode, device, out):
     timing = {'samples': samples, 'commands': counts.get('commands', 0),
               'stale_commands': counts.get('stale_commands', 0), 'missed_deadlines': missed,
               'missed_rate': missed / samples if samples else float('nan'),
-              'cpu_per_period_ms': cpu_per_period_ms(result, plan.control_rate_hz), 'loop_s': result.loop_s,
-              'samples_per_s': samples / result.loop_s if result.loop_s > 0 else float('nan')}
+              'cpu_per_period_ms': cpu_per_period_ms(result, plan.control_rate_hz), 'loop_s': result.loop_s}
     reason = f'no truth: a real device on {device} (judge the rig by its measured gaps: maglev report)'
     metrics = {'rig': plan.rig, 'controller': plan.controller, 'scenario': plan.scenario, 'mode': mode,
                'device': device, 'control_rate_hz': plan.control_rate_hz, 'actuation': plan.actuation,
@@ -405,8 +403,8 @@ def _hardware_metrics(plan, result, mode, device, out):
                'link': {k: counts[k] for k in ('frames', 'crc_errors', 'lost_frames', 'skipped_bytes') if k in counts},
                'safe_states': safe}
     write_metrics(os.path.join(out, 'metrics.json'), metrics)
-    print(f"stable: unknown ({reason}); the driver counted {samples} samples ({timing['samples_per_s']:.1f}/s over "
-          f"{result.loop_s:.2f} s), {timing['commands']} commands, {missed} missed deadlines")
+    print(f"stable: unknown ({reason}); the driver counted {samples} samples, {timing['commands']} commands and "
+          f"{missed} missed deadlines in its session ({result.loop_s:.2f} s from the first sample to the landing)")
     if failure:
         print(f'maglev run: FAILED: {failure} (logs in {os.path.join(out, "logs")})')
     return metrics
