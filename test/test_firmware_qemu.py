@@ -18,16 +18,14 @@ watchdog's timing (the commands reaching the PWM, the damaged and wrong-length o
 serial_driver_node).  QEMU 7.2's USART model hands the guest one received byte at a time, ~64 us each
 on this machine (15 kB/s), so a 20-byte COMMAND takes ~1.3 ms to arrive, longer than a 1 kHz period: at
 1 kHz every command would be late (the samples go out at the full rate; the receive path is QEMU's
-limit, not the board's: at 2 Mbit/s a COMMAND takes 0.1 ms on the wire).  At 250 Hz the protocol tests
-passed on an idle machine, but with the machine busy the host's answers (and serial_driver_node's round
-trip through DDS, all in this one Python process) came late often enough to trip the watchdogs; 100 Hz
-leaves 10 ms for each.  With every core busy (../shared/tools/under-load) even 100 Hz was not enough:
-the 30 ms watchdog (3 ticks) tripped and latched the outputs off in the commands' test and
-serial_driver_node's, hence the 1 s watchdog of their image.  The watchdog's own test keeps board.h's
-30 ms.  Under that load QEMU also loses SysTick interrupts at 1 kHz (measured: 806..833 samples/s of
-1000 over 2 s, the firmware's tick count itself behind; 100 samples/s of 100 at 100 Hz): the rate in
-host time is measured on the 100 Hz image, the default image's period is read from SysTick's reload
-register.
+limit, not the board's: at 2 Mbit/s a COMMAND takes 0.1 ms on the wire).  The tests that answer every sample
+run a 100 Hz image (10 ms a period for the host's answers and serial_driver_node's round trip through
+DDS, all in this one Python process).  On a machine with every core busy the host's answers come late
+enough to trip a 30 ms watchdog (3 ticks), so the commands' test and serial_driver_node's run an image
+with a 1 s watchdog (make WATCHDOG_MS); the watchdog's own test keeps board.h's 30 ms.  With every core
+busy QEMU also loses SysTick interrupts at 1 kHz (the firmware's own tick count falls behind: about
+810-830 ticks a second of 1000; 100 of 100 at 100 Hz): the rate in host time is measured on the 100 Hz
+image, and the default image's period is read from SysTick's reload register.
 
 Needs arm-none-eabi-gcc and qemu-system-arm (``./setup.sh --firmware``); skipped without them.
 """
