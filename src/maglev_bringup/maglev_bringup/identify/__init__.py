@@ -1,0 +1,1 @@
+"""Identification: a rig's parameters fitted to a recorded run (``maglev identify``)."""
