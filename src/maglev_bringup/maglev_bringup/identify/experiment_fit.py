@@ -39,13 +39,19 @@ from maglev_bringup.simulate.closed_loop import ClosedLoop
 from maglev_bringup.studies.compare import TABLE_NAMES, load_experiment, rank, run_spec
 from maglev_common.validation import ConfigError
 
-from .fit import least_squares_fit
+from .fit import RELATIVE_STEP, least_squares_fit
 from .parameters import edits, model_scenario, parse_parameters
 
 #: Residual of one RMS cell whose run gives no finite RMS (diverged before or during the window).
 DIVERGED_CELL = 10.0
 #: Residual of a set whose verdict differs from the seed's (as much as a factor e^2 in one cell).
 VERDICT_PENALTY = 2.0
+#: Forward-difference step of the fit, as a fraction of each parameter's start.  The residual is
+#: rough at small steps: a run's RMS moves by up to a few percent, in jumps, when a parameter moves
+#: by 1e-4 of itself (12-bit quantisation of the sensors, a stop contact that happens or not), so a
+#: Jacobian from :data:`~maglev_bringup.identify.fit.RELATIVE_STEP` steps is noise.  The step is set
+#: through each parameter's ``scale`` (step = ``RELATIVE_STEP * scale``).
+DEFAULT_STEP = 0.02
 
 
 @dataclass
@@ -134,7 +140,7 @@ class ExperimentProblem:
         return np.array(rows, dtype=float)
 
 
-def build_problem(experiment_path, params_text, leave_out, rig=None):
+def build_problem(experiment_path, params_text, leave_out, rig=None, step=DEFAULT_STEP):
     """The :class:`ExperimentProblem` of an experiment file, with every input checked before any fit.
 
     Parameters
@@ -148,6 +154,9 @@ def build_problem(experiment_path, params_text, leave_out, rig=None):
         Label of the set left out of the fit (its column is predicted); ``''`` or None leaves none out.
     rig : str, optional
         The rig the experiment runs on (``config/rigs/<rig>.yaml``), default the scenario's.
+    step : float
+        The fit's forward-difference step as a fraction of each parameter's start (of its bounds'
+        width for a start of 0): :data:`DEFAULT_STEP`.
 
     Raises
     ------
@@ -179,6 +188,11 @@ def build_problem(experiment_path, params_text, leave_out, rig=None):
                                          f'stable verdict to fit')
     _, rig_doc, ctrl = scenario_documents(run_spec(spec, fitted[0].controllers))
     parameters = parse_parameters(params_text, {'scenario': spec, 'rig': rig_doc, 'controller_set': ctrl})
+    if not 0.0 < step < 1.0:
+        raise ConfigError('--step', f'{step:g} must be a fraction in (0, 1)')
+    for p in parameters:
+        size = abs(p.start) or (p.high - p.low)
+        p.scale = size * step / RELATIVE_STEP
     for entry in sets:
         _, rig_doc, ctrl = scenario_documents(run_spec(spec, entry.controllers))
         for p in parameters:
@@ -249,7 +263,10 @@ def evaluate_table(problem, x):
     seeded = all(e.seed_stable is not None for e in problem.sets)
     seed = rank([(e.label, e.seed_stable, e.seed_rms) for e in problem.sets]) if seeded else []
     residual = np.array(residual, dtype=float)
+    stable = {e.label: r[1] for e, r in zip(problem.sets, results)}
     return {'sets': sets, 'ranking': rank(results), 'seed_ranking': seed,
+            'ranking_text': ranking_text(rank(results), stable),
+            'seed_ranking_text': ranking_text(seed, {e.label: e.seed_stable for e in problem.sets}) if seeded else '',
             'residual_rms': float(np.sqrt(np.mean(residual ** 2))) if residual.size else None}
 
 
@@ -270,6 +287,13 @@ def fit_experiment(problem, starts=4, scheduler=None, workers=None, max_evaluati
     shipped = shipped_values(problem, result)
     table = evaluate_table(problem, rig_values(problem, shipped))
     return ExperimentFit(problem, result, shipped, table, before, wall, cluster, count, result.evaluations)
+
+
+def ranking_text(order, stable):
+    """``'A > B > (not stable: C, D)'`` of a ranking (:func:`~maglev_bringup.studies.compare.rank`)."""
+    ranked = [label for label in order if stable[label]]
+    rest = [label for label in order if not stable[label]]
+    return ' > '.join(ranked + ([f'(not stable: {", ".join(rest)})'] if rest else []))
 
 
 def _fmt(value, signal):
@@ -367,15 +391,16 @@ def write_results(outcome, out, rig_name=None, command=''):
                              'shipped': outcome.shipped, 'fitted': outcome.table, 'before': outcome.before}),
                   stream, indent=2, allow_nan=False)
     lines = [f'# {problem.name}: fitted to the seed\'s RMS', '',
-             f'Rig `{problem.spec["rig"]}`; fitted: ' + ', '.join(_parameter_text(p, e) for p, e in data['parameters'].items()) + '.',
+             f'Rig `{problem.spec["rig"]}`; fitted: '
+             + ', '.join(_parameter_text(p, e) for p, e in data['parameters'].items()) + '.',
              f'Residual RMS {data["residual_rms"]:.3g} (log units) over {len(problem.rows())} rows, '
              f'{outcome.evaluations} evaluations, {outcome.wall_time_s:.1f} s on {outcome.workers} workers.', '',
              '## At the fitted rig', '', *table_lines(problem, outcome.table), '',
-             f'Ranking: {" > ".join(outcome.table["ranking"])}', '',
-             f'Seed ranking: {" > ".join(outcome.table["seed_ranking"]) or "-"}', '',
+             f'Ranking: {outcome.table["ranking_text"]}', '',
+             f'Seed ranking: {outcome.table["seed_ranking_text"] or "-"}', '',
              *[f'- {s["label"]}: {s["stability"]}' for s in outcome.table['sets']], '',
              '## At the rig file\'s values (the starts)', '', *table_lines(problem, outcome.before), '',
-             f'Ranking: {" > ".join(outcome.before["ranking"])}', '']
+             f'Ranking: {outcome.before["ranking_text"]}', '']
     paths['table_md'] = os.path.join(out, 'table.md')
     with open(paths['table_md'], 'w', encoding='utf-8') as stream:
         stream.write('\n'.join(lines))
@@ -393,9 +418,10 @@ def write_results(outcome, out, rig_name=None, command=''):
 
 def command_identify_experiment(args):
     """``maglev identify-experiment EXPERIMENT --params ... --leave-out LABEL --out DIR [--rig NAME]
-    [--rig-name NAME] [--starts N] [--max-evaluations N] [--scheduler ADDR] [--workers N]``."""
+    [--rig-name NAME] [--starts N] [--step FRACTION] [--max-evaluations N] [--scheduler ADDR] [--workers N]``."""
     try:
-        problem = build_problem(args.experiment, args.params, args.leave_out, getattr(args, 'rig', None))
+        problem = build_problem(args.experiment, args.params, args.leave_out, getattr(args, 'rig', None),
+                                getattr(args, 'step', None) or DEFAULT_STEP)
     except (ConfigError, OSError) as error:
         print(f'maglev identify-experiment: {error}', file=sys.stderr)
         return 2
