@@ -52,6 +52,8 @@ VERDICT_PENALTY = 2.0
 #: Jacobian from :data:`~maglev_bringup.identify.fit.RELATIVE_STEP` steps is noise.  The step is set
 #: through each parameter's ``scale`` (step = ``RELATIVE_STEP * scale``).
 DEFAULT_STEP = 0.02
+#: Significant digits of the fitted rig file's values.
+DIGITS = 6
 
 
 @dataclass
@@ -213,7 +215,7 @@ class ExperimentFit:
     """What :func:`fit_experiment` found.
 
     ``fit``: the :class:`~maglev_bringup.identify.fit.FitResult`; ``table``: :func:`evaluate_table` at the
-    shipped values; ``shipped``: ``{path: value}`` of the determined parameters (the rig file's);
+    shipped values; ``shipped``: ``{path: value}`` the fitted rig file carries (:func:`shipped_values`);
     ``wall_time_s`` of the fit; ``evaluations`` of the residual (each runs every non-left-out set).
     """
 
@@ -230,9 +232,12 @@ class ExperimentFit:
 
 
 def shipped_values(problem, fit):
-    """The values a fitted rig carries: the determined parameters at their fitted values, every
-    undetermined one at the rig file's own value (the data give it none)."""
-    return {p.name: float(v) for p, v, u in zip(problem.parameters, fit.values, fit.undetermined) if not u}
+    """The values a fitted rig carries: every parameter at the fit's optimum.  An undetermined one
+    (standard error at least half its value) is kept at its fitted value too, and named so in the
+    rig file's header: the linearised error does not see the verdict rows' steps, and the rig
+    must reproduce the table it was fitted to (the rig file's own value can change a verdict).  Rounded
+    to :data:`DIGITS` significant digits, as written: the table is computed at exactly these."""
+    return {p.name: float(f'{v:.{DIGITS}g}') for p, v in zip(problem.parameters, fit.values)}
 
 
 def rig_values(problem, shipped):
@@ -353,10 +358,10 @@ def rig_document(problem, shipped, name, header=''):
         document, segments = parse_path(path, path)
         section, key = segments[0], segments[1]
         if len(segments) == 2:
-            rig.setdefault(section, {})[key] = float(f'{value:.6g}')
+            rig.setdefault(section, {})[key] = float(f'{value:.{DIGITS}g}')
         else:
             values = list(get_value(path, documents, f'rig.{section}.{key}'))
-            values[segments[2]] = float(f'{value:.6g}')
+            values[segments[2]] = float(f'{value:.{DIGITS}g}')
             current = rig.setdefault(section, {}).get(key)
             if current is not None:
                 values = [c if j != segments[2] else values[j] for j, c in enumerate(current)]
@@ -365,11 +370,14 @@ def rig_document(problem, shipped, name, header=''):
     return ''.join(f'# {line}\n' if line else '#\n' for line in header.splitlines()) + text
 
 
+def _error_text(entry):
+    return 'inf' if entry['standard_error'] is None else f'{entry["standard_error"]:.2g}'
+
+
 def _parameter_text(path, entry):
-    error = 'inf' if entry['standard_error'] is None else f'{entry["standard_error"]:.2g}'
-    text = f'`{path}` {entry["value"]:.4g} +- {error}'
+    text = f'`{path}` {entry["value"]:.4g} +- {_error_text(entry)}'
     if entry['undetermined']:
-        text += ' (undetermined, not shipped)'
+        text += ' (undetermined)'
     if entry['bound_hit']:
         text += f' (at its {entry["bound_hit"]} bound)'
     return text
@@ -407,8 +415,10 @@ def write_results(outcome, out, rig_name=None, command=''):
     header = (f'{rig_name}: {problem.spec["rig"]} with {", ".join(outcome.shipped) or "no value"} fitted to the '
               f'RMS table of experiment {problem.name}'
               + (f', {data["left_out"]!r} left out' if data['left_out'] else '') + '.\n'
-              + ''.join(f'{p}: undetermined by the data, the rig file\'s value kept.\n'
-                        for p, e in data['parameters'].items() if e['undetermined'])
+              + ''.join(f'{p} = {e["value"]:.4g} +- {_error_text(e)} (standard error): undetermined by the data, '
+                        f'the fit\'s value kept.\n' if e['undetermined'] else
+                        f'{p} = {e["value"]:.4g} +- {_error_text(e)} (standard error).\n'
+                        for p, e in data['parameters'].items())
               + (f'Produced by: {command}\n' if command else ''))
     paths['rig'] = os.path.join(out, f'{rig_name}.yaml')
     with open(paths['rig'], 'w', encoding='utf-8') as stream:
