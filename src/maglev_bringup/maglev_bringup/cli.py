@@ -242,6 +242,28 @@ def build_parser():
                        help='run each point as the node graph (its own DDS domain) instead of --no-ros')
     _set_option(sweep)
     sweep.set_defaults(func=_command('studies.sweep', 'command_sweep'))
+    identify = sub.add_parser('identify', help='fit a rig\'s parameters to a recorded run (simulation error, on Dask)')
+    identify.add_argument('run', help='run directory with bag/ and scenario.yaml (lockstep, --realtime or --device), '
+                                      'or a bag with --scenario')
+    identify.add_argument('--params', required=True, metavar='PATH[=START][@LOW:HIGH],...',
+                          help='rig values to fit, in the --set syntax (rig.plant.mass,rig.plant.magnet_kv[2],'
+                               'rig.plant.stiffness[3]@0:2000); starts from the rig file the scenario names')
+    identify.add_argument('--out', required=True, help='output directory')
+    identify.add_argument('--replay', choices=('open_loop', 'closed_loop'), default='open_loop',
+                          help='open_loop: the recorded commands drive the plant, sensor volts compared, in windows '
+                               '(default); closed_loop: the scenario\'s controllers, measured DOFs and commands compared')
+    identify.add_argument('--scenario', help='the scenario of a bare bag (default RUN/scenario.yaml)')
+    identify.add_argument('--starts', type=int, default=3, metavar='N', help='starting points (default 3)')
+    identify.add_argument('--window-s', type=float, default=0.05, metavar='S',
+                          help='open_loop: the windows each started from a fitted state (default 0.05 s)')
+    identify.add_argument('--hold-out', type=float, default=0.2, metavar='FRACTION',
+                          help='the last fraction of the run left out of the fit and predicted (default 0.2)')
+    identify.add_argument('--from-s', type=float, default=0.5, metavar='S',
+                          help='fit from this instant on: the start-up\'s stop contacts left out (default 0.5 s)')
+    identify.add_argument('--max-evaluations', type=int, metavar='N', help='residual evaluations per start')
+    identify.add_argument('--scheduler', metavar='tcp://HOST:PORT', help='a running Dask scheduler, as for sweep')
+    identify.add_argument('--workers', type=int, metavar='N', help='workers of the embedded cluster (default: cores)')
+    identify.set_defaults(func=_command('identify.run_fit', 'command_identify'))
     record = sub.add_parser('record', help='record a running graph into a rosbag2 bag until Ctrl-C')
     record.add_argument('--out', required=True, help='bag directory to create')
     record.add_argument('--topics', nargs='+', help='topics to record (default: all)')

@@ -372,6 +372,15 @@ class MagnetSuspendedBody:
         # Coil currents (A) with coil dynamics, starting settled; empty with the static stage.
         self.currents = settled_currents(self._volts, self._coil) if self._model != STATIC_STAGE else np.zeros(0)
 
+    def restart(self, position, velocity, coil_volts):
+        """Put the body at ``position`` (coordinates, m and rad) moving at ``velocity`` under ``coil_volts``
+        (V) held, the coil currents settled at them (with coil dynamics): a replay's initial state."""
+        self.position = np.array(vector('plant.position', position, self._n), dtype=float)
+        self.velocity = np.array(vector('plant.velocity', velocity, self._n), dtype=float)
+        self.coil_volts = vector('plant.coil_volts', coil_volts, self._m)
+        if self._model != STATIC_STAGE:
+            self.currents = settled_currents(self._volts, self._coil)
+
     def equilibrium_volts(self):
         """Coil voltages whose forces balance gravity at the current position, V.
 

@@ -41,8 +41,12 @@ class DaskEvaluator:
                                                     processes=True, dashboard_address=None)
             self.client = distributed.Client(self.cluster)
         self.scheduler = scheduler or 'embedded LocalCluster'
-        self._problem = self.client.scatter(problem, broadcast=True)
         self.tasks = 0
+        self.use(problem)
+
+    def use(self, problem):
+        """Evaluate ``problem`` from now on (sent to every worker once)."""
+        self._problem = self.client.scatter(problem, broadcast=True)
 
     @property
     def workers(self):

@@ -25,6 +25,8 @@ import scipy.sparse
 RELATIVE_STEP = 1e-4
 #: A parameter is undetermined if its standard error is at least this fraction of its size.
 UNDETERMINED_FRACTION = 0.5
+#: The largest Jacobian (rows x columns) solved dense (SVD, 'exact'); a larger one is sparse (LSMR).
+DENSE_LIMIT = 2e7
 #: What a non-finite residual (a diverged replay) is replaced with, in residual units.
 DIVERGED_RESIDUAL = 1e3
 
@@ -112,52 +114,61 @@ def start_points(parameters, count, seed=0):
 
 
 class _Problem:
-    """One start's residual and Jacobian over ``x = [parameters, nuisance]``, evaluations batched."""
+    """One start's residual and Jacobian in scaled coordinates ``z = x / scale`` (every variable of order 1,
+    so that the solver's step and termination tests weigh them alike), evaluations batched.  A step that
+    would cross an upper bound is taken backwards."""
 
-    def __init__(self, evaluate, parameters, nuisance):
+    def __init__(self, evaluate, scales, high, groups, rows):
         self.evaluate = evaluate
-        self.n = len(parameters)
-        self.nuisance = nuisance
-        scales = [p.scale for p in parameters]
-        if nuisance is not None:
-            scales = np.concatenate([scales, nuisance.scale])
-        self.steps = RELATIVE_STEP * np.asarray(scales, dtype=float)
+        self.scales = np.asarray(scales, dtype=float)
+        self.high = np.asarray(high, dtype=float) / self.scales
+        self.groups, self.rows = groups, rows
         self.count = 0
         self._last = None
 
-    def residual(self, x):
-        r = finite_residual(self.evaluate([x])[0])
+    def residual(self, z):
+        r = finite_residual(self.evaluate([z * self.scales])[0])
         self.count += 1
-        self._last = (x.copy(), r)
+        self._last = (z.copy(), r)
         return r
 
-    def jacobian(self, x):
-        if self._last is None or not np.array_equal(self._last[0], x):
-            self.residual(x)
+    def jacobian(self, z):
+        if self._last is None or not np.array_equal(self._last[0], z):
+            self.residual(z)
         r0 = self._last[1]
-        groups = [np.array([j]) for j in range(self.n)]
-        if self.nuisance is not None:
-            groups += [self.n + np.asarray(g) for g in self.nuisance.groups]
+        steps = np.where(z + RELATIVE_STEP > self.high, -RELATIVE_STEP, RELATIVE_STEP)
         points = []
-        for group in groups:
-            point = x.copy()
-            point[group] += self.steps[group]
-            points.append(point)
+        for group in self.groups:
+            point = z.copy()
+            point[group] += steps[group]
+            points.append(point * self.scales)
         values = self.evaluate(points)
         self.count += len(points)
-        if self.nuisance is None:
-            return np.column_stack([(finite_residual(f) - r0) / self.steps[g[0]] for g, f in zip(groups, values)])
-        columns, rows, data = [], [], []
         m = r0.size
-        for group, f in zip(groups, values):
+        if self.rows is None:
+            return np.column_stack([(finite_residual(f) - r0) / steps[g[0]] for g, f in zip(self.groups, values)])
+        columns, rows, data = [], [], []
+        for group, f in zip(self.groups, values):
             diff = finite_residual(f) - r0
             for j in group:
-                touched = np.arange(m) if j < self.n else self.nuisance.rows[j - self.n]
+                touched = np.arange(m) if self.rows[j] is None else self.rows[j]
                 rows.append(touched)
                 columns.append(np.full(touched.size, j))
-                data.append(diff[touched] / self.steps[j])
-        return scipy.sparse.csr_matrix((np.concatenate(data), (np.concatenate(rows), np.concatenate(columns))),
-                                       shape=(m, x.size))
+                data.append(diff[touched] / steps[j])
+        jacobian = scipy.sparse.csr_matrix((np.concatenate(data), (np.concatenate(rows), np.concatenate(columns))),
+                                           shape=(m, z.size))
+        return jacobian.toarray() if m * z.size <= DENSE_LIMIT else jacobian
+
+
+def _solve(evaluate, x0, scales, low, high, groups, rows, max_evaluations):
+    """``(x, least_squares result in z, evaluations)`` from ``x0``."""
+    problem = _Problem(evaluate, scales, high, groups, rows)
+    m = problem.residual(x0 / scales).size
+    solution = scipy.optimize.least_squares(problem.residual, x0 / scales, jac=problem.jacobian,
+                                            bounds=(low / scales, high / scales), method='trf',
+                                            tr_solver='exact' if rows is None or m * x0.size <= DENSE_LIMIT else 'lsmr',
+                                            max_nfev=max_evaluations)
+    return solution.x * scales, solution, problem.count
 
 
 def least_squares_fit(evaluate, parameters, starts=3, seed=0, nuisance=None, max_evaluations=None, progress=None):
@@ -177,37 +188,46 @@ def least_squares_fit(evaluate, parameters, starts=3, seed=0, nuisance=None, max
     progress : callable, optional
         ``progress(start index, FitResult-like dict)`` after each start.
     """
+    n = len(parameters)
     low = np.array([p.low for p in parameters], dtype=float)
     high = np.array([p.high for p in parameters], dtype=float)
     scales = np.array([p.scale for p in parameters], dtype=float)
-    k = 0 if nuisance is None else nuisance.start.size
-    if k:
+    groups, rows, k = [np.array([j]) for j in range(n)], None, 0
+    if nuisance is not None:
+        k = nuisance.start.size
         low, high = np.concatenate([low, np.full(k, -np.inf)]), np.concatenate([high, np.full(k, np.inf)])
         scales = np.concatenate([scales, nuisance.scale])
-    best, best_problem, history, total = None, None, [], 0
+        groups += [n + np.asarray(g) for g in nuisance.groups]
+        rows = [None] * n + list(nuisance.rows)
+        held_groups = [np.asarray(g) for g in nuisance.groups]
+    best, history, total = None, [], 0
     for index, point in enumerate(start_points(parameters, starts, seed)):
-        problem = _Problem(evaluate, parameters, nuisance)
-        x0 = point if not k else np.concatenate([point, nuisance.start])
-        solution = scipy.optimize.least_squares(
-            problem.residual, x0, jac=problem.jacobian, bounds=(low, high), x_scale=scales, method='trf',
-            tr_solver='lsmr' if k else 'exact', max_nfev=max_evaluations)
-        total += problem.count
-        entry = {'start': point.tolist(), 'values': solution.x[:len(parameters)].tolist(),
-                 'cost': float(solution.cost), 'evaluations': problem.count, 'status': solution.message}
+        x0, count = point, 0
+        if k:
+            # The nuisance values first, the parameters held at this start: the joint fit then starts
+            # near its valley floor instead of on a wall of diverged windows.
+            settled, _, count = _solve(lambda xs, point=point: evaluate([np.concatenate([point, x]) for x in xs]),
+                                       nuisance.start, nuisance.scale, np.full(k, -np.inf), np.full(k, np.inf),
+                                       held_groups, list(nuisance.rows), max_evaluations)
+            x0 = np.concatenate([point, settled])
+        x, solution, evaluations = _solve(evaluate, x0, scales, low, high, groups, rows, max_evaluations)
+        total += count + evaluations
+        entry = {'start': point.tolist(), 'values': x[:n].tolist(), 'cost': float(solution.cost),
+                 'evaluations': count + evaluations, 'status': solution.message}
         history.append(entry)
         if progress is not None:
             progress(index, entry)
-        if best is None or solution.cost < best.cost:
-            best, best_problem = solution, problem
-    n = len(parameters)
+        if best is None or solution.cost < best[1].cost:
+            best = (x, solution)
+    x, best = best
     jacobian = best.jac.toarray() if scipy.sparse.issparse(best.jac) else np.asarray(best.jac)
-    errors = standard_errors(jacobian, best.fun)[:n]
-    values = best.x[:n]
+    errors = (standard_errors(jacobian, best.fun) * scales)[:n]
+    values = x[:n]
     size = np.maximum(np.abs(values), [abs(p.start) for p in parameters])
     size = np.where(size > 0.0, size, scales[:n])
     undetermined = ~np.isfinite(errors) | (errors >= UNDETERMINED_FRACTION * size)
     active = best.active_mask[:n]
-    return FitResult(values=values, nuisance=best.x[n:], standard_errors=errors, undetermined=undetermined,
+    return FitResult(values=values, nuisance=x[n:], standard_errors=errors, undetermined=undetermined,
                      at_bound=['low' if a < 0 else 'high' if a > 0 else '' for a in active], cost=float(best.cost),
                      residual=best.fun, rms=float(np.sqrt(np.mean(best.fun ** 2))), starts=history,
                      evaluations=total)
