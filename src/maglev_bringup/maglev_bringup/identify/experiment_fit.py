@@ -215,7 +215,8 @@ class ExperimentFit:
     """What :func:`fit_experiment` found.
 
     ``fit``: the :class:`~maglev_bringup.identify.fit.FitResult`; ``table``: :func:`evaluate_table` at the
-    shipped values; ``shipped``: ``{path: value}`` the fitted rig file carries (:func:`shipped_values`);
+    shipped values, ``before`` at the rig file's own; ``shipped``: ``{path: value}`` the fitted rig file
+    carries (:func:`shipped_values`);
     ``wall_time_s`` of the fit; ``evaluations`` of the residual (each runs every non-left-out set).
     """
 
@@ -241,8 +242,8 @@ def shipped_values(problem, fit):
 
 
 def rig_values(problem, shipped):
-    """The parameter vector of :class:`ExperimentProblem` for the shipped rig: ``shipped`` values, the
-    rest at the rig file's."""
+    """The parameter vector of :class:`ExperimentProblem` for a rig: ``shipped`` values (``{path: value}``),
+    the rest at the rig file's (``{}``: the rig file as it is)."""
     _, rig_doc, ctrl = scenario_documents(problem.set_spec(problem.sets[0]))
     documents = {'scenario': problem.spec, 'rig': rig_doc, 'controller_set': ctrl}
     return [shipped.get(p.name, float(get_value(p.name, documents, p.name))) for p in problem.parameters]
@@ -282,7 +283,7 @@ def fit_experiment(problem, starts=4, scheduler=None, workers=None, max_evaluati
     ``workers`` processes.  ``max_evaluations``: per start (``least_squares``' ``max_nfev``).
     """
     from .evaluation import DaskEvaluator
-    before = evaluate_table(problem, [p.start for p in problem.parameters])
+    before = evaluate_table(problem, rig_values(problem, {}))
     began = time.monotonic()
     with DaskEvaluator(problem, scheduler, workers) as evaluator:
         result = least_squares_fit(evaluator, problem.parameters, starts=starts, seed=seed,
@@ -407,7 +408,8 @@ def write_results(outcome, out, rig_name=None, command=''):
              f'Ranking: {outcome.table["ranking_text"]}', '',
              f'Seed ranking: {outcome.table["seed_ranking_text"] or "-"}', '',
              *[f'- {s["label"]}: {s["stability"]}' for s in outcome.table['sets']], '',
-             '## At the rig file\'s values (the starts)', '', *table_lines(problem, outcome.before), '',
+             f'## At the values of the rig file `{problem.spec["rig"]}`', '',
+             *table_lines(problem, outcome.before), '',
              f'Ranking: {outcome.before["ranking_text"]}', '']
     paths['table_md'] = os.path.join(out, 'table.md')
     with open(paths['table_md'], 'w', encoding='utf-8') as stream:
