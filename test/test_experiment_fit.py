@@ -2,14 +2,15 @@
 fitted rig file, and bad input refused before any fitting."""
 
 import math
+import os
 
 import numpy as np
 import pytest
 import yaml
 
 from maglev_bringup.compile.scenario import compile_spec, load_rig
-from maglev_bringup.identify.experiment_fit import (VERDICT_PENALTY, build_problem, fit_experiment, rig_document,
-                                                    write_results)
+from maglev_bringup.identify.experiment_fit import (VERDICT_PENALTY, build_problem, evaluate_table, fit_experiment,
+                                                    rig_document, rig_values, write_results)
 from maglev_common.validation import ConfigError
 
 TABLE_6_1 = 'config/experiments/costa_table_6_1.yaml'
@@ -152,3 +153,21 @@ def test_round_trip_recovers_a_torsional_stiffness_and_damping_and_predicts_the_
     rig = yaml.safe_load(open(paths['rig'], encoding='utf-8'))
     assert rig['plant']['damping'][3] == pytest.approx(damping, rel=1e-5)
     assert math.isfinite(identified['wall_time_s'])
+
+
+def test_the_shipped_fitted_rig_gives_the_seed_s_four_verdicts_and_the_documented_cells(monkeypatch):
+    """config/rigs/costa_vehicle_table_6_1_fit.yaml (docs/comparison.md, Table 6.1): every set's verdict
+    as the seed's, the held-out H2/Hinf's included; its heave RMS 0.18 of the seed's, the non-rigid
+    set's 2.22."""
+    monkeypatch.setenv('MAGLEV_CONFIG_DIR', os.path.join(os.getcwd(), 'config'))
+    problem = build_problem(TABLE_6_1, 'rig.plant.stiffness[3]@1000:40000', 'H2/Hinf / rigid',
+                            rig='costa_vehicle_table_6_1_fit')
+    assert problem.parameters[0].start == 17465.4
+    table = evaluate_table(problem, rig_values(problem, {}))
+    sets = {s['label']: s for s in table['sets']}
+    assert {label: s['stable'] for label, s in sets.items()} == {
+        'RLQ / rigid': False, 'RLQ / non-rigid': True, 'RLQ / SISO': True, 'H2/Hinf / rigid': True}
+    assert sets['H2/Hinf / rigid']['cells']['heave']['ratio'] == pytest.approx(0.18, abs=0.005)
+    assert sets['RLQ / non-rigid']['cells']['heave']['ratio'] == pytest.approx(2.22, abs=0.005)
+    assert table['ranking'] == ['H2/Hinf / rigid', 'RLQ / non-rigid', 'RLQ / SISO', 'RLQ / rigid']
+    assert table['seed_ranking'] == ['RLQ / non-rigid', 'RLQ / SISO', 'H2/Hinf / rigid', 'RLQ / rigid']
