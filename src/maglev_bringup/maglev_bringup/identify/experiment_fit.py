@@ -25,6 +25,7 @@ evaluations as Dask tasks: :class:`~maglev_bringup.identify.evaluation.DaskEvalu
 import json
 import math
 import os
+import shlex
 import sys
 import time
 from dataclasses import dataclass, field
@@ -447,7 +448,7 @@ def command_identify_experiment(args):
               f'({entry["status"]})', file=sys.stderr, flush=True)
     outcome = fit_experiment(problem, starts=args.starts, scheduler=args.scheduler, workers=args.workers,
                              max_evaluations=getattr(args, 'max_evaluations', None), progress=progress)
-    command = getattr(args, 'command_line', '') or ' '.join(['maglev', 'identify-experiment'] + sys.argv[2:])
+    command = getattr(args, 'command_line', '') or shlex.join(['maglev', 'identify-experiment'] + sys.argv[2:])
     paths = write_results(outcome, args.out, getattr(args, 'rig_name', None), command)
     with open(paths['table_md'], encoding='utf-8') as stream:
         print(stream.read())
