@@ -28,6 +28,7 @@ the noise.  A replay object is what the Dask workers receive: plain data and the
 
 import numpy as np
 
+from maglev_bringup.compile.plan import Role
 from maglev_bringup.compile.scenario import compile_spec
 from maglev_bringup.compile.stages import rig_models
 from maglev_bringup.simulate.closed_loop import ClosedLoop
@@ -39,19 +40,28 @@ from .fit import Nuisance
 from .parameters import edits
 from .recording import noise_scale
 
-#: The sensor values a replay sets in every rig section that has them: no noise, no quantisation.
-SMOOTHED = {'noise_volts': 0.0, 'noise_density': 0.0, 'adc_bits': 0}
+#: The sensor values a replay sets in every rig section that has them: no noise, no quantisation, no
+#: clipping at the converter's range (a window that starts far off and runs into a rail would give the
+#: fit no gradient to bring it back by; a levitating record is inside the range).
+SMOOTHED = {'noise_volts': 0.0, 'noise_density': 0.0, 'adc_bits': 0, 'adc_low': -100.0, 'adc_high': 100.0}
 #: Nuisance scales of a window's initial state: positions (m, rad) and rates (m/s, rad/s).
 POSITION_SCALE, VELOCITY_SCALE = 1e-4, 1e-3
 #: The fewest samples a window may have.
 MIN_WINDOW_SAMPLES = 5
 
 
-def smoothing_edits(rig):
-    """Edits setting :data:`SMOOTHED`'s values in every section of the rig document ``rig`` that has them."""
-    return [('identify (noiseless replay)', f'rig.{section}.{key}', value)
-            for section, values in rig.items() if isinstance(values, dict)
-            for key, value in SMOOTHED.items() if key in values]
+def smoothing_edits(rig, plan):
+    """Edits setting :data:`SMOOTHED`'s values in every section of the rig document ``rig`` that has them,
+    and the measurement's frozen-channel check off where ``plan``'s measurement has one (``frozen_samples: 0``, as ``sensors:
+    ideal`` does: a noise-free reading repeats itself whenever the body is still, which is no evidence of a
+    frozen channel)."""
+    edits = [('identify (noiseless replay)', f'rig.{section}.{key}', value)
+             for section, values in rig.items() if isinstance(values, dict)
+             for key, value in SMOOTHED.items() if key in values]
+    if isinstance(rig.get('measurement'), dict) and any('frozen_samples' in n.parameters for n in plan.nodes
+                                                          if n.role == Role.MEASUREMENT):
+        edits.append(('identify (noiseless replay)', 'rig.measurement.frozen_samples', 0))
+    return edits
 
 
 def segment_rows(valid, first, end):
@@ -71,7 +81,7 @@ class _Replay:
         self.spec = spec
         self.default_name = default_name
         self.parameters = list(parameters)
-        self.smoothing = smoothing_edits(rig)
+        self.smoothing = smoothing_edits(rig, compile_spec(spec, default_name))
         self.rate = recording.rate_hz
         self.recorded = {c: getattr(recording, c) for c in self.columns}
         self.sigma = {c: noise_scale(self.recorded[c]) for c in self.columns}
@@ -161,6 +171,18 @@ class OpenLoopReplay(_Replay):
         other.__dict__.update(self.__dict__)
         other.windows, other.start_states = list(windows), np.asarray(start_states, dtype=float)
         return other
+
+    def halves(self):
+        """``(replay, first halves)``: a copy whose windows are this one's cut in two (a window shorter than
+        two of :data:`MIN_WINDOW_SAMPLES` kept whole), started from the recorded states, and for each of this
+        replay's windows the index of its first half there; a fit of the halves' states gives this replay's
+        windows their start states."""
+        windows, firsts = [], []
+        for start, end in self.windows:
+            firsts.append(len(windows))
+            half = (end - start) // 2
+            windows += [(start, start + half), (start + half, end)] if half >= MIN_WINDOW_SAMPLES else [(start, end)]
+        return self.with_windows(windows, [self._recorded_state(s) for s, _ in windows]), firsts
 
     def cut(self, first, end, window_s):
         """``(windows, start states)`` of ``[first, end)``, as :meth:`with_windows` takes them (the states

@@ -9,7 +9,7 @@ the bag and the topics the replay needs (:func:`~maglev_bringup.identify.recordi
 (:func:`~maglev_bringup.identify.fit.least_squares_fit`, its evaluations Dask tasks) over the run but for
 its start-up (``from_s``: the lift-off, whose stop contacts a replay cannot time to the sample and which
 would then decide the fit) and its last ``hold_out`` fraction, which is then predicted (closed loop: replayed; open loop: its windows'
-states fitted with the parameters held) and its error reported beside the rig file's.
+states fitted, half windows first as in the fit, with the parameters held) and its error reported beside the rig file's.
 
 Writes ``DIR/identified.json``, ``DIR/<rig>_identified.yaml`` (``extends:`` the run's rig, the
 determined values), ``DIR/report.md`` and ``DIR/residuals_<column>.png``.
@@ -29,7 +29,7 @@ from maglev_bringup.compile.scenario import compile_spec, load_yaml, scenario_do
 from maglev_common.validation import ConfigError
 
 from .evaluation import DaskEvaluator
-from .fit import least_squares_fit
+from .fit import Bounded, least_squares_fit
 from .parameters import model_scenario, parse_parameters
 from .recording import read_recording
 from .replay import SMOOTHED, ClosedLoopReplay, OpenLoopReplay
@@ -109,9 +109,12 @@ def _held_out(replay, evaluate, values, held_range, window_s):
         return None
     held = replay.with_windows(windows, states)
     for label, at in (('fitted', values), ('rig_file', starts)):
-        evaluate.use(FixedValues(held, at))
-        result = least_squares_fit(evaluate, [], starts=1, nuisance=held.nuisance())
-        out[label] = result.rms
+        warm, firsts = held.halves()
+        evaluate.use(FixedValues(warm, at))
+        result = least_squares_fit(evaluate, [], starts=1, nuisance=warm.nuisance())
+        whole = held.with_windows(held.windows, result.nuisance.reshape(len(warm.windows), -1)[firsts])
+        evaluate.use(FixedValues(whole, at))
+        out[label] = least_squares_fit(evaluate, [], starts=1, nuisance=whole.nuisance()).rms
     out['samples'] = int(sum(e - s for s, e in windows))
     return out
 
@@ -149,8 +152,30 @@ def identify(run_dir, params_text, out, replay_name='open_loop', scenario=None, 
         def progress(index, entry):
             log(f'  start {index + 1}/{starts}: cost {entry["cost"]:.6g} after {entry["evaluations"]} evaluations '
                 f'({entry["status"]})')
-        result = least_squares_fit(evaluate, parameters, starts=starts, nuisance=nuisance,
+        stages = []
+        fitted_parameters = parameters
+        if nuisance is not None:
+            # Half windows first: a window started from a poor state at a poor parameter grows away from
+            # the record as e^(63 t), and over the whole window the fit may lose it, over half it does not.
+            # Their fitted states then start the whole windows.
+            warm, firsts = replay.halves()
+            evaluate.use(warm)
+            log(f'  warm-up: {len(warm.windows)} half windows')
+            result = least_squares_fit(evaluate, parameters, starts=starts, nuisance=warm.nuisance(),
+                                       max_evaluations=max_evaluations, progress=progress)
+            stages.append({'window_s': window_s / 2, 'values': result.values.tolist(), 'cost': result.cost,
+                           'evaluations': result.evaluations, 'starts': result.starts})
+            fitted_parameters = [Bounded(p.name, float(np.clip(v, p.low, p.high)), p.low, p.high, p.scale)
+                                 for p, v in zip(parameters, result.values)]
+            states = result.nuisance.reshape(len(warm.windows), -1)[firsts]
+            replay = replay.with_windows(replay.windows, states)
+            nuisance = replay.nuisance()
+            evaluate.use(replay)
+            log(f'  {len(replay.windows)} windows of {window_s:g} s from the warm-up\'s values and states')
+        result = least_squares_fit(evaluate, fitted_parameters, starts=1 if stages else starts, nuisance=nuisance,
                                    max_evaluations=max_evaluations, progress=progress)
+        stages.append({'window_s': window_s if nuisance is not None else None, 'values': result.values.tolist(),
+                       'cost': result.cost, 'evaluations': result.evaluations, 'starts': result.starts})
         x_fit = np.concatenate([result.values, result.nuisance])
         series = {'fitted': replay.series(x_fit), 'rig_file': replay.series(x0)}
         held = _held_out(replay, evaluate, result.values, (held_first, samples), window_s)
@@ -176,9 +201,10 @@ def identify(run_dir, params_text, out, replay_name='open_loop', scenario=None, 
                                 'bounds': [p.low, p.high], 'bound_hit': hit or None}
                        for p, v, e, bad, hit in zip(parameters, result.values, result.standard_errors,
                                                     result.undetermined, result.at_bound)},
-        'fit': {'weighted_rms': result.rms, 'cost': result.cost, 'evaluations': result.evaluations,
-                'dask_tasks': tasks, 'workers': workers_used, 'scheduler': scheduler or 'embedded LocalCluster',
-                'starts': result.starts, 'wall_time_s': time.monotonic() - began},
+        'fit': {'weighted_rms': result.rms, 'cost': result.cost,
+                'evaluations': sum(stage['evaluations'] for stage in stages), 'dask_tasks': tasks,
+                'workers': workers_used, 'scheduler': scheduler or 'embedded LocalCluster', 'stages': stages,
+                'wall_time_s': time.monotonic() - began},
         'channels': channels, 'held_out': held,
     }
     os.makedirs(out, exist_ok=True)
@@ -271,9 +297,12 @@ def write_report(out, identified, rig_file, figures):
     lines += ['', f'Weighted residual RMS {fit["weighted_rms"]:.4g} (1 = the recording\'s own noise level); '
                   f'{fit["evaluations"]} evaluations as {fit["dask_tasks"]} Dask tasks on {fit["workers"]} workers '
                   f'({fit["scheduler"]}), {fit["wall_time_s"]:.1f} s.', '',
-              '| start | cost | evaluations | status |', '|---|---|---|---|']
-    for i, entry in enumerate(fit['starts']):
-        lines.append(f'| {i + 1} | {entry["cost"]:.6g} | {entry["evaluations"]} | {entry["status"]} |')
+              '| stage | window | start | cost | evaluations | status |', '|---|---|---|---|---|---|']
+    for number, stage in enumerate(fit['stages'], 1):
+        window = f'{stage["window_s"]:g} s' if stage['window_s'] else 'whole run'
+        for i, entry in enumerate(stage['starts']):
+            lines.append(f'| {number} | {window} | {i + 1} | {entry["cost"]:.6g} | {entry["evaluations"]} | '
+                         f'{entry["status"]} |')
     held = identified['held_out']
     if held:
         lines += ['', f'Held-out samples {held["first_sample"]}..{held["end_sample"]} (not fitted): weighted residual '
