@@ -20,8 +20,6 @@ from maglev_bringup.identify.fit import Bounded, least_squares_fit
 from maglev_bringup.identify.run_fit import load_run
 from maglev_common.validation import ConfigError
 
-pytestmark = [pytest.mark.graph, pytest.mark.distributed]
-
 SCENARIO = 'config/scenarios/costa_identification.yaml'
 #: Departures: run A the body (mass +5 kg; a torsional stiffness of 590 N m/rad, a 10 rad/s mode of
 #: I_t = 5.9 kg m^2, with 12 N m s/rad of damping, a damping ratio of 0.1), run B a magnet (k_v of magnet
@@ -60,6 +58,8 @@ def identify(run, out, params, *extra):
         return json.load(stream)
 
 
+@pytest.mark.graph
+@pytest.mark.distributed
 def test_the_body_is_identified_back_open_loop(runs, tmp_path):
     found = identify(runs['A'], tmp_path, 'rig.plant.mass,rig.plant.stiffness[3]@0:3000,rig.plant.damping[3]@0:100')
     values = {p: e['value'] for p, e in found['parameters'].items()}
@@ -82,6 +82,8 @@ def test_the_body_is_identified_back_open_loop(runs, tmp_path):
     assert 'Held-out samples' in (tmp_path / 'report.md').read_text()
 
 
+@pytest.mark.graph
+@pytest.mark.distributed
 def test_a_magnet_and_a_sensor_are_identified_back_from_a_bare_bag(runs, tmp_path):
     bag = os.path.join(runs['B'], 'bag')     # as a bag recorded from hardware: no run directory around it
     found = identify(bag, tmp_path, 'rig.plant.magnet_kv[1],rig.gap_sensors.slopes[3]', '--scenario', SCENARIO)
@@ -93,6 +95,8 @@ def test_a_magnet_and_a_sensor_are_identified_back_from_a_bare_bag(runs, tmp_pat
     assert rig['plant']['magnet_kv'][0] == 6.0e-4 and rig['plant']['magnet_kv'][1] == pytest.approx(6.48e-4, rel=0.01)
 
 
+@pytest.mark.graph
+@pytest.mark.distributed
 def test_the_closed_loop_replay_identifies_the_mass(runs, tmp_path):
     found = identify(runs['A'], tmp_path, 'rig.plant.mass,rig.plant.stiffness[3]@0:3000', '--replay', 'closed_loop')
     mass = found['parameters']['rig.plant.mass']
@@ -101,6 +105,8 @@ def test_the_closed_loop_replay_identifies_the_mass(runs, tmp_path):
     assert (tmp_path / 'residuals_coil_volts.png').exists() and (tmp_path / 'residuals_measured_position.png').exists()
 
 
+@pytest.mark.graph
+@pytest.mark.distributed
 def test_bad_input_is_refused_before_any_fit(runs, tmp_path):
     for params, expected in (('rig.plant.weight', 'rig.plant.weight: names no parameter'),
                              ('control_rate_hz', 'names no parameter of the model'),
@@ -122,7 +128,6 @@ def test_bad_input_is_refused_before_any_fit(runs, tmp_path):
     assert done.returncode == 2 and '/maglev/position_sensors/volts' in done.stderr, done.stderr[-2000:]
 
 
-@pytest.mark.unit
 def test_a_parameter_the_data_cannot_determine_is_reported_so():
     t = np.linspace(0.0, 1.0, 200)
     data = 3.0 * np.exp(-2.0 * t) + 0.01 * np.random.default_rng(1).standard_normal(t.size)
@@ -136,7 +141,23 @@ def test_a_parameter_the_data_cannot_determine_is_reported_so():
     assert result.undetermined[0] and result.undetermined[2]
 
 
-@pytest.mark.unit
 def test_a_run_without_its_scenario_is_refused(tmp_path):
     with pytest.raises(ConfigError, match='the scenario of the run is needed'):
         load_run(str(tmp_path), 'rig.plant.mass', 'open_loop')
+
+
+@pytest.mark.realtime
+@pytest.mark.distributed
+def test_a_wall_clock_run_through_the_emulated_device_is_identified_back(tmp_path):
+    """The same departures on the wall clock: the bag holds the A/D's volts and the graph's commands, and the
+    device's log the command in force at every tick (a missed deadline held one a period longer)."""
+    run = tmp_path / 'run'
+    sets = [arg for path, value in DEPARTURES['A'].items() for arg in ('--set', f'{path}={json.dumps(value)}')]
+    maglev('run', SCENARIO, '--out', str(run), '--realtime', '--composed', *sets)
+    found = identify(str(run), tmp_path / 'fit', 'rig.plant.mass,rig.plant.stiffness[3]@0:3000,'
+                                                 'rig.plant.damping[3]@0:100')
+    values = {p: e['value'] for p, e in found['parameters'].items()}
+    assert found['samples'] == 2501      # the scenario's samples, not the device's landing after them
+    assert values['rig.plant.mass'] == pytest.approx(102.6, rel=0.005)
+    assert values['rig.plant.stiffness[3]'] == pytest.approx(590.0, rel=0.15)
+    assert found['fit']['weighted_rms'] < 1.2 and found['held_out']['fitted'] < 1.2

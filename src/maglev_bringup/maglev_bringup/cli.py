@@ -264,6 +264,25 @@ def build_parser():
     identify.add_argument('--scheduler', metavar='tcp://HOST:PORT', help='a running Dask scheduler, as for sweep')
     identify.add_argument('--workers', type=int, metavar='N', help='workers of the embedded cluster (default: cores)')
     identify.set_defaults(func=_command('identify.run_fit', 'command_identify'))
+    experiment = sub.add_parser('identify-experiment',
+                                help='fit a rig\'s parameters to an experiment\'s RMS table (seed 001 Table 6.1), one '
+                                     'controller set left out and predicted')
+    experiment.add_argument('experiment', help='experiment YAML with seed.rms per run, e.g. '
+                                               'config/experiments/costa_table_6_1.yaml')
+    experiment.add_argument('--params', required=True, metavar='PATH[=START][@LOW:HIGH],...',
+                            help='rig values to fit, as for identify')
+    experiment.add_argument('--leave-out', required=True, metavar='LABEL',
+                            help='the run (label) left out of the fit and predicted; \'\' leaves none out')
+    experiment.add_argument('--out', required=True, help='output directory')
+    experiment.add_argument('--rig', metavar='NAME', help='the rig to start from (default: the scenario\'s)')
+    experiment.add_argument('--rig-name', metavar='NAME', help='name of the fitted rig file (default <rig>_fit)')
+    experiment.add_argument('--starts', type=int, default=4, metavar='N', help='starting points (default 4)')
+    experiment.add_argument('--step', type=float, default=0.02, metavar='FRACTION',
+                            help='difference step, a fraction of each parameter\'s scale (default 0.02)')
+    experiment.add_argument('--max-evaluations', type=int, metavar='N', help='residual evaluations per start')
+    experiment.add_argument('--scheduler', metavar='tcp://HOST:PORT', help='a running Dask scheduler, as for sweep')
+    experiment.add_argument('--workers', type=int, metavar='N', help='workers of the embedded cluster (default: cores)')
+    experiment.set_defaults(func=_command('identify.experiment_fit', 'command_identify_experiment'))
     record = sub.add_parser('record', help='record a running graph into a rosbag2 bag until Ctrl-C')
     record.add_argument('--out', required=True, help='bag directory to create')
     record.add_argument('--topics', nargs='+', help='topics to record (default: all)')

@@ -433,8 +433,8 @@ def command_identify_experiment(args):
     """``maglev identify-experiment EXPERIMENT --params ... --leave-out LABEL --out DIR [--rig NAME]
     [--rig-name NAME] [--starts N] [--step FRACTION] [--max-evaluations N] [--scheduler ADDR] [--workers N]``."""
     try:
-        problem = build_problem(args.experiment, args.params, args.leave_out, getattr(args, 'rig', None),
-                                getattr(args, 'step', None) or DEFAULT_STEP)
+        problem = build_problem(args.experiment, args.params, args.leave_out, args.rig,
+                                args.step)
     except (ConfigError, OSError) as error:
         print(f'maglev identify-experiment: {error}', file=sys.stderr)
         return 2
@@ -447,9 +447,9 @@ def command_identify_experiment(args):
         print(f'  start {index + 1}: cost {entry["cost"]:.4g} after {entry["evaluations"]} evaluations '
               f'({entry["status"]})', file=sys.stderr, flush=True)
     outcome = fit_experiment(problem, starts=args.starts, scheduler=args.scheduler, workers=args.workers,
-                             max_evaluations=getattr(args, 'max_evaluations', None), progress=progress)
-    command = getattr(args, 'command_line', '') or shlex.join(['maglev', 'identify-experiment'] + sys.argv[2:])
-    paths = write_results(outcome, args.out, getattr(args, 'rig_name', None), command)
+                             max_evaluations=args.max_evaluations, progress=progress)
+    command = shlex.join(['maglev', 'identify-experiment'] + sys.argv[2:])
+    paths = write_results(outcome, args.out, args.rig_name, command)
     with open(paths['table_md'], encoding='utf-8') as stream:
         print(stream.read())
     print(f'wrote {", ".join(paths.values())}')

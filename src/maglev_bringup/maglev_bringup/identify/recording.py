@@ -9,6 +9,7 @@ truth), one message per sample (the first: the start handshake repeats sample 0)
 wall-clock comparison uses.  A sample missing from a column is NaN there.
 """
 
+import json
 import os
 from dataclasses import dataclass
 
@@ -17,6 +18,7 @@ from rosbags.rosbag2 import Reader
 
 from maglev_bringup.analysis.bag import readable_bag
 from maglev_bringup.analysis.device_twin import wall_clock_samples
+from maglev_bringup.analysis.realtime_report import DEVICE_LOG
 from maglev_bringup.compile.plan import Role
 from maglev_common.topics import COIL_COMMAND, DOF_STATE, qualified
 from maglev_common.validation import ConfigError
@@ -39,6 +41,10 @@ class Recording:
     channel_names : list of str, ``<topic>[i]``
     measured_position, measured_velocity : (N, n_dof) m, rad and rates (dof_state)
     coil_volts : (N, coils) V, the commands of each sample (coil_command)
+    applied_volts : (N, coils) V or None
+        The command in force over ``[t_k, t_k+1)`` as the device applied it (its D/A output, a command
+        held a period longer where its deadline was missed): the emulated device's log
+        (``device.json`` ``volts``) where the run has one; a real device does not report it.
     """
 
     path: str
@@ -48,11 +54,18 @@ class Recording:
     measured_position: np.ndarray
     measured_velocity: np.ndarray
     coil_volts: np.ndarray
+    applied_volts: np.ndarray = None
 
     @property
     def samples(self):
         """Rows of the arrays (one past the last sample recorded)."""
         return self.coil_volts.shape[0]
+
+    def truncated(self, samples):
+        """The first ``samples`` rows."""
+        cut = {name: None if value is None else value[:samples] for name, value in vars(self).items()
+               if isinstance(value, np.ndarray) or value is None}
+        return Recording(**{**vars(self), **cut})
 
     def time(self):
         """(N,) s: the instant of each sample."""
@@ -110,7 +123,15 @@ def read_recording(run_dir, plan, columns):
         return out
     names = [f'{sensor.topic}[{i}]' for sensor in plan.role(Role.SENSOR)
              for i in range(len(sensor.parameters['channel_ids']))]
-    return Recording(path=bag, rate_hz=plan.control_rate_hz, sensor_volts=dense('sensor_volts', len(names)),
+    applied = None
+    log_path = os.path.join(run_dir, DEVICE_LOG)
+    if os.path.isfile(log_path):
+        with open(log_path, encoding='utf-8') as stream:
+            volts = np.asarray(json.load(stream).get('volts', []), dtype=float)
+        if volts.ndim == 2 and volts.shape[0]:
+            applied = np.full((size, volts.shape[1]), np.nan)
+            applied[:min(size, volts.shape[0])] = volts[:size]
+    return Recording(applied_volts=applied, path=bag, rate_hz=plan.control_rate_hz, sensor_volts=dense('sensor_volts', len(names)),
                      channel_names=names, measured_position=dense('measured_position', len(plan.dofs)),
                      measured_velocity=dense('measured_velocity', len(plan.dofs)),
                      coil_volts=dense('coil_volts', len(plan.allocation().parameters['safe_volts'])))

@@ -14,8 +14,10 @@ be a staircase in the parameters that no finite-difference Jacobian can follow.
   started from a state of its own that the fit estimates with the parameters (multiple shooting:
   ``2 n`` nuisance values per window, started at the recorded measured coordinates and rates).
   The commands act as the plan's ``actuation`` says (``next_tick``: command ``k`` over
-  ``[t_k+1, t_k+2)``); a wall-clock run's missed deadlines, which held a command a period longer,
-  are not in its bag and are not replayed.
+  ``[t_k+1, t_k+2)``).  A wall-clock run's missed deadlines held a command a period longer; they are
+  not in its bag, but the emulated device logs the command in force at every tick (``device.json``),
+  and a run that has that log is replayed on it.  A real device does not report it: there a missed
+  deadline is a model error of one period.
 * :class:`ClosedLoopReplay`: the scenario's own loop (its controllers, measurement and allocation) in
   the no-ROS closed loop (compiled for the vehicle's RLQ sets); the residual is the recorded measured
   coordinates and coil commands minus the replayed ones.  It needs no state estimate and is stable, but
@@ -127,12 +129,19 @@ class OpenLoopReplay(_Replay):
             raise ConfigError('--replay', f'open_loop replays a rig whose plant is a magnet-suspended body; '
                                           f'{plan.rig} ({plan.kind}) is not one: use --replay closed_loop')
         self.dofs = len(plan.dofs)
-        self.commands = recording.coil_volts
-        lag = 2 if self.next_tick else 1     # the command in force just before a window's first sample
-        valid = np.isfinite(recording.sensor_volts).all(axis=1) & np.isfinite(recording.coil_volts).all(axis=1)
-        applied = np.zeros_like(valid)
-        applied[lag:] = valid[lag:] & np.isfinite(recording.coil_volts[:-lag]).all(axis=1)
-        self.valid = valid & applied
+        # The command in force over [t_k, t_k+1) is row k of ``in_force``: the device's own log where there
+        # is one, else the recorded commands shifted by the actuation's delay.
+        if recording.applied_volts is not None:
+            self.in_force = recording.applied_volts
+        else:
+            lag = 1 if self.next_tick else 0
+            self.in_force = np.full(recording.coil_volts.shape, np.nan)
+            self.in_force[lag:] = recording.coil_volts[:recording.samples - lag]
+        finite = np.isfinite(self.in_force).all(axis=1)
+        valid = np.isfinite(recording.sensor_volts).all(axis=1) & finite
+        valid[1:] &= finite[:-1]      # a window's first sample is read under the command before it
+        valid[0] = False
+        self.valid = valid
         length = max(int(round(window_s * self.rate)), MIN_WINDOW_SAMPLES)
         self.windows = self._cut(*fit_range, length)
         if not self.windows:
@@ -193,7 +202,7 @@ class OpenLoopReplay(_Replay):
 
     def applied(self, k):
         """The command in force over ``[t_k, t_k+1)``, V."""
-        return self.commands[k - 1] if self.next_tick else self.commands[k]
+        return self.in_force[k]
 
     def nuisance(self):
         """The windows' initial states as :class:`~maglev_bringup.identify.fit.Nuisance` (one group per

@@ -129,7 +129,9 @@ def identify(run_dir, params_text, out, replay_name='open_loop', scenario=None, 
     if starts < 1:
         raise ConfigError('--starts', f'{starts} is outside the allowed range [1, inf)')
     spec, name, documents, parameters, recording, removed = load_run(run_dir, params_text, replay_name, scenario)
-    samples = recording.samples
+    # The scenario's samples only: a wall-clock run's device streams on while the graph lands the rig.
+    samples = min(recording.samples, int(round(compile_spec(spec, name).duration_s * recording.rate_hz)) + 1)
+    recording = recording.truncated(samples)
     first = int(round(from_s * recording.rate_hz))
     if not 0.0 <= from_s or first >= samples:
         raise ConfigError('--from-s', f'{from_s:g} is outside the allowed range [0, {samples / recording.rate_hz:g}) s '
