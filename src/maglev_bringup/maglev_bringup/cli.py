@@ -200,6 +200,14 @@ def _command(module, function):
     return run
 
 
+def _cluster_options(parser):
+    """``--scheduler`` and ``--workers``: the Dask cluster of a sweep or a fit."""
+    parser.add_argument('--scheduler', metavar='tcp://HOST:PORT',
+                        help='a running Dask scheduler (dask scheduler / dask worker); default: an embedded '
+                             'LocalCluster')
+    parser.add_argument('--workers', type=int, metavar='N', help='workers of the embedded cluster (default: cores)')
+
+
 def build_parser():
     parser = argparse.ArgumentParser(prog='maglev', description=__doc__.split('\n\n')[0])
     sub = parser.add_subparsers(dest='command', required=True)
@@ -234,10 +242,7 @@ def build_parser():
     sweep = sub.add_parser('sweep', help='a grid or Monte Carlo sweep of a scenario on Dask')
     sweep.add_argument('sweep', help='sweep YAML, e.g. config/sweeps/costa_robustness_small.yaml')
     sweep.add_argument('--out', required=True, help='output directory (a rerun skips its finished points)')
-    sweep.add_argument('--scheduler', metavar='tcp://HOST:PORT',
-                       help='a running Dask scheduler (dask scheduler / dask worker); default: an embedded '
-                            'LocalCluster')
-    sweep.add_argument('--workers', type=int, metavar='N', help='workers of the embedded cluster (default: cores)')
+    _cluster_options(sweep)
     sweep.add_argument('--graph', action='store_true',
                        help='run each point as the node graph (its own DDS domain) instead of --no-ros')
     _set_option(sweep)
@@ -261,8 +266,7 @@ def build_parser():
     identify.add_argument('--from-s', type=float, default=0.5, metavar='S',
                           help='fit from this instant on: the start-up\'s stop contacts left out (default 0.5 s)')
     identify.add_argument('--max-evaluations', type=int, metavar='N', help='residual evaluations per start')
-    identify.add_argument('--scheduler', metavar='tcp://HOST:PORT', help='a running Dask scheduler, as for sweep')
-    identify.add_argument('--workers', type=int, metavar='N', help='workers of the embedded cluster (default: cores)')
+    _cluster_options(identify)
     identify.set_defaults(func=_command('identify.run_fit', 'command_identify'))
     experiment = sub.add_parser('identify-experiment',
                                 help='fit a rig\'s parameters to an experiment\'s RMS table (seed 001 Table 6.1), one '
@@ -280,8 +284,7 @@ def build_parser():
     experiment.add_argument('--step', type=float, default=0.02, metavar='FRACTION',
                             help='difference step, a fraction of each parameter\'s scale (default 0.02)')
     experiment.add_argument('--max-evaluations', type=int, metavar='N', help='residual evaluations per start')
-    experiment.add_argument('--scheduler', metavar='tcp://HOST:PORT', help='a running Dask scheduler, as for sweep')
-    experiment.add_argument('--workers', type=int, metavar='N', help='workers of the embedded cluster (default: cores)')
+    _cluster_options(experiment)
     experiment.set_defaults(func=_command('identify.experiment_fit', 'command_identify_experiment'))
     record = sub.add_parser('record', help='record a running graph into a rosbag2 bag until Ctrl-C')
     record.add_argument('--out', required=True, help='bag directory to create')

@@ -70,7 +70,11 @@ def _container(field_name, documents, path, create):
 def get_value(field_name, documents, path):
     """The value at ``path`` in ``documents`` (``{name: mapping}``); an error naming ``field_name`` if it
     is not set."""
-    _, segments, node = _container(field_name, documents, path, create=False)
+    name, segments, node = _container(field_name, documents, path, create=False)
+    if isinstance(segments[-1], int):
+        problem = _step_problem(dotted(name, segments[:-1]), node, segments[-1])
+        if problem:
+            raise ConfigError(field_name, problem)
     try:
         return node[segments[-1]]
     except (KeyError, IndexError, TypeError):
