@@ -84,6 +84,22 @@ def test_the_body_is_identified_back_open_loop(runs, tmp_path):
 
 @pytest.mark.graph
 @pytest.mark.distributed
+def test_what_the_windows_cannot_tell_is_reported_undetermined(runs, tmp_path):
+    """0.02 s windows see the 10 rad/s torsion's stiffness but hardly its damping: the damping is reported
+    with its standard error and no value, and left out of the fitted rig."""
+    found = identify(runs['A'], tmp_path, 'rig.plant.mass,rig.plant.stiffness[3]@0:3000,rig.plant.damping[3]@0:100',
+                     '--window-s', '0.02')
+    damping = found['parameters']['rig.plant.damping[3]']
+    assert damping['undetermined'] and damping['value'] is None
+    assert damping['standard_error'] >= 0.5 * max(abs(damping['fitted']), 1e-9)
+    assert found['parameters']['rig.plant.mass']['value'] == pytest.approx(102.6, rel=0.01)
+    rig = yaml.safe_load(open(tmp_path / 'costa_vehicle_identified.yaml', encoding='utf-8'))
+    assert 'damping' not in rig['plant'] and 'undetermined by the run: rig.plant.damping[3]' in \
+        (tmp_path / 'costa_vehicle_identified.yaml').read_text()
+
+
+@pytest.mark.graph
+@pytest.mark.distributed
 def test_a_magnet_and_a_sensor_are_identified_back_from_a_bare_bag(runs, tmp_path):
     bag = os.path.join(runs['B'], 'bag')     # as a bag recorded from hardware: no run directory around it
     found = identify(bag, tmp_path, 'rig.plant.magnet_kv[1],rig.gap_sensors.slopes[3]', '--scenario', SCENARIO)
