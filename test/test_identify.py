@@ -169,7 +169,16 @@ def test_a_wall_clock_run_through_the_emulated_device_is_identified_back(tmp_pat
     device's log the command in force at every tick (a missed deadline held one a period longer)."""
     run = tmp_path / 'run'
     sets = [arg for path, value in DEPARTURES['A'].items() for arg in ('--set', f'{path}={json.dumps(value)}')]
-    maglev('run', SCENARIO, '--out', str(run), '--realtime', '--composed', *sets)
+    for _ in range(2):
+        done = maglev('run', SCENARIO, '--out', str(run), '--realtime', '--composed', *sets, check=False)
+        if done.returncode == 0:
+            break
+        # A machine too busy to hold 500 Hz (every core loaded) misses a fifth of its deadlines and the driver
+        # lands the rig: the run, not the identification, failed (test_wall_clock holds the run itself).
+        said = done.stdout + done.stderr
+        assert 'FAILED: not levitating: a safe state' in said and 'deadlines' in said, said[-3000:]
+    else:
+        pytest.skip('the machine missed too many deadlines to hold the wall-clock run: ' + said[-300:])
     found = identify(str(run), tmp_path / 'fit', 'rig.plant.mass,rig.plant.stiffness[3]@0:3000,'
                                                  'rig.plant.damping[3]@0:100')
     values = {p: e['value'] for p, e in found['parameters'].items()}
