@@ -178,7 +178,8 @@ def test_a_wall_clock_run_through_the_emulated_device_is_identified_back(tmp_pat
         said = done.stdout + done.stderr
         assert 'FAILED: not levitating: a safe state' in said and 'deadlines' in said, said[-3000:]
     else:
-        pytest.skip('the machine missed too many deadlines to hold the wall-clock run: ' + said[-300:])
+        pytest.fail('twice the machine missed too many deadlines to hold the wall-clock run, so there is no '
+                    'wall-clock record to identify: ' + said[-300:])
     found = identify(str(run), tmp_path / 'fit', 'rig.plant.mass,rig.plant.stiffness[3]@0:3000,'
                                                  'rig.plant.damping[3]@0:100')
     values = {p: e['value'] for p, e in found['parameters'].items()}

@@ -34,14 +34,14 @@ import numpy as np
 import yaml
 
 from maglev_bringup.analysis.metrics import compute_metrics, json_safe
-from maglev_bringup.compile.overrides import get_value, parse_path
+from maglev_bringup.compile.overrides import get_value
 from maglev_bringup.compile.scenario import compile_spec, load_rig, load_yaml, scenario_documents
 from maglev_bringup.simulate.closed_loop import ClosedLoop
 from maglev_bringup.studies.compare import TABLE_NAMES, load_experiment, rank, run_spec
 from maglev_common.validation import ConfigError
 
 from .fit import RELATIVE_STEP, least_squares_fit
-from .parameters import edits, model_scenario, parse_parameters
+from .parameters import edits, model_scenario, parse_parameters, rig_sections
 
 #: Residual of one RMS cell whose run gives no finite RMS (diverged before or during the window).
 DIVERGED_CELL = 10.0
@@ -355,19 +355,7 @@ def rig_document(problem, shipped, name, header=''):
     rig = {'name': name, 'extends': problem.spec['rig'],
            'description': f'{base.get("description", problem.spec["rig"])}; {", ".join(shipped) or "nothing"} '
                           f'fitted to {problem.name}'}
-    documents = {'scenario': problem.spec, 'rig': {k: v for k, v in base.items()}, 'controller_set': {}}
-    for path, value in shipped.items():
-        document, segments = parse_path(path, path)
-        section, key = segments[0], segments[1]
-        if len(segments) == 2:
-            rig.setdefault(section, {})[key] = float(f'{value:.{DIGITS}g}')
-        else:
-            values = list(get_value(path, documents, f'rig.{section}.{key}'))
-            values[segments[2]] = float(f'{value:.{DIGITS}g}')
-            current = rig.setdefault(section, {}).get(key)
-            if current is not None:
-                values = [c if j != segments[2] else values[j] for j, c in enumerate(current)]
-            rig[section][key] = values
+    rig.update(rig_sections(base, {path: float(f'{value:.{DIGITS}g}') for path, value in shipped.items()}))
     text = yaml.safe_dump(rig, sort_keys=False, default_flow_style=None)
     return ''.join(f'# {line}\n' if line else '#\n' for line in header.splitlines()) + text
 

@@ -15,7 +15,7 @@ starts at 0 needs bounds (its size would be unknown).  Pure: no files.
 
 import re
 
-from maglev_bringup.compile.overrides import DOCUMENT_PREFIXES, get_value, parse_path
+from maglev_bringup.compile.overrides import DOCUMENT_PREFIXES, get_value, parse_path, set_value, unaliased
 from maglev_common.validation import ConfigError
 
 from .fit import Bounded
@@ -113,3 +113,17 @@ def parse_parameters(text, documents, field_name='--params'):
 def edits(parameters, values):
     """The edits (:func:`~maglev_bringup.compile.overrides.apply_edits`) setting each parameter to its value."""
     return [(f'identify {p.name}', p.name, float(v)) for p, v in zip(parameters, values)]
+
+
+def rig_sections(rig, values):
+    """The sections of a rig file that ``extends`` the rig document ``rig`` and sets ``values``
+    (``{rig path: value}``): ``{section: {key: value}}``, a list whole (``extends`` replaces a key whole),
+    its other elements ``rig``'s."""
+    documents = {'rig': unaliased(rig)}
+    keys = {}
+    for path, value in values.items():
+        segments = parse_path(path, path)[1]
+        set_value(path, documents, path, value)
+        keys.setdefault(segments[0], []).append(segments[1])
+    return {section: {key: get_value(section, documents, f'rig.{section}.{key}') for key in dict.fromkeys(names)}
+            for section, names in keys.items()}

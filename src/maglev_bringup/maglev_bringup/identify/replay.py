@@ -68,8 +68,7 @@ def smoothing_edits(rig, plan):
 
 def segment_rows(valid, first, end):
     """Indices in ``[first, end)`` where ``valid`` is true."""
-    rows = np.flatnonzero(valid[first:end]) + first
-    return rows
+    return np.flatnonzero(valid[first:end]) + first
 
 
 class _Replay:

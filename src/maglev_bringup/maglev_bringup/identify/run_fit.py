@@ -24,15 +24,15 @@ import numpy as np
 import yaml
 
 from maglev_bringup.analysis.metrics import json_safe
-from maglev_bringup.compile.overrides import get_value, parse_path, set_value
+from maglev_bringup.compile.overrides import parse_path
 from maglev_bringup.compile.scenario import compile_spec, load_yaml, scenario_documents
 from maglev_common.validation import ConfigError
 
 from .evaluation import DaskEvaluator
 from .fit import Bounded, least_squares_fit
-from .parameters import model_scenario, parse_parameters
+from .parameters import model_scenario, parse_parameters, rig_sections
 from .recording import read_recording
-from .replay import SMOOTHED, ClosedLoopReplay, OpenLoopReplay
+from .replay import SMOOTHED, ClosedLoopReplay, OpenLoopReplay, segment_rows
 
 REPLAYS = {'open_loop': OpenLoopReplay, 'closed_loop': ClosedLoopReplay}
 #: The visibility check's step, as a fraction of a parameter's scale.
@@ -50,7 +50,8 @@ class FixedValues:
 
 
 def load_run(run_dir, params_text, replay_name, scenario=None):
-    """``(spec, name, documents, parameters, recording, removed)`` of a run; a :class:`ConfigError` naming
+    """``(spec, name, documents, parameters, recording, removed, plan)`` of a run (``plan``: the scenario
+    compiled at the rig file's values); a :class:`ConfigError` naming
     what is wrong."""
     if replay_name not in REPLAYS:
         raise ConfigError('--replay', f'{replay_name!r} is not one of {", ".join(REPLAYS)}')
@@ -64,7 +65,7 @@ def load_run(run_dir, params_text, replay_name, scenario=None):
     parameters = parse_parameters(params_text, documents)
     plan = compile_spec(spec, name)
     recording = read_recording(run_dir, plan, REPLAYS[replay_name].needs)
-    return spec, name, documents, parameters, recording, removed
+    return spec, name, documents, parameters, recording, removed, plan
 
 
 def check_visible(evaluate, replay, parameters, x0):
@@ -94,7 +95,7 @@ def _held_out(replay, evaluate, values, held_range, window_s):
     starts = np.array([p.start for p in replay.parameters])
     out = {'first_sample': first, 'end_sample': end}
     if isinstance(replay, ClosedLoopReplay):
-        rows = np.flatnonzero(replay.valid[first:end]) + first
+        rows = segment_rows(replay.valid, first, end)
         if rows.size == 0:
             return None
         held = replay.with_rows(rows)
@@ -128,9 +129,10 @@ def identify(run_dir, params_text, out, replay_name='open_loop', scenario=None, 
         raise ConfigError('--hold-out', f'{hold_out:g} is outside the allowed range [0, 1)')
     if starts < 1:
         raise ConfigError('--starts', f'{starts} is outside the allowed range [1, inf)')
-    spec, name, documents, parameters, recording, removed = load_run(run_dir, params_text, replay_name, scenario)
+    spec, name, documents, parameters, recording, removed, plan = load_run(run_dir, params_text, replay_name,
+                                                                           scenario)
     # The scenario's samples only: a wall-clock run's device streams on while the graph lands the rig.
-    samples = min(recording.samples, int(round(compile_spec(spec, name).duration_s * recording.rate_hz)) + 1)
+    samples = min(recording.samples, int(round(plan.duration_s * recording.rate_hz)) + 1)
     recording = recording.truncated(samples)
     first = int(round(from_s * recording.rate_hz))
     if not 0.0 <= from_s or first >= samples:
@@ -221,16 +223,8 @@ def identify(run_dir, params_text, out, replay_name='open_loop', scenario=None, 
 def write_rig(out, rig_name, documents, fitted, run_dir):
     """``out/<rig>_identified.yaml``: ``extends: <rig>`` and the determined rig values (a list whole, with its
     fitted elements set); returns its path."""
-    rig = {'rig': json.loads(json.dumps(documents['rig']))}
-    sections = {}
-    for path, entry in fitted.items():
-        document, segments = parse_path('--params', path)
-        if document != 'rig' or entry['value'] is None:
-            continue
-        set_value(path, rig, path, entry['value'])
-        sections.setdefault(segments[0], set()).add(segments[1])
-    body = {section: {key: get_value('rig', rig, f'rig.{section}.{key}') for key in sorted(keys)}
-            for section, keys in sections.items()}
+    body = rig_sections(documents['rig'], {path: entry['value'] for path, entry in fitted.items()
+                                           if parse_path('--params', path)[0] == 'rig' and entry['value'] is not None})
     path = os.path.join(out, f'{rig_name}_identified.yaml')
     undetermined = [p for p, e in fitted.items() if e['value'] is None]
     with open(path, 'w', encoding='utf-8') as stream:
